@@ -1,0 +1,15 @@
+//! refspread — a test bench for impact-aware dual-arm robot control with task-based
+//! reference spreading (Beumer, TU/e 2019).
+//!
+//! Module map:
+//! - [`model`]: the controller's own robot model (URDF, kinematics, dynamics, the box body);
+//! - [`scene`]: the physical setup both sides are built from;
+//! - [`interface`]: the sensor-reading and torque-command types, the only plant/controller link;
+//! - [`plant`]: the rapier simulation (the only module that imports rapier).
+
+pub mod interface;
+pub mod math;
+pub mod model;
+pub mod plant;
+pub mod scene;
+pub mod trajectory;
