@@ -7,6 +7,7 @@
 //! - [`interface`]: the sensor-reading and torque-command types, the only plant/controller link;
 //! - [`plant`]: the rapier simulation (the only module that imports rapier).
 
+pub mod cli;
 pub mod interface;
 pub mod math;
 pub mod model;

@@ -6,6 +6,7 @@
 pub mod arm;
 pub mod box_body;
 pub mod description;
+pub mod ik;
 pub mod mounting;
 pub mod spatial;
 

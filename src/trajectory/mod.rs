@@ -13,6 +13,7 @@
 //! `[t0, tf]`; at `t = τ` the first segment is used (both agree there to rounding error).
 
 pub mod r3;
+pub mod reference;
 pub mod s2;
 pub mod so3;
 

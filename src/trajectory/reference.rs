@@ -1,0 +1,344 @@
+//! The extended reference task trajectories the controller consumes (thesis sec 3.3.1, 4.1, 4.3).
+//!
+//! - ante-impact: per arm the pad-centre position, the pad orientation and the direction of a
+//!   body vector u on link 4, over [ante_t0, ante_tf] (past τ: the extension);
+//! - post-impact: box position, box orientation and per arm the link-4 direction, over
+//!   [post_t0, post_tf] (before the post-impact state time: the backward extension).
+//!
+//! The direction conditions away from t0 are derived from the kinematics: the thesis's
+//! direction values come from its V-REP arm and are not reachable by this arm model together
+//! with the pad pose, so at each such knot we solve IK for the pad pose and walk the
+//! self-motion to the configuration whose link-4 vector is nearest the thesis's value, take u
+//! there and u̇ from the minimum-norm joint velocity producing the pad's reference twist.
+
+use super::{R3Conditions, R3Curve, R3Sample, S2Conditions, S2Curve, S2Sample, So3Conditions, So3Curve, So3Sample};
+use crate::model::ik::{link4_direction, min_norm_velocity, nearest_on_self_motion, twist};
+use crate::model::{ArmData, Model, Pose, VecJ, LINK4};
+use nalgebra::{Matrix3, Vector3};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ReferenceError {
+    #[error("trajectory: {0}")]
+    Trajectory(#[from] super::TrajectoryError),
+    #[error("no inverse-kinematics solution within joint limits for {what}")]
+    NoIk { what: String },
+}
+
+/// Three-knot conditions for a vector quantity: values at (t0, τ, tf).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Knots {
+    pub t0: Vector3<f64>,
+    pub tau: Vector3<f64>,
+    pub tf: Vector3<f64>,
+}
+
+/// Conditions of the extended ante-impact reference (tables 4.1, 4.2, eqs 4.1/4.2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnteSpec {
+    pub t0: f64,
+    pub tau: f64,
+    pub tf: f64,
+    /// Per arm: pad-centre position and velocity at the knots, acceleration at τ.
+    pub pos: [Knots; 2],
+    pub vel: [Knots; 2],
+    pub acc_tau: [Vector3<f64>; 2],
+    /// Per arm: constant pad orientation (world_from_pad).
+    pub rot: [Matrix3<f64>; 2],
+    /// Per arm: the thesis's direction values; t0 is used exactly (it defines the link-4
+    /// body vector at the nominal q0), τ and tf only select the self-motion configuration.
+    pub dir_thesis: [Knots; 2],
+    /// Nominal initial joint angles (rad) per arm.
+    pub q0: [VecJ; 2],
+}
+
+/// The post-impact task state at the state time (from the impact; see issue "full lift").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PostState {
+    pub box_pos: Vector3<f64>,
+    pub box_vel: Vector3<f64>,
+    pub box_rot: Matrix3<f64>,
+    pub box_angvel: Vector3<f64>,
+    /// Per arm link-4 direction and its velocity; `None`: derive from the kinematics.
+    pub dir: Option<[(Vector3<f64>, Vector3<f64>); 2]>,
+}
+
+/// Conditions of the extended post-impact reference (tables 4.4–4.6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PostSpec {
+    pub t0: f64,
+    /// Time of the post-impact state (the middle knot; the thesis used 1.01 s).
+    pub t_state: f64,
+    pub tf: f64,
+    pub box_pos_t0: Vector3<f64>,
+    pub box_pos_tf: Vector3<f64>,
+    pub box_vel_t0: Vector3<f64>,
+    pub box_vel_tf: Vector3<f64>,
+    pub box_acc_state: Vector3<f64>,
+    pub box_rot_t0: Matrix3<f64>,
+    pub box_rot_tf: Matrix3<f64>,
+    pub box_angvel_t0: Vector3<f64>,
+    pub box_angvel_tf: Vector3<f64>,
+    pub state: PostState,
+    /// Thesis direction values (t0, t_state, tf) guiding the self-motion choice.
+    pub dir_thesis: [Knots; 2],
+    /// Pad-centre offsets from the box centre in box axes (the contact-face centres), per arm.
+    pub pad_offset_box: [Vector3<f64>; 2],
+}
+
+/// Extended ante-impact reference of one arm.
+#[derive(Clone, Debug)]
+pub struct ArmAnte {
+    pub pos: R3Curve,
+    pub ori: So3Curve,
+    pub dir: S2Curve,
+}
+
+/// All reference curves and the link-4 body vectors.
+#[derive(Clone, Debug)]
+pub struct References {
+    pub ante: [ArmAnte; 2],
+    pub post_box_pos: R3Curve,
+    pub post_box_ori: So3Curve,
+    pub post_dir: [S2Curve; 2],
+    /// Link-4 body vector of the direction task, per arm (link-4 coordinates).
+    pub u_body: [Vector3<f64>; 2],
+    /// Joint configurations at the derived knots (ante τ, ante tf, post t0, post tf) per arm.
+    pub knot_q: [[VecJ; 4]; 2],
+    /// Distance of the derived direction to the thesis's value at each derived knot.
+    pub knot_dir_gap: [[f64; 4]; 2],
+}
+
+/// Samples of the ante reference of one arm at t.
+#[derive(Clone, Copy, Debug)]
+pub struct AnteSample {
+    pub pos: R3Sample,
+    pub ori: So3Sample,
+    pub dir: S2Sample,
+}
+
+/// Samples of the post reference at t.
+#[derive(Clone, Copy, Debug)]
+pub struct PostSample {
+    pub box_pos: R3Sample,
+    pub box_ori: So3Sample,
+    pub dir: [S2Sample; 2],
+}
+
+impl References {
+    pub fn ante_at(&self, arm: usize, t: f64) -> AnteSample {
+        let a = &self.ante[arm];
+        AnteSample { pos: a.pos.eval(t), ori: a.ori.eval(t), dir: a.dir.eval(t) }
+    }
+
+    pub fn post_at(&self, t: f64) -> PostSample {
+        PostSample {
+            box_pos: self.post_box_pos.eval(t),
+            box_ori: self.post_box_ori.eval(t),
+            dir: [self.post_dir[0].eval(t), self.post_dir[1].eval(t)],
+        }
+    }
+}
+
+/// Margin kept from the joint limits when choosing knot configurations (rad).
+pub const LIMIT_MARGIN: f64 = 0.1745; // 10°
+
+/// Derived direction condition at a pad pose and twist: (u, u̇, q, gap to the thesis value).
+fn derive_direction(
+    model: &Model,
+    arm: usize,
+    pad: &Pose,
+    pad_twist: (&Vector3<f64>, &Vector3<f64>),
+    seed: &VecJ,
+    u_body: &Vector3<f64>,
+    u_thesis: &Vector3<f64>,
+    what: &str,
+) -> Result<(Vector3<f64>, Vector3<f64>, VecJ, f64), ReferenceError> {
+    let a = &model.arms[arm];
+    let want = u_thesis.normalize();
+    let (pt, _) = nearest_on_self_motion(a, pad, seed, u_body, &want, LIMIT_MARGIN)
+        .ok_or_else(|| ReferenceError::NoIk { what: what.to_string() })?;
+    let dq = min_norm_velocity(a, &pt.q, &twist(pad_twist.0, pad_twist.1));
+    let (u, du) = link4_direction(a, &pt.q, &dq, u_body);
+    Ok((u, du, pt.q, pt.distance))
+}
+
+/// Build all references.
+pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<References, ReferenceError> {
+    let zero = Vector3::zeros();
+    let mut u_body = [zero; 2];
+    let mut knot_q = [[VecJ::zeros(); 4]; 2];
+    let mut gap = [[0.0; 4]; 2];
+    let mut ante_arms = Vec::with_capacity(2);
+    let mut ante_dir_tau = [(zero, zero); 2];
+    for a in 0..2 {
+        // body vector: u(0) of table 4.2 expressed in link 4 at the nominal q0
+        let mut d = ArmData::default();
+        model.arms[a].forward_kinematics(&mut d, &ante.q0[a]);
+        u_body[a] = d.o_m[LINK4].r.transpose() * ante.dir_thesis[a].t0.normalize();
+        let r = ante.rot[a];
+        let pad_tau = Pose::new(r, ante.pos[a].tau);
+        let (u_tau, du_tau, q_tau, g_tau) = derive_direction(
+            model, a, &pad_tau, (&ante.vel[a].tau, &zero), &ante.q0[a], &u_body[a], &ante.dir_thesis[a].tau,
+            &format!("{} ante pad pose at tau", crate::model::ARM_NAMES[a]),
+        )?;
+        let pad_tf = Pose::new(r, ante.pos[a].tf);
+        let (u_f, du_f, q_f, g_f) = derive_direction(
+            model, a, &pad_tf, (&ante.vel[a].tf, &zero), &q_tau, &u_body[a], &ante.dir_thesis[a].tf,
+            &format!("{} ante pad pose at tf", crate::model::ARM_NAMES[a]),
+        )?;
+        knot_q[a][0] = q_tau;
+        knot_q[a][1] = q_f;
+        gap[a][0] = g_tau;
+        gap[a][1] = g_f;
+        ante_dir_tau[a] = (u_tau, du_tau);
+        let pos = R3Curve::new(R3Conditions {
+            t0: ante.t0, tau: ante.tau, tf: ante.tf,
+            p0: ante.pos[a].t0, p_tau: ante.pos[a].tau, p_f: ante.pos[a].tf,
+            v0: ante.vel[a].t0, v_tau: ante.vel[a].tau, v_f: ante.vel[a].tf,
+            a_tau: ante.acc_tau[a],
+        })?;
+        let ori = So3Curve::new(So3Conditions {
+            t0: ante.t0, tau: ante.tau, tf: ante.tf,
+            r0: r, r_tau: r, r_f: r, w0: zero, w_tau: zero, w_f: zero,
+        })?;
+        let dir = S2Curve::new(S2Conditions {
+            t0: ante.t0, tau: ante.tau, tf: ante.tf,
+            u0: ante.dir_thesis[a].t0, u_tau, u_f,
+            du0: zero, du_tau, du_f,
+        })?;
+        ante_arms.push(ArmAnte { pos, ori, dir });
+    }
+    // post-impact branch
+    let st = &post.state;
+    let box_pos = R3Curve::new(R3Conditions {
+        t0: post.t0, tau: post.t_state, tf: post.tf,
+        p0: post.box_pos_t0, p_tau: st.box_pos, p_f: post.box_pos_tf,
+        v0: post.box_vel_t0, v_tau: st.box_vel, v_f: post.box_vel_tf,
+        a_tau: post.box_acc_state,
+    })?;
+    let box_ori = So3Curve::new(So3Conditions {
+        t0: post.t0, tau: post.t_state, tf: post.tf,
+        r0: post.box_rot_t0, r_tau: st.box_rot, r_f: post.box_rot_tf,
+        w0: post.box_angvel_t0, w_tau: st.box_angvel, w_f: post.box_angvel_tf,
+    })?;
+    let mut post_dir = Vec::with_capacity(2);
+    for a in 0..2 {
+        // pads holding the box at its reference pose; pad orientation = ante pad orientation
+        // expressed relative to the box's reference orientation
+        let pad_pose_at = |bp: &Vector3<f64>, br: &Matrix3<f64>| {
+            Pose::new(br * ante.rot[a], bp + br * post.pad_offset_box[a])
+        };
+        let p0 = pad_pose_at(&post.box_pos_t0, &post.box_rot_t0);
+        let v0 = post.box_vel_t0 + post.box_angvel_t0.cross(&(post.box_rot_t0 * post.pad_offset_box[a]));
+        let (u0, du0, q0p, g0) = derive_direction(
+            model, a, &p0, (&v0, &post.box_angvel_t0), &knot_q[a][0], &u_body[a], &post.dir_thesis[a].t0,
+            &format!("{} post pad pose at t0", crate::model::ARM_NAMES[a]),
+        )?;
+        let pf = pad_pose_at(&post.box_pos_tf, &post.box_rot_tf);
+        let vf = post.box_vel_tf + post.box_angvel_tf.cross(&(post.box_rot_tf * post.pad_offset_box[a]));
+        let (uf, duf, qfp, gf) = derive_direction(
+            model, a, &pf, (&vf, &post.box_angvel_tf), &knot_q[a][0], &u_body[a], &post.dir_thesis[a].tf,
+            &format!("{} post pad pose at tf", crate::model::ARM_NAMES[a]),
+        )?;
+        knot_q[a][2] = q0p;
+        knot_q[a][3] = qfp;
+        gap[a][2] = g0;
+        gap[a][3] = gf;
+        let (us, dus) = match st.dir {
+            Some(d) => d[a],
+            None => {
+                // consistent with the ante configuration at τ moving with the box state
+                let ps = pad_pose_at(&st.box_pos, &st.box_rot);
+                let vs = st.box_vel + st.box_angvel.cross(&(st.box_rot * post.pad_offset_box[a]));
+                let (u, du, _, _) = derive_direction(
+                    model, a, &ps, (&vs, &st.box_angvel), &knot_q[a][0], &u_body[a], &ante_dir_tau[a].0,
+                    &format!("{} post pad pose at the state time", crate::model::ARM_NAMES[a]),
+                )?;
+                (u, du)
+            }
+        };
+        post_dir.push(S2Curve::new(S2Conditions {
+            t0: post.t0, tau: post.t_state, tf: post.tf,
+            u0, u_tau: us, u_f: uf, du0, du_tau: dus, du_f: duf,
+        })?);
+    }
+    let [a0, a1]: [ArmAnte; 2] = ante_arms.try_into().map_err(|_| unreachable_err())?;
+    let [d0, d1]: [S2Curve; 2] = post_dir.try_into().map_err(|_| unreachable_err())?;
+    Ok(References {
+        ante: [a0, a1],
+        post_box_pos: box_pos,
+        post_box_ori: box_ori,
+        post_dir: [d0, d1],
+        u_body,
+        knot_q,
+        knot_dir_gap: gap,
+    })
+}
+
+fn unreachable_err() -> ReferenceError {
+    ReferenceError::NoIk { what: "internal: arm count".into() }
+}
+
+impl AnteSpec {
+    /// The thesis's conditions (thesis-data.toml, tables 4.1, 4.2, eqs 4.1/4.2).
+    pub fn thesis() -> AnteSpec {
+        let v = Vector3::new;
+        let m = crate::model::mounting::MountingSpec::thesis();
+        AnteSpec {
+            t0: 0.0,
+            tau: 1.0,
+            tf: 1.33,
+            pos: [
+                Knots { t0: v(0.0, 0.37, 0.63), tau: v(0.0, 0.15, 0.80), tf: v(0.0, 0.04, 0.90) },
+                Knots { t0: v(0.0, -0.37, 0.63), tau: v(0.0, -0.15, 0.80), tf: v(0.0, -0.04, 0.90) },
+            ],
+            vel: [
+                Knots { t0: v(0.0, 0.0, 0.0), tau: v(0.0, -0.33, 0.30), tf: v(0.0, -0.33, 0.30) },
+                Knots { t0: v(0.0, 0.0, 0.0), tau: v(0.0, 0.33, 0.30), tf: v(0.0, 0.33, 0.30) },
+            ],
+            acc_tau: [Vector3::zeros(); 2],
+            rot: [m.pad_pose[0].r, m.pad_pose[1].r],
+            dir_thesis: [
+                Knots { t0: v(-0.49, 0.79, 0.37), tau: v(-0.34, 0.93, 0.15), tf: v(-0.18, 0.98, 0.02) },
+                Knots { t0: v(0.49, 0.79, -0.37), tau: v(0.34, 0.93, -0.15), tf: v(0.18, 0.98, -0.02) },
+            ],
+            q0: [VecJ::from(m.q0[0]), VecJ::from(m.q0[1])],
+        }
+    }
+}
+
+impl PostSpec {
+    /// The thesis's conditions (tables 4.4–4.6), with the thesis's measured post-impact
+    /// box state at 1.01 s standing in until the impact dynamics provide it.
+    pub fn thesis(box_half_width_y: f64) -> PostSpec {
+        let v = Vector3::new;
+        let i = Matrix3::identity();
+        PostSpec {
+            t0: 0.0,
+            t_state: 1.01,
+            tf: 2.0,
+            box_pos_t0: v(0.0, 0.0, 0.70),
+            box_pos_tf: v(0.0, 0.0, 1.00),
+            box_vel_t0: Vector3::zeros(),
+            box_vel_tf: Vector3::zeros(),
+            box_acc_state: Vector3::zeros(),
+            box_rot_t0: i,
+            box_rot_tf: i,
+            box_angvel_t0: Vector3::zeros(),
+            box_angvel_tf: Vector3::zeros(),
+            state: PostState {
+                box_pos: v(0.0, 0.0, 0.80),
+                box_vel: v(0.13, 0.0, 0.18),
+                box_rot: i,
+                box_angvel: v(0.0, 0.01, 0.0),
+                dir: None,
+            },
+            dir_thesis: [
+                Knots { t0: v(-0.11, 0.98, 0.18), tau: v(-0.34, 0.93, 0.15), tf: v(-0.34, 0.93, 0.15) },
+                Knots { t0: v(0.11, 0.98, -0.18), tau: v(0.34, 0.93, -0.15), tf: v(0.34, 0.93, -0.15) },
+            ],
+            pad_offset_box: [v(0.0, box_half_width_y, 0.0), v(0.0, -box_half_width_y, 0.0)],
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! The extended references built from the thesis conditions and this arm's kinematics.
+
+use nalgebra::Vector3;
+use refspread::model::ik::{link4_direction, min_norm_velocity, nearest_on_self_motion, twist};
+use refspread::model::{ArmData, Pose};
+use refspread::scene::SceneConfig;
+use refspread::trajectory::reference::{build, AnteSpec, PostSpec, References};
+
+fn refs() -> (refspread::model::Model, AnteSpec, PostSpec, References) {
+    let cfg = SceneConfig::default();
+    let model = cfg.model().unwrap();
+    let ante = AnteSpec::thesis();
+    let post = PostSpec::thesis(cfg.box_size.y / 2.0);
+    let r = build(&model, &ante, &post).unwrap();
+    (model, ante, post, r)
+}
+
+#[test]
+fn ante_boundary_conditions_hold() {
+    let (_, ante, _, r) = refs();
+    for a in 0..2 {
+        for (t, p, v) in [
+            (ante.t0, ante.pos[a].t0, ante.vel[a].t0),
+            (ante.tau, ante.pos[a].tau, ante.vel[a].tau),
+            (ante.tf, ante.pos[a].tf, ante.vel[a].tf),
+        ] {
+            let s = r.ante_at(a, t);
+            assert!((s.pos.pos - p).norm() < 1e-9 && (s.pos.vel - v).norm() < 1e-9);
+            assert!((s.ori.rot - ante.rot[a]).norm() < 1e-9 && s.ori.angvel.norm() < 1e-9);
+        }
+        assert!(r.ante_at(a, ante.tau).pos.acc.norm() < 1e-9);
+        let s0 = r.ante_at(a, 0.0);
+        assert!((s0.dir.dir - ante.dir_thesis[a].t0.normalize()).norm() < 1e-9);
+        assert!(s0.dir.dirvel.norm() < 1e-9);
+        // dense: orientation constant, u on the sphere
+        for k in 0..=1330 {
+            let s = r.ante_at(a, k as f64 * 1e-3);
+            assert!((s.ori.rot - ante.rot[a]).norm() < 1e-12);
+            assert!((s.dir.dir.norm() - 1.0).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn body_vector_matches_u0_at_nominal_q0() {
+    let (model, ante, _, r) = refs();
+    for a in 0..2 {
+        let (u, _) = link4_direction(&model.arms[a], &ante.q0[a], &ante.q0[a].scale(0.0), &r.u_body[a]);
+        assert!((u - ante.dir_thesis[a].t0.normalize()).norm() < 1e-12);
+    }
+}
+
+/// At the derived knots, the joint state (q, min-norm q̇) meets all three ante tasks at once.
+#[test]
+fn ante_reference_is_exactly_trackable_at_tau_and_tf() {
+    let (model, ante, _, r) = refs();
+    for a in 0..2 {
+        let arm = &model.arms[a];
+        for (k, t) in [(0usize, ante.tau), (1, ante.tf)] {
+            let q = r.knot_q[a][k];
+            let s = r.ante_at(a, t);
+            let dq = min_norm_velocity(arm, &q, &twist(&s.pos.vel, &s.ori.angvel));
+            let mut d = ArmData::default();
+            arm.forward_kinematics(&mut d, &q);
+            arm.forward_velocity(&mut d, &dq);
+            let pad = arm.pad_pose(&d);
+            let v = arm.point_velocity(&d, refspread::model::PAD_LINK, &pad.p);
+            assert!((pad.p - s.pos.pos).norm() < 1e-9, "pos");
+            assert!((pad.r - s.ori.rot).norm() < 1e-9, "rot");
+            assert!((Vector3::new(v[0], v[1], v[2]) - s.pos.vel).norm() < 1e-9, "vel");
+            assert!((Vector3::new(v[3], v[4], v[5]) - s.ori.angvel).norm() < 1e-9, "angvel");
+            let (u, du) = link4_direction(arm, &q, &dq, &r.u_body[a]);
+            assert!((u - s.dir.dir).norm() < 1e-9, "dir {}", (u - s.dir.dir).norm());
+            assert!((du - s.dir.dirvel).norm() < 1e-9, "dirvel");
+            for j in 0..7 {
+                assert!(q[j] > arm.lower[j] + 0.17 && q[j] < arm.upper[j] - 0.17);
+            }
+        }
+    }
+}
+
+#[test]
+fn post_boundary_conditions_hold() {
+    let (model, _, post, r) = refs();
+    for (t, p, v) in [
+        (post.t0, post.box_pos_t0, post.box_vel_t0),
+        (post.t_state, post.state.box_pos, post.state.box_vel),
+        (post.tf, post.box_pos_tf, post.box_vel_tf),
+    ] {
+        let s = r.post_at(t);
+        assert!((s.box_pos.pos - p).norm() < 1e-9 && (s.box_pos.vel - v).norm() < 1e-9);
+    }
+    let s = r.post_at(post.t_state);
+    assert!((s.box_ori.angvel - post.state.box_angvel).norm() < 1e-9);
+    // the derived post directions are met by the knot configurations holding the box
+    for a in 0..2 {
+        for (k, t, bp) in [(2usize, post.t0, post.box_pos_t0), (3, post.tf, post.box_pos_tf)] {
+            let q = r.knot_q[a][k];
+            let mut d = ArmData::default();
+            model.arms[a].forward_kinematics(&mut d, &q);
+            let pad = model.arms[a].pad_pose(&d);
+            assert!((pad.p - (bp + post.pad_offset_box[a])).norm() < 1e-9);
+            let (u, _) = link4_direction(&model.arms[a], &q, &q.scale(0.0), &r.u_body[a]);
+            assert!((u - r.post_at(t).dir[a].dir).norm() < 1e-9);
+            assert!(r.post_at(t).dir[a].dirvel.norm() < 1e-9);
+        }
+    }
+}
+
+/// Report (and bound) how far the derived directions are from table 4.2/4.6, and how well
+/// the interpolated ante direction stays on the self-motion between the knots.
+#[test]
+fn report_direction_gaps_and_mid_path_consistency() {
+    let (model, ante, _, r) = refs();
+    for a in 0..2 {
+        println!("arm {a}: gap to thesis u at ante tau, ante tf, post t0, post tf = {:?}", r.knot_dir_gap[a]);
+        // the issue: over the whole self-motion the link-4 vector stays >= 0.195 from u(tau)
+        assert!(r.knot_dir_gap[a][0] > 0.15 && r.knot_dir_gap[a][0] < 0.5);
+        let mut seed = ante.q0[a];
+        let mut worst: f64 = 0.0;
+        for k in 1..=13 {
+            let t = k as f64 * 0.1;
+            let s = r.ante_at(a, t);
+            let pad = Pose::new(s.ori.rot, s.pos.pos);
+            let (pt, overall) = nearest_on_self_motion(&model.arms[a], &pad, &seed, &r.u_body[a], &s.dir.dir, 0.0).unwrap();
+            seed = pt.q;
+            worst = worst.max(overall);
+            println!("  t = {t:.1}: min |u(q) - u_ref| over the self-motion = {overall:.2e}");
+        }
+        println!("arm {a}: worst mid-path inconsistency {worst:.3e}");
+    }
+}
