@@ -11,6 +11,8 @@ pub mod cli;
 pub mod interface;
 pub mod math;
 pub mod model;
+pub mod output;
 pub mod plant;
+pub mod scenario;
 pub mod scene;
 pub mod trajectory;

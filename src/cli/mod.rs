@@ -1,6 +1,7 @@
 //! Command-line interface (the binary is a thin wrapper around this module).
 
 pub mod inspect;
+pub mod reference;
 
 use clap::{Parser, Subcommand};
 
@@ -17,6 +18,14 @@ pub enum Command {
     Inspect {
         #[command(subcommand)]
         what: InspectWhat,
+    },
+    /// Write the extended ante/post references of a scenario, sampled at 1 kHz, to <out>/reference.parquet.
+    Reference {
+        /// Scenario file (TOML).
+        scenario: std::path::PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: std::path::PathBuf,
     },
 }
 
@@ -42,5 +51,6 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect { what } => match what {
             InspectWhat::Model { q, dq, json } => inspect::run(&q, &dq, json),
         },
+        Command::Reference { scenario, out } => reference::run(&scenario, &out),
     }
 }

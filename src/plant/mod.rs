@@ -1,1 +1,657 @@
-pub struct Plant;
+//! The plant: a rapier3d-f64 simulation of the scene (the only module of the crate that
+//! imports rapier).
+//!
+//! # Scene
+//! - Two arms (`kuka1` = index 0 at +y, `kuka2` = index 1 at −y), each a reduced-coordinate
+//!   multibody of seven revolute joints rooted at a **fixed** base body at `world_from_base`.
+//!   Every link body frame *is* the URDF link frame (the joint frames are built so that
+//!   `link_i = link_{i−1} · origin_i · Rot(axis_i, q_i)`, exactly as the controller's model).
+//!   Link inertias come from the URDF; link 7 carries the pad's mass merged in
+//!   ([`ArmDescription::link7_with_pad`]), so the plant's mass data equal the model's.
+//!   Joint damping is zeroed (rapier's default is 0.1 on angular DOFs), no motors, no limits.
+//! - Colliders: only the pads (a `side × side × thickness` cuboid at the pad's plate centre,
+//!   zero density since its mass is already in link 7), the box and the platform. **Arm links
+//!   have no colliders**: the arms cannot touch each other, the box or the platform except
+//!   through the pads (as in the thesis, only pad–box contact matters).
+//! - The box: a dynamic uniform cuboid at [`SceneConfig::box_pose`], resting on a fixed pillar
+//!   (`platform_size_xy`, from z = 0 to [`SceneConfig::platform_top`]) centred under the
+//!   nominal box centre.
+//! - Materials: friction `scene.friction` (same value everywhere, so the combine rule is moot),
+//!   restitution `scene.restitution` with [`CoefficientCombineRule::Min`], `contact_skin` on the
+//!   pad and box colliders.
+//! - Integration: `dt = scene.dt`, `num_solver_iterations = scene.solver_iterations` (rapier's
+//!   substeps), the Coulomb friction model (per-point tangent impulses are then reported),
+//!   contact softness `(contact_natural_frequency, contact_damping_ratio)` for both the
+//!   dynamic–dynamic and the against-fixed contacts, contact recycling off (every step
+//!   recomputes the contact geometry, so the reported points are current). No body sleeps.
+//!
+//! # Actuation
+//! rapier has no generalized-force API. A joint torque τᵢ is applied as the body torque
+//! `+τᵢ zᵢ` on link i and `−τᵢ zᵢ` on its parent (zᵢ: the joint's world axis at the start of
+//! the step). Projected through the links' body Jacobians (which is what rapier's multibody
+//! does with user torques) the pair gives exactly τᵢ on joint i and nothing on the others.
+//! User torques are reset every step.
+//!
+//! # Sensing
+//! Joint positions/velocities are read from the multibody's generalized coordinates; the box
+//! state from its rigid body. Pad contact forces are read from the narrow phase's pad–box
+//! contact pair, through its *solver* manifolds: per solver contact, the manifold point's
+//! normal and tangent impulses (totals over the step's substeps) divided by `dt`.
+
+use crate::interface::{PadContact, SensorReading, TorqueCommand, MAX_CONTACT_POINTS};
+use crate::model::description::{ArmDescription, Inertia, NJ};
+use crate::model::{Pose, VecJ};
+use crate::scene::SceneConfig;
+use nalgebra::{Matrix3, Vector3};
+use rapier3d_f64::math::{Pose as RPose, Rotation, Vector as RVec};
+use rapier3d_f64::prelude::{
+    CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, GenericJoint,
+    GenericJointBuilder, IntegrationParameters, JointAxesMask, MassProperties, MultibodyJoint,
+    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
+};
+use rapier3d_f64::utils::OrthonormalBasis;
+use thiserror::Error;
+
+/// Index of a revolute joint's coordinate in rapier's 6-slot joint coordinates (angular x).
+const REVOLUTE_COORD: usize = 3;
+
+#[derive(Debug, Error)]
+pub enum PlantError {
+    #[error("invalid scene: {0}")]
+    Scene(String),
+    #[error("invalid arm description: {0}")]
+    Description(String),
+    #[error("rapier refused the multibody joint {joint} of arm {arm}")]
+    Joint { arm: usize, joint: usize },
+}
+
+/// Handles of one arm.
+#[derive(Clone, Debug)]
+struct ArmHandles {
+    /// Fixed base body.
+    base: RigidBodyHandle,
+    /// Link bodies 1..7.
+    links: [RigidBodyHandle; NJ],
+    /// Multibody joint of each link (handle of the joint whose child is link i).
+    joints: [MultibodyJointHandle; NJ],
+    /// The joint generalized-velocity index (assembly id) of each joint.
+    dof: [usize; NJ],
+    /// Link index inside the multibody of each link.
+    link_id: [usize; NJ],
+    /// The unlocked joint descriptions (to reset coordinates exactly).
+    joint_data: [GenericJoint; NJ],
+    pad: ColliderHandle,
+}
+
+/// The rapier world and the handles into it (rebuilt by [`Plant::set_state`]).
+struct World {
+    w: PhysicsWorld,
+    arms: [ArmHandles; 2],
+    /// Box body and collider.
+    box_body: Option<(RigidBodyHandle, ColliderHandle)>,
+    /// Platform collider.
+    platform: Option<ColliderHandle>,
+}
+
+/// The simulated scene.
+pub struct Plant {
+    desc: ArmDescription,
+    scene: SceneConfig,
+    bases: [Pose; 2],
+    world: World,
+    /// Whether the world has been stepped since it was built.
+    stepped: bool,
+    time: f64,
+    /// Joint axes in the child link frames.
+    axes: [Vector3<f64>; NJ],
+    /// Collider pose in the link-7 frame, and pad frame in the collider frame.
+    pad_from_collider: Pose,
+    /// Per-body torque workspace: index 0 = base, 1..=7 = links.
+    torque_ws: [RVec; NJ + 1],
+    dq_before: [VecJ; 2],
+    last_acc: [VecJ; 2],
+}
+
+// ---------------------------------------------------------------------------------------------
+// Conversions at the rapier boundary (glam-based math types).
+// ---------------------------------------------------------------------------------------------
+
+#[inline]
+fn to_rvec(v: &Vector3<f64>) -> RVec {
+    RVec::new(v.x, v.y, v.z)
+}
+
+#[inline]
+fn from_rvec(v: RVec) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+fn to_rmat(m: &Matrix3<f64>) -> rapier3d_f64::math::Matrix {
+    let s = m.as_slice(); // column-major, as glam
+    rapier3d_f64::math::Matrix::from_cols_array(&[
+        s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8],
+    ])
+}
+
+fn to_rrot(m: &Matrix3<f64>) -> Rotation {
+    Rotation::from_mat3(&to_rmat(m)).normalize()
+}
+
+fn to_rpose(p: &Pose) -> RPose {
+    RPose::from_parts(to_rvec(&p.p), to_rrot(&p.r))
+}
+
+fn from_rpose(p: &RPose) -> Pose {
+    let m = rapier3d_f64::math::Matrix::from_quat(p.rotation);
+    Pose::new(
+        Matrix3::from_column_slice(&m.to_cols_array()),
+        from_rvec(p.translation),
+    )
+}
+
+fn mass_props(i: &Inertia) -> MassProperties {
+    MassProperties::with_inertia_matrix(to_rvec(&i.com), i.mass, to_rmat(&i.inertia))
+}
+
+fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantError> {
+    let bad = |s: &str| Err(PlantError::Scene(s.to_string()));
+    if !(scene.dt.is_finite() && scene.dt > 0.0) {
+        return bad("dt must be finite and > 0");
+    }
+    if scene.solver_iterations == 0 {
+        return bad("solver_iterations must be >= 1");
+    }
+    if !(scene.contact_natural_frequency.is_finite() && scene.contact_natural_frequency > 0.0) {
+        return bad("contact_natural_frequency must be finite and > 0");
+    }
+    if !(scene.contact_damping_ratio.is_finite() && scene.contact_damping_ratio >= 0.0) {
+        return bad("contact_damping_ratio must be finite and >= 0");
+    }
+    if !(scene.friction.is_finite() && scene.friction >= 0.0) {
+        return bad("friction must be finite and >= 0");
+    }
+    if !(scene.restitution.is_finite() && (0.0..=1.0).contains(&scene.restitution)) {
+        return bad("restitution must be in [0, 1]");
+    }
+    if !(scene.contact_skin.is_finite() && scene.contact_skin >= 0.0) {
+        return bad("contact_skin must be finite and >= 0");
+    }
+    if !scene.gravity_z.is_finite() {
+        return bad("gravity must be finite");
+    }
+    if scene.box_present {
+        if !(scene.box_mass.is_finite() && scene.box_mass > 0.0) {
+            return bad("box_mass must be finite and > 0");
+        }
+        if !scene.box_size.iter().all(|s| s.is_finite() && *s > 0.0) {
+            return bad("box_size must be finite and > 0");
+        }
+        if !scene
+            .platform_size_xy
+            .iter()
+            .all(|s| s.is_finite() && *s > 0.0)
+        {
+            return bad("platform_size_xy must be finite and > 0");
+        }
+        if !(scene.platform_top() > 0.0) {
+            return bad("the platform top (box bottom) must be above z = 0");
+        }
+        if !(scene
+            .box_center
+            .iter()
+            .chain(scene.box_offset.iter())
+            .all(|v| v.is_finite())
+            && scene.box_yaw.is_finite())
+        {
+            return bad("box pose must be finite");
+        }
+    }
+    if desc.joints.len() != NJ {
+        return Err(PlantError::Description(format!(
+            "expected {NJ} joints, found {}",
+            desc.joints.len()
+        )));
+    }
+    let p = &desc.pad;
+    if !(p.side > 0.0 && p.thickness > 0.0) {
+        return Err(PlantError::Description(
+            "pad side and thickness must be > 0".into(),
+        ));
+    }
+    Ok(())
+}
+
+fn integration_parameters(scene: &SceneConfig) -> IntegrationParameters {
+    let softness =
+        SpringCoefficients::new(scene.contact_natural_frequency, scene.contact_damping_ratio);
+    IntegrationParameters {
+        dt: scene.dt,
+        num_solver_iterations: scene.solver_iterations,
+        contact_softness: softness,
+        static_contact_softness: softness,
+        friction_model: FrictionModel::Coulomb,
+        contact_recycling: false,
+        ..IntegrationParameters::default()
+    }
+}
+
+/// Builds the rapier world (arms at q = 0, at rest; box at its initial pose).
+fn build_world(
+    desc: &ArmDescription,
+    scene: &SceneConfig,
+    bases: &[Pose; 2],
+) -> Result<World, PlantError> {
+    let mut w = PhysicsWorld::new();
+    w.gravity = to_rvec(&scene.gravity());
+    w.integration_parameters = integration_parameters(scene);
+
+    let pad = &desc.pad;
+    let link7_from_collider = pad.mount.compose(&Pose::from_translation(pad.plate_center));
+    let material = |b: ColliderBuilder| {
+        b.friction(scene.friction)
+            .friction_combine_rule(CoefficientCombineRule::Average)
+            .restitution(scene.restitution)
+            .restitution_combine_rule(CoefficientCombineRule::Min)
+    };
+
+    let mut arms = Vec::with_capacity(2);
+    for (a, base_pose) in bases.iter().enumerate() {
+        let base = w.insert_body(RigidBodyBuilder::fixed().pose(to_rpose(base_pose)));
+        let mut links = [RigidBodyHandle::invalid(); NJ];
+        let mut joints = [MultibodyJointHandle::invalid(); NJ];
+        let mut joint_data = [GenericJoint::default(); NJ];
+        let mut parent = base;
+        let mut parent_pose = *base_pose;
+        for (i, j) in desc.joints.iter().enumerate() {
+            let inertia = if i == NJ - 1 {
+                desc.link7_with_pad()
+            } else {
+                j.link
+            };
+            let pose = parent_pose.compose(&j.origin);
+            let body = RigidBodyBuilder::dynamic()
+                .pose(to_rpose(&pose))
+                .additional_mass_properties(mass_props(&inertia))
+                .can_sleep(false);
+            let h = w.insert_body(body);
+            // Joint frame on the parent: origin_i with its x axis along the joint axis; on the
+            // child: the same rotation at the link origin. Then
+            // body_to_parent = origin_i · R_a · Rx(q) · R_aᵀ = origin_i · Rot(axis_i, q).
+            let ra = GenericJoint::complete_ang_frame(to_rvec(&j.axis));
+            let frame1 = to_rpose(&j.origin) * RPose::from_rotation(ra);
+            let frame2 = RPose::from_rotation(ra);
+            let data: GenericJoint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(frame1)
+                .local_frame2(frame2)
+                .contacts_enabled(false)
+                .build();
+            let jh = w
+                .multibody_joints
+                .insert(parent, h, data, true)
+                .ok_or(PlantError::Joint { arm: a, joint: i })?;
+            links[i] = h;
+            joints[i] = jh;
+            joint_data[i] = data;
+            parent = h;
+            parent_pose = pose;
+        }
+        let pad_collider = material(
+            ColliderBuilder::cuboid(0.5 * pad.side, 0.5 * pad.side, 0.5 * pad.thickness)
+                .position(to_rpose(&link7_from_collider))
+                .density(0.0)
+                .contact_skin(scene.contact_skin),
+        )
+        .build();
+        let pad_h = w
+            .colliders
+            .insert_with_parent(pad_collider, links[NJ - 1], &mut w.bodies);
+
+        // Resolve the fixed root (first forward kinematics), zero the default joint damping.
+        let (mb, _) = w
+            .multibody_joints
+            .get_mut(joints[0])
+            .ok_or(PlantError::Joint { arm: a, joint: 0 })?;
+        mb.forward_kinematics(&w.bodies, true);
+        if mb.ndofs() != NJ {
+            return Err(PlantError::Description(format!(
+                "arm {a}: multibody has {} dofs, expected {NJ}",
+                mb.ndofs()
+            )));
+        }
+        mb.damping_mut().fill(0.0);
+        mb.armature_mut().fill(0.0);
+        mb.frictions_mut().fill(0.0);
+        mb.update_rigid_bodies(&mut w.bodies, true);
+
+        let mut dof = [0; NJ];
+        let mut link_id = [0; NJ];
+        for i in 0..NJ {
+            let (mb, id) = w
+                .multibody_joints
+                .get(joints[i])
+                .ok_or(PlantError::Joint { arm: a, joint: i })?;
+            let link = mb.link(id).ok_or(PlantError::Joint { arm: a, joint: i })?;
+            dof[i] = link.assembly_id();
+            link_id[i] = id;
+        }
+        arms.push(ArmHandles {
+            base,
+            links,
+            joints,
+            dof,
+            link_id,
+            joint_data,
+            pad: pad_h,
+        });
+    }
+
+    let (box_body, platform) = if scene.box_present {
+        let s = scene.box_size;
+        let body = RigidBodyBuilder::dynamic()
+            .pose(to_rpose(&scene.box_pose()))
+            .can_sleep(false);
+        let bh = w.insert_body(body);
+        let col = material(
+            ColliderBuilder::cuboid(0.5 * s.x, 0.5 * s.y, 0.5 * s.z)
+                .mass(scene.box_mass)
+                .contact_skin(scene.contact_skin),
+        )
+        .build();
+        let ch = w.colliders.insert_with_parent(col, bh, &mut w.bodies);
+
+        let top = scene.platform_top();
+        let [px, py] = scene.platform_size_xy;
+        let centre = Vector3::new(scene.box_center.x, scene.box_center.y, 0.5 * top);
+        let platform = w.insert_body(
+            RigidBodyBuilder::fixed().pose(to_rpose(&Pose::from_translation(centre))),
+        );
+        let col = material(ColliderBuilder::cuboid(0.5 * px, 0.5 * py, 0.5 * top)).build();
+        let plat = w.colliders.insert_with_parent(col, platform, &mut w.bodies);
+        (Some((bh, ch)), Some(plat))
+    } else {
+        (None, None)
+    };
+
+    let arms: [ArmHandles; 2] = match arms.try_into() {
+        Ok(a) => a,
+        Err(_) => unreachable!("two arms were built"),
+    };
+    Ok(World {
+        w,
+        arms,
+        box_body,
+        platform,
+    })
+}
+
+impl Plant {
+    /// Builds the scene (see the module documentation). The arms start at q = 0, at rest:
+    /// call [`Plant::set_state`] to place them.
+    pub fn new(
+        desc: &ArmDescription,
+        scene: &SceneConfig,
+        bases: [Pose; 2],
+    ) -> Result<Plant, PlantError> {
+        check_scene(desc, scene)?;
+        let world = build_world(desc, scene, &bases)?;
+        let mut axes = [Vector3::zeros(); NJ];
+        for (a, j) in axes.iter_mut().zip(desc.joints.iter()) {
+            *a = j.axis;
+        }
+        let pad_from_collider = Pose::from_translation(desc.pad.plate_center);
+        Ok(Plant {
+            desc: desc.clone(),
+            scene: scene.clone(),
+            bases,
+            world,
+            stepped: false,
+            time: 0.0,
+            axes,
+            pad_from_collider,
+            torque_ws: [RVec::ZERO; NJ + 1],
+            dq_before: [VecJ::zeros(); 2],
+            last_acc: [VecJ::zeros(); 2],
+        })
+    }
+
+    /// Resets the plant: both arms at joint state (q, q̇), the box back at its initial pose at
+    /// rest, time 0, no contact history (the rapier world is rebuilt if it has been stepped, so
+    /// the result does not depend on what happened before).
+    pub fn set_state(&mut self, q: &[VecJ; 2], dq: &[VecJ; 2]) {
+        if self.stepped {
+            self.world = build_world(&self.desc, &self.scene, &self.bases)
+                .expect("the scene was valid at construction");
+            self.stepped = false;
+        }
+        self.time = 0.0;
+        self.last_acc = [VecJ::zeros(); 2];
+        let World { w, arms, .. } = &mut self.world;
+        for (a, arm) in arms.iter().enumerate() {
+            let (mb, _) = w
+                .multibody_joints
+                .get_mut(arm.joints[0])
+                .expect("arm multibody exists");
+            let mut disp = [0.0; NJ];
+            for i in 0..NJ {
+                // Fresh joint (zero coordinate), then a displacement of exactly q.
+                let link = mb.link_mut(arm.link_id[i]).expect("arm link exists");
+                link.joint = MultibodyJoint::new(arm.joint_data[i], false);
+                disp[arm.dof[i]] = q[a][i];
+            }
+            mb.apply_displacements(&disp);
+            {
+                let mut v = mb.generalized_velocity_mut();
+                for i in 0..NJ {
+                    v[arm.dof[i]] = dq[a][i];
+                }
+            }
+            mb.forward_kinematics(&w.bodies, false);
+            mb.update_rigid_bodies(&mut w.bodies, true);
+            // The world is fresh (never stepped): every body still carries rapier's
+            // "all changed" flags, so the first step moves the pad colliders to these poses.
+        }
+    }
+
+    /// Applies the joint torques (as equal and opposite body torques on each joint's child
+    /// and parent links about the joint's world axis) and advances one control period.
+    pub fn step(&mut self, cmd: &TorqueCommand) {
+        self.dq_before = self.joint_velocities();
+        let World { w, arms, .. } = &mut self.world;
+        for (a, arm) in arms.iter().enumerate() {
+            self.torque_ws.fill(RVec::ZERO);
+            for i in 0..NJ {
+                let tau = cmd.tau[a][i];
+                let rot = w.bodies[arm.links[i]].position().rotation;
+                let t = rot * to_rvec(&self.axes[i]) * tau;
+                self.torque_ws[i + 1] += t;
+                self.torque_ws[i] -= t;
+            }
+            // The base is fixed: its torque (the reaction of joint 1) goes nowhere.
+            w.bodies[arm.base].reset_torques(false);
+            for i in 0..NJ {
+                let body = &mut w.bodies[arm.links[i]];
+                body.reset_forces(false);
+                body.reset_torques(false);
+                body.add_torque(self.torque_ws[i + 1], false);
+            }
+        }
+        w.step();
+        self.stepped = true;
+        self.time += self.scene.dt;
+        let dq = self.joint_velocities();
+        for a in 0..2 {
+            self.last_acc[a] = (dq[a] - self.dq_before[a]) / self.scene.dt;
+        }
+    }
+
+    fn joint_velocities(&self) -> [VecJ; 2] {
+        let mut out = [VecJ::zeros(); 2];
+        for (a, arm) in self.world.arms.iter().enumerate() {
+            let (mb, _) = self
+                .world
+                .w
+                .multibody_joints
+                .get(arm.joints[0])
+                .expect("arm multibody exists");
+            let v = mb.generalized_velocity();
+            for i in 0..NJ {
+                out[a][i] = v[arm.dof[i]];
+            }
+        }
+        out
+    }
+
+    fn joint_positions(&self) -> [VecJ; 2] {
+        let mut out = [VecJ::zeros(); 2];
+        for (a, arm) in self.world.arms.iter().enumerate() {
+            let (mb, _) = self
+                .world
+                .w
+                .multibody_joints
+                .get(arm.joints[0])
+                .expect("arm multibody exists");
+            for i in 0..NJ {
+                out[a][i] = mb
+                    .link(arm.link_id[i])
+                    .expect("arm link exists")
+                    .joint()
+                    .coords()[REVOLUTE_COORD];
+            }
+        }
+        out
+    }
+
+    /// The sensors: joint states, box state and the pad–box contact reports of the last step.
+    pub fn sense(&self) -> SensorReading {
+        let mut r = SensorReading {
+            t: self.time,
+            q: self.joint_positions(),
+            dq: self.joint_velocities(),
+            ..SensorReading::default()
+        };
+        if let Some((bh, bc)) = self.world.box_body {
+            let b = &self.world.w.bodies[bh];
+            r.box_pose = from_rpose(b.position());
+            r.box_linvel = from_rvec(b.linvel());
+            r.box_angvel = from_rvec(b.angvel());
+            for a in 0..2 {
+                r.pads[a] = self.pad_contact(a, bc);
+            }
+        }
+        r
+    }
+
+    /// Contact report of pad `a` against the box collider `bc`.
+    fn pad_contact(&self, a: usize, bc: ColliderHandle) -> PadContact {
+        let mut out = PadContact::default();
+        let pc = self.world.arms[a].pad;
+        let w = &self.world.w;
+        let Some(pair) = w.narrow_phase.contact_pair(pc, bc) else {
+            return out;
+        };
+        // Sign: impulses act on collider1's body along −normal; flip if the pad is collider2.
+        let pad_is_1 = pair.collider1 == pc;
+        let sign = if pad_is_1 { 1.0 } else { -1.0 };
+        let inv_dt = 1.0 / self.scene.dt;
+        let mut total = RVec::ZERO;
+        let mut tangential = RVec::ZERO;
+        for m in pair.solver_manifolds() {
+            let dir1 = -m.data.normal;
+            let t1 = dir1.orthonormal_vector();
+            let t2 = dir1.cross(t1);
+            for sc in &m.data.solver_contacts {
+                let id = sc.contact_indices()[0] as usize;
+                let Some(pt) = m.points.get(id) else { continue };
+                let d = &pt.data;
+                let tan = (t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1]) * (sign * inv_dt);
+                let normal = d.impulse * inv_dt;
+                total += dir1 * (sign * normal) + tan;
+                tangential += tan;
+                if d.impulse > 0.0 {
+                    out.normal_force += normal;
+                    if out.n_points < MAX_CONTACT_POINTS {
+                        // Contact point on the pad, collider frame → pad frame.
+                        let local = if pad_is_1 { pt.local_p1 } else { pt.local_p2 };
+                        out.points[out.n_points] =
+                            self.pad_from_collider.transform_point(&from_rvec(local));
+                        out.point_normal_forces[out.n_points] = normal;
+                    }
+                    out.n_points += 1;
+                }
+            }
+        }
+        out.force_world = from_rvec(total);
+        out.tangential_force = tangential.length();
+        out
+    }
+
+    /// Simulated time (s) since construction or the last [`Plant::set_state`].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// For tests/diagnostics only (not for the controller): joint accelerations realised by
+    /// the last step, (q̇_after − q̇_before)/dt.
+    pub fn last_joint_acceleration(&self) -> [VecJ; 2] {
+        self.last_acc
+    }
+
+    /// World pose of arm `arm`'s pad frame, from the pad collider's placement (tests only).
+    #[doc(hidden)]
+    pub fn debug_pad_pose(&self, arm: usize) -> Pose {
+        let w = &self.world.w;
+        let h = self.world.arms[arm].pad;
+        let col = &w.colliders[h];
+        let parent = col.parent().expect("the pad collider has a parent");
+        let rel = col
+            .position_wrt_parent()
+            .copied()
+            .unwrap_or(RPose::IDENTITY);
+        let world_from_collider = from_rpose(&(*w.bodies[parent].position() * rel));
+        world_from_collider.compose(&self.pad_from_collider.inverse())
+    }
+
+    /// World pose of link `link` (0-based) of arm `arm`, from its rigid body (tests only).
+    #[doc(hidden)]
+    pub fn debug_link_pose(&self, arm: usize, link: usize) -> Pose {
+        from_rpose(self.world.w.bodies[self.world.arms[arm].links[link]].position())
+    }
+
+    /// Total force exerted by the platform on the box, world frame (tests only): the same
+    /// read-out as the pad reports, for the box–platform pair.
+    #[doc(hidden)]
+    pub fn debug_box_support_force(&self) -> Vector3<f64> {
+        let (Some((_, bc)), Some(pc)) = (self.world.box_body, self.world.platform) else {
+            return Vector3::zeros();
+        };
+        let Some(pair) = self.world.w.narrow_phase.contact_pair(bc, pc) else {
+            return Vector3::zeros();
+        };
+        let sign = if pair.collider1 == bc { 1.0 } else { -1.0 };
+        let inv_dt = 1.0 / self.scene.dt;
+        let mut total = RVec::ZERO;
+        for m in pair.solver_manifolds() {
+            let dir1 = -m.data.normal;
+            let t1 = dir1.orthonormal_vector();
+            let t2 = dir1.cross(t1);
+            for sc in &m.data.solver_contacts {
+                let id = sc.contact_indices()[0] as usize;
+                let Some(pt) = m.points.get(id) else { continue };
+                let d = &pt.data;
+                total += (dir1 * d.impulse + t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1])
+                    * (sign * inv_dt);
+            }
+        }
+        from_rvec(total)
+    }
+
+    /// Adds a constant world force on the box centre for the next steps (tests only).
+    #[doc(hidden)]
+    pub fn debug_push_box(&mut self, force: Vector3<f64>) {
+        if let Some((bh, _)) = self.world.box_body {
+            let b = &mut self.world.w.bodies[bh];
+            b.reset_forces(true);
+            b.add_force(to_rvec(&force), true);
+        }
+    }
+}
