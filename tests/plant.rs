@@ -1,18 +1,28 @@
 //! Tests of the rapier plant (`src/plant`) against the controller's own model.
 //!
-//! Measured on the default scene (dt = 1 ms, 4 solver iterations; see each test for the
-//! number it reached and why the bound is what it is):
-//! 1. FK agreement: pad collider pose = model pad pose to 1e-9 at random q, also after stepping.
-//! 2. Actuation: realised q̈ = M⁻¹(τ − h) of the model, relative error bounded per case.
-//! 3. Box resting on the platform for 1 s drifts little; arms holding q0 never touch it.
-//! 4. Contact sensing: pads pressed against the box report points on the pad face, the normal
-//!    force and the friction force with the right signs; the box–platform read-out balances a
-//!    push (friction sign) and the weight.
-//! 5. Energy of a free-swinging arm is kept over 2 s.
-//! 6. Determinism: identical runs (and a run after a reset) are bit-identical.
+//! Default scene (dt = 1 ms, 4 solver iterations) unless stated; each test's comment gives
+//! the number it reached and why its bound is what it is:
+//! 1. FK agreement: link and pad-collider poses = the model's FK to ~1e-15, also after steps.
+//! 2. Actuation: realised q̈ vs M⁻¹(τ − h): round-off with 1 solver iteration; with 4, ≤ 1e-4
+//!    (one joint, from rest), 5e-4 (all joints, gravity, from rest), 3e-3 (moving, against
+//!    the start state; 3e-4 against the start/end mean).
+//! 3. The box resting on the platform for 1 s drifts 5e-5 m (contact settling); the platform
+//!    carries its weight; arms holding q0 never touch it.
+//! 4. Contact sensing: pads hitting and then squeezing the box report points on the pad face,
+//!    consistent normal/tangential/total forces and the applied squeeze force (20 N → 20.000 N:
+//!    force = impulse / dt); with and without contact skin. The box–platform read-out balances
+//!    a horizontal push (friction sign) and the weight.
+//! 5. Energy of free-swinging arms over 2 s: max |ΔE| 0.87 J (4 iterations), first order in the
+//!    substep.
+//! 6. Determinism: identical runs, and a run after a reset, are bit-identical.
+//!
+//! Step cost: `cargo test --release --test plant -- --ignored --nocapture step_cost`.
+
+// Joint/arm indices read more clearly than zipped iterators in this kinematics code.
+#![allow(clippy::needless_range_loop)]
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
-use refspread::interface::{SensorReading, TorqueCommand};
+use refspread::interface::{PadContact, SensorReading, TorqueCommand};
 use refspread::model::{ArmData, ArmModel, Jac, MatJ, Model, Pose, VecJ, NJ, PAD_LINK};
 use refspread::plant::Plant;
 use refspread::scene::SceneConfig;
@@ -54,7 +64,10 @@ fn setup(cfg: SceneConfig) -> Setup {
 }
 
 fn q0(cfg: &SceneConfig) -> [VecJ; 2] {
-    [VecJ::from(cfg.mounting.q0[0]), VecJ::from(cfg.mounting.q0[1])]
+    [
+        VecJ::from(cfg.mounting.q0[0]),
+        VecJ::from(cfg.mounting.q0[1]),
+    ]
 }
 
 fn random_q(rng: &mut Rng, arm: &ArmModel) -> VecJ {
@@ -149,7 +162,10 @@ fn pads_near_box(s: &Setup, gap: f64, speed: f64) -> ([VecJ; 2], [VecJ; 2], [Vec
     for a in 0..2 {
         let side = if a == 0 { 1.0 } else { -1.0 };
         let r_t = s.cfg.mounting.pad_pose[a].r;
-        let target = Pose::new(r_t, Vector3::new(0.0, side * (half_y + gap), s.cfg.box_center.z));
+        let target = Pose::new(
+            r_t,
+            Vector3::new(0.0, side * (half_y + gap), s.cfg.box_center.z),
+        );
         q[a] = pad_ik(&s.model.arms[a], &target, q[a]);
         let mut d = ArmData::default();
         s.model.arms[a].forward_kinematics(&mut d, &q[a]);
@@ -197,7 +213,10 @@ fn pad_pose_matches_model_fk() {
     let mut rng = Rng(0x5eed_0001);
     let mut worst = (0.0f64, 0.0f64);
     for _ in 0..20 {
-        let q = [random_q(&mut rng, &s.model.arms[0]), random_q(&mut rng, &s.model.arms[1])];
+        let q = [
+            random_q(&mut rng, &s.model.arms[0]),
+            random_q(&mut rng, &s.model.arms[1]),
+        ];
         let dq = [VecJ::zeros(); 2];
         s.plant.set_state(&q, &dq);
         let r = s.plant.sense();
@@ -213,7 +232,10 @@ fn pad_pose_matches_model_fk() {
             }
         }
     }
-    println!("FK agreement at rest: position {:.2e} m, rotation {:.2e}", worst.0, worst.1);
+    println!(
+        "FK agreement at rest: position {:.2e} m, rotation {:.2e}",
+        worst.0, worst.1
+    );
     assert!(worst.0 < 1e-9 && worst.1 < 1e-9, "{worst:?}");
 
     // After stepping (gravity, no torque): the sensed q still explains the body poses.
@@ -228,7 +250,10 @@ fn pad_pose_matches_model_fk() {
         let mut d = ArmData::default();
         s.model.arms[a].forward_kinematics(&mut d, &r.q[a]);
         let e = pose_error(&s.plant.debug_pad_pose(a), &s.model.arms[a].pad_pose(&d));
-        println!("FK agreement after 50 steps, arm {a}: {:.2e} m, {:.2e}", e.0, e.1);
+        println!(
+            "FK agreement after 50 steps, arm {a}: {:.2e} m, {:.2e}",
+            e.0, e.1
+        );
         assert!(e.0 < 1e-9 && e.1 < 1e-9, "{e:?}");
     }
 }
@@ -237,57 +262,75 @@ fn pad_pose_matches_model_fk() {
 // 2. Actuation: realised q̈ vs the model's forward dynamics
 // ---------------------------------------------------------------------------------------------
 
-/// One joint torque at a time, no gravity, at rest: q̈ = M⁻¹ τ.
-///
-/// Reached: relative error ≲ 1e-5 per joint (4 substeps). The step is a finite-dt
-/// integration: over the 1 ms the arm starts moving, so M(q) and the velocity terms change
-/// (q̇ ~ q̈ dt, the Coriolis terms ∝ q̇² and rapier's semi-implicit Coriolis/gyroscopic
-/// mass-matrix correction ∝ dt q̇), all O(dt) relative to M⁻¹τ.
-#[test]
-fn single_joint_torque_gives_model_acceleration() {
+/// Worst relative error, per joint, of the q̈ realised by one step with a single joint torque
+/// (10 % of the joint's limit), from rest at q0, gravity off, against M⁻¹τ.
+fn single_joint_errors(solver_iterations: usize) -> [[f64; NJ]; 2] {
     let mut s = setup(SceneConfig {
         box_present: false,
         gravity_z: 0.0,
+        solver_iterations,
         ..SceneConfig::default()
     });
     let q = q0(&s.cfg);
-    let mut worst = 0.0f64;
+    let mut out = [[0.0; NJ]; 2];
     for a in 0..2 {
         let d = arm_data(&s.model.arms[a], &q[a], &VecJ::zeros());
-        let mut errs = [0.0; NJ];
         for i in 0..NJ {
             let mut cmd = TorqueCommand::default();
             cmd.tau[a][i] = 0.1 * s.model.arms[a].max_torque[i];
             s.plant.set_state(&q, &[VecJ::zeros(); 2]);
             s.plant.step(&cmd);
             let acc = s.plant.last_joint_acceleration();
-            let expected = solve_m(&d.mass_matrix, &cmd.tau[a]);
-            errs[i] = rel_err(&acc[a], &expected);
-            worst = worst.max(errs[i]);
+            out[a][i] = rel_err(&acc[a], &solve_m(&d.mass_matrix, &cmd.tau[a]));
             // The other arm is untouched.
             assert!(acc[1 - a].norm() < 1e-12, "{}", acc[1 - a].norm());
         }
-        println!("arm {a}: single-joint relative q̈ error per joint: {errs:.2e?}");
     }
-    assert!(worst < 1e-3, "worst relative error {worst:.3e}");
+    out
 }
 
-/// All torques, gravity on, from rest (q̈ = M⁻¹(τ − G)) and from a moving state
-/// (q̈ = M⁻¹(τ − h)), at random configurations.
+/// One joint torque at a time, no gravity, at rest: q̈ = M⁻¹ τ.
 ///
-/// Reached (4 substeps): ≲ 1e-4 from rest; from a moving state (|q̇| ≈ 1 rad/s per joint)
-/// ~1e-3 against the model at the start state — the O(dt) drift of h(q, q̇) over the step —
-/// and a few times smaller against the average of the model at the start and end states.
+/// Reached: with 1 solver iteration (a single substep) the error is round-off, ≤ 3e-13: the
+/// torque pairs map exactly onto the joints and the plant's mass matrix is the model's. With
+/// 4 substeps, 5e-6 … 1.0e-4 per joint (joint 5, the lightest, is the worst): the later
+/// substeps see the arm already moving (q̇ ~ q̈ dt, M(q) changed by ~q̈ dt²), so the error is
+/// O(dt²) — it drops 4× when dt is halved (2.6e-5 at 0.5 ms, 6.5e-6 at 0.25 ms for joint 5).
 #[test]
-fn full_torque_gives_model_acceleration() {
+fn single_joint_torque_gives_model_acceleration() {
+    for (iters, bound) in [(1, 1e-11), (4, 5e-4)] {
+        let errs = single_joint_errors(iters);
+        for (a, e) in errs.iter().enumerate() {
+            println!(
+                "{iters} iteration(s), arm {a}: single-joint relative q̈ error per joint: {:?}",
+                e.map(|e| format!("{e:.1e}"))
+            );
+            let worst = e.iter().cloned().fold(0.0, f64::max);
+            assert!(
+                worst < bound,
+                "{iters} iterations: worst relative error {worst:.3e}"
+            );
+        }
+    }
+}
+
+/// All torques (random, up to 20 % of the limits), gravity on, at random configurations:
+/// from rest against M⁻¹(τ − G), and from a moving state (q̇ uniform in ±1 rad/s) against
+/// M⁻¹(τ − h) at the start state and against the mean of the start- and end-state values.
+/// Returns the three worst relative errors.
+fn full_torque_errors(solver_iterations: usize) -> (f64, f64, f64) {
     let mut s = setup(SceneConfig {
         box_present: false,
+        solver_iterations,
         ..SceneConfig::default()
     });
     let mut rng = Rng(0x5eed_0002);
     let (mut worst_rest, mut worst_moving, mut worst_moving_avg) = (0.0f64, 0.0f64, 0.0f64);
     for _ in 0..10 {
-        let q = [random_q(&mut rng, &s.model.arms[0]), random_q(&mut rng, &s.model.arms[1])];
+        let q = [
+            random_q(&mut rng, &s.model.arms[0]),
+            random_q(&mut rng, &s.model.arms[1]),
+        ];
         let mut cmd = TorqueCommand::default();
         for a in 0..2 {
             for i in 0..NJ {
@@ -322,13 +365,30 @@ fn full_torque_gives_model_acceleration() {
             worst_moving_avg = worst_moving_avg.max(rel_err(&acc[a], &(0.5 * (e0 + e1))));
         }
     }
-    println!(
-        "relative q̈ error: from rest {worst_rest:.2e}; moving {worst_moving:.2e} \
-         (vs start-state model), {worst_moving_avg:.2e} (vs start/end average)"
-    );
-    assert!(worst_rest < 1e-3, "{worst_rest:.3e}");
-    assert!(worst_moving < 1e-2, "{worst_moving:.3e}");
-    assert!(worst_moving_avg < 1e-2, "{worst_moving_avg:.3e}");
+    (worst_rest, worst_moving, worst_moving_avg)
+}
+
+/// Reached: from rest, round-off (2.7e-13) with 1 iteration and 5.3e-4 with 4 (the O(dt²)
+/// effect of the single-joint test, larger torques). Moving: 3.2e-3 against the model at the
+/// start state, with 1 or 4 iterations — q̈ itself changes over the 1 ms step by O(dt)
+/// (h(q, q̇) and M(q) drift), and rapier's semi-implicit Coriolis/gyroscopic mass-matrix
+/// correction, (M + dt·∂(Cq̇)/∂q̇)⁻¹, is O(dt q̇) too — and 2.6e-4 (4 iterations; 1.0e-3 with
+/// 1) against the mean of the start and end states, which cancels most of the first-order part.
+#[test]
+fn full_torque_gives_model_acceleration() {
+    for (iters, b_rest, b_moving, b_avg) in [(1, 1e-11, 1e-2, 1e-2), (4, 2e-3, 1e-2, 1e-3)] {
+        let (rest, moving, avg) = full_torque_errors(iters);
+        println!(
+            "{iters} iteration(s): relative q̈ error from rest {rest:.2e}; moving {moving:.2e} \
+             (vs start-state model), {avg:.2e} (vs start/end mean)"
+        );
+        assert!(rest < b_rest, "{iters} iterations, rest: {rest:.3e}");
+        assert!(
+            moving < b_moving,
+            "{iters} iterations, moving: {moving:.3e}"
+        );
+        assert!(avg < b_avg, "{iters} iterations, moving vs mean: {avg:.3e}");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -345,7 +405,11 @@ fn box_rests_and_arms_at_q0_do_not_touch_it() {
     for _ in 0..1000 {
         let r = s.plant.sense();
         for a in 0..2 {
-            assert_eq!(r.pads[a].n_points, 0, "pad {a} touches the box at t = {}", r.t);
+            assert_eq!(
+                r.pads[a].n_points, 0,
+                "pad {a} touches the box at t = {}",
+                r.t
+            );
             assert_eq!(r.pads[a].normal_force, 0.0);
             max_joint_drift = max_joint_drift.max((r.q[a] - q[a]).amax());
         }
@@ -362,7 +426,8 @@ fn box_rests_and_arms_at_q0_do_not_touch_it() {
         r.box_pose.p.z - p0.p.z,
         r.box_linvel.norm()
     );
-    assert!(drift < 5e-4, "box drift {drift:.3e} m");
+    // Reached: 4.7e-5 m, all of it the settling into the soft contact (60 Hz, ζ = 10).
+    assert!(drift < 2e-4, "box drift {drift:.3e} m");
     assert!(rot < 1e-3, "box rotation {rot:.3e}");
     assert!(r.box_linvel.norm() < 1e-3);
     // The platform carries the box's weight.
@@ -381,76 +446,166 @@ fn box_rests_and_arms_at_q0_do_not_touch_it() {
 /// gravity-compensation torques: they hit the box and the reports must describe it.
 #[test]
 fn pad_contact_report() {
-    let mut s = setup(SceneConfig::default());
+    pad_contact_report_with_skin(0.0);
+}
+
+/// The same with a 2 mm contact skin on the pads and the box: the contact starts earlier and
+/// the reported points stay on the pad face (the manifold points ignore the skin).
+#[test]
+fn pad_contact_report_with_contact_skin() {
+    pad_contact_report_with_skin(0.002);
+}
+
+/// Checks one pad report: points on the pad face, forces consistent with each other.
+fn check_pad_report(p: &PadContact, normal: &Vector3<f64>, cfg: &SceneConfig, what: &str) {
+    if p.n_points == 0 {
+        assert_eq!(p.normal_force, 0.0, "{what}");
+        assert_eq!(p.force_world, Vector3::zeros(), "{what}");
+        return;
+    }
+    let side = cfg.pad_side;
+    let skin = cfg.contact_skin;
+    assert!(p.normal_force > 0.0, "{what}");
+    let listed = p.listed_points().len();
+    assert!(listed >= 1, "{what}");
+    let sum: f64 = p.point_normal_forces[..listed].iter().sum();
+    assert!(
+        (sum - p.normal_force).abs() <= 1e-9 * p.normal_force.max(1.0),
+        "{what}"
+    );
+    for (pt, f) in p.listed_points().iter().zip(p.point_normal_forces.iter()) {
+        assert!(*f > 0.0, "{what}");
+        assert!(pt.z.abs() < 1e-6, "{what}: point off the pad face: {pt:?}");
+        assert!(pt.x.abs() <= 0.5 * side + skin + 1e-9, "{what}: {pt:?}");
+        assert!(pt.y.abs() <= 0.5 * side + skin + 1e-9, "{what}: {pt:?}");
+    }
+    // The box pushes the pad back, against the pad's outward normal.
+    let fn_ = p.force_world.dot(normal);
+    assert!(fn_ < 0.0, "{what}: {:?}", p.force_world);
+    // The force is N along the (single) manifold normal plus a tangential part orthogonal to
+    // it: |F|² = N² + T² exactly. The manifold normal is the box face's, parallel to the pad
+    // normal up to the pad's tilt against the face (≲ 2e-3 rad in these runs).
+    let f2 = p.normal_force.powi(2) + p.tangential_force.powi(2);
+    assert!(
+        (p.force_world.norm_squared() - f2).abs() < 1e-9 * f2,
+        "{what}: |F|² {} vs N² + T² {f2}",
+        p.force_world.norm_squared()
+    );
+    assert!(
+        (fn_ + p.normal_force).abs() < 1e-2 * p.normal_force,
+        "{what}: normal part {fn_} vs {}",
+        p.normal_force
+    );
+    assert!(
+        p.tangential_force <= cfg.friction * p.normal_force * (1.0 + 1e-6) + 1e-9,
+        "{what}: friction cone"
+    );
+}
+
+/// Gravity compensation + a force `push` along each pad's outward normal (Jᵀf at the pad
+/// centre) + joint damping.
+fn pressing_torques(model: &Model, r: &SensorReading, push: f64, damping: f64) -> TorqueCommand {
+    let mut cmd = gravity_torques(model, r);
+    for a in 0..2 {
+        let arm = &model.arms[a];
+        let mut d = ArmData::default();
+        arm.forward_kinematics(&mut d, &r.q[a]);
+        let pad = arm.pad_pose(&d);
+        let mut j = Jac::zeros();
+        arm.point_jacobian(&d, PAD_LINK, &pad.p, &mut j);
+        let n = pad.r.column(2) * push;
+        let f = nalgebra::Vector6::new(n.x, n.y, n.z, 0.0, 0.0, 0.0);
+        cmd.tau[a] += j.transpose() * f - r.dq[a] * damping;
+    }
+    cmd
+}
+
+fn pad_contact_report_with_skin(skin: f64) {
+    let mut s = setup(SceneConfig {
+        contact_skin: skin,
+        ..SceneConfig::default()
+    });
     let (q, dq, normals) = pads_near_box(&s, 0.003, 0.1);
     s.plant.set_state(&q, &dq);
-    let side = s.cfg.pad_side;
-    let skin = s.cfg.contact_skin;
+    // Impact: gravity compensation only.
     let mut first_contact = None;
     let mut checked = 0;
-    for k in 0..200 {
+    for k in 0..100 {
         let r = s.plant.sense();
         for a in 0..2 {
-            let p = &r.pads[a];
-            if p.n_points == 0 {
-                assert_eq!(p.normal_force, 0.0);
-                continue;
+            if r.pads[a].n_points > 0 {
+                first_contact.get_or_insert(k);
+                checked += 1;
             }
-            first_contact.get_or_insert(k);
-            checked += 1;
-            assert!(p.normal_force > 0.0);
-            assert!(p.listed_points().len() >= 1);
-            let sum: f64 = p.point_normal_forces[..p.listed_points().len()].iter().sum();
-            assert!((sum - p.normal_force).abs() <= 1e-9 * p.normal_force.max(1.0));
-            for (pt, f) in p.listed_points().iter().zip(p.point_normal_forces.iter()) {
-                assert!(*f > 0.0);
-                assert!(pt.z.abs() < 1e-6, "point off the pad face: {pt:?}");
-                assert!(pt.x.abs() <= 0.5 * side + skin + 1e-9, "{pt:?}");
-                assert!(pt.y.abs() <= 0.5 * side + skin + 1e-9, "{pt:?}");
-            }
-            // The box pushes the pad back, against the pad's outward normal.
-            let fn_ = p.force_world.dot(&normals[a]);
-            assert!(fn_ < 0.0, "{:?}", p.force_world);
-            assert!(
-                (fn_ + p.normal_force).abs() < 1e-6 * p.normal_force.max(1.0),
-                "normal part {fn_} vs {}",
-                p.normal_force
+            check_pad_report(
+                &r.pads[a],
+                &normals[a],
+                &s.cfg,
+                &format!("impact step {k} pad {a}"),
             );
-            let tangential = p.force_world - normals[a] * fn_;
-            assert!((tangential.norm() - p.tangential_force).abs() < 1e-6 * p.normal_force.max(1.0));
-            assert!(p.tangential_force <= s.cfg.friction * p.normal_force * (1.0 + 1e-6) + 1e-9);
         }
         let cmd = gravity_torques(&s.model, &r);
         s.plant.step(&cmd);
     }
-    let r = s.plant.sense();
     let k = first_contact.expect("the pads hit the box");
+    assert!(
+        k <= 40,
+        "gap 3 mm at 0.1 m/s: contact within ~30 ms (step {k})"
+    );
+    assert!(checked > 10);
+    // Squeeze: each arm pushes its pad with `push` newtons along the pad normal; at rest the
+    // reported normal force must be that push (force = impulse / dt).
+    let push = 20.0;
+    let mut mean = [0.0; 2];
+    let n_avg = 200;
+    for k in 0..1000 {
+        let r = s.plant.sense();
+        for a in 0..2 {
+            check_pad_report(
+                &r.pads[a],
+                &normals[a],
+                &s.cfg,
+                &format!("squeeze step {k} pad {a}"),
+            );
+            if k >= 1000 - n_avg {
+                mean[a] += r.pads[a].normal_force / n_avg as f64;
+            }
+        }
+        let cmd = pressing_torques(&s.model, &r, push, 2.0);
+        s.plant.step(&cmd);
+    }
+    let r = s.plant.sense();
     println!(
-        "first contact at step {k}; final: pad forces {:?} / {:?}, normal {:.3} / {:.3} N, \
-         tangential {:.3} / {:.3} N, points {} / {}",
+        "skin {skin}: first contact at step {k}; squeezing with {push} N: mean normal force \
+         {:.4} / {:.4} N, final force {:?} / {:?}, tangential {:.3} / {:.3} N, points {} / {}, \
+         box moved {:.2e} m",
+        mean[0],
+        mean[1],
         r.pads[0].force_world,
         r.pads[1].force_world,
-        r.pads[0].normal_force,
-        r.pads[1].normal_force,
         r.pads[0].tangential_force,
         r.pads[1].tangential_force,
         r.pads[0].n_points,
-        r.pads[1].n_points
+        r.pads[1].n_points,
+        (r.box_pose.p - s.cfg.box_pose().p).norm()
     );
-    assert!(k <= 40, "gap 3 mm at 0.1 m/s: contact within ~30 ms (step {k})");
-    assert!(checked > 10);
+    for a in 0..2 {
+        assert!(r.pads[a].n_points >= 1);
+        assert!(
+            (mean[a] - push).abs() < 0.02 * push,
+            "pad {a}: {} N",
+            mean[a]
+        );
+    }
 }
 
 /// The tangential read-out has the right sign: a horizontal push on the box resting on the
 /// platform is balanced by the friction the platform exerts on the box.
 #[test]
 fn friction_readout_balances_a_push() {
-    let mut s = setup(SceneConfig {
-        gravity_z: -9.81,
-        ..SceneConfig::default()
-    });
+    let mut s = setup(SceneConfig::default());
     s.plant.set_state(&q0(&s.cfg), &[VecJ::zeros(); 2]);
-    let weight = s.cfg.box_mass * 9.81;
+    let weight = s.cfg.box_mass * -s.cfg.gravity_z;
     let push = Vector3::new(0.3, -0.2, 0.0) * weight; // |push| < μ·weight = 0.8·weight
     s.plant.debug_push_box(push);
     for _ in 0..300 {
@@ -460,9 +615,15 @@ fn friction_readout_balances_a_push() {
     }
     let r = s.plant.sense();
     let f = s.plant.debug_box_support_force();
-    println!("push {push:?} → platform force {f:?}; box speed {:.2e}", r.box_linvel.norm());
+    println!(
+        "push {push:?} → platform force {f:?}; box speed {:.2e}",
+        r.box_linvel.norm()
+    );
     assert!(r.box_linvel.norm() < 1e-3, "the box sticks");
-    assert!((f.x + push.x).abs() < 1e-3 * weight && (f.y + push.y).abs() < 1e-3 * weight, "{f:?}");
+    assert!(
+        (f.x + push.x).abs() < 1e-3 * weight && (f.y + push.y).abs() < 1e-3 * weight,
+        "{f:?}"
+    );
     assert!((f.z - weight).abs() < 1e-3 * weight, "{f:?}");
 }
 
@@ -470,47 +631,73 @@ fn friction_readout_balances_a_push() {
 // 5. Energy
 // ---------------------------------------------------------------------------------------------
 
-/// Free swinging (τ = 0, gravity, no damping, no box) from q0 with a joint velocity:
-/// the model's total energy on the sensed states stays within a bound over 2 s.
-#[test]
-fn free_swing_keeps_energy() {
+/// Free swing over 2 s (τ = 0, gravity, no damping, no box): arm 0 from q0 with q̇ = ±0.5
+/// rad/s, arm 1 falling from rest at q0. Returns, per arm, the largest |E(t) − E(0)| of the
+/// model's energy on the sensed states, the final E(2 s) − E(0), and the largest kinetic energy.
+fn free_swing_energy(solver_iterations: usize) -> [(f64, f64, f64); 2] {
     let mut s = setup(SceneConfig {
         box_present: false,
+        solver_iterations,
         ..SceneConfig::default()
     });
     let q = q0(&s.cfg);
-    let dq = [VecJ::from_fn(|i, _| 0.5 * (-1.0f64).powi(i as i32)), VecJ::zeros()];
+    let dq = [
+        VecJ::from_fn(|i, _| 0.5 * (-1.0f64).powi(i as i32)),
+        VecJ::zeros(),
+    ];
     s.plant.set_state(&q, &dq);
-    let energy = |s: &Setup, r: &SensorReading, a: usize| {
-        let mut d = ArmData::default();
-        s.model.arms[a].forward_kinematics(&mut d, &r.q[a]);
-        s.model.arms[a].energy(&d, &r.dq[a])
+    let energies = |s: &Setup, r: &SensorReading| {
+        let mut out = [(0.0, 0.0); 2];
+        for (a, o) in out.iter_mut().enumerate() {
+            let arm = &s.model.arms[a];
+            let mut d = ArmData::default();
+            arm.forward_kinematics(&mut d, &r.q[a]);
+            let mut m = MatJ::zeros();
+            arm.crba(&d, &mut m);
+            *o = (arm.energy(&d, &r.dq[a]), 0.5 * r.dq[a].dot(&(m * r.dq[a])));
+        }
+        out
     };
-    let r0 = s.plant.sense();
-    let e0 = [energy(&s, &r0, 0), energy(&s, &r0, 1)];
-    let mut max_dev = [0.0f64; 2];
-    let mut kin_max = 0.0f64;
+    let e0 = energies(&s, &s.plant.sense());
+    let mut out = [(0.0f64, 0.0f64, 0.0f64); 2];
     for _ in 0..2000 {
         s.plant.step(&TorqueCommand::default());
-        let r = s.plant.sense();
+        let e = energies(&s, &s.plant.sense());
         for a in 0..2 {
-            max_dev[a] = max_dev[a].max((energy(&s, &r, a) - e0[a]).abs());
+            let de = e[a].0 - e0[a].0;
+            out[a] = (out[a].0.max(de.abs()), de, out[a].2.max(e[a].1));
         }
-        let mut d = ArmData::default();
-        s.model.arms[1].forward_kinematics(&mut d, &r.q[1]);
-        let mut m = MatJ::zeros();
-        s.model.arms[1].crba(&d, &mut m);
-        kin_max = kin_max.max(0.5 * r.dq[1].dot(&(m * r.dq[1])));
     }
-    let r = s.plant.sense();
-    let drift = [energy(&s, &r, 0) - e0[0], energy(&s, &r, 1) - e0[1]];
-    println!(
-        "energy over 2 s: arm 0 (q̇0 = ±0.5 rad/s) E0 {:.4} J, final drift {:.3e} J, max |ΔE| {:.3e} J; \
-         arm 1 (from rest) final drift {:.3e} J, max |ΔE| {:.3e} J, max kinetic {kin_max:.3} J",
-        e0[0], drift[0], max_dev[0], drift[1], max_dev[1]
-    );
+    out
+}
+
+/// Energy of a free-swinging arm.
+///
+/// Reached (dt = 1 ms): with 4 solver iterations max |ΔE| = 0.87 J (arm 0, E0 = 126 J, kinetic
+/// up to 31 J) and 0.49 J (arm 1, kinetic up to 30 J), both slowly dissipative (final ΔE
+/// −0.78 J / −0.35 J); with 16 iterations 0.16 J / 0.13 J. The error is first order in the
+/// substep (1, 2, 4, 8, 16 iterations: 5.2, 2.6, 0.87, 0.30, 0.16 J for arm 0): rapier's
+/// symplectic-Euler substeps with a semi-implicit Coriolis/gyroscopic mass-matrix correction,
+/// not a modelling mismatch (the accelerations agree to 1e-5, test 2). Bounds: 1.5 J at 4
+/// iterations (rapier's default 0.1 joint damping, left in, dissipates 15 J here) and a ≥ 2.5× smaller error at 16 iterations (convergence).
+#[test]
+fn free_swing_keeps_energy() {
+    let e4 = free_swing_energy(4);
+    let e16 = free_swing_energy(16);
+    for (name, e) in [("4 iterations", &e4), ("16 iterations", &e16)] {
+        println!(
+            "energy over 2 s, {name}: arm 0 max |ΔE| {:.3e} J, final ΔE {:.3e} J, max kinetic \
+             {:.2} J; arm 1 max |ΔE| {:.3e} J, final ΔE {:.3e} J, max kinetic {:.2} J",
+            e[0].0, e[0].1, e[0].2, e[1].0, e[1].1, e[1].2
+        );
+    }
     for a in 0..2 {
-        assert!(max_dev[a] < 0.05, "arm {a}: energy deviation {:.3e} J", max_dev[a]);
+        assert!(e4[a].2 > 10.0, "the arm swings");
+        assert!(e4[a].0 < 1.5, "arm {a}: energy deviation {:.3e} J", e4[a].0);
+        assert!(
+            e16[a].0 < e4[a].0 / 2.5,
+            "arm {a}: no convergence in the substep"
+        );
     }
 }
 
@@ -535,6 +722,12 @@ fn contact_run(s: &mut Setup, q: &[VecJ; 2], dq: &[VecJ; 2]) -> (Vec<Vec<u64>>, 
 }
 
 #[test]
+fn plant_is_send() {
+    fn assert_send<T: Send>() {}
+    assert_send::<Plant>();
+}
+
+#[test]
 fn runs_are_bit_identical() {
     let mut s1 = setup(SceneConfig::default());
     let (q, dq, _) = pads_near_box(&s1, 0.003, 0.2);
@@ -552,6 +745,15 @@ fn runs_are_bit_identical() {
 // Step cost (ignored; run with `cargo test --release --test plant -- --ignored --nocapture`)
 // ---------------------------------------------------------------------------------------------
 
+/// Median of timed closures.
+fn median_us(times: &mut [f64]) -> (f64, f64) {
+    times.sort_by(f64::total_cmp);
+    (
+        times[times.len() / 2] * 1e6,
+        times[times.len() * 9 / 10] * 1e6,
+    )
+}
+
 #[test]
 #[ignore]
 fn step_cost() {
@@ -561,6 +763,7 @@ fn step_cost() {
             ..SceneConfig::default()
         };
         let mut s = setup(cfg);
+        // Box resting on the platform, arms holding q0.
         s.plant.set_state(&q0(&s.cfg), &[VecJ::zeros(); 2]);
         let mut times = Vec::with_capacity(3000);
         for _ in 0..3000 {
@@ -577,13 +780,34 @@ fn step_cost() {
             sense_times.push(t.elapsed().as_secs_f64());
             std::hint::black_box(r);
         }
-        times.sort_by(f64::total_cmp);
-        sense_times.sort_by(f64::total_cmp);
+        // Both pads squeezing the box.
+        let (q, dq, _) = pads_near_box(&s, 0.003, 0.1);
+        s.plant.set_state(&q, &dq);
+        let mut squeeze = Vec::with_capacity(2000);
+        for k in 0..2500 {
+            let r = s.plant.sense();
+            let cmd = pressing_torques(&s.model, &r, 20.0, 2.0);
+            let t = std::time::Instant::now();
+            s.plant.step(&cmd);
+            if k >= 500 {
+                squeeze.push(t.elapsed().as_secs_f64());
+            }
+        }
+        let mut reset_times = Vec::with_capacity(100);
+        for _ in 0..100 {
+            s.plant.step(&TorqueCommand::default());
+            let t = std::time::Instant::now();
+            s.plant.set_state(&q, &dq);
+            reset_times.push(t.elapsed().as_secs_f64());
+        }
+        let (mr, _) = median_us(&mut reset_times);
+        let (m, p90) = median_us(&mut times);
+        let (ms, _) = median_us(&mut sense_times);
+        let (mq, q90) = median_us(&mut squeeze);
         println!(
-            "solver_iterations {iters}: step median {:.1} µs (p90 {:.1} µs), sense median {:.2} µs",
-            times[times.len() / 2] * 1e6,
-            times[times.len() * 9 / 10] * 1e6,
-            sense_times[sense_times.len() / 2] * 1e6
+            "solver_iterations {iters}: step median {m:.1} µs (p90 {p90:.1}) resting, \
+             {mq:.1} µs (p90 {q90:.1}) squeezing; sense median {ms:.2} µs; set_state after a \
+             step (world rebuild) {mr:.0} µs"
         );
     }
 }

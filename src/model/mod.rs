@@ -7,6 +7,7 @@ pub mod arm;
 pub mod box_body;
 pub mod description;
 pub mod ik;
+pub mod impact;
 pub mod mounting;
 pub mod spatial;
 

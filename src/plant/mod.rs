@@ -28,15 +28,26 @@
 //! # Actuation
 //! rapier has no generalized-force API. A joint torque τᵢ is applied as the body torque
 //! `+τᵢ zᵢ` on link i and `−τᵢ zᵢ` on its parent (zᵢ: the joint's world axis at the start of
-//! the step). Projected through the links' body Jacobians (which is what rapier's multibody
-//! does with user torques) the pair gives exactly τᵢ on joint i and nothing on the others.
-//! User torques are reset every step.
+//! the step; the parent of link 1 is the fixed base, where the reaction goes nowhere).
+//! rapier's multibody projects user torques through the links' body Jacobians; link i's
+//! angular Jacobian is its parent's plus zᵢ in column i, so the pair yields exactly τᵢ on
+//! joint i and nothing on the other joints (within a step the world torque is held while the
+//! parent turns by ~ω·dt, a relative effect of ~(ω dt)²/2 on joint i only). With one
+//! substep the realised q̈ equals M⁻¹(τ − G) of the controller's model to round-off (see
+//! `tests/plant.rs`). User forces and torques persist in rapier: they are reset every step.
 //!
 //! # Sensing
-//! Joint positions/velocities are read from the multibody's generalized coordinates; the box
-//! state from its rigid body. Pad contact forces are read from the narrow phase's pad–box
-//! contact pair, through its *solver* manifolds: per solver contact, the manifold point's
-//! normal and tangent impulses (totals over the step's substeps) divided by `dt`.
+//! Joint positions/velocities are read from the multibody's generalized coordinates (the
+//! angular-x slot of each revolute joint; angles are not wrapped); the box pose and its
+//! centre-of-mass linear and angular velocity (world) from its rigid body. Pad contact forces
+//! come from the narrow phase's pad–box contact pair, through its *solver* manifolds (contact
+//! clustering may replace the raw manifolds): for each solver contact, the manifold point's
+//! normal impulse and 2-D tangent impulse (totals over the step's substeps) divided by `dt`.
+//! The impulse on collider 1's body is `λₙ d + λ₁ t₁ + λ₂ t₂` with `d = −normal`,
+//! `t₁ = d.orthonormal_vector()`, `t₂ = d × t₁` — the tangent basis rapier's contact
+//! constraints build from the normal (`compute_tangent_contact_directions`); the sign is
+//! flipped when the pad is collider 2. The listed points are the manifold points on the pad
+//! (without the contact skin), in the pad frame.
 
 use crate::interface::{PadContact, SensorReading, TorqueCommand, MAX_CONTACT_POINTS};
 use crate::model::description::{ArmDescription, Inertia, NJ};
@@ -55,12 +66,16 @@ use thiserror::Error;
 /// Index of a revolute joint's coordinate in rapier's 6-slot joint coordinates (angular x).
 const REVOLUTE_COORD: usize = 3;
 
+/// Why a [`Plant`] could not be built.
 #[derive(Debug, Error)]
 pub enum PlantError {
+    /// A scene setting is out of range (non-positive dt, zero solver iterations, …).
     #[error("invalid scene: {0}")]
     Scene(String),
+    /// The arm description does not have the expected structure.
     #[error("invalid arm description: {0}")]
     Description(String),
+    /// rapier refused a multibody joint (should not happen for a serial chain).
     #[error("rapier refused the multibody joint {joint} of arm {arm}")]
     Joint { arm: usize, joint: usize },
 }
@@ -78,7 +93,7 @@ struct ArmHandles {
     dof: [usize; NJ],
     /// Link index inside the multibody of each link.
     link_id: [usize; NJ],
-    /// The unlocked joint descriptions (to reset coordinates exactly).
+    /// The joint descriptions (to reset the joint coordinates exactly).
     joint_data: [GenericJoint; NJ],
     pad: ColliderHandle,
 }
@@ -93,7 +108,7 @@ struct World {
     platform: Option<ColliderHandle>,
 }
 
-/// The simulated scene.
+/// The simulated scene (`Send`: plants can run on worker threads, one per run).
 pub struct Plant {
     desc: ArmDescription,
     scene: SceneConfig,
@@ -104,12 +119,23 @@ pub struct Plant {
     time: f64,
     /// Joint axes in the child link frames.
     axes: [Vector3<f64>; NJ],
-    /// Collider pose in the link-7 frame, and pad frame in the collider frame.
+    /// pad_from_collider: the pad collider (plate centre) in the pad frame.
     pad_from_collider: Pose,
     /// Per-body torque workspace: index 0 = base, 1..=7 = links.
     torque_ws: [RVec; NJ + 1],
     dq_before: [VecJ; 2],
     last_acc: [VecJ; 2],
+}
+
+impl std::fmt::Debug for Plant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Plant")
+            .field("time", &self.time)
+            .field("dt", &self.scene.dt)
+            .field("solver_iterations", &self.scene.solver_iterations)
+            .field("box_present", &self.scene.box_present)
+            .finish_non_exhaustive()
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -193,7 +219,7 @@ fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantEr
         {
             return bad("platform_size_xy must be finite and > 0");
         }
-        if !(scene.platform_top() > 0.0) {
+        if scene.platform_top().is_nan() || scene.platform_top() <= 0.0 {
             return bad("the platform top (box bottom) must be above z = 0");
         }
         if !(scene
@@ -362,9 +388,8 @@ fn build_world(
         let top = scene.platform_top();
         let [px, py] = scene.platform_size_xy;
         let centre = Vector3::new(scene.box_center.x, scene.box_center.y, 0.5 * top);
-        let platform = w.insert_body(
-            RigidBodyBuilder::fixed().pose(to_rpose(&Pose::from_translation(centre))),
-        );
+        let platform = w
+            .insert_body(RigidBodyBuilder::fixed().pose(to_rpose(&Pose::from_translation(centre))));
         let col = material(ColliderBuilder::cuboid(0.5 * px, 0.5 * py, 0.5 * top)).build();
         let plat = w.colliders.insert_with_parent(col, platform, &mut w.bodies);
         (Some((bh, ch)), Some(plat))
@@ -479,8 +504,8 @@ impl Plant {
         self.stepped = true;
         self.time += self.scene.dt;
         let dq = self.joint_velocities();
-        for a in 0..2 {
-            self.last_acc[a] = (dq[a] - self.dq_before[a]) / self.scene.dt;
+        for ((acc, after), before) in self.last_acc.iter_mut().zip(&dq).zip(&self.dq_before) {
+            *acc = (after - before) / self.scene.dt;
         }
     }
 
@@ -494,8 +519,8 @@ impl Plant {
                 .get(arm.joints[0])
                 .expect("arm multibody exists");
             let v = mb.generalized_velocity();
-            for i in 0..NJ {
-                out[a][i] = v[arm.dof[i]];
+            for (o, &dof) in out[a].iter_mut().zip(&arm.dof) {
+                *o = v[dof];
             }
         }
         out
@@ -510,18 +535,16 @@ impl Plant {
                 .multibody_joints
                 .get(arm.joints[0])
                 .expect("arm multibody exists");
-            for i in 0..NJ {
-                out[a][i] = mb
-                    .link(arm.link_id[i])
-                    .expect("arm link exists")
-                    .joint()
-                    .coords()[REVOLUTE_COORD];
+            for (o, &id) in out[a].iter_mut().zip(&arm.link_id) {
+                *o = mb.link(id).expect("arm link exists").joint().coords()[REVOLUTE_COORD];
             }
         }
         out
     }
 
-    /// The sensors: joint states, box state and the pad–box contact reports of the last step.
+    /// The sensors: joint states, box state and the pad–box contact reports of the last step
+    /// (no contacts before the first step). Without a box, the box fields are the defaults
+    /// (identity pose, zero twist) and the pad reports are empty.
     pub fn sense(&self) -> SensorReading {
         let mut r = SensorReading {
             t: self.time,
