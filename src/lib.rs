@@ -8,6 +8,7 @@
 //! - [`plant`]: the rapier simulation (the only module that imports rapier).
 
 pub mod cli;
+pub mod control;
 pub mod interface;
 pub mod math;
 pub mod model;
@@ -15,4 +16,7 @@ pub mod output;
 pub mod plant;
 pub mod scenario;
 pub mod scene;
+pub mod sim;
+pub mod sweep;
+pub mod trace;
 pub mod trajectory;

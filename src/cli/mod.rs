@@ -2,6 +2,8 @@
 
 pub mod inspect;
 pub mod reference;
+pub mod run;
+pub mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +29,15 @@ pub enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
+    /// One closed-loop run (ante-impact mode): <out>/trace.parquet and <out>/summary.json.
+    Run(run::RunArgs),
+    /// Check scenario files (syntax, fields, ranges, every sweep point) without running.
+    Validate(sweep::ValidateArgs),
+    /// Run scenario files' run lists (axis points × configurations × seeds × variants) in
+    /// parallel: <out>/runs.parquet, timing.parquet, manifest.json.
+    Sweep(sweep::SweepArgs),
+    /// Combine shard folders (`sweep --shard K/N`) into the tables of a single sweep.
+    Merge(sweep::MergeArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -52,5 +63,9 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             InspectWhat::Model { q, dq, json } => inspect::run(&q, &dq, json),
         },
         Command::Reference { scenario, out } => reference::run(&scenario, &out),
+        Command::Run(args) => run::main(&args),
+        Command::Validate(args) => sweep::validate(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Merge(args) => sweep::merge(&args),
     }
 }

@@ -1,0 +1,110 @@
+//! `refspread run <scenario.toml> [--config NAME] [--variant V] [--no-box]
+//! [--no-direction-task] [--t-end T] --out <dir>`: one closed-loop run, written as
+//! `<dir>/trace.parquet` and `<dir>/summary.json`.
+//!
+//! Only the ante-impact mode of the controller exists so far: the run tracks the extended
+//! ante-impact reference up to `--t-end` (default: the reference's end, `timing.ante_tf`).
+//! With the box present the arms do hit it, but the controller does not switch mode (impact
+//! handling is a later issue). The `--variant`s (`open-loop` (default), `partial-open-loop`,
+//! `no-rs`, `rs-no-intermediate`, `feedforward`) only differ after an impact, so for now they
+//! produce identical runs; the variant is recorded in the summary.
+//!
+//! Trace columns: `t`, `mode`, `<arm>_q_j`, `<arm>_dq_j`, `<arm>_tau_j` (j = 0..6, arm =
+//! kuka1|kuka2); the actual task quantities `<arm>_pos_*`, `<arm>_vel_*`, `<arm>_rot_ij`
+//! (row-major world_from_pad), `<arm>_angvel_*`, `<arm>_dir_*`, `<arm>_dirvel_*`;
+//! `box_pos_*`, `box_vel_*`; the active reference `ref_<arm>_pos|vel|acc_*`, `ref_<arm>_rot_ij`,
+//! `ref_<arm>_angvel|angacc_*`, `ref_<arm>_dir|dirvel|diracc_*`; the errors `<arm>_pos_err`,
+//! `<arm>_ori_err`, `<arm>_dir_err`; `qp_status`, `qp_iterations`, `qp_solve_us`.
+
+use crate::control::Variant;
+use crate::scenario::Scenario;
+use crate::sim::{run, RunOptions};
+use crate::trace::write_json;
+use anyhow::{bail, Result};
+use std::path::Path;
+
+/// Arguments of `refspread run`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Scenario file (TOML).
+    pub scenario: std::path::PathBuf,
+    /// Named initial configuration (`nominal`, `p1`, …).
+    #[arg(long, default_value = "nominal")]
+    pub config: String,
+    /// Reference-spreading variant: open-loop, partial-open-loop, no-rs, rs-no-intermediate,
+    /// feedforward (they only differ after an impact, which is not implemented yet).
+    #[arg(long, default_value = "open-loop")]
+    pub variant: String,
+    /// Remove the box and its platform (free motion).
+    #[arg(long)]
+    pub no_box: bool,
+    /// Disable the link-4 direction task (thesis Fig D.2).
+    #[arg(long)]
+    pub no_direction_task: bool,
+    /// End time (s); default: the end of the extended ante-impact reference.
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Output directory.
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+}
+
+pub fn main(args: &RunArgs) -> Result<()> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let Some(variant) = Variant::parse(&args.variant) else {
+        let names: Vec<_> = Variant::ALL.iter().map(|v| v.as_str()).collect();
+        bail!(
+            "unknown variant `{}`: expected one of {names:?}",
+            args.variant
+        );
+    };
+    // validate the configuration name before the (slower) setup
+    scenario.initial_q(&args.config)?;
+    if let Some(t) = args.t_end {
+        if !(t > 0.0 && t.is_finite()) {
+            bail!("--t-end: expected a positive time in s, got {t}");
+        }
+    }
+    let opts = RunOptions {
+        config: args.config.clone(),
+        variant,
+        box_present: !args.no_box,
+        use_direction_task: !args.no_direction_task,
+        t_end: args.t_end,
+        ..RunOptions::default()
+    };
+    let r = run(&scenario, &opts)?;
+    write_outputs(&args.out, &r)?;
+    let s = &r.summary;
+    println!(
+        "{}: config {} variant {} box {} direction task {}: {} steps, outcome {}, errors at {} s: \
+         kuka1 {:.3e} m / {:.3e} rad / {:.3e}, kuka2 {:.3e} m / {:.3e} rad / {:.3e}, max |tau|/limit {:.3}, \
+         QP median {:.0} us max {:.0} us, wall {:.3} s",
+        args.out.display(),
+        s.config,
+        s.variant,
+        s.box_present,
+        s.direction_task,
+        s.n_steps,
+        s.outcome,
+        s.t_check,
+        s.errors_at_check[0].pos_m,
+        s.errors_at_check[0].ori_rad,
+        s.errors_at_check[0].dir,
+        s.errors_at_check[1].pos_m,
+        s.errors_at_check[1].ori_rad,
+        s.errors_at_check[1].dir,
+        s.max_torque_ratio,
+        s.qp_solve_us_median,
+        s.qp_solve_us_max,
+        s.wall_time_s
+    );
+    Ok(())
+}
+
+/// Writes `<dir>/trace.parquet` and `<dir>/summary.json`.
+pub fn write_outputs(dir: &Path, r: &crate::sim::RunResult) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    r.trace.write_parquet(&dir.join("trace.parquet"))?;
+    write_json(&dir.join("summary.json"), &r.summary)
+}

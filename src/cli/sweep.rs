@@ -1,0 +1,157 @@
+//! `refspread validate`, `refspread sweep`, `refspread merge`.
+
+use crate::scenario::ScenarioFile;
+use crate::sweep::{self, synthetic::SyntheticRunner, Plan, Runner, SweepOptions};
+use anyhow::{bail, Result};
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ValidateArgs {
+    /// Scenario files (TOML).
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RunnerKind {
+    /// The closed loop (plant + QP controller).
+    Default,
+    /// A cheap deterministic stand-in (tests of the sweep machinery).
+    Synthetic,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Scenario files (TOML); their runs are concatenated in this order.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+    /// Output folder (default: results/<sweep name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Sweep name (default: the scenario names joined by `+`).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Worker threads (default: all cores); each run is single-threaded.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Continue an interrupted sweep in the same folder, skipping finished runs.
+    #[arg(long)]
+    pub resume: bool,
+    /// Write one trace Parquet per run to <out>/traces/.
+    #[arg(long)]
+    pub traces: bool,
+    /// Run only the K-th of N disjoint slices (1-based), e.g. 3/8; combine with `merge`.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Print the run count and write nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Which runner executes each run.
+    #[arg(long, value_enum, default_value = "default", hide = true)]
+    pub runner: RunnerKind,
+    /// Synthetic runner only: sleep per run (ms).
+    #[arg(long, default_value_t = 0, hide = true)]
+    pub synthetic_delay_ms: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// Shard folders (each written by `sweep --shard K/N`).
+    #[arg(required = true)]
+    pub parts: Vec<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let err = || format!("expected K/N with 1 <= K <= N (e.g. 3/8), got {s:?}");
+    let (k, n) = s.split_once('/').ok_or_else(err)?;
+    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| err())?, n.trim().parse().map_err(|_| err())?);
+    if k == 0 || n == 0 || k > n {
+        return Err(err());
+    }
+    Ok((k, n))
+}
+
+/// Load every file; report every invalid one; fail if any is.
+fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
+    let mut files = Vec::new();
+    let mut bad = 0;
+    for p in paths {
+        match ScenarioFile::load(p) {
+            Ok(f) => files.push(f),
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                bad += 1;
+            }
+        }
+    }
+    if bad > 0 {
+        bail!("{bad} of {} scenario files are invalid; nothing was run or written", paths.len());
+    }
+    Ok(files)
+}
+
+pub fn validate(args: &ValidateArgs) -> Result<()> {
+    let files = load_all(&args.scenarios)?;
+    for f in &files {
+        let axes: Vec<String> = f.axes.iter().map(|a| format!("{} ({} values)", a.path, a.values.len())).collect();
+        println!(
+            "ok: {} (`{}`: {} axis point{}{}, {} runs)",
+            f.origin,
+            f.raw.name,
+            f.points.len(),
+            if f.points.len() == 1 { "" } else { "s" },
+            if axes.is_empty() { String::new() } else { format!(" over {}", axes.join(" × ")) },
+            f.run_count()
+        );
+    }
+    Ok(())
+}
+
+pub fn sweep(args: &SweepArgs) -> Result<()> {
+    let files = load_all(&args.scenarios)?;
+    let plan = Plan::new(args.name.clone(), files)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
+    if args.dry_run {
+        println!("sweep `{}`: {} runs in {} chunks → {}", plan.name, plan.len(), sweep::exec::chunk_count(plan.len()), out.display());
+        return Ok(());
+    }
+    let runner: Box<dyn Runner> = match args.runner {
+        RunnerKind::Default => sweep::default_runner()?,
+        RunnerKind::Synthetic => Box::new(SyntheticRunner { delay_ms: args.synthetic_delay_ms }),
+    };
+    // Caught run panics are recorded in runs.parquet: keep them off the terminal.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !sweep::exec::in_run() {
+            default_hook(info);
+        }
+    }));
+    let opts = SweepOptions {
+        out: out.clone(),
+        threads: args.threads,
+        resume: args.resume,
+        traces: args.traces,
+        shard: args.shard,
+        progress: true,
+        stop_after_chunks: None,
+        command_line: std::env::args().collect(),
+    };
+    let s = sweep::run_sweep(&plan, runner.as_ref(), &opts)?;
+    let what = if s.tables_written {
+        format!("{} written", out.join("runs.parquet").display())
+    } else {
+        format!("shard parts in {} (combine with `refspread merge`)", out.join("parts").display())
+    };
+    eprintln!("sweep `{}`: {} runs ({} run now, {} skipped, {} not ok); {what}", plan.name, s.runs, s.ran, s.skipped, s.failed);
+    Ok(())
+}
+
+pub fn merge(args: &MergeArgs) -> Result<()> {
+    sweep::merge(&args.parts, &args.out)?;
+    eprintln!("merged {} folders into {}", args.parts.len(), args.out.join("runs.parquet").display());
+    Ok(())
+}

@@ -1,0 +1,258 @@
+//! Sweeps: scenario files expanded into an ordered run list, run in parallel (rayon) with
+//! deterministic seeds, written as Parquet tables in batches, resumable, shardable.
+//!
+//! - [`Plan`]: the ordered run list (scenario file × axis point × configuration × seed ×
+//!   variant), built before any parallelism;
+//! - [`Runner`]: what one run does (pluggable: [`default_runner`] is the closed loop,
+//!   [`synthetic::SyntheticRunner`] a stand-in for tests);
+//! - [`exec::run_sweep`], [`exec::merge`]: execution, resume, shards and merge.
+//!
+//! Seeds: a run's perturbation is drawn from `seed = mix(scenario seed, seed index)` — the same
+//! draw for every variant, configuration and axis point of that seed index (common random
+//! numbers, so variants are compared on identical perturbations); anything else random inside a
+//! run uses `run_seed = mix(mix(scenario seed, RUN_DOMAIN), run index)`.
+
+pub mod exec;
+pub mod progress;
+pub mod rng;
+pub mod synthetic;
+pub mod table;
+
+use crate::model::{VecJ, NJ};
+use crate::scenario::{Scenario, ScenarioFile};
+use crate::scene::SceneConfig;
+use anyhow::{bail, Result};
+use nalgebra::Vector3;
+use std::sync::Arc;
+
+pub use exec::{merge, run_sweep, SweepOptions, SweepSummary};
+
+/// The metric columns of `runs.parquet`, in order (fixed whatever the outcomes; null where a
+/// metric does not apply).
+pub const METRICS: [&str; 17] = [
+    "t_first_impact",
+    "t_full_contact",
+    "intermediate_duration",
+    "impact_events_kuka1",
+    "impact_events_kuka2",
+    "peak_pos_err_ante",
+    "peak_pos_err_post",
+    "peak_ori_err_ante",
+    "peak_ori_err_post",
+    "peak_dir_err_ante",
+    "peak_dir_err_post",
+    "peak_tau",
+    "peak_tau_jump",
+    "peak_contact_force",
+    "final_box_pos_err",
+    "final_box_ori_err",
+    "impact_map_vel_err",
+];
+
+/// Everything one run needs, resolved.
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    /// Index in the sweep's run list (0-based, over all scenario files).
+    pub run_index: usize,
+    /// Scenario name (the file's `name`).
+    pub scenario: String,
+    /// Axis values of this run's point, `(field path, value)` in axis order.
+    pub axes: Vec<(String, f64)>,
+    /// Initial configuration name.
+    pub config: String,
+    /// Seed index `0..seeds`.
+    pub seed_index: u64,
+    /// Perturbation seed `mix(scenario seed, seed index)`.
+    pub seed: u64,
+    /// Per-run seed `mix(mix(scenario seed, RUN_DOMAIN), run index)` for any other randomness.
+    pub run_seed: u64,
+    /// Controller variant (one of [`crate::scenario::VARIANTS`]).
+    pub variant: String,
+    /// The resolved scenario of this point.
+    pub resolved: Arc<Scenario>,
+    /// Initial joint angles (rad): the named configuration plus the random joint perturbation.
+    pub q0: [VecJ; 2],
+    /// The scene: the point's setup with its box pose offsets plus the random box perturbation.
+    pub scene: SceneConfig,
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct RunRecord {
+    /// `ok`, or the runner's own failure word (`qp_failures`, `diverged`, …). The sweep itself
+    /// adds `error` (the runner returned an error) and `panicked`.
+    pub outcome: String,
+    /// Metric values by name (names from [`METRICS`]; missing or NaN → null).
+    pub metrics: Vec<(&'static str, f64)>,
+    pub qp_failures: u64,
+    pub qp_max_iterations: u64,
+    /// Wall time (ms): measured by the sweep around [`Runner::run`] (the runner's value is
+    /// ignored).
+    pub wall_ms: f64,
+    pub qp_solve_us_median: f64,
+    pub qp_solve_us_max: f64,
+    /// One trace table (written to `traces/run-<index>.parquet` with `--traces`).
+    pub trace: Option<polars::prelude::DataFrame>,
+}
+
+impl Default for RunRecord {
+    fn default() -> Self {
+        RunRecord {
+            outcome: "ok".into(),
+            metrics: Vec::new(),
+            qp_failures: 0,
+            qp_max_iterations: 0,
+            wall_ms: f64::NAN,
+            qp_solve_us_median: f64::NAN,
+            qp_solve_us_max: f64::NAN,
+            trace: None,
+        }
+    }
+}
+
+/// One run. Must be a deterministic function of the spec (no clock, no thread identity) and
+/// single-threaded; the sweep runs many at once. Panics are caught.
+pub trait Runner: Sync {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord>;
+}
+
+/// The closed-loop runner (plant + QP controller). The lead plugs the closed-loop driver of
+/// `src/sim.rs` in here.
+pub fn default_runner() -> Result<Box<dyn Runner>> {
+    bail!("closed-loop runner not available yet (crate::sweep::default_runner): use `--runner synthetic` to exercise the sweep machinery")
+}
+
+/// Position of a run in its file's expansion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunKey {
+    pub file: usize,
+    pub point: usize,
+    pub config: usize,
+    pub seed_index: u64,
+    pub variant: usize,
+}
+
+/// An ordered run list.
+#[derive(Debug)]
+pub struct Plan {
+    /// Sweep name (output folder `results/<name>/`).
+    pub name: String,
+    pub files: Vec<ScenarioFile>,
+    /// The resolved scenario of each file's points.
+    pub scenarios: Vec<Vec<Arc<Scenario>>>,
+    /// Configurations run per file.
+    pub configs: Vec<Vec<String>>,
+    /// Union of the axis paths of all files (columns of runs.parquet), in first-seen order.
+    pub axis_columns: Vec<String>,
+    /// Offsets: runs of file `f` are `offsets[f]..offsets[f + 1]`.
+    offsets: Vec<usize>,
+}
+
+impl Plan {
+    /// Expand validated scenario files into a run list. Order: file (as given), axis point
+    /// (last axis fastest), configuration, seed index, variant.
+    pub fn new(name: Option<String>, files: Vec<ScenarioFile>) -> Result<Plan> {
+        if files.is_empty() {
+            bail!("no scenario files: expected at least one");
+        }
+        let name = match name {
+            Some(n) => n,
+            None => files.iter().map(|f| f.raw.name.clone()).collect::<Vec<_>>().join("+"),
+        };
+        if name.is_empty() || name.contains('/') || name.starts_with('.') {
+            bail!("sweep name {name:?}: expected a folder name");
+        }
+        let mut axis_columns: Vec<String> = Vec::new();
+        let mut offsets = vec![0];
+        let mut scenarios = Vec::new();
+        let mut configs = Vec::new();
+        for f in &files {
+            for a in &f.axes {
+                if !axis_columns.contains(&a.path) {
+                    axis_columns.push(a.path.clone());
+                }
+            }
+            offsets.push(offsets.last().unwrap() + f.run_count());
+            scenarios.push(f.points.iter().map(|p| Arc::new(p.scenario.clone())).collect());
+            configs.push(f.points[0].scenario.run_configs());
+        }
+        Ok(Plan { name, files, scenarios, configs, axis_columns, offsets })
+    }
+
+    /// Number of runs.
+    pub fn len(&self) -> usize {
+        *self.offsets.last().unwrap()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The key of run `i`.
+    pub fn key(&self, i: usize) -> RunKey {
+        let file = self.offsets.partition_point(|&o| o <= i) - 1;
+        let s = &self.scenarios[file][0];
+        let (nv, ns, nc) = (s.variants.len(), s.seeds as usize, self.configs[file].len());
+        let mut r = i - self.offsets[file];
+        let variant = r % nv;
+        r /= nv;
+        let seed_index = (r % ns) as u64;
+        r /= ns;
+        let config = r % nc;
+        r /= nc;
+        RunKey { file, point: r, config, seed_index, variant }
+    }
+
+    /// The axis values of run `i`, one per [`Plan::axis_columns`] entry (None: not an axis of
+    /// its file).
+    pub fn axis_values(&self, i: usize) -> Vec<Option<f64>> {
+        let k = self.key(i);
+        let vals = &self.files[k.file].points[k.point].values;
+        self.axis_columns.iter().map(|c| vals.iter().find(|(p, _)| p == c).map(|v| v.1)).collect()
+    }
+
+    /// Seeds of run `i`: (perturbation seed, run seed).
+    pub fn seeds(&self, i: usize) -> (u64, u64) {
+        let k = self.key(i);
+        let root = self.scenarios[k.file][k.point].seed;
+        (rng::mix(root, k.seed_index), rng::mix(rng::mix(root, rng::RUN_DOMAIN), i as u64))
+    }
+
+    /// Scenario name, configuration and variant of run `i`.
+    pub fn labels(&self, i: usize) -> (&str, &str, &str) {
+        let k = self.key(i);
+        let s = &self.scenarios[k.file][k.point];
+        (&s.name, &self.configs[k.file][k.config], &s.variants[k.variant])
+    }
+
+    /// The resolved spec of run `i` (initial configuration and scene perturbed).
+    pub fn spec(&self, i: usize) -> Result<RunSpec> {
+        let k = self.key(i);
+        let resolved = self.scenarios[k.file][k.point].clone();
+        let config = self.configs[k.file][k.config].clone();
+        let (seed, run_seed) = self.seeds(i);
+        let d = rng::draw(&resolved.perturbations, seed);
+        let mut q0 = resolved.initial_q(&config)?;
+        for (a, q) in q0.iter_mut().enumerate() {
+            for j in 0..NJ {
+                q[j] += d.dq_deg[a][j].to_radians();
+            }
+        }
+        let mut scene = resolved.scene()?;
+        scene.box_offset += Vector3::new(d.box_offset[0], d.box_offset[1], d.box_offset[2]);
+        scene.box_yaw += d.box_yaw_deg.to_radians();
+        Ok(RunSpec {
+            run_index: i,
+            scenario: resolved.name.clone(),
+            axes: self.files[k.file].points[k.point].values.clone(),
+            config,
+            seed_index: k.seed_index,
+            seed,
+            run_seed,
+            variant: resolved.variants[k.variant].clone(),
+            resolved,
+            q0,
+            scene,
+        })
+    }
+}

@@ -1,0 +1,88 @@
+//! The rows of `runs.parquet` and `timing.parquet` and their fixed schema.
+
+use super::{Plan, METRICS};
+use anyhow::Result;
+use polars::prelude::*;
+
+/// Columns identifying a run (first columns of both tables; axis columns follow `scenario`).
+pub const KEY_COLUMNS: [&str; 7] = ["run_index", "scenario", "config", "seed_index", "seed", "run_seed", "variant"];
+/// Columns of `timing.parquet` after the keys (wall-clock figures: never in runs.parquet).
+pub const TIMING_COLUMNS: [&str; 3] = ["wall_ms", "qp_solve_us_median", "qp_solve_us_max"];
+
+/// One finished run, ready for the tables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub run_index: usize,
+    pub outcome: String,
+    pub error: Option<String>,
+    pub metrics: [Option<f64>; METRICS.len()],
+    pub qp_failures: u64,
+    pub qp_max_iterations: u64,
+    pub wall_ms: f64,
+    pub qp_solve_us_median: f64,
+    pub qp_solve_us_max: f64,
+}
+
+fn keys(plan: &Plan, rows: &[Row]) -> Vec<Column> {
+    let idx: Vec<usize> = rows.iter().map(|r| r.run_index).collect();
+    let mut scen = Vec::new();
+    let mut conf = Vec::new();
+    let mut var = Vec::new();
+    let mut seed_index = Vec::new();
+    let mut seed = Vec::new();
+    let mut run_seed = Vec::new();
+    for &i in &idx {
+        let (s, c, v) = plan.labels(i);
+        scen.push(s.to_string());
+        conf.push(c.to_string());
+        var.push(v.to_string());
+        seed_index.push(plan.key(i).seed_index);
+        let (a, b) = plan.seeds(i);
+        seed.push(a);
+        run_seed.push(b);
+    }
+    let mut cols = vec![
+        Column::new("run_index".into(), idx.iter().map(|&i| i as u64).collect::<Vec<u64>>()),
+        Column::new("scenario".into(), scen),
+    ];
+    let axes: Vec<Vec<Option<f64>>> = idx.iter().map(|&i| plan.axis_values(i)).collect();
+    for (k, name) in plan.axis_columns.iter().enumerate() {
+        cols.push(Column::new(name.as_str().into(), axes.iter().map(|a| a[k]).collect::<Vec<Option<f64>>>()));
+    }
+    cols.push(Column::new("config".into(), conf));
+    cols.push(Column::new("seed_index".into(), seed_index));
+    cols.push(Column::new("seed".into(), seed));
+    cols.push(Column::new("run_seed".into(), run_seed));
+    cols.push(Column::new("variant".into(), var));
+    cols
+}
+
+/// The `runs.parquet` rows of a batch.
+pub fn runs_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
+    let mut cols = keys(plan, rows);
+    cols.push(Column::new("outcome".into(), rows.iter().map(|r| r.outcome.clone()).collect::<Vec<String>>()));
+    cols.push(Column::new("error".into(), rows.iter().map(|r| r.error.clone()).collect::<Vec<Option<String>>>()));
+    for (m, name) in METRICS.iter().enumerate() {
+        cols.push(Column::new((*name).into(), rows.iter().map(|r| r.metrics[m]).collect::<Vec<Option<f64>>>()));
+    }
+    cols.push(Column::new("qp_failures".into(), rows.iter().map(|r| r.qp_failures).collect::<Vec<u64>>()));
+    cols.push(Column::new("qp_max_iterations".into(), rows.iter().map(|r| r.qp_max_iterations).collect::<Vec<u64>>()));
+    Ok(DataFrame::new_infer_height(cols)?)
+}
+
+fn opt(x: f64) -> Option<f64> {
+    if x.is_nan() {
+        None
+    } else {
+        Some(x)
+    }
+}
+
+/// The `timing.parquet` rows of a batch.
+pub fn timing_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
+    let mut cols = keys(plan, rows);
+    cols.push(Column::new("wall_ms".into(), rows.iter().map(|r| r.wall_ms).collect::<Vec<f64>>()));
+    cols.push(Column::new("qp_solve_us_median".into(), rows.iter().map(|r| opt(r.qp_solve_us_median)).collect::<Vec<Option<f64>>>()));
+    cols.push(Column::new("qp_solve_us_max".into(), rows.iter().map(|r| opt(r.qp_solve_us_max)).collect::<Vec<Option<f64>>>()));
+    Ok(DataFrame::new_infer_height(cols)?)
+}
