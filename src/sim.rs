@@ -3,7 +3,7 @@
 //! `plant.set_state(q0, 0)`, then every period: `s = plant.sense()`,
 //! `cmd = controller.step(&s)`, `plant.step(&cmd)`, and one trace row (the sensed state, the
 //! command, the controller's task quantities and its QP report). The controller only ever
-//! sees the [`SensorReading`](crate::interface::SensorReading).
+//! sees the [`SensorReading`].
 
 use crate::control::qp::QpConfig;
 use crate::control::{Controller, ControllerSettings, Variant};
@@ -93,6 +93,8 @@ pub struct ArmErrors {
 /// Metrics of one run (`summary.json`).
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
     pub config: String,
     pub variant: String,
     pub box_present: bool,
@@ -216,6 +218,7 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         "ok"
     };
     let summary = Summary {
+        scenario: scenario.name.clone(),
         config: opts.config.clone(),
         variant: opts.variant.as_str().into(),
         box_present: setup.scene.box_present,

@@ -562,27 +562,114 @@ fn controller_step_does_not_allocate_after_setup() {
     assert!(n <= 100, "{n} allocations in 100 steps");
 }
 
+/// With zero gains and zero reference acceleration, `H q̈ + η` of each task is the actual
+/// second derivative of its quantity (checked by finite differences along
+/// q(t) = q + q̇ t + ½ q̈ t²).
 #[test]
-#[ignore]
-fn explore_settings() {
+fn task_rows_match_finite_differences() {
+    use refspread::control::tasks::{DirectionTask, OrientationTask, PositionTask};
+    use refspread::model::{LINK4, PAD_LINK};
+    use refspread::scenario::TaskGains;
+    use refspread::trajectory::{R3Sample, S2Sample, So3Sample};
     let sc = scenario();
     let setup = Setup::new(&sc, false).unwrap();
-    for ir in [true, false] {
-        for dir in [true, false] {
-            let mut worst = (0usize, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-            let mut q = Vec::new();
-            for c in sc.config_names() {
-                let opts = RunOptions { config: c.clone(), use_direction_task: dir, qp: QpConfig { iterative_refinement: ir, ..QpConfig::default() }, ..RunOptions::default() };
-                let r = run_with(&sc, &setup, &opts).unwrap();
-                let s = &r.summary;
-                worst.0 += s.qp_failures;
-                worst.1 = worst.1.max(s.errors_at_check[0].pos_m.max(s.errors_at_check[1].pos_m));
-                worst.2 = worst.2.max(s.errors_at_check[0].dir.max(s.errors_at_check[1].dir));
-                worst.3 += s.qp_solve_us_median / 7.0;
-                worst.4 = worst.4.max(s.max_torque_ratio);
-                q.push(s.q_at_check);
-            }
-            println!("ir {ir} dir {dir}: failures {} max pos {:.3e} max dir {:.3e} mean median us {:.0} tau ratio {:.7} q0 {:?}", worst.0, worst.1, worst.2, worst.3, worst.4, q[0][0]);
+    let model = &setup.model;
+    let q = sc.initial_q("p4").unwrap();
+    let dq = [
+        VecJ::from_fn(|j, _| 0.3 - 0.1 * j as f64),
+        VecJ::from_fn(|j, _| -0.2 + 0.07 * j as f64),
+    ];
+    let ddq = [
+        VecJ::from_fn(|j, _| 0.5 + 0.2 * j as f64),
+        VecJ::from_fn(|j, _| -1.0 + 0.3 * j as f64),
+    ];
+    let zero = TaskGains {
+        kp: 0.0,
+        kd: 0.0,
+        weight: 1.0,
+    };
+    let z = nalgebra::Vector3::zeros();
+    let layout = VarLayout::joints_only();
+    let chi = nalgebra::DVector::from_iterator(14, ddq[0].iter().chain(ddq[1].iter()).copied());
+    let at = |t: f64| {
+        let qs = [0, 1].map(|a| q[a] + dq[a] * t + ddq[a] * (0.5 * t * t));
+        let dqs = [0, 1].map(|a| dq[a] + ddq[a] * t);
+        let mut d = model.data();
+        model.update(&mut d, &qs, &dqs);
+        d
+    };
+    let d0 = at(0.0);
+    let ctx = TaskContext {
+        model,
+        data: &d0,
+        layout: &layout,
+    };
+    let h = 1e-4;
+    let (dm, dp) = (at(-h), at(h));
+    for a in 0..2 {
+        let arm = &model.arms[a];
+        let eval = |t: &dyn Task| {
+            let mut hm = nalgebra::DMatrix::zeros(3, 14);
+            let mut eta = nalgebra::DVector::zeros(3);
+            t.fill(&ctx, &mut hm.rows_mut(0, 3), &mut eta.rows_mut(0, 3));
+            &hm * &chi + eta
+        };
+        let pos = PositionTask {
+            arm: a,
+            gains: zero,
+            reference: R3Sample {
+                pos: z,
+                vel: z,
+                acc: z,
+            },
+        };
+        let ori = OrientationTask {
+            arm: a,
+            gains: zero,
+            reference: So3Sample {
+                rot: nalgebra::Matrix3::identity(),
+                angvel: z,
+                angacc: z,
+            },
+        };
+        let u_body = setup.refs.u_body[a];
+        let dir = DirectionTask {
+            arm: a,
+            gains: zero,
+            u_body,
+            reference: S2Sample {
+                dir: z,
+                dirvel: z,
+                diracc: z,
+            },
+        };
+        let p = |d: &refspread::model::Data| arm.pad_pose(&d.arms[a]).p;
+        let fd_pos = (p(&dp) - p(&d0) * 2.0 + p(&dm)) / (h * h);
+        let w = |d: &refspread::model::Data| d.arms[a].omega[PAD_LINK];
+        let fd_ori = (w(&dp) - w(&dm)) / (2.0 * h);
+        let u = |d: &refspread::model::Data| d.arms[a].o_m[LINK4].r * u_body;
+        let fd_dir = (u(&dp) - u(&d0) * 2.0 + u(&dm)) / (h * h);
+        // a task's H χ + η is (actual acceleration − target); the target is 0 here
+        let (ep, eo, ed) = (eval(&pos), eval(&ori), eval(&dir));
+        for k in 0..3 {
+            assert!(
+                (ep[k] - fd_pos[k]).abs() < 1e-4,
+                "arm {a} pos {k}: {} vs {}",
+                ep[k],
+                fd_pos[k]
+            );
+            assert!(
+                (eo[k] - fd_ori[k]).abs() < 1e-6,
+                "arm {a} ori {k}: {} vs {}",
+                eo[k],
+                fd_ori[k]
+            );
+            assert!(
+                (ed[k] - fd_dir[k]).abs() < 1e-4,
+                "arm {a} dir {k}: {} vs {}",
+                ed[k],
+                fd_dir[k]
+            );
         }
     }
 }

@@ -328,6 +328,11 @@ impl Controller {
         &self.settings
     }
 
+    /// Switches the direction task on or off from the next step on.
+    pub fn set_direction_task(&mut self, on: bool) {
+        self.settings.use_direction_task = on;
+    }
+
     /// Report of the last QP solve.
     pub fn last_qp(&self) -> QpReport {
         self.report

@@ -17,7 +17,7 @@
 //! for 7 joints per arm), so without ε the minimiser is not unique and with a tiny ε the QP is
 //! so ill-conditioned that Clarabel stalls (measured: ε = 1e-3 gave `InsufficientProgress` in
 //! ~80 % of the steps of the perturbed runs without the direction task, ε = 1e-2 in ~25 %,
-//! ε = 0.1 and 1 in none). ε = 0.1 is still small against the task Hessian (w ‖J‖² ≈ 10²–10⁴
+//! ε = 0.1 and 1 in none). ε = 0.1 is still small against the task Hessian (w ‖J‖² ~ 10³
 //! per task): with all tasks active it changes the tracking errors at 0.9 s by < 0.5 %
 //! (measured against ε = 1e-3).
 //!
@@ -29,13 +29,16 @@
 //!   every later step only overwrites the values with `update_P/q/A/b` (allowed only without
 //!   presolve), so the KKT structure and its symbolic factorisation are kept and the problem
 //!   data are written in place (a change of the declared pattern rebuilds the solver);
-//! - `tol_gap_abs = tol_gap_rel = tol_feas = 1e-8` (Clarabel's defaults): with the problem
-//!   sizes here the interior-point method converges quadratically in its last iterations, so
-//!   the tight default costs one or two iterations more than 1e-6 while making the solver's
-//!   error on τ = M q̈ + h negligible (≪ 1e-6 N m) next to the model itself;
-//! - `max_iter = 50`: measured solves take 6–12 iterations (a few tens of µs); 50 leaves a wide
-//!   margin but bounds the worst case well inside a 1 ms control period. No `time_limit`: a
-//!   wall-clock limit would make runs depend on the machine's load.
+//! - `tol_gap_abs = tol_gap_rel = tol_feas = 1e-8` (Clarabel's defaults): the interior-point
+//!   method converges superlinearly at the end, so this costs exactly one iteration more than
+//!   1e-6 (measured: 9.0–9.8 vs 8.0–8.8 mean iterations over the thesis runs) and makes the
+//!   solver's own error on q̈ negligible next to the model's;
+//! - `max_iter = 50`: measured solves take 8–12 iterations (≈ 120 µs median on a shared 2-core
+//!   machine); 50 leaves a wide margin and still bounds the worst case. No `time_limit`: a
+//!   wall-clock limit would make runs depend on the machine's load;
+//! - iterative refinement on (the default): it costs ~40 % of the solve time, but with it off
+//!   the thesis runs ended non-converged (→ gravity-compensation fallback) in 67–75 % of the
+//!   steps (9–53 % with the cost rescaled to a unit diagonal).
 //!
 //! A non-converged solve is reported as a [`QpStatus`] (never a panic); the controller then
 //! sends the gravity-compensation torque.
@@ -122,7 +125,7 @@ pub struct QpConfig {
     pub regularisation: f64,
     pub tol: f64,
     pub max_iter: u32,
-    /// Clarabel's iterative refinement of the KKT solves.
+    /// Clarabel's iterative refinement of the KKT solves (keep on: see the module docs).
     pub iterative_refinement: bool,
 }
 
@@ -297,16 +300,6 @@ impl Qp {
             self.assembly_error = true;
         }
         self.update_pattern(tasks, constraints);
-        if std::env::var("RS_SCALE").is_ok() {
-            let mut dmax: f64 = 0.0;
-            for i in 0..n {
-                dmax = dmax.max(self.p[(i, i)].abs());
-            }
-            if dmax > 0.0 {
-                self.p /= dmax;
-                self.c /= dmax;
-            }
-        }
         // CSC value arrays (capacity reserved at construction: no reallocation)
         let m = self.n_eq + self.n_in;
         self.p_nz.clear();

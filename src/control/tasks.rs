@@ -199,7 +199,7 @@ impl Task for OrientationTask {
 }
 
 /// Direction task of the link-4 vector `u = R_link4 u_body` of one arm (eq 3.20–3.23):
-/// `ü = ω̇ × u + ω × (ω × u)`, so H = −[u]× J_ω(link 4) and η = −u × (J̇q̇)_ω + ω × (ω × u) − ü*.
+/// `ü = ω̇ × u + ω × (ω × u)`, so `H = −[u]× J_ω(link 4)` and `η = −u × (J̇q̇)_ω + ω × (ω × u) − ü*`.
 #[derive(Clone, Debug)]
 pub struct DirectionTask {
     pub arm: usize,

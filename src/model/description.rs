@@ -1,6 +1,6 @@
 //! Robot description: the KUKA LWR 4+ arm with its pad, parsed from the URDF in `assets/`.
 //!
-//! The same description builds the plant (rapier) and the controller's model, so no
+//! The same description builds the plant (the physics engine) and the controller's model, so no
 //! parameter is typed twice. The URDF is compiled into the binary (`include_str!`): the
 //! program never reads files outside the repository at run time.
 
