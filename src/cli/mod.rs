@@ -1,6 +1,7 @@
 //! Command-line interface (the binary is a thin wrapper around this module).
 
 pub mod inspect;
+pub mod plot;
 pub mod reference;
 pub mod run;
 pub mod sweep;
@@ -8,7 +9,11 @@ pub mod sweep;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
-#[command(name = "refspread", version, about = "Test bench for impact-aware dual-arm control with task-based reference spreading")]
+#[command(
+    name = "refspread",
+    version,
+    about = "Test bench for impact-aware dual-arm control with task-based reference spreading"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -38,6 +43,12 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Combine shard folders (`sweep --shard K/N`) into the tables of a single sweep.
     Merge(sweep::MergeArgs),
+    /// Regression check: run scenario files (e.g. scenarios/ci.toml) and compare runs.parquet
+    /// with a baseline within tolerances.
+    Check(sweep::CheckArgs),
+    /// Paper figures (PNG/SVG) from a results, run or reference folder: <out> (default
+    /// <input>/figures).
+    Plot(plot::PlotArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -67,5 +78,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Validate(args) => sweep::validate(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge(args) => sweep::merge(&args),
+        Command::Check(args) => sweep::check(&args),
+        Command::Plot(args) => plot::main(&args),
     }
 }

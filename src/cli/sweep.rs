@@ -56,6 +56,37 @@ pub struct SweepArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct CheckArgs {
+    /// Scenario files (TOML) of the regression set, e.g. scenarios/ci.toml.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+    /// Folder of the baseline sweep (its runs.parquet).
+    #[arg(long)]
+    pub baseline: PathBuf,
+    /// Output folder of the fresh sweep (default: results/check/<sweep name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Sweep name (default: the scenario names joined by `+`).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Relative tolerance of float columns.
+    #[arg(long, default_value_t = 1e-6)]
+    pub rtol: f64,
+    /// Absolute tolerance of float columns.
+    #[arg(long, default_value_t = 1e-9)]
+    pub atol: f64,
+    /// Make the fresh results the new baseline (copies runs.parquet and manifest.json).
+    #[arg(long)]
+    pub bless: bool,
+    /// Which runner executes each run.
+    #[arg(long, value_enum, default_value = "default", hide = true)]
+    pub runner: RunnerKind,
+}
+
+#[derive(Args, Debug)]
 pub struct MergeArgs {
     /// Shard folders (each written by `sweep --shard K/N`).
     #[arg(required = true)]
@@ -68,7 +99,10 @@ pub struct MergeArgs {
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let err = || format!("expected K/N with 1 <= K <= N (e.g. 3/8), got {s:?}");
     let (k, n) = s.split_once('/').ok_or_else(err)?;
-    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| err())?, n.trim().parse().map_err(|_| err())?);
+    let (k, n): (usize, usize) = (
+        k.trim().parse().map_err(|_| err())?,
+        n.trim().parse().map_err(|_| err())?,
+    );
     if k == 0 || n == 0 || k > n {
         return Err(err());
     }
@@ -89,23 +123,48 @@ fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
         }
     }
     if bad > 0 {
-        bail!("{bad} of {} scenario files are invalid; nothing was run or written", paths.len());
+        bail!(
+            "{bad} of {} scenario files are invalid; nothing was run or written",
+            paths.len()
+        );
     }
     Ok(files)
 }
 
 pub fn validate(args: &ValidateArgs) -> Result<()> {
-    let files = load_all(&args.scenarios)?;
-    for f in &files {
-        let axes: Vec<String> = f.axes.iter().map(|a| format!("{} ({} values)", a.path, a.values.len())).collect();
+    let mut bad = 0;
+    for p in &args.scenarios {
+        let f = match ScenarioFile::load(p) {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                bad += 1;
+                continue;
+            }
+        };
+        let axes: Vec<String> = f
+            .axes
+            .iter()
+            .map(|a| format!("{} ({} values)", a.path, a.values.len()))
+            .collect();
         println!(
             "ok: {} (`{}`: {} axis point{}{}, {} runs)",
             f.origin,
             f.raw.name,
             f.points.len(),
             if f.points.len() == 1 { "" } else { "s" },
-            if axes.is_empty() { String::new() } else { format!(" over {}", axes.join(" × ")) },
+            if axes.is_empty() {
+                String::new()
+            } else {
+                format!(" over {}", axes.join(" × "))
+            },
             f.run_count()
+        );
+    }
+    if bad > 0 {
+        bail!(
+            "{bad} of {} scenario files are invalid",
+            args.scenarios.len()
         );
     }
     Ok(())
@@ -114,14 +173,25 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
 pub fn sweep(args: &SweepArgs) -> Result<()> {
     let files = load_all(&args.scenarios)?;
     let plan = Plan::new(args.name.clone(), files)?;
-    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
     if args.dry_run {
-        println!("sweep `{}`: {} runs in {} chunks → {}", plan.name, plan.len(), sweep::exec::chunk_count(plan.len()), out.display());
+        println!(
+            "sweep `{}`: {} runs in {} chunks → {}",
+            plan.name,
+            plan.len(),
+            sweep::exec::chunk_count(plan.len()),
+            out.display()
+        );
         return Ok(());
     }
     let runner: Box<dyn Runner> = match args.runner {
         RunnerKind::Default => sweep::default_runner()?,
-        RunnerKind::Synthetic => Box::new(SyntheticRunner { delay_ms: args.synthetic_delay_ms }),
+        RunnerKind::Synthetic => Box::new(SyntheticRunner {
+            delay_ms: args.synthetic_delay_ms,
+        }),
     };
     // Caught run panics are recorded in runs.parquet: keep them off the terminal.
     let default_hook = std::panic::take_hook();
@@ -144,14 +214,90 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     let what = if s.tables_written {
         format!("{} written", out.join("runs.parquet").display())
     } else {
-        format!("shard parts in {} (combine with `refspread merge`)", out.join("parts").display())
+        format!(
+            "shard parts in {} (combine with `refspread merge`)",
+            out.join("parts").display()
+        )
     };
-    eprintln!("sweep `{}`: {} runs ({} run now, {} skipped, {} not ok); {what}", plan.name, s.runs, s.ran, s.skipped, s.failed);
+    eprintln!(
+        "sweep `{}`: {} runs ({} run now, {} skipped, {} not ok); {what}",
+        plan.name, s.runs, s.ran, s.skipped, s.failed
+    );
     Ok(())
 }
 
 pub fn merge(args: &MergeArgs) -> Result<()> {
     sweep::merge(&args.parts, &args.out)?;
-    eprintln!("merged {} folders into {}", args.parts.len(), args.out.join("runs.parquet").display());
+    eprintln!(
+        "merged {} folders into {}",
+        args.parts.len(),
+        args.out.join("runs.parquet").display()
+    );
     Ok(())
+}
+
+/// Run the regression set and compare it with the baseline; an error (exit code 2) on any
+/// difference.
+pub fn check(args: &CheckArgs) -> Result<()> {
+    let files = load_all(&args.scenarios)?;
+    let plan = Plan::new(args.name.clone(), files)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results/check").join(&plan.name));
+    let base_runs = args.baseline.join("runs.parquet");
+    if !args.bless && !base_runs.is_file() {
+        bail!(
+            "{}: no baseline: expected the runs.parquet of an earlier sweep (create it with `refspread check ... --bless`)",
+            base_runs.display()
+        );
+    }
+    let runner: Box<dyn Runner> = match args.runner {
+        RunnerKind::Default => sweep::default_runner()?,
+        RunnerKind::Synthetic => Box::new(SyntheticRunner::default()),
+    };
+    let opts = SweepOptions {
+        threads: args.threads,
+        progress: true,
+        command_line: std::env::args().collect(),
+        ..SweepOptions::new(&out)
+    };
+    sweep::run_sweep(&plan, runner.as_ref(), &opts)?;
+    let runs = out.join("runs.parquet");
+    if args.bless {
+        std::fs::create_dir_all(&args.baseline)?;
+        crate::output::write_bytes_atomic(&base_runs, &std::fs::read(&runs)?)?;
+        crate::output::write_bytes_atomic(
+            &args.baseline.join("manifest.json"),
+            &std::fs::read(out.join("manifest.json"))?,
+        )?;
+        eprintln!("check: {} is the new baseline", base_runs.display());
+        return Ok(());
+    }
+    let tol = sweep::check::Tolerance {
+        rtol: args.rtol,
+        atol: args.atol,
+    };
+    let diffs = sweep::check::compare_runs(&runs, &base_runs, tol)?;
+    if diffs.is_empty() {
+        eprintln!(
+            "check: {} runs match the baseline {} (rtol {}, atol {})",
+            plan.len(),
+            base_runs.display(),
+            args.rtol,
+            args.atol
+        );
+        return Ok(());
+    }
+    for d in diffs.iter().take(50) {
+        eprintln!("  {d}");
+    }
+    if diffs.len() > 50 {
+        eprintln!("  … and {} more", diffs.len() - 50);
+    }
+    bail!(
+        "check: {} differences from the baseline {}",
+        diffs.len(),
+        base_runs.display()
+    )
 }

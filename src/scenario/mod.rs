@@ -24,7 +24,13 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The controller variants a scenario may name (in this order in the default list).
-pub const VARIANTS: [&str; 5] = ["open-loop", "partial-open-loop", "no-rs", "rs-no-intermediate", "feedforward"];
+pub const VARIANTS: [&str; 5] = [
+    "open-loop",
+    "partial-open-loop",
+    "no-rs",
+    "rs-no-intermediate",
+    "feedforward",
+];
 
 type V3 = [f64; 3];
 type M3 = [[f64; 3]; 3];
@@ -127,7 +133,10 @@ fn d_period<N: From<f64>>() -> N {
 
 /// Timing (s). Generic over the number type: `Timing<Num>` in a file, `Timing<f64>` resolved.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, bound(deserialize = "N: Deserialize<'de> + From<f64> + Default"))]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
 pub struct Timing<N = f64> {
     /// Nominal impact time τ (s).
     pub tau: N,
@@ -143,7 +152,10 @@ pub struct Timing<N = f64> {
 
 /// One task's PD gains and weight (table 4.3).
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, bound(deserialize = "N: Deserialize<'de> + From<f64> + Default"))]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
 pub struct TaskGains<N = f64> {
     pub kp: N,
     pub kd: N,
@@ -151,7 +163,10 @@ pub struct TaskGains<N = f64> {
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, bound(deserialize = "N: Deserialize<'de> + From<f64> + Default"))]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
 pub struct Gains<N = f64> {
     pub position: TaskGains<N>,
     pub orientation: TaskGains<N>,
@@ -160,7 +175,10 @@ pub struct Gains<N = f64> {
 
 /// Physical setup; every field optional (defaults: [`SceneConfig::default`]).
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, bound(deserialize = "N: Deserialize<'de> + From<f64> + Default"))]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
 pub struct Setup<N = f64> {
     pub box_mass: Option<N>,
     pub box_size: Option<V3>,
@@ -180,7 +198,10 @@ pub struct Setup<N = f64> {
 
 /// Perturbations: deterministic box pose offsets (sweepable) and random draws per seed.
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, bound(deserialize = "N: Deserialize<'de> + From<f64> + Default"))]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
 pub struct Perturbations<N = f64> {
     /// Box position offset (m) added to the nominal centre.
     #[serde(default)]
@@ -230,7 +251,10 @@ fn d_variants() -> Vec<String> {
 /// A scenario: `ScenarioT<Num>` as written in a file (may hold sweep axes),
 /// [`Scenario`] = `ScenarioT<f64>` resolved (one point of the sweep).
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, bound(deserialize = "N: Deserialize<'de> + From<f64> + Default"))]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
 pub struct ScenarioT<N = f64> {
     pub name: String,
     /// Scenario seed: the root of every random number of its runs.
@@ -318,7 +342,12 @@ impl<N> Setup<N> {
             friction: opt(p, "friction", &self.friction, f),
             restitution: opt(p, "restitution", &self.restitution, f),
             contact_skin: opt(p, "contact_skin", &self.contact_skin, f),
-            contact_natural_frequency: opt(p, "contact_natural_frequency", &self.contact_natural_frequency, f),
+            contact_natural_frequency: opt(
+                p,
+                "contact_natural_frequency",
+                &self.contact_natural_frequency,
+                f,
+            ),
             contact_damping_ratio: opt(p, "contact_damping_ratio", &self.contact_damping_ratio, f),
             solver_iterations: opt(p, "solver_iterations", &self.solver_iterations, f),
             gravity_z: opt(p, "gravity_z", &self.gravity_z, f),
@@ -334,8 +363,16 @@ impl<N> Perturbations<N> {
             box_offset_z: f(&join(p, "box_offset_z"), &self.box_offset_z),
             box_yaw_deg: f(&join(p, "box_yaw_deg"), &self.box_yaw_deg),
             joint_uniform_deg: f(&join(p, "joint_uniform_deg"), &self.joint_uniform_deg),
-            joint_normal_sigma_deg: f(&join(p, "joint_normal_sigma_deg"), &self.joint_normal_sigma_deg),
-            joint_normal_bound_deg: opt(p, "joint_normal_bound_deg", &self.joint_normal_bound_deg, f),
+            joint_normal_sigma_deg: f(
+                &join(p, "joint_normal_sigma_deg"),
+                &self.joint_normal_sigma_deg,
+            ),
+            joint_normal_bound_deg: opt(
+                p,
+                "joint_normal_bound_deg",
+                &self.joint_normal_bound_deg,
+                f,
+            ),
             box_offset_uniform: self.box_offset_uniform,
             box_yaw_uniform_deg: f(&join(p, "box_yaw_uniform_deg"), &self.box_yaw_uniform_deg),
         }
@@ -400,23 +437,32 @@ impl ScenarioFile {
     /// Read, expand and validate a scenario file.
     pub fn load(path: &Path) -> Result<ScenarioFile> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{origin}: cannot read the scenario file: {e}"))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow!("{origin}: cannot read the scenario file: {e}"))?;
         Self::parse(&text, &origin)
     }
 
     /// Parse, expand and validate scenario text; `origin` names it in errors (and, when it is a
     /// path, locates `base` files relative to it).
     pub fn parse(text: &str, origin: &str) -> Result<ScenarioFile> {
-        let dir = Path::new(origin).parent().map(Path::to_path_buf).unwrap_or_default();
+        let dir = Path::new(origin)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
         let doc = Document::new(origin, text, &dir)?;
         let raw: RawScenario = toml::from_str(&doc.text).map_err(|e| doc.de_error(&e))?;
         let mut axes = Vec::new();
         raw.map(&mut |path, n: &Num| {
             if let Num::List(v) = n {
-                axes.push(Axis { path: path.to_string(), values: v.clone() });
+                axes.push(Axis {
+                    path: path.to_string(),
+                    values: v.clone(),
+                });
             }
         });
-        let count = axes.iter().try_fold(1usize, |acc, a| acc.checked_mul(a.values.len()));
+        let count = axes
+            .iter()
+            .try_fold(1usize, |acc, a| acc.checked_mul(a.values.len()));
         match count {
             Some(n) if n <= MAX_POINTS => {}
             _ => bail!("{origin}: the sweep axes expand into more than {MAX_POINTS} points: expected fewer axis values"),
@@ -433,20 +479,42 @@ impl ScenarioFile {
             }
             let scenario = raw.map(&mut |path, n: &Num| match n {
                 Num::One(x) => *x,
-                Num::List(_) => values.iter().find(|(p, _)| p == path).map(|v| v.1).unwrap_or(f64::NAN),
+                Num::List(_) => values
+                    .iter()
+                    .find(|(p, _)| p == path)
+                    .map(|v| v.1)
+                    .unwrap_or(f64::NAN),
             });
             if let Err(e) = scenario.check() {
                 let point = if axes.is_empty() {
                     String::new()
                 } else {
                     let v: Vec<String> = values.iter().map(|(p, x)| format!("{p} = {x}")).collect();
-                    format!(" (at sweep point {} of {count}: {})", index + 1, v.join(", "))
+                    format!(
+                        " (at sweep point {} of {count}: {})",
+                        index + 1,
+                        v.join(", ")
+                    )
                 };
-                bail!("{} field `{}`: {}{point}", doc.where_is(&e.path), e.path, e.expected);
+                bail!(
+                    "{} field `{}`: {}{point}",
+                    doc.where_is(&e.path),
+                    e.path,
+                    e.expected
+                );
             }
-            points.push(Point { index, values, scenario });
+            points.push(Point {
+                index,
+                values,
+                scenario,
+            });
         }
-        Ok(ScenarioFile { origin: origin.to_string(), raw, axes, points })
+        Ok(ScenarioFile {
+            origin: origin.to_string(),
+            raw,
+            axes,
+            points,
+        })
     }
 
     /// Number of runs of this file (points × configurations × seeds × variants).
@@ -464,21 +532,37 @@ pub struct FieldError {
 }
 
 fn fe(path: &str, expected: String) -> FieldError {
-    FieldError { path: path.to_string(), expected }
+    FieldError {
+        path: path.to_string(),
+        expected,
+    }
 }
 
-fn range(path: &str, x: f64, lo: f64, hi: f64, lo_open: bool, what: &str) -> Result<(), FieldError> {
+fn range(
+    path: &str,
+    x: f64,
+    lo: f64,
+    hi: f64,
+    lo_open: bool,
+    what: &str,
+) -> Result<(), FieldError> {
     let ok_lo = if lo_open { x > lo } else { x >= lo };
     if x.is_finite() && ok_lo && x <= hi {
         Ok(())
     } else {
         let l = if lo_open { "(" } else { "[" };
-        Err(fe(path, format!("expected {what} in {l}{lo}, {hi}], got {x}")))
+        Err(fe(
+            path,
+            format!("expected {what} in {l}{lo}, {hi}], got {x}"),
+        ))
     }
 }
 
 fn name_ok(s: &str) -> bool {
-    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.') && !s.starts_with('.')
+    !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
+        && !s.starts_with('.')
 }
 
 impl Scenario {
@@ -488,97 +572,294 @@ impl Scenario {
             return Err(fe("name", format!("expected a non-empty name of letters, digits, `-`, `_` or `.` (it names the output folder), got {:?}", self.name)));
         }
         if self.seeds == 0 || self.seeds > 1_000_000 {
-            return Err(fe("seeds", format!("expected a number of seeds in [1, 1000000], got {}", self.seeds)));
+            return Err(fe(
+                "seeds",
+                format!(
+                    "expected a number of seeds in [1, 1000000], got {}",
+                    self.seeds
+                ),
+            ));
         }
         if self.variants.is_empty() {
-            return Err(fe("variants", "expected a non-empty list of controller variants".into()));
+            return Err(fe(
+                "variants",
+                "expected a non-empty list of controller variants".into(),
+            ));
         }
         for (i, v) in self.variants.iter().enumerate() {
             if !VARIANTS.contains(&v.as_str()) {
-                return Err(fe(&format!("variants[{i}]"), format!("expected one of {VARIANTS:?}, got {v:?}")));
+                return Err(fe(
+                    &format!("variants[{i}]"),
+                    format!("expected one of {VARIANTS:?}, got {v:?}"),
+                ));
             }
             if self.variants[..i].contains(v) {
-                return Err(fe(&format!("variants[{i}]"), format!("expected each variant once, got {v:?} twice")));
+                return Err(fe(
+                    &format!("variants[{i}]"),
+                    format!("expected each variant once, got {v:?} twice"),
+                ));
             }
         }
         let t = &self.timing;
-        range("timing.control_period", t.control_period, 0.0, 0.01, true, "a control period (s)")?;
-        for (k, x) in [("ante_t0", t.ante_t0), ("ante_tf", t.ante_tf), ("post_t0", t.post_t0), ("post_tf", t.post_tf)] {
+        range(
+            "timing.control_period",
+            t.control_period,
+            0.0,
+            0.01,
+            true,
+            "a control period (s)",
+        )?;
+        for (k, x) in [
+            ("ante_t0", t.ante_t0),
+            ("ante_tf", t.ante_tf),
+            ("post_t0", t.post_t0),
+            ("post_tf", t.post_tf),
+        ] {
             range(&format!("timing.{k}"), x, 0.0, 60.0, false, "a time (s)")?;
         }
         if !(t.ante_t0 < t.tau && t.tau < t.ante_tf) {
             return Err(fe("timing.tau", format!("expected ante_t0 < tau < ante_tf (tau inside the ante-impact reference span), got {} / {} / {}", t.ante_t0, t.tau, t.ante_tf)));
         }
         if !(t.post_t0 < t.post_state_time && t.post_state_time < t.post_tf) {
-            return Err(fe("timing.post_state_time", format!("expected post_t0 < post_state_time < post_tf, got {} / {} / {}", t.post_t0, t.post_state_time, t.post_tf)));
+            return Err(fe(
+                "timing.post_state_time",
+                format!(
+                    "expected post_t0 < post_state_time < post_tf, got {} / {} / {}",
+                    t.post_t0, t.post_state_time, t.post_tf
+                ),
+            ));
         }
         if t.post_state_time < t.tau {
             return Err(fe("timing.post_state_time", format!("expected post_state_time >= tau (the post-impact state follows the impact), got {} < {}", t.post_state_time, t.tau)));
         }
-        for (task, g) in [("position", &self.gains.position), ("orientation", &self.gains.orientation), ("direction", &self.gains.direction)] {
-            range(&format!("gains.{task}.kp"), g.kp, 0.0, 1e6, false, "a stiffness (1/s²)")?;
-            range(&format!("gains.{task}.kd"), g.kd, 0.0, 1e4, false, "a damping (1/s)")?;
-            range(&format!("gains.{task}.weight"), g.weight, 0.0, 1e9, false, "a task weight")?;
+        for (task, g) in [
+            ("position", &self.gains.position),
+            ("orientation", &self.gains.orientation),
+            ("direction", &self.gains.direction),
+        ] {
+            range(
+                &format!("gains.{task}.kp"),
+                g.kp,
+                0.0,
+                1e6,
+                false,
+                "a stiffness (1/s²)",
+            )?;
+            range(
+                &format!("gains.{task}.kd"),
+                g.kd,
+                0.0,
+                1e4,
+                false,
+                "a damping (1/s)",
+            )?;
+            range(
+                &format!("gains.{task}.weight"),
+                g.weight,
+                0.0,
+                1e9,
+                false,
+                "a task weight",
+            )?;
         }
         let s = &self.setup;
         let chk = |k: &str, v: Option<f64>, lo: f64, hi: f64, open: bool, what: &str| match v {
             Some(x) => range(&format!("setup.{k}"), x, lo, hi, open, what),
             None => Ok(()),
         };
-        chk("box_mass", s.box_mass, 0.0, 100.0, true, "a positive mass (kg)")?;
+        chk(
+            "box_mass",
+            s.box_mass,
+            0.0,
+            100.0,
+            true,
+            "a positive mass (kg)",
+        )?;
         chk("pad_side", s.pad_side, 0.02, 0.6, true, "a pad side (m)")?;
-        chk("platform_size_x", s.platform_size_x, 0.0, 2.0, true, "a platform edge (m)")?;
-        chk("platform_size_y", s.platform_size_y, 0.0, 2.0, true, "a platform edge (m)")?;
-        chk("friction", s.friction, 0.0, 10.0, false, "a non-negative friction coefficient")?;
-        chk("restitution", s.restitution, 0.0, 1.0, false, "a restitution coefficient")?;
-        chk("contact_skin", s.contact_skin, 0.0, 0.05, false, "a contact skin thickness (m)")?;
-        chk("contact_natural_frequency", s.contact_natural_frequency, 0.0, 1e4, true, "a contact natural frequency (Hz)")?;
-        chk("contact_damping_ratio", s.contact_damping_ratio, 0.0, 1e3, false, "a contact damping ratio")?;
-        chk("gravity_z", s.gravity_z, -100.0, 100.0, false, "a gravity (m/s²)")?;
+        chk(
+            "platform_size_x",
+            s.platform_size_x,
+            0.0,
+            2.0,
+            true,
+            "a platform edge (m)",
+        )?;
+        chk(
+            "platform_size_y",
+            s.platform_size_y,
+            0.0,
+            2.0,
+            true,
+            "a platform edge (m)",
+        )?;
+        chk(
+            "friction",
+            s.friction,
+            0.0,
+            10.0,
+            false,
+            "a non-negative friction coefficient",
+        )?;
+        chk(
+            "restitution",
+            s.restitution,
+            0.0,
+            1.0,
+            false,
+            "a restitution coefficient",
+        )?;
+        chk(
+            "contact_skin",
+            s.contact_skin,
+            0.0,
+            0.05,
+            false,
+            "a contact skin thickness (m)",
+        )?;
+        chk(
+            "contact_natural_frequency",
+            s.contact_natural_frequency,
+            0.0,
+            1e4,
+            true,
+            "a contact natural frequency (Hz)",
+        )?;
+        chk(
+            "contact_damping_ratio",
+            s.contact_damping_ratio,
+            0.0,
+            1e3,
+            false,
+            "a contact damping ratio",
+        )?;
+        chk(
+            "gravity_z",
+            s.gravity_z,
+            -100.0,
+            100.0,
+            false,
+            "a gravity (m/s²)",
+        )?;
         if let Some(n) = s.solver_iterations {
             if !(n.fract() == 0.0 && (1.0..=100.0).contains(&n)) {
-                return Err(fe("setup.solver_iterations", format!("expected an integer in [1, 100], got {n}")));
+                return Err(fe(
+                    "setup.solver_iterations",
+                    format!("expected an integer in [1, 100], got {n}"),
+                ));
             }
         }
         for (k, v) in [("box_size", s.box_size), ("box_center", s.box_center)] {
             if let Some(v) = v {
                 for (i, x) in v.iter().enumerate() {
-                    let (lo, open, what) = if k == "box_size" { (0.0, true, "an edge length (m)") } else { (-5.0, false, "a coordinate (m)") };
+                    let (lo, open, what) = if k == "box_size" {
+                        (0.0, true, "an edge length (m)")
+                    } else {
+                        (-5.0, false, "a coordinate (m)")
+                    };
                     range(&format!("setup.{k}[{i}]"), *x, lo, 5.0, open, what)?;
                 }
             }
         }
         let p = &self.perturbations;
-        for (k, x) in [("box_offset_x", p.box_offset_x), ("box_offset_y", p.box_offset_y), ("box_offset_z", p.box_offset_z)] {
-            range(&format!("perturbations.{k}"), x, -0.2, 0.2, false, "a box offset (m)")?;
+        for (k, x) in [
+            ("box_offset_x", p.box_offset_x),
+            ("box_offset_y", p.box_offset_y),
+            ("box_offset_z", p.box_offset_z),
+        ] {
+            range(
+                &format!("perturbations.{k}"),
+                x,
+                -0.2,
+                0.2,
+                false,
+                "a box offset (m)",
+            )?;
         }
-        range("perturbations.box_yaw_deg", p.box_yaw_deg, -45.0, 45.0, false, "a box yaw offset (degrees)")?;
-        range("perturbations.joint_uniform_deg", p.joint_uniform_deg, 0.0, 30.0, false, "a joint perturbation bound (degrees)")?;
-        range("perturbations.joint_normal_sigma_deg", p.joint_normal_sigma_deg, 0.0, 10.0, false, "a joint perturbation standard deviation (degrees)")?;
+        range(
+            "perturbations.box_yaw_deg",
+            p.box_yaw_deg,
+            -45.0,
+            45.0,
+            false,
+            "a box yaw offset (degrees)",
+        )?;
+        range(
+            "perturbations.joint_uniform_deg",
+            p.joint_uniform_deg,
+            0.0,
+            30.0,
+            false,
+            "a joint perturbation bound (degrees)",
+        )?;
+        range(
+            "perturbations.joint_normal_sigma_deg",
+            p.joint_normal_sigma_deg,
+            0.0,
+            10.0,
+            false,
+            "a joint perturbation standard deviation (degrees)",
+        )?;
         if let Some(b) = p.joint_normal_bound_deg {
-            range("perturbations.joint_normal_bound_deg", b, 0.0, 30.0, true, "a truncation bound (degrees)")?;
+            range(
+                "perturbations.joint_normal_bound_deg",
+                b,
+                0.0,
+                30.0,
+                true,
+                "a truncation bound (degrees)",
+            )?;
             if p.joint_normal_sigma_deg == 0.0 {
-                return Err(fe("perturbations.joint_normal_bound_deg", "expected joint_normal_sigma_deg > 0 with a truncation bound".into()));
+                return Err(fe(
+                    "perturbations.joint_normal_bound_deg",
+                    "expected joint_normal_sigma_deg > 0 with a truncation bound".into(),
+                ));
             }
         }
         if p.joint_uniform_deg > 0.0 && p.joint_normal_sigma_deg > 0.0 {
             return Err(fe("perturbations.joint_normal_sigma_deg", "expected one joint distribution: joint_uniform_deg or joint_normal_sigma_deg, not both".into()));
         }
         for (i, x) in p.box_offset_uniform.iter().enumerate() {
-            range(&format!("perturbations.box_offset_uniform[{i}]"), *x, 0.0, 0.2, false, "a box offset bound (m)")?;
+            range(
+                &format!("perturbations.box_offset_uniform[{i}]"),
+                *x,
+                0.0,
+                0.2,
+                false,
+                "a box offset bound (m)",
+            )?;
         }
-        range("perturbations.box_yaw_uniform_deg", p.box_yaw_uniform_deg, 0.0, 45.0, false, "a box yaw bound (degrees)")?;
+        range(
+            "perturbations.box_yaw_uniform_deg",
+            p.box_yaw_uniform_deg,
+            0.0,
+            45.0,
+            false,
+            "a box yaw bound (degrees)",
+        )?;
         let ic = &self.initial_configurations;
         for (arm, map) in [("kuka1", &ic.kuka1), ("kuka2", &ic.kuka2)] {
             if !map.contains_key("nominal") {
-                return Err(fe(&format!("initial_configurations.{arm}"), "expected a `nominal` configuration".into()));
+                return Err(fe(
+                    &format!("initial_configurations.{arm}"),
+                    "expected a `nominal` configuration".into(),
+                ));
             }
             for (name, q) in map {
                 if !name_ok(name) {
-                    return Err(fe(&format!("initial_configurations.{arm}.{name}"), "expected a name of letters, digits, `-`, `_` or `.`".into()));
+                    return Err(fe(
+                        &format!("initial_configurations.{arm}.{name}"),
+                        "expected a name of letters, digits, `-`, `_` or `.`".into(),
+                    ));
                 }
                 for (j, x) in q.iter().enumerate() {
-                    range(&format!("initial_configurations.{arm}.{name}[{j}]"), *x, -360.0, 360.0, false, "a joint angle (degrees)")?;
+                    range(
+                        &format!("initial_configurations.{arm}.{name}[{j}]"),
+                        *x,
+                        -360.0,
+                        360.0,
+                        false,
+                        "a joint angle (degrees)",
+                    )?;
                 }
             }
         }
@@ -589,14 +870,26 @@ impl Scenario {
         }
         if let Some(c) = &self.configs {
             if c.is_empty() {
-                return Err(fe("configs", "expected a non-empty list of configuration names (omit it to run all)".into()));
+                return Err(fe(
+                    "configs",
+                    "expected a non-empty list of configuration names (omit it to run all)".into(),
+                ));
             }
             for (i, n) in c.iter().enumerate() {
                 if !ic.kuka1.contains_key(n) {
-                    return Err(fe(&format!("configs[{i}]"), format!("expected the name of an initial configuration, one of {:?}, got {n:?}", self.config_names())));
+                    return Err(fe(
+                        &format!("configs[{i}]"),
+                        format!(
+                            "expected the name of an initial configuration, one of {:?}, got {n:?}",
+                            self.config_names()
+                        ),
+                    ));
                 }
                 if c[..i].contains(n) {
-                    return Err(fe(&format!("configs[{i}]"), format!("expected each configuration once, got {n:?} twice")));
+                    return Err(fe(
+                        &format!("configs[{i}]"),
+                        format!("expected each configuration once, got {n:?} twice"),
+                    ));
                 }
             }
         }
@@ -614,15 +907,25 @@ fn v3(a: &V3) -> Vector3<f64> {
 }
 
 fn m3(a: &M3) -> Matrix3<f64> {
-    Matrix3::new(a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2], a[2][0], a[2][1], a[2][2])
+    Matrix3::new(
+        a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2], a[2][0], a[2][1], a[2][2],
+    )
 }
 
 fn knots(k: &ThreeKnots) -> Knots {
-    Knots { t0: v3(&k.t0), tau: v3(&k.tau), tf: v3(&k.tf) }
+    Knots {
+        t0: v3(&k.t0),
+        tau: v3(&k.tau),
+        tf: v3(&k.tf),
+    }
 }
 
 fn sknots(k: &StateKnots) -> Knots {
-    Knots { t0: v3(&k.t0), tau: v3(&k.t_state), tf: v3(&k.tf) }
+    Knots {
+        t0: v3(&k.t0),
+        tau: v3(&k.t_state),
+        tf: v3(&k.tf),
+    }
 }
 
 impl Scenario {
@@ -646,7 +949,11 @@ impl Scenario {
                 a.values.len()
             );
         }
-        f.points.into_iter().next().map(|p| p.scenario).context("no scenario point")
+        f.points
+            .into_iter()
+            .next()
+            .map(|p| p.scenario)
+            .context("no scenario point")
     }
 
     /// Names of the initial configurations (`nominal` first).
@@ -658,10 +965,18 @@ impl Scenario {
 
     /// Initial joint angles (rad) of a named configuration.
     pub fn initial_q(&self, name: &str) -> Result<[VecJ; 2]> {
-        let get = |m: &BTreeMap<String, [f64; NJ]>| m.get(name).map(|d| VecJ::from(d.map(f64::to_radians)));
-        match (get(&self.initial_configurations.kuka1), get(&self.initial_configurations.kuka2)) {
+        let get = |m: &BTreeMap<String, [f64; NJ]>| {
+            m.get(name).map(|d| VecJ::from(d.map(f64::to_radians)))
+        };
+        match (
+            get(&self.initial_configurations.kuka1),
+            get(&self.initial_configurations.kuka2),
+        ) {
             (Some(a), Some(b)) => Ok([a, b]),
-            _ => bail!("unknown initial configuration `{name}`: expected one of {:?}", self.config_names()),
+            _ => bail!(
+                "unknown initial configuration `{name}`: expected one of {:?}",
+                self.config_names()
+            ),
         }
     }
 
@@ -740,8 +1055,14 @@ impl Scenario {
             pos: [knots(&p.kuka1.p), knots(&p.kuka2.p)],
             vel: [knots(&p.kuka1.dp), knots(&p.kuka2.dp)],
             acc_tau: [v3(&p.kuka1.ddp.tau), v3(&p.kuka2.ddp.tau)],
-            rot: [m3(&self.ante.orientation.kuka1), m3(&self.ante.orientation.kuka2)],
-            dir_thesis: [knots(&self.ante.direction.kuka1.u), knots(&self.ante.direction.kuka2.u)],
+            rot: [
+                m3(&self.ante.orientation.kuka1),
+                m3(&self.ante.orientation.kuka2),
+            ],
+            dir_thesis: [
+                knots(&self.ante.direction.kuka1.u),
+                knots(&self.ante.direction.kuka2.u),
+            ],
             q0,
         })
     }
@@ -773,7 +1094,10 @@ impl Scenario {
                 box_angvel: v3(&bo.w.t_state),
                 dir: None,
             },
-            dir_thesis: [sknots(&self.post.direction.kuka1.u), sknots(&self.post.direction.kuka2.u)],
+            dir_thesis: [
+                sknots(&self.post.direction.kuka1.u),
+                sknots(&self.post.direction.kuka2.u),
+            ],
             pad_offset_box: [Vector3::new(0.0, hw, 0.0), Vector3::new(0.0, -hw, 0.0)],
         }
     }

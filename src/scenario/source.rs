@@ -29,7 +29,12 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());
     let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|s| s.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|s| s.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
@@ -56,12 +61,26 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
-fn load_table(origin: &str, text: &str, dir: &Path, depth: usize, sources: &mut Vec<Source>) -> Result<toml::Table> {
+fn load_table(
+    origin: &str,
+    text: &str,
+    dir: &Path,
+    depth: usize,
+    sources: &mut Vec<Source>,
+) -> Result<toml::Table> {
     syntax_check(origin, text)?;
-    sources.push(Source { origin: origin.to_string(), text: text.to_string() });
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.message().trim()))?;
-    let Some(base) = table.remove("base") else { return Ok(table) };
-    let loc = locate_in(text, "base").map(|(l, c)| format!("{l}:{c}:")).unwrap_or_default();
+    sources.push(Source {
+        origin: origin.to_string(),
+        text: text.to_string(),
+    });
+    let mut table: toml::Table =
+        toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.message().trim()))?;
+    let Some(base) = table.remove("base") else {
+        return Ok(table);
+    };
+    let loc = locate_in(text, "base")
+        .map(|(l, c)| format!("{l}:{c}:"))
+        .unwrap_or_default();
     let toml::Value::String(rel) = base else {
         bail!("{origin}:{loc} field `base`: expected the path of a base scenario file (a string)");
     };
@@ -69,10 +88,20 @@ fn load_table(origin: &str, text: &str, dir: &Path, depth: usize, sources: &mut 
         bail!("{origin}:{loc} field `base`: expected at most {MAX_BASE_DEPTH} levels of base files (a cycle?)");
     }
     let path: PathBuf = dir.join(&rel);
-    let btext = std::fs::read_to_string(&path)
-        .map_err(|e| anyhow!("{origin}:{loc} field `base`: cannot read the base scenario file {}: {e}", path.display()))?;
+    let btext = std::fs::read_to_string(&path).map_err(|e| {
+        anyhow!(
+            "{origin}:{loc} field `base`: cannot read the base scenario file {}: {e}",
+            path.display()
+        )
+    })?;
     let bdir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut merged = load_table(&path.display().to_string(), &btext, &bdir, depth + 1, sources)?;
+    let mut merged = load_table(
+        &path.display().to_string(),
+        &btext,
+        &bdir,
+        depth + 1,
+        sources,
+    )?;
     merge(&mut merged, table);
     Ok(merged)
 }
@@ -85,7 +114,8 @@ impl Document {
         let text = if sources.len() == 1 {
             text.to_string()
         } else {
-            toml::to_string(&table).map_err(|e| anyhow!("{origin}: cannot merge with its base: {e}"))?
+            toml::to_string(&table)
+                .map_err(|e| anyhow!("{origin}: cannot merge with its base: {e}"))?
         };
         Ok(Document { sources, text })
     }
@@ -104,9 +134,19 @@ impl Document {
     /// path and what was expected.
     pub fn de_error(&self, e: &toml::de::Error) -> anyhow::Error {
         let msg = e.message().trim().to_string();
-        let path = e.span().and_then(|s| path_at(&self.text, &s)).unwrap_or_default();
-        if let Some(missing) = msg.strip_prefix("missing field `").and_then(|m| m.split('`').next()) {
-            let at = if path.is_empty() { format!("{}:", self.sources[0].origin) } else { self.where_is(&path) };
+        let path = e
+            .span()
+            .and_then(|s| path_at(&self.text, &s))
+            .unwrap_or_default();
+        if let Some(missing) = msg
+            .strip_prefix("missing field `")
+            .and_then(|m| m.split('`').next())
+        {
+            let at = if path.is_empty() {
+                format!("{}:", self.sources[0].origin)
+            } else {
+                self.where_is(&path)
+            };
             let full = join(&path, missing);
             return anyhow!("{at} field `{full}`: missing (a required field)");
         }
@@ -184,7 +224,10 @@ pub fn locate_in(text: &str, path: &str) -> Option<(usize, usize)> {
     let parts: Vec<&str> = path.split('.').collect();
     for (i, part) in parts.iter().enumerate() {
         let (key, index) = match part.find('[') {
-            Some(b) => (&part[..b], part[b + 1..].trim_end_matches(']').parse::<usize>().ok()),
+            Some(b) => (
+                &part[..b],
+                part[b + 1..].trim_end_matches(']').parse::<usize>().ok(),
+            ),
             None => (*part, None),
         };
         let (k, v) = table.iter().find(|(k, _)| k.get_ref() == key)?;
@@ -194,7 +237,12 @@ pub fn locate_in(text: &str, path: &str) -> Option<(usize, usize)> {
             value = value.get_ref().as_array()?.get(ix)?;
         }
         if last {
-            let span = if value.span() != (0..0) { value.span() } else { k.span() };
+            // the key (or the array element) that defines the field
+            let span = if index.is_some() && value.span() != (0..0) {
+                value.span()
+            } else {
+                k.span()
+            };
             return Some(line_col(text, span.start));
         }
         table = value.get_ref().as_table()?;

@@ -86,7 +86,8 @@ pub fn in_run() -> bool {
 }
 
 fn part(dir: &Path, table: &str, chunk: usize) -> PathBuf {
-    dir.join("parts").join(format!("{table}-{chunk:06}.parquet"))
+    dir.join("parts")
+        .join(format!("{table}-{chunk:06}.parquet"))
 }
 
 fn chunk_done(dir: &Path, chunk: usize) -> bool {
@@ -142,7 +143,9 @@ pub fn fingerprint(plan: &Plan) -> String {
 
 /// UTC time as RFC 3339.
 pub fn now_utc() -> String {
-    let d = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
+    let d = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default();
     let secs = d.as_secs() as i64;
     let (days, rem) = (secs.div_euclid(86400), secs.rem_euclid(86400));
     // civil from days (H. Hinnant)
@@ -155,14 +158,21 @@ pub fn now_utc() -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + (month <= 2) as i64;
-    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// Git revision of the source tree this binary was built from (`unknown` without git), with
 /// `-dirty` when tracked files differ from it.
 pub fn git_revision() -> String {
     let dir = env!("CARGO_MANIFEST_DIR");
-    let rev = std::process::Command::new("git").args(["-C", dir, "rev-parse", "HEAD"]).output();
+    let rev = std::process::Command::new("git")
+        .args(["-C", dir, "rev-parse", "HEAD"])
+        .output();
     match rev {
         Ok(o) if o.status.success() => {
             let mut r = String::from_utf8_lossy(&o.stdout).trim().to_string();
@@ -185,8 +195,11 @@ fn read_manifest(dir: &Path) -> Result<Option<Value>> {
     if !p.is_file() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
-    Ok(Some(serde_json::from_str(&text).with_context(|| format!("{}: not a sweep manifest", p.display()))?))
+    let text =
+        std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
+    Ok(Some(serde_json::from_str(&text).with_context(|| {
+        format!("{}: not a sweep manifest", p.display())
+    })?))
 }
 
 fn write_manifest(dir: &Path, v: &Value) -> Result<()> {
@@ -248,7 +261,9 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
             Some(k) => row.metrics[k] = (!x.is_nan()).then_some(x),
             None => {
                 row.outcome = "error".into();
-                row.error = Some(format!("the runner returned an unknown metric `{name}` (expected one of {METRICS:?})"));
+                row.error = Some(format!(
+                    "the runner returned an unknown metric `{name}` (expected one of {METRICS:?})"
+                ));
                 row.metrics = [None; METRICS.len()];
                 return row;
             }
@@ -265,21 +280,32 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
 
 fn write_part(dir: &Path, table: &str, chunk: usize, mut df: DataFrame) -> Result<()> {
     let p = part(dir, table, chunk);
-    let tmp = p.with_file_name(format!(".{table}-{chunk:06}.parquet.tmp-{}", std::process::id()));
+    let tmp = p.with_file_name(format!(
+        ".{table}-{chunk:06}.parquet.tmp-{}",
+        std::process::id()
+    ));
     {
-        let f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        parquet_writer(f).finish(&mut df).map_err(|e| anyhow!("cannot write {}: {e}", tmp.display()))?;
+        let f = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
+        parquet_writer(f)
+            .finish(&mut df)
+            .map_err(|e| anyhow!("cannot write {}: {e}", tmp.display()))?;
     }
-    std::fs::rename(&tmp, &p).with_context(|| format!("cannot move {} to {}", tmp.display(), p.display()))
+    std::fs::rename(&tmp, &p)
+        .with_context(|| format!("cannot move {} to {}", tmp.display(), p.display()))
 }
 
 fn parquet_writer<W: std::io::Write>(w: W) -> ParquetWriter<W> {
-    ParquetWriter::new(w).with_compression(ParquetCompression::Zstd(None)).set_parallel(false)
+    ParquetWriter::new(w)
+        .with_compression(ParquetCompression::Zstd(None))
+        .set_parallel(false)
 }
 
 fn read_part(p: &Path) -> Result<DataFrame> {
     let f = std::fs::File::open(p).with_context(|| format!("cannot open {}", p.display()))?;
-    let mut df = ParquetReader::new(f).finish().map_err(|e| anyhow!("cannot read {}: {e}", p.display()))?;
+    let mut df = ParquetReader::new(f)
+        .finish()
+        .map_err(|e| anyhow!("cannot read {}: {e}", p.display()))?;
     df.rechunk_mut();
     Ok(df)
 }
@@ -290,16 +316,23 @@ fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
     let path = out.join(format!("{table}.parquet"));
     let tmp = out.join(format!(".{table}.parquet.tmp-{}", std::process::id()));
     {
-        let f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let f = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
         let mut writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>> = None;
         let mut f = Some(f);
         for (c, dir) in sources.iter().enumerate() {
             let df = read_part(&part(dir, table, c))?;
             if writer.is_none() {
-                let w = parquet_writer(f.take().expect("file")).batched(df.schema()).map_err(|e| anyhow!("{}: {e}", tmp.display()))?;
+                let w = parquet_writer(f.take().expect("file"))
+                    .batched(df.schema())
+                    .map_err(|e| anyhow!("{}: {e}", tmp.display()))?;
                 writer = Some(w);
             }
-            writer.as_mut().expect("writer").write_batch(&df).map_err(|e| anyhow!("{}: {e}", tmp.display()))?;
+            writer
+                .as_mut()
+                .expect("writer")
+                .write_batch(&df)
+                .map_err(|e| anyhow!("{}: {e}", tmp.display()))?;
         }
         match writer {
             Some(w) => {
@@ -308,7 +341,8 @@ fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
             None => bail!("no parts to assemble into {}", path.display()),
         }
     }
-    std::fs::rename(&tmp, &path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    std::fs::rename(&tmp, &path)
+        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
 }
 
 fn clean_tmp(dir: &Path) {
@@ -336,7 +370,14 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         None => (0..nchunks).collect(),
     };
     let fp = fingerprint(plan);
-    let threads = opts.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let threads = opts
+        .threads
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .max(1);
     // The folder: resume checks it holds this sweep; a fresh start clears our own files.
     let previous = read_manifest(out)?;
     if opts.resume {
@@ -353,14 +394,17 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         for d in ["parts", "traces"] {
             let p = out.join(d);
             if p.exists() {
-                std::fs::remove_dir_all(&p).with_context(|| format!("cannot clear {}", p.display()))?;
+                std::fs::remove_dir_all(&p)
+                    .with_context(|| format!("cannot clear {}", p.display()))?;
             }
         }
         for f in ["runs.parquet", "timing.parquet"] {
             let _ = std::fs::remove_file(out.join(f));
         }
     }
-    std::fs::create_dir_all(out.join("parts")).with_context(|| format!("cannot create {}", out.display()))?;
+    std::fs::create_dir_all(out.join("parts"))
+        .with_context(|| format!("cannot create {}", out.display()))?;
+    clean_tmp(out);
     clean_tmp(&out.join("parts"));
     let traces = opts.traces.then(|| out.join("traces"));
     if let Some(t) = &traces {
@@ -395,11 +439,23 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
     write_manifest(out, &manifest)?;
 
     let run_range = |c: usize| c * CHUNK..((c + 1) * CHUNK).min(plan.len());
-    let todo: Vec<usize> = mine.iter().copied().filter(|&c| !(opts.resume && chunk_done(out, c))).collect();
+    let todo: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|&c| !(opts.resume && chunk_done(out, c)))
+        .collect();
     let total: usize = mine.iter().map(|&c| run_range(c).len()).sum();
     let skipped: usize = total - todo.iter().map(|&c| run_range(c).len()).sum::<usize>();
-    let progress = Progress::new(opts.progress, &format!("sweep {}", plan.name), total, skipped);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start the worker threads")?;
+    let progress = Progress::new(
+        opts.progress,
+        &format!("sweep {}", plan.name),
+        total,
+        skipped,
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
     // Several chunks per parallel window when there are many threads.
     let window = (4 * threads).div_ceil(CHUNK).max(1);
     let mut ran = 0;
@@ -450,7 +506,13 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
     }
     manifest["end_time"] = now_utc().into();
     write_manifest(out, &manifest)?;
-    Ok(SweepSummary { runs: total, ran, skipped, failed, tables_written })
+    Ok(SweepSummary {
+        runs: total,
+        ran,
+        skipped,
+        failed,
+        tables_written,
+    })
 }
 
 /// Combine the parts of shard folders into the tables a single-machine sweep writes.
@@ -461,10 +523,18 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     }
     let mut manifests = Vec::new();
     for p in parts {
-        let m = read_manifest(p)?.ok_or_else(|| anyhow!("{}: no manifest.json: expected a sweep or shard folder", p.display()))?;
+        let m = read_manifest(p)?.ok_or_else(|| {
+            anyhow!(
+                "{}: no manifest.json: expected a sweep or shard folder",
+                p.display()
+            )
+        })?;
         manifests.push(m);
     }
-    let fp = manifests[0]["fingerprint"].as_str().unwrap_or_default().to_string();
+    let fp = manifests[0]["fingerprint"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
     for (p, m) in parts.iter().zip(&manifests) {
         if m["fingerprint"].as_str() != Some(fp.as_str()) {
             bail!(
@@ -475,7 +545,10 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
             );
         }
     }
-    let nchunks = manifests[0]["chunks"].as_u64().ok_or_else(|| anyhow!("{}: manifest without `chunks`", parts[0].display()))? as usize;
+    let nchunks = manifests[0]["chunks"]
+        .as_u64()
+        .ok_or_else(|| anyhow!("{}: manifest without `chunks`", parts[0].display()))?
+        as usize;
     let mut sources = Vec::with_capacity(nchunks);
     let mut missing = Vec::new();
     for c in 0..nchunks {
@@ -505,7 +578,8 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
             for e in std::fs::read_dir(&t)?.flatten() {
                 let n = e.file_name();
                 if !n.to_string_lossy().starts_with('.') && !dst.join(&n).exists() {
-                    std::fs::copy(e.path(), dst.join(&n)).with_context(|| format!("cannot copy {}", e.path().display()))?;
+                    std::fs::copy(e.path(), dst.join(&n))
+                        .with_context(|| format!("cannot copy {}", e.path().display()))?;
                 }
             }
         }

@@ -12,6 +12,8 @@
 //! numbers, so variants are compared on identical perturbations); anything else random inside a
 //! run uses `run_seed = mix(mix(scenario seed, RUN_DOMAIN), run index)`.
 
+pub mod check;
+pub mod closed_loop;
 pub mod exec;
 pub mod progress;
 pub mod rng;
@@ -29,7 +31,7 @@ pub use exec::{merge, run_sweep, SweepOptions, SweepSummary};
 
 /// The metric columns of `runs.parquet`, in order (fixed whatever the outcomes; null where a
 /// metric does not apply).
-pub const METRICS: [&str; 17] = [
+pub const METRICS: [&str; 20] = [
     "t_first_impact",
     "t_full_contact",
     "intermediate_duration",
@@ -47,6 +49,9 @@ pub const METRICS: [&str; 17] = [
     "final_box_pos_err",
     "final_box_ori_err",
     "impact_map_vel_err",
+    "max_pad_slip",
+    "t_leave_ante",
+    "t_enter_post",
 ];
 
 /// Everything one run needs, resolved.
@@ -116,10 +121,10 @@ pub trait Runner: Sync {
     fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord>;
 }
 
-/// The closed-loop runner (plant + QP controller). The lead plugs the closed-loop driver of
-/// `src/sim.rs` in here.
+/// The runner `refspread sweep` uses: the closed loop of `src/sim.rs`
+/// ([`closed_loop::ClosedLoopRunner`]: the full closed-loop box lift).
 pub fn default_runner() -> Result<Box<dyn Runner>> {
-    bail!("closed-loop runner not available yet (crate::sweep::default_runner): use `--runner synthetic` to exercise the sweep machinery")
+    Ok(Box::new(closed_loop::ClosedLoopRunner::default()))
 }
 
 /// Position of a run in its file's expansion.
@@ -157,7 +162,11 @@ impl Plan {
         }
         let name = match name {
             Some(n) => n,
-            None => files.iter().map(|f| f.raw.name.clone()).collect::<Vec<_>>().join("+"),
+            None => files
+                .iter()
+                .map(|f| f.raw.name.clone())
+                .collect::<Vec<_>>()
+                .join("+"),
         };
         if name.is_empty() || name.contains('/') || name.starts_with('.') {
             bail!("sweep name {name:?}: expected a folder name");
@@ -173,10 +182,22 @@ impl Plan {
                 }
             }
             offsets.push(offsets.last().unwrap() + f.run_count());
-            scenarios.push(f.points.iter().map(|p| Arc::new(p.scenario.clone())).collect());
+            scenarios.push(
+                f.points
+                    .iter()
+                    .map(|p| Arc::new(p.scenario.clone()))
+                    .collect(),
+            );
             configs.push(f.points[0].scenario.run_configs());
         }
-        Ok(Plan { name, files, scenarios, configs, axis_columns, offsets })
+        Ok(Plan {
+            name,
+            files,
+            scenarios,
+            configs,
+            axis_columns,
+            offsets,
+        })
     }
 
     /// Number of runs.
@@ -200,7 +221,13 @@ impl Plan {
         r /= ns;
         let config = r % nc;
         r /= nc;
-        RunKey { file, point: r, config, seed_index, variant }
+        RunKey {
+            file,
+            point: r,
+            config,
+            seed_index,
+            variant,
+        }
     }
 
     /// The axis values of run `i`, one per [`Plan::axis_columns`] entry (None: not an axis of
@@ -208,21 +235,31 @@ impl Plan {
     pub fn axis_values(&self, i: usize) -> Vec<Option<f64>> {
         let k = self.key(i);
         let vals = &self.files[k.file].points[k.point].values;
-        self.axis_columns.iter().map(|c| vals.iter().find(|(p, _)| p == c).map(|v| v.1)).collect()
+        self.axis_columns
+            .iter()
+            .map(|c| vals.iter().find(|(p, _)| p == c).map(|v| v.1))
+            .collect()
     }
 
     /// Seeds of run `i`: (perturbation seed, run seed).
     pub fn seeds(&self, i: usize) -> (u64, u64) {
         let k = self.key(i);
         let root = self.scenarios[k.file][k.point].seed;
-        (rng::mix(root, k.seed_index), rng::mix(rng::mix(root, rng::RUN_DOMAIN), i as u64))
+        (
+            rng::mix(root, k.seed_index),
+            rng::mix(rng::mix(root, rng::RUN_DOMAIN), i as u64),
+        )
     }
 
     /// Scenario name, configuration and variant of run `i`.
     pub fn labels(&self, i: usize) -> (&str, &str, &str) {
         let k = self.key(i);
         let s = &self.scenarios[k.file][k.point];
-        (&s.name, &self.configs[k.file][k.config], &s.variants[k.variant])
+        (
+            &s.name,
+            &self.configs[k.file][k.config],
+            &s.variants[k.variant],
+        )
     }
 
     /// The resolved spec of run `i` (initial configuration and scene perturbed).

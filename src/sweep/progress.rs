@@ -27,8 +27,10 @@ impl Progress {
         let bar = (enabled && tty).then(|| {
             let b = ProgressBar::new(total as u64);
             b.set_style(
-                ProgressStyle::with_template("{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs ({eta} left) {msg}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template(
+                    "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs ({eta} left) {msg}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             b.set_prefix(label.to_string());
             b.set_position(already as u64);
@@ -80,7 +82,10 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.finish();
         } else if self.plain {
-            self.line(self.done.load(Ordering::Relaxed), self.failed.load(Ordering::Relaxed));
+            self.line(
+                self.done.load(Ordering::Relaxed),
+                self.failed.load(Ordering::Relaxed),
+            );
         }
     }
 }

@@ -104,5 +104,9 @@ pub fn draw(p: &Perturbations, seed: u64) -> Draw {
     let mut br = Rng::new(mix(seed, 2));
     let box_offset = [0, 1, 2].map(|i| br.symmetric(p.box_offset_uniform[i]));
     let box_yaw_deg = br.symmetric(p.box_yaw_uniform_deg);
-    Draw { dq_deg, box_offset, box_yaw_deg }
+    Draw {
+        dq_deg,
+        box_offset,
+        box_yaw_deg,
+    }
 }

@@ -26,7 +26,10 @@ impl Runner for SyntheticRunner {
         let s = &spec.resolved;
         let nominal = s.initial_q("nominal")?;
         let dq: f64 = (0..2).map(|a| (spec.q0[a] - nominal[a]).norm()).sum();
-        let v = super::super::scenario::VARIANTS.iter().position(|x| *x == spec.variant).unwrap_or(0) as f64;
+        let v = super::super::scenario::VARIANTS
+            .iter()
+            .position(|x| *x == spec.variant)
+            .unwrap_or(0) as f64;
         let mut rng = super::rng::Rng::new(spec.run_seed);
         let noise = 1e-3 * rng.uniform();
         let sc = &spec.scene;
@@ -60,9 +63,14 @@ impl Runner for SyntheticRunner {
             "ok"
         };
         let trace = if want_trace {
-            let t: Vec<f64> = (0..10).map(|k| k as f64 * s.timing.control_period).collect();
+            let t: Vec<f64> = (0..10)
+                .map(|k| k as f64 * s.timing.control_period)
+                .collect();
             let q: Vec<f64> = t.iter().map(|x| spec.q0[0][0] + x).collect();
-            Some(DataFrame::new_infer_height(vec![Column::new("t".into(), t), Column::new("kuka1_q1".into(), q)])?)
+            Some(DataFrame::new_infer_height(vec![
+                Column::new("t".into(), t),
+                Column::new("kuka1_q1".into(), q),
+            ])?)
         } else {
             None
         };

@@ -5,7 +5,15 @@ use anyhow::Result;
 use polars::prelude::*;
 
 /// Columns identifying a run (first columns of both tables; axis columns follow `scenario`).
-pub const KEY_COLUMNS: [&str; 7] = ["run_index", "scenario", "config", "seed_index", "seed", "run_seed", "variant"];
+pub const KEY_COLUMNS: [&str; 7] = [
+    "run_index",
+    "scenario",
+    "config",
+    "seed_index",
+    "seed",
+    "run_seed",
+    "variant",
+];
 /// Columns of `timing.parquet` after the keys (wall-clock figures: never in runs.parquet).
 pub const TIMING_COLUMNS: [&str; 3] = ["wall_ms", "qp_solve_us_median", "qp_solve_us_max"];
 
@@ -42,12 +50,18 @@ fn keys(plan: &Plan, rows: &[Row]) -> Vec<Column> {
         run_seed.push(b);
     }
     let mut cols = vec![
-        Column::new("run_index".into(), idx.iter().map(|&i| i as u64).collect::<Vec<u64>>()),
+        Column::new(
+            "run_index".into(),
+            idx.iter().map(|&i| i as u64).collect::<Vec<u64>>(),
+        ),
         Column::new("scenario".into(), scen),
     ];
     let axes: Vec<Vec<Option<f64>>> = idx.iter().map(|&i| plan.axis_values(i)).collect();
     for (k, name) in plan.axis_columns.iter().enumerate() {
-        cols.push(Column::new(name.as_str().into(), axes.iter().map(|a| a[k]).collect::<Vec<Option<f64>>>()));
+        cols.push(Column::new(
+            name.as_str().into(),
+            axes.iter().map(|a| a[k]).collect::<Vec<Option<f64>>>(),
+        ));
     }
     cols.push(Column::new("config".into(), conf));
     cols.push(Column::new("seed_index".into(), seed_index));
@@ -60,13 +74,36 @@ fn keys(plan: &Plan, rows: &[Row]) -> Vec<Column> {
 /// The `runs.parquet` rows of a batch.
 pub fn runs_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
     let mut cols = keys(plan, rows);
-    cols.push(Column::new("outcome".into(), rows.iter().map(|r| r.outcome.clone()).collect::<Vec<String>>()));
-    cols.push(Column::new("error".into(), rows.iter().map(|r| r.error.clone()).collect::<Vec<Option<String>>>()));
+    cols.push(Column::new(
+        "outcome".into(),
+        rows.iter()
+            .map(|r| r.outcome.clone())
+            .collect::<Vec<String>>(),
+    ));
+    cols.push(Column::new(
+        "error".into(),
+        rows.iter()
+            .map(|r| r.error.clone())
+            .collect::<Vec<Option<String>>>(),
+    ));
     for (m, name) in METRICS.iter().enumerate() {
-        cols.push(Column::new((*name).into(), rows.iter().map(|r| r.metrics[m]).collect::<Vec<Option<f64>>>()));
+        cols.push(Column::new(
+            (*name).into(),
+            rows.iter()
+                .map(|r| r.metrics[m])
+                .collect::<Vec<Option<f64>>>(),
+        ));
     }
-    cols.push(Column::new("qp_failures".into(), rows.iter().map(|r| r.qp_failures).collect::<Vec<u64>>()));
-    cols.push(Column::new("qp_max_iterations".into(), rows.iter().map(|r| r.qp_max_iterations).collect::<Vec<u64>>()));
+    cols.push(Column::new(
+        "qp_failures".into(),
+        rows.iter().map(|r| r.qp_failures).collect::<Vec<u64>>(),
+    ));
+    cols.push(Column::new(
+        "qp_max_iterations".into(),
+        rows.iter()
+            .map(|r| r.qp_max_iterations)
+            .collect::<Vec<u64>>(),
+    ));
     Ok(DataFrame::new_infer_height(cols)?)
 }
 
@@ -81,8 +118,21 @@ fn opt(x: f64) -> Option<f64> {
 /// The `timing.parquet` rows of a batch.
 pub fn timing_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
     let mut cols = keys(plan, rows);
-    cols.push(Column::new("wall_ms".into(), rows.iter().map(|r| r.wall_ms).collect::<Vec<f64>>()));
-    cols.push(Column::new("qp_solve_us_median".into(), rows.iter().map(|r| opt(r.qp_solve_us_median)).collect::<Vec<Option<f64>>>()));
-    cols.push(Column::new("qp_solve_us_max".into(), rows.iter().map(|r| opt(r.qp_solve_us_max)).collect::<Vec<Option<f64>>>()));
+    cols.push(Column::new(
+        "wall_ms".into(),
+        rows.iter().map(|r| r.wall_ms).collect::<Vec<f64>>(),
+    ));
+    cols.push(Column::new(
+        "qp_solve_us_median".into(),
+        rows.iter()
+            .map(|r| opt(r.qp_solve_us_median))
+            .collect::<Vec<Option<f64>>>(),
+    ));
+    cols.push(Column::new(
+        "qp_solve_us_max".into(),
+        rows.iter()
+            .map(|r| opt(r.qp_solve_us_max))
+            .collect::<Vec<Option<f64>>>(),
+    ));
     Ok(DataFrame::new_infer_height(cols)?)
 }

@@ -1,0 +1,121 @@
+//! The closed-loop runner: one [`RunSpec`] through [`crate::sim::run_with`] (plant + QP
+//! controller) until the scenario's `timing.post_tf`; the metrics are the driver's
+//! [`crate::sim::LiftMetrics`] (null where the driver reports NaN).
+
+use super::{RunRecord, RunSpec, Runner};
+use crate::control::Variant;
+use crate::output::Table;
+use crate::sim::{run_with, RunOptions, Setup};
+use crate::trace::{ColumnData, Trace};
+use anyhow::{anyhow, Result};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+/// Name under which the run's (perturbed) initial configuration is handed to the driver.
+const RUN_CONFIG: &str = "__sweep_run";
+
+/// Runs the full closed-loop lift. The setup of each distinct nominal configuration (box
+/// mass, pad size, skin, friction, …, gains and reference conditions — the box pose
+/// perturbation excluded) is calibrated once — the nominal impact is simulated and the
+/// post-impact reference built through the measured post-impact state — and reused by every
+/// perturbed run of that setup.
+#[derive(Debug, Default)]
+pub struct ClosedLoopRunner {
+    cache: Mutex<HashMap<String, Arc<Setup>>>,
+}
+
+impl ClosedLoopRunner {
+    fn setup(
+        &self,
+        sc: &crate::scenario::Scenario,
+        scene: &crate::scene::SceneConfig,
+    ) -> Result<Setup> {
+        if !scene.box_present {
+            let mut s = Setup::new(sc, false)?;
+            s.scene = scene.clone();
+            return Ok(s);
+        }
+        let mut nominal = scene.clone();
+        nominal.box_offset = nalgebra::Vector3::zeros();
+        nominal.box_yaw = 0.0;
+        let key = format!(
+            "{nominal:?}|{:?}|{:?}|{:?}|{:?}",
+            sc.timing, sc.gains, sc.ante, sc.post
+        );
+        let cached = self
+            .cache
+            .lock()
+            .map_err(|_| anyhow!("setup cache poisoned"))?
+            .get(&key)
+            .cloned();
+        let base = match cached {
+            Some(s) => s,
+            None => {
+                let (s, _) = Setup::calibrated(sc, &nominal)?;
+                let s = Arc::new(s);
+                self.cache
+                    .lock()
+                    .map_err(|_| anyhow!("setup cache poisoned"))?
+                    .insert(key, s.clone());
+                s
+            }
+        };
+        let mut s = (*base).clone();
+        s.scene = scene.clone(); // this run's box pose
+        Ok(s)
+    }
+}
+
+impl Runner for ClosedLoopRunner {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord> {
+        let variant = Variant::ALL
+            .into_iter()
+            .find(|v| v.as_str() == spec.variant)
+            .ok_or_else(|| anyhow!("unknown variant `{}`", spec.variant))?;
+        let mut sc = (*spec.resolved).clone();
+        let deg = |a: usize| std::array::from_fn(|j| spec.q0[a][j].to_degrees());
+        sc.initial_configurations
+            .kuka1
+            .insert(RUN_CONFIG.into(), deg(0));
+        sc.initial_configurations
+            .kuka2
+            .insert(RUN_CONFIG.into(), deg(1));
+        let setup = self.setup(&sc, &spec.scene)?;
+        let opts = RunOptions {
+            config: RUN_CONFIG.into(),
+            variant,
+            box_present: spec.scene.box_present,
+            t_end: Some(sc.timing.post_tf),
+            ..RunOptions::default()
+        };
+        let r = run_with(&sc, &setup, &opts)?;
+        let s = &r.summary;
+        Ok(RunRecord {
+            outcome: s.outcome.clone(),
+            metrics: s.lift.pairs().to_vec(),
+            qp_failures: s.qp_failures as u64,
+            qp_max_iterations: s.qp_iterations_max as u64,
+            qp_solve_us_median: s.qp_solve_us_median,
+            qp_solve_us_max: s.qp_solve_us_max,
+            trace: if want_trace {
+                Some(frame(&r.trace)?)
+            } else {
+                None
+            },
+            ..RunRecord::default()
+        })
+    }
+}
+
+fn frame(tr: &Trace) -> Result<polars::prelude::DataFrame> {
+    let mut t = Table::new();
+    for name in tr.names() {
+        match tr.column(name) {
+            Some(ColumnData::F64(v)) => t.f64(name, v.clone()),
+            Some(ColumnData::U32(v)) => t.i64(name, v.iter().map(|&x| i64::from(x)).collect()),
+            Some(ColumnData::Str(v)) => t.str(name, v.iter().map(|s| s.to_string()).collect()),
+            None => continue,
+        };
+    }
+    t.into_frame()
+}

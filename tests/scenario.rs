@@ -1,0 +1,523 @@
+//! Scenario files: validation messages (file, field path, expectation), expansion order, seeds.
+
+use refspread::scenario::{Scenario, ScenarioFile};
+use refspread::sweep::{rng, Plan};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn thesis() -> String {
+    std::fs::read_to_string(root().join("scenarios/thesis.toml")).unwrap()
+}
+
+/// thesis.toml with `from` replaced by `to` (which must occur).
+fn edit(from: &str, to: &str) -> String {
+    let t = thesis();
+    assert!(t.contains(from), "thesis.toml has no {from:?}");
+    t.replacen(from, to, 1)
+}
+
+fn err(origin: &str, text: &str) -> String {
+    match ScenarioFile::parse(text, origin) {
+        Ok(_) => panic!("{origin} was accepted"),
+        Err(e) => format!("{e:#}"),
+    }
+}
+
+#[track_caller]
+fn expect(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "message {msg:?} lacks {p:?}");
+    }
+}
+
+#[test]
+fn shipped_scenarios_validate() {
+    let mut runs = Vec::new();
+    for f in ["thesis", "skin", "box-mass", "perturbations", "ci"] {
+        let sf = ScenarioFile::load(&root().join(format!("scenarios/{f}.toml")))
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        runs.push((f, sf.points.len(), sf.run_count()));
+    }
+    assert_eq!(
+        runs,
+        vec![
+            ("thesis", 1, 35),
+            ("skin", 2, 70),
+            ("box-mass", 6, 30),
+            ("perturbations", 1, 500),
+            ("ci", 2, 4)
+        ]
+    );
+    let s = Scenario::load(&root().join("scenarios/thesis.toml")).unwrap();
+    assert_eq!(s.name, "thesis");
+    assert_eq!(s.timing.tau, 1.0);
+    assert_eq!(s.gains.direction.weight, 200.0);
+    assert_eq!(s.config_names()[0], "nominal");
+    let skin = ScenarioFile::load(&root().join("scenarios/skin.toml")).unwrap();
+    assert_eq!(skin.points[1].scenario.setup.pad_side, Some(0.10));
+    assert_eq!(skin.points[1].scenario.scene().unwrap().contact_skin, 0.002);
+    // inherited from the base: the reference conditions
+    assert_eq!(skin.points[0].scenario.ante, s.ante);
+}
+
+#[test]
+fn load_of_a_file_with_axes_points_to_sweep() {
+    let e = format!(
+        "{:#}",
+        Scenario::load(&root().join("scenarios/box-mass.toml")).unwrap_err()
+    );
+    expect(
+        &e,
+        &[
+            "box-mass.toml",
+            "field `setup.box_mass` is a sweep axis (6 values)",
+            "refspread sweep",
+        ],
+    );
+}
+
+#[test]
+fn unknown_field() {
+    let e = err(
+        "bad.toml",
+        &edit("box_mass = 1.5\n", "box_mass = 1.5\nbox_colour = 3\n"),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `setup.box_colour`",
+            "unknown field `box_colour`",
+            "expected one of",
+        ],
+    );
+    let line = thesis()
+        .lines()
+        .position(|l| l.starts_with("box_mass"))
+        .unwrap()
+        + 2;
+    assert!(e.starts_with(&format!("bad.toml:{line}:1:")), "{e}");
+}
+
+#[test]
+fn unknown_section() {
+    let e = err("bad.toml", &format!("{}\n[controller]\nx = 1\n", thesis()));
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `controller`",
+            "unknown field `controller`",
+        ],
+    );
+}
+
+#[test]
+fn wrong_type() {
+    let e = err("bad.toml", &edit("box_mass = 1.5", "box_mass = \"heavy\""));
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `setup.box_mass`",
+            "a number or a non-empty list of numbers",
+        ],
+    );
+}
+
+#[test]
+fn wrong_type_in_axis() {
+    let e = err(
+        "bad.toml",
+        &edit("box_mass = 1.5", "box_mass = [1.0, \"x\"]"),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `setup.box_mass",
+            "a number (element of a sweep axis)",
+        ],
+    );
+}
+
+#[test]
+fn wrong_vector_length() {
+    let e = err(
+        "bad.toml",
+        &edit("p   = { t0 = [0.0, 0.37, 0.63]", "p   = { t0 = [0.0, 0.37]"),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `ante.position.kuka1.p.t0`",
+            "expected an array of length 3",
+        ],
+    );
+}
+
+#[test]
+fn negative_mass() {
+    let e = err("bad.toml", &edit("box_mass = 1.5", "box_mass = -1.5"));
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `setup.box_mass`: expected a positive mass (kg) in (0, 100], got -1.5",
+        ],
+    );
+}
+
+#[test]
+fn zero_and_negative_period() {
+    for p in ["0.0", "-0.001"] {
+        let e = err(
+            "bad.toml",
+            &edit("control_period = 0.001", &format!("control_period = {p}")),
+        );
+        expect(
+            &e,
+            &[
+                "bad.toml:",
+                "field `timing.control_period`: expected a control period (s) in (0, 0.01]",
+            ],
+        );
+    }
+}
+
+#[test]
+fn empty_axis() {
+    let e = err("bad.toml", &edit("box_mass = 1.5", "box_mass = []"));
+    expect(
+        &e,
+        &["bad.toml:", "field `setup.box_mass`", "empty sweep axis"],
+    );
+}
+
+#[test]
+fn tau_outside_the_reference_span() {
+    let e = err("bad.toml", &edit("tau = 1.00 ", "tau = 1.50 "));
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `timing.tau`: expected ante_t0 < tau < ante_tf",
+            "got 0 / 1.5 / 1.33",
+        ],
+    );
+    // one axis point out of range: the point is named
+    let e = err("bad.toml", &edit("tau = 1.00 ", "tau = [0.9, 1.5] "));
+    expect(
+        &e,
+        &[
+            "field `timing.tau`",
+            "at sweep point 2 of 2: timing.tau = 1.5",
+        ],
+    );
+}
+
+#[test]
+fn missing_required_field() {
+    let e = err("bad.toml", &edit("tau = 1.00 ", "# tau = 1.00 "));
+    expect(&e, &["bad.toml:", "field `timing.tau`: missing"]);
+}
+
+#[test]
+fn unknown_variant_and_duplicates() {
+    let e = err(
+        "bad.toml",
+        &edit("variants = [\"open-loop\",", "variants = [\"magic\","),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `variants[0]`",
+            "expected one of",
+            "\"magic\"",
+        ],
+    );
+    let e = err(
+        "bad.toml",
+        &edit("variants = [\"open-loop\",", "variants = [\"feedforward\","),
+    );
+    expect(&e, &["field `variants[4]`", "each variant once"]);
+}
+
+#[test]
+fn unknown_config_name() {
+    let e = err(
+        "bad.toml",
+        &edit("seeds = 1 ", "configs = [\"nominal\", \"p9\"]\nseeds = 1 "),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `configs[1]`",
+            "one of [\"nominal\", \"p1\"",
+            "got \"p9\"",
+        ],
+    );
+}
+
+#[test]
+fn configs_differ_between_arms_or_lack_nominal() {
+    let e = err("bad.toml", &edit("p6 = [7.0, 40.0", "p7 = [7.0, 40.0"));
+    expect(
+        &e,
+        &["field `initial_configurations`", "same configurations"],
+    );
+    let t = thesis().replace("nominal = [", "nom = [");
+    let e = err("bad.toml", &t);
+    expect(&e, &["field `initial_configurations.kuka1`", "`nominal`"]);
+}
+
+#[test]
+fn missing_file() {
+    let e = format!(
+        "{:#}",
+        ScenarioFile::load(Path::new("no/such/scenario.toml")).unwrap_err()
+    );
+    expect(
+        &e,
+        &["no/such/scenario.toml", "cannot read the scenario file"],
+    );
+}
+
+#[test]
+fn toml_syntax_error_has_line_and_column() {
+    let e = err("bad.toml", &edit("ante_t0 = 0.0", "ante_t0 = 0.0 0.1"));
+    let line = thesis()
+        .lines()
+        .position(|l| l.starts_with("ante_t0"))
+        .unwrap()
+        + 1;
+    expect(&e, &[&format!("bad.toml:{line}:"), "TOML syntax error"]);
+}
+
+#[test]
+fn zero_seeds() {
+    let e = err("bad.toml", &edit("seeds = 1 ", "seeds = 0 "));
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `seeds`: expected a number of seeds in [1, 1000000], got 0",
+        ],
+    );
+}
+
+#[test]
+fn bad_perturbation_bounds() {
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[perturbations]\njoint_uniform_deg = -1.0\n", thesis()),
+    );
+    expect(&e, &["bad.toml:", "field `perturbations.joint_uniform_deg`: expected a joint perturbation bound (degrees) in [0, 30], got -1"]);
+    let e = err(
+        "bad.toml",
+        &format!(
+            "{}\n[perturbations]\nbox_offset_uniform = [0.0, 0.5, 0.0]\n",
+            thesis()
+        ),
+    );
+    expect(
+        &e,
+        &["field `perturbations.box_offset_uniform[1]`", "got 0.5"],
+    );
+    let e = err(
+        "bad.toml",
+        &format!(
+            "{}\n[perturbations]\njoint_uniform_deg = 1.0\njoint_normal_sigma_deg = 1.0\n",
+            thesis()
+        ),
+    );
+    expect(
+        &e,
+        &["field `perturbations.joint_normal_sigma_deg`", "not both"],
+    );
+}
+
+#[test]
+fn pad_side_friction_restitution_iterations_out_of_range() {
+    let e = err("bad.toml", &edit("pad_side = 0.20", "pad_side = 2.0"));
+    expect(
+        &e,
+        &["field `setup.pad_side`: expected a pad side (m) in (0.02, 0.6], got 2"],
+    );
+    let e = err(
+        "bad.toml",
+        &edit("pad_side = 0.20", "pad_side = 0.20\nfriction = -0.1"),
+    );
+    expect(&e, &["field `setup.friction`: expected a non-negative friction coefficient in [0, 10], got -0.1"]);
+    let e = err(
+        "bad.toml",
+        &edit("pad_side = 0.20", "pad_side = 0.20\nrestitution = 1.5"),
+    );
+    expect(&e, &["field `setup.restitution`", "in [0, 1], got 1.5"]);
+    let e = err(
+        "bad.toml",
+        &edit(
+            "pad_side = 0.20",
+            "pad_side = 0.20\nsolver_iterations = 2.5",
+        ),
+    );
+    expect(
+        &e,
+        &["field `setup.solver_iterations`: expected an integer in [1, 100], got 2.5"],
+    );
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("refspread-scenario-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn errors_in_a_derived_file_name_that_file() {
+    let d = tmpdir("derived");
+    let base = root().join("scenarios/thesis.toml");
+    let child = d.join("child.toml");
+    std::fs::write(
+        &child,
+        format!(
+            "base = {:?}\nname = \"child\"\n\n[setup]\nbox_mass = [1.0, -2.0]\n",
+            base.display().to_string()
+        ),
+    )
+    .unwrap();
+    let e = format!("{:#}", ScenarioFile::load(&child).unwrap_err());
+    expect(
+        &e,
+        &[
+            &format!("{}:5:1: field `setup.box_mass`", child.display()),
+            "got -2",
+            "sweep point 2 of 2",
+        ],
+    );
+    std::fs::write(&child, "base = \"missing.toml\"\nname = \"child\"\n").unwrap();
+    let e = format!("{:#}", ScenarioFile::load(&child).unwrap_err());
+    expect(
+        &e,
+        &[
+            "child.toml:1:1: field `base`: cannot read the base scenario file",
+            "missing.toml",
+        ],
+    );
+    std::fs::write(
+        &child,
+        format!(
+            "base = {:?}\nname = \"child\"\n[setup]\nbox_massx = 1\n",
+            base.display().to_string()
+        ),
+    )
+    .unwrap();
+    let e = format!("{:#}", ScenarioFile::load(&child).unwrap_err());
+    expect(
+        &e,
+        &["child.toml:4:1: field `setup.box_massx`: unknown field"],
+    );
+}
+
+#[test]
+fn cartesian_product_count_and_order() {
+    let t = edit(
+        "box_mass = 1.5",
+        "box_mass = [1.0, 2.0, 3.0]\nfriction = [0.5, 0.8]",
+    );
+    let t = t.replace("seeds = 1 ", "configs = [\"p2\", \"nominal\"]\nseeds = 2 ").replace(
+        "variants = [\"open-loop\", \"partial-open-loop\", \"no-rs\", \"rs-no-intermediate\", \"feedforward\"]",
+        "variants = [\"feedforward\", \"no-rs\"]",
+    );
+    let f = ScenarioFile::parse(&t, "prod.toml").unwrap();
+    let paths: Vec<&str> = f.axes.iter().map(|a| a.path.as_str()).collect();
+    assert_eq!(paths, ["setup.box_mass", "setup.friction"]);
+    let pts: Vec<(f64, f64)> = f
+        .points
+        .iter()
+        .map(|p| (p.values[0].1, p.values[1].1))
+        .collect();
+    assert_eq!(
+        pts,
+        [
+            (1.0, 0.5),
+            (1.0, 0.8),
+            (2.0, 0.5),
+            (2.0, 0.8),
+            (3.0, 0.5),
+            (3.0, 0.8)
+        ]
+    );
+    assert_eq!(f.points[3].scenario.setup.box_mass, Some(2.0));
+    assert_eq!(f.points[3].scenario.setup.friction, Some(0.8));
+    assert_eq!(f.run_count(), 6 * 2 * 2 * 2);
+    let plan = Plan::new(None, vec![f]).unwrap();
+    assert_eq!(plan.len(), 48);
+    // order: point, config (as listed), seed index, variant (fastest)
+    let order: Vec<(f64, &str, u64, &str)> = (0..6)
+        .map(|i| {
+            let (_, c, v) = plan.labels(i);
+            (
+                plan.axis_values(i)[0].unwrap(),
+                c,
+                plan.key(i).seed_index,
+                v,
+            )
+        })
+        .collect();
+    assert_eq!(
+        order,
+        [
+            (1.0, "p2", 0, "feedforward"),
+            (1.0, "p2", 0, "no-rs"),
+            (1.0, "p2", 1, "feedforward"),
+            (1.0, "p2", 1, "no-rs"),
+            (1.0, "nominal", 0, "feedforward"),
+            (1.0, "nominal", 0, "no-rs")
+        ]
+    );
+    assert_eq!(plan.axis_values(47), [Some(3.0), Some(0.8)]);
+}
+
+#[test]
+fn seeds_are_stable_functions_of_scenario_seed_and_index() {
+    // fixed mixing function: these values must never change
+    assert_eq!(rng::splitmix64(0), 0xe220a8397b1dcdaf);
+    assert_eq!(rng::mix(2019, 0), rng::mix(2019, 0));
+    let f = ScenarioFile::load(&root().join("scenarios/perturbations.toml")).unwrap();
+    let plan = Plan::new(None, vec![f]).unwrap();
+    let (s0, r0) = plan.seeds(0);
+    assert_eq!(s0, rng::mix(7, 0));
+    assert_eq!(r0, rng::mix(rng::mix(7, rng::RUN_DOMAIN), 0));
+    let first: Vec<u64> = (0..3).map(|i| plan.seeds(i * 5).0).collect();
+    assert_eq!(first, [rng::mix(7, 0), rng::mix(7, 1), rng::mix(7, 2)]);
+    // the same draw for every variant of a seed index, different draws across seed indices
+    let a = plan.spec(0).unwrap();
+    let b = plan.spec(4).unwrap();
+    let c = plan.spec(5).unwrap();
+    assert_eq!(a.q0, b.q0);
+    assert_eq!(a.scene.box_offset, b.scene.box_offset);
+    assert_ne!(a.q0, c.q0);
+    assert_ne!(a.run_seed, b.run_seed);
+    let nominal = a.resolved.initial_q("nominal").unwrap();
+    for (q, n) in a.q0.iter().zip(&nominal) {
+        for (x, y) in q.iter().zip(n.iter()) {
+            let d = (x - y).to_degrees();
+            assert!(d.abs() <= 2.0 + 1e-12 && d != 0.0, "{d}");
+        }
+    }
+    assert!(a.scene.box_offset.y.abs() <= 0.02 && a.scene.box_offset.z == 0.0);
+    // recorded values (guard against an accidental change of the seeding)
+    assert_eq!(s0, 0xb8b4c2977eabce45);
+    assert_eq!(r0, 0xa92ddaa8a652a71d);
+    assert_eq!(a.q0[0][0], 0.14203377716387156);
+    let q = a.q0[0][0];
+    println!("seed(0) = {s0:#x}, run_seed(0) = {r0:#x}, q0[0][0] = {q:?}");
+}

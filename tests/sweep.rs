@@ -1,0 +1,532 @@
+//! Sweeps: determinism across thread counts, resume, shards + merge, failing runs as rows,
+//! nothing written for a bad file, the Parquet columns (checked from Python too).
+
+use polars::prelude::*;
+use refspread::scenario::ScenarioFile;
+use refspread::sweep::{self, exec, Plan, RunRecord, RunSpec, Runner, SweepOptions, METRICS};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("refspread-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A sweep scenario: 2 masses × 7 configs × 3 seeds × 5 variants = 210 runs (7 chunks), with
+/// random joint perturbations.
+fn scenario_text() -> String {
+    format!(
+        "base = {:?}\nname = \"t\"\nseed = 11\nseeds = 3\n[setup]\nbox_mass = [1.0, 2.0]\n[perturbations]\njoint_uniform_deg = 1.0\n",
+        root().join("scenarios/thesis.toml").display().to_string()
+    )
+}
+
+fn plan(dir: &Path) -> Plan {
+    let p = dir.join("t.toml");
+    std::fs::write(&p, scenario_text()).unwrap();
+    Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap()
+}
+
+/// Test runner: a deterministic function of the spec; run 17 panics, run 18 errors, configs
+/// `p5` give NaN metrics, runs with index % 11 == 0 report an unknown metric.
+struct TestRunner;
+
+impl Runner for TestRunner {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunRecord> {
+        if spec.run_index == 17 {
+            panic!("test panic in run 17");
+        }
+        if spec.run_index == 18 {
+            anyhow::bail!("test error in run 18");
+        }
+        let x = spec.q0[0].sum() * spec.scene.box_mass + (spec.run_seed % 1000) as f64 * 1e-6;
+        let mut metrics: Vec<(&'static str, f64)> = METRICS
+            .iter()
+            .enumerate()
+            .map(|(k, n)| (*n, x + k as f64))
+            .collect();
+        let mut outcome = "ok";
+        if spec.config == "p5" {
+            metrics.iter_mut().for_each(|m| m.1 = f64::NAN);
+            outcome = "diverged";
+        }
+        if spec.run_index == 22 {
+            metrics.push(("no_such_metric", 1.0));
+        }
+        let trace = want_trace.then(|| {
+            DataFrame::new_infer_height(vec![
+                Column::new("t".into(), vec![0.0, 0.001]),
+                Column::new("x".into(), vec![x, x]),
+            ])
+            .unwrap()
+        });
+        Ok(RunRecord {
+            outcome: outcome.into(),
+            metrics,
+            qp_failures: spec.run_index as u64 % 2,
+            qp_max_iterations: 12,
+            qp_solve_us_median: 100.0,
+            qp_solve_us_max: 300.0,
+            trace,
+            ..RunRecord::default()
+        })
+    }
+}
+
+fn opts(out: &Path, threads: usize) -> SweepOptions {
+    SweepOptions {
+        threads: Some(threads),
+        ..SweepOptions::new(out)
+    }
+}
+
+fn bytes(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn read(p: &Path) -> DataFrame {
+    ParquetReader::new(std::fs::File::open(p).unwrap())
+        .finish()
+        .unwrap()
+}
+
+#[test]
+fn byte_identical_for_any_thread_count_and_across_invocations() {
+    let d = tmpdir("threads");
+    let plan = plan(&d);
+    assert_eq!(plan.len(), 210);
+    let mut outs = Vec::new();
+    for (k, t) in [1, 2, 2, 3].into_iter().enumerate() {
+        let out = d.join(format!("out{k}"));
+        let s = sweep::run_sweep(&plan, &TestRunner, &opts(&out, t)).unwrap();
+        assert_eq!((s.runs, s.ran, s.skipped), (210, 210, 0));
+        assert!(s.tables_written);
+        outs.push(bytes(&out.join("runs.parquet")));
+    }
+    for o in &outs[1..] {
+        assert!(
+            o == &outs[0],
+            "runs.parquet differs between thread counts / invocations"
+        );
+    }
+    // the same folder again (fresh start clears it) gives the same bytes
+    sweep::run_sweep(&plan, &TestRunner, &opts(&d.join("out0"), 2)).unwrap();
+    assert!(bytes(&d.join("out0/runs.parquet")) == outs[0]);
+}
+
+#[test]
+fn failing_runs_are_rows_and_the_sweep_goes_on() {
+    let d = tmpdir("failing");
+    let plan = plan(&d);
+    let out = d.join("out");
+    let mut o = opts(&out, 2);
+    o.traces = true;
+    let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+    assert_eq!(s.ran, 210);
+    let df = read(&out.join("runs.parquet"));
+    assert_eq!(df.height(), 210);
+    let outcome = df.column("outcome").unwrap().str().unwrap().clone();
+    let error = df.column("error").unwrap().str().unwrap().clone();
+    assert_eq!(outcome.get(17), Some("panicked"));
+    assert!(error.get(17).unwrap().contains("test panic in run 17"));
+    assert_eq!(outcome.get(18), Some("error"));
+    assert!(error.get(18).unwrap().contains("test error in run 18"));
+    assert_eq!(outcome.get(22), Some("error"));
+    assert!(error
+        .get(22)
+        .unwrap()
+        .contains("unknown metric `no_such_metric`"));
+    assert_eq!(outcome.get(0), Some("ok"));
+    assert_eq!(error.get(0), None);
+    // NaN metrics are nulls, the other rows have values
+    let m = df.column("peak_tau").unwrap().f64().unwrap().clone();
+    let cfg = df.column("config").unwrap().str().unwrap().clone();
+    for i in 0..210 {
+        let nan = cfg.get(i) == Some("p5") || [17, 18, 22].contains(&i);
+        assert_eq!(m.get(i).is_none(), nan, "row {i}");
+    }
+    // the row order is the run list's
+    let idx: Vec<u64> = df
+        .column("run_index")
+        .unwrap()
+        .u64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    assert_eq!(idx, (0..210).collect::<Vec<u64>>());
+    // traces: one per run that returned one
+    let n = std::fs::read_dir(out.join("traces")).unwrap().count();
+    assert_eq!(n, 210 - 3);
+    assert!(out.join("traces/run-000000.parquet").is_file());
+    // timing is keyed like runs
+    let t = read(&out.join("timing.parquet"));
+    assert_eq!(t.height(), 210);
+    for c in [
+        "run_index",
+        "scenario",
+        "setup.box_mass",
+        "config",
+        "seed_index",
+        "seed",
+        "variant",
+        "wall_ms",
+        "qp_solve_us_median",
+        "qp_solve_us_max",
+    ] {
+        assert!(t.column(c).is_ok(), "timing.parquet lacks {c}");
+    }
+    assert!(
+        df.column("wall_ms").is_err(),
+        "wall-clock figures must stay out of runs.parquet"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["status"], "complete");
+    assert_eq!(m["runs"], 210);
+    assert_eq!(
+        m["scenarios"][0]["points"][1]["scenario"]["setup"]["box_mass"],
+        2.0
+    );
+}
+
+#[test]
+fn resume_after_an_interruption_gives_the_same_table() {
+    let d = tmpdir("resume");
+    let plan = plan(&d);
+    let full = d.join("full");
+    sweep::run_sweep(&plan, &TestRunner, &opts(&full, 2)).unwrap();
+    let part = d.join("part");
+    let mut o = opts(&part, 2);
+    o.stop_after_chunks = Some(3);
+    let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+    assert!(!s.tables_written);
+    assert_eq!(s.ran, 3 * exec::CHUNK);
+    assert!(!part.join("runs.parquet").exists());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(part.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["status"], "interrupted");
+    // a half-written temp file of the interrupted chunk is ignored
+    std::fs::write(part.join("parts/.runs-000003.parquet.tmp-1"), b"junk").unwrap();
+    let mut o = opts(&part, 1);
+    o.resume = true;
+    let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+    assert_eq!((s.skipped, s.ran), (3 * exec::CHUNK, 210 - 3 * exec::CHUNK));
+    assert!(bytes(&part.join("runs.parquet")) == bytes(&full.join("runs.parquet")));
+    // resuming a finished sweep runs nothing and keeps the table
+    let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+    assert_eq!(s.ran, 0);
+    assert!(bytes(&part.join("runs.parquet")) == bytes(&full.join("runs.parquet")));
+}
+
+#[test]
+fn resume_refuses_another_sweep() {
+    let d = tmpdir("refuse");
+    let plan1 = plan(&d);
+    let out = d.join("out");
+    let mut o = opts(&out, 2);
+    o.stop_after_chunks = Some(1);
+    sweep::run_sweep(&plan1, &TestRunner, &o).unwrap();
+    let other = ScenarioFile::parse(
+        &scenario_text().replace("seeds = 3", "seeds = 2"),
+        &d.join("t.toml").display().to_string(),
+    )
+    .unwrap();
+    let plan2 = Plan::new(None, vec![other]).unwrap();
+    let mut o = opts(&out, 2);
+    o.resume = true;
+    let e = format!(
+        "{:#}",
+        sweep::run_sweep(&plan2, &TestRunner, &o).unwrap_err()
+    );
+    assert!(e.contains("holds a different sweep"), "{e}");
+}
+
+#[test]
+fn shards_and_merge_equal_the_single_sweep() {
+    let d = tmpdir("shards");
+    let plan = plan(&d);
+    let full = d.join("full");
+    sweep::run_sweep(&plan, &TestRunner, &opts(&full, 2)).unwrap();
+    let mut parts = Vec::new();
+    for k in 1..=3 {
+        let out = d.join(format!("shard{k}"));
+        let mut o = opts(&out, 1 + k % 2);
+        o.shard = Some((k, 3));
+        let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+        assert!(!s.tables_written);
+        assert!(s.runs < 210);
+        parts.push(out);
+    }
+    // an incomplete set of shards is refused, nothing written
+    let merged = d.join("merged");
+    let e = format!("{:#}", sweep::merge(&parts[..2], &merged).unwrap_err());
+    assert!(e.contains("chunks are in none of the given folders"), "{e}");
+    assert!(!merged.exists());
+    sweep::merge(&parts, &merged).unwrap();
+    assert!(bytes(&merged.join("runs.parquet")) == bytes(&full.join("runs.parquet")));
+    // timing: the same keys and columns
+    let (a, b) = (
+        read(&merged.join("timing.parquet")),
+        read(&full.join("timing.parquet")),
+    );
+    assert_eq!(a.get_column_names(), b.get_column_names());
+    for c in ["run_index", "seed", "variant", "config"] {
+        assert!(a.column(c).unwrap().equals(b.column(c).unwrap()));
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(merged.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["status"], "complete");
+    assert_eq!(m["merged_from"].as_array().unwrap().len(), 3);
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_refspread"))
+}
+
+#[test]
+fn cli_bad_file_writes_nothing() {
+    let d = tmpdir("bad");
+    let bad = d.join("bad.toml");
+    std::fs::write(
+        &bad,
+        scenario_text().replace("box_mass = [1.0, 2.0]", "box_mass = [1.0, -2.0]"),
+    )
+    .unwrap();
+    let good = d.join("t.toml");
+    std::fs::write(&good, scenario_text()).unwrap();
+    let out = d.join("out");
+    let o = bin()
+        .args(["sweep", "--runner", "synthetic"])
+        .arg(&good)
+        .arg(&bad)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.toml:6:")
+            && err.contains("field `setup.box_mass`")
+            && err.contains("nothing was run or written"),
+        "{err}"
+    );
+    assert!(
+        !out.exists(),
+        "a bad file must stop the sweep before anything is written"
+    );
+    let o = bin().arg("validate").arg(&good).arg(&bad).output().unwrap();
+    assert!(!o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(
+        text.contains("1 of 2 scenario files are invalid")
+            && text.contains("field `setup.box_mass`"),
+        "{text}"
+    );
+    let o = bin()
+        .arg("validate")
+        .arg(root().join("scenarios/thesis.toml"))
+        .arg(root().join("scenarios/box-mass.toml"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("35 runs") && text.contains("setup.box_mass (6 values)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn cli_kill_and_resume_then_python_reads_the_columns() {
+    let d = tmpdir("kill");
+    let sc = d.join("t.toml");
+    std::fs::write(&sc, scenario_text()).unwrap();
+    let full = d.join("full");
+    let o = bin()
+        .args(["sweep", "--runner", "synthetic", "--threads", "2"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // a slow sweep killed after its first chunk, then resumed
+    let out = d.join("killed");
+    let mut child = bin()
+        .args([
+            "sweep",
+            "--runner",
+            "synthetic",
+            "--synthetic-delay-ms",
+            "15",
+            "--threads",
+            "2",
+        ])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !out.join("parts/runs-000001.parquet").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!out.join("runs.parquet").exists(), "killed too late");
+    let o = bin()
+        .args([
+            "sweep",
+            "--runner",
+            "synthetic",
+            "--resume",
+            "--threads",
+            "1",
+        ])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(!msg.contains(" 0 skipped"), "{msg}");
+    assert!(bytes(&out.join("runs.parquet")) == bytes(&full.join("runs.parquet")));
+
+    if !Command::new("python3")
+        .args(["-c", "import pyarrow"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+    {
+        println!("NOTICE: python3 with pyarrow not available: skipping the Python check");
+        return;
+    }
+    let script = format!(
+        r#"
+import pyarrow.parquet as pq
+t = pq.read_table({runs:?})
+expected = ["run_index", "scenario", "setup.box_mass", "config", "seed_index", "seed", "run_seed", "variant", "outcome", "error"] + {metrics:?} + ["qp_failures", "qp_max_iterations"]
+assert t.column_names == expected, t.column_names
+assert t.num_rows == 210
+assert str(t.schema.field("run_index").type) == "uint64"
+assert str(t.schema.field("peak_tau").type) == "double"
+assert t.column("outcome").to_pylist()[0] == "ok"
+timing = pq.read_table({timing:?})
+assert timing.column_names[-3:] == ["wall_ms", "qp_solve_us_median", "qp_solve_us_max"]
+print("python check ok")
+"#,
+        runs = out.join("runs.parquet").display().to_string(),
+        timing = out.join("timing.parquet").display().to_string(),
+        metrics = METRICS.to_vec(),
+    );
+    let o = Command::new("python3")
+        .args(["-c", &script])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "python: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn closed_loop_runner_is_thread_count_independent() {
+    let d = tmpdir("closed-loop");
+    let p = d.join("cl.toml");
+    let text = format!(
+        "base = {:?}\nname = \"cl\"\nseed = 3\nseeds = 2\nconfigs = [\"nominal\"]\nvariants = [\"no-rs\"]\n[timing]\npost_tf = 1.1\n[perturbations]\njoint_uniform_deg = 0.5\nbox_offset_uniform = [0.0, 0.005, 0.0]\n",
+        root().join("scenarios/thesis.toml").display().to_string()
+    );
+    std::fs::write(&p, text).unwrap();
+    let plan = Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap();
+    assert_eq!(plan.len(), 2);
+    let runner = sweep::default_runner().unwrap();
+    let mut outs = Vec::new();
+    for t in [1, 2] {
+        let out = d.join(format!("t{t}"));
+        let s = sweep::run_sweep(&plan, runner.as_ref(), &opts(&out, t)).unwrap();
+        assert_eq!(s.ran, 2);
+        outs.push(bytes(&out.join("runs.parquet")));
+    }
+    assert!(
+        outs[0] == outs[1],
+        "closed-loop runs.parquet differs between 1 and 2 threads"
+    );
+    let df = read(&d.join("t1/runs.parquet"));
+    let oc = df.column("outcome").unwrap().str().unwrap().clone();
+    for i in 0..oc.len() {
+        let o = oc.get(i).unwrap();
+        assert!(o != "error" && o != "panicked", "run {i}: {o}");
+    }
+    let tau = df.column("peak_tau").unwrap().f64().unwrap().clone();
+    assert!((0..tau.len())
+        .map(|i| tau.get(i))
+        .all(|x| x.is_some_and(|x| x > 0.0)));
+    // different seeds, different perturbations, different results
+    let e = df
+        .column("peak_pos_err_ante")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .clone();
+    assert_ne!(e.get(0), e.get(1));
+}
+
+#[test]
+fn cli_check_against_a_baseline() {
+    let d = tmpdir("check");
+    let sc = d.join("t.toml");
+    std::fs::write(&sc, scenario_text()).unwrap();
+    let base = d.join("baseline");
+    let run = |extra: &[&str]| {
+        bin()
+            .args(["check", "--runner", "synthetic", "--threads", "2"])
+            .arg(&sc)
+            .arg("--baseline")
+            .arg(&base)
+            .arg("--out")
+            .arg(d.join("fresh"))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no baseline"));
+    let o = run(&["--bless"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(base.join("runs.parquet").is_file());
+    let o = run(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && err.contains("210 runs match the baseline"),
+        "{err}"
+    );
+    // a changed scenario is a regression, reported per run and column
+    std::fs::write(
+        &sc,
+        scenario_text().replace("box_mass = [1.0, 2.0]", "box_mass = [1.0, 2.5]"),
+    )
+    .unwrap();
+    let o = run(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("`setup.box_mass` = 2.5e0 (baseline 2e0)")
+            && err.contains("differences from the baseline"),
+        "{err}"
+    );
+}
