@@ -1,0 +1,34 @@
+//! `refspread plot <results dir | run dir> [--out <dir>] [--format png|svg|both]`: the paper
+//! figures from the Parquet outputs (see [`crate::plot`]).
+
+use crate::plot::{plot_dir, Format};
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// Arguments of `refspread plot`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlotArgs {
+    /// A sweep folder (runs.parquet, traces/), a run folder (trace.parquet, summary.json), a
+    /// folder of run folders, or a folder with reference.parquet.
+    pub input: PathBuf,
+    /// Output folder (default: <input>/figures).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Image format: png, svg or both.
+    #[arg(long, default_value = "both")]
+    pub format: String,
+}
+
+pub fn main(args: &PlotArgs) -> Result<()> {
+    let format = Format::parse(&args.format)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.input.join("figures"));
+    let files = plot_dir(&args.input, &out, format)?;
+    for f in &files {
+        println!("{}", f.display());
+    }
+    eprintln!("plot: wrote {} files to {}", files.len(), out.display());
+    Ok(())
+}

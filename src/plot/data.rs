@@ -1,0 +1,359 @@
+//! Reading the bench's Parquet outputs for plotting: a thin, defensive wrapper around a polars
+//! frame (missing columns are `None`, nulls are NaN), and the discovery of a folder's inputs.
+
+use anyhow::{anyhow, Context, Result};
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// One Parquet table.
+pub struct Frame {
+    df: DataFrame,
+}
+
+impl Frame {
+    pub fn read(path: &Path) -> Result<Frame> {
+        let f =
+            std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+        let df = ParquetReader::new(f)
+            .finish()
+            .map_err(|e| anyhow!("cannot read {}: {e}", path.display()))?;
+        Ok(Frame { df })
+    }
+
+    pub fn from_frame(df: DataFrame) -> Frame {
+        Frame { df }
+    }
+
+    pub fn height(&self) -> usize {
+        self.df.height()
+    }
+
+    pub fn has(&self, name: &str) -> bool {
+        self.df.column(name).is_ok()
+    }
+
+    pub fn names(&self) -> Vec<String> {
+        self.df
+            .get_column_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    /// A numeric column as f64 (nulls and non-numeric values: NaN); `None` if missing.
+    pub fn f64(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.df.column(name).ok()?;
+        let c = c.cast(&DataType::Float64).ok()?;
+        let ca = c.f64().ok()?;
+        Some(ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+    }
+
+    /// A column as strings (nulls: empty); `None` if missing.
+    pub fn str(&self, name: &str) -> Option<Vec<String>> {
+        let c = self.df.column(name).ok()?;
+        let c = c.cast(&DataType::String).ok()?;
+        let ca = c.str().ok()?;
+        Some(ca.iter().map(|v| v.unwrap_or("").to_string()).collect())
+    }
+
+    /// Whether the column exists and has at least one finite value.
+    pub fn has_values(&self, name: &str) -> bool {
+        self.f64(name)
+            .is_some_and(|v| v.iter().any(|x| x.is_finite()))
+    }
+}
+
+/// Values at the given row indices.
+pub fn pick(v: &[f64], idx: &[usize]) -> Vec<f64> {
+    idx.iter().map(|&i| v[i]).collect()
+}
+
+/// One closed-loop run with its labels.
+pub struct RunData {
+    /// Where the trace came from.
+    pub path: PathBuf,
+    pub config: String,
+    pub variant: String,
+    /// Whether the link-4 direction task was on (false only when a summary says so).
+    pub direction_task: bool,
+    /// Identity of the run apart from its variant (scenario, axis point, configuration, seed):
+    /// runs with the same key differ only in the variant.
+    pub group: String,
+    /// Short label of the group: the configuration and the axis values (`nominal, box_mass=2`).
+    pub label: String,
+    /// First impact time (s), from the sweep table or the summary, else the first step whose
+    /// mode is not `ante`.
+    pub t_first_impact: Option<f64>,
+    pub seed_index: u64,
+    /// The trace, read on first use (a sweep may hold many).
+    trace: std::cell::OnceCell<Frame>,
+}
+
+impl RunData {
+    /// The trace (read from `path` on first use; empty, with a printed note, if unreadable).
+    pub fn trace(&self) -> &Frame {
+        self.trace.get_or_init(|| match Frame::read(&self.path) {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("plot: note: {e:#}");
+                Frame::from_frame(DataFrame::empty())
+            }
+        })
+    }
+
+    pub fn t(&self) -> Option<Vec<f64>> {
+        self.trace().f64("t")
+    }
+
+    /// The impact time from the trace's `mode` column (first step not in `ante`).
+    pub fn mode_switch_time(&self) -> Option<f64> {
+        let t = self.t()?;
+        let m = self.trace().str("mode")?;
+        m.iter()
+            .position(|s| !s.is_empty() && s != "ante")
+            .map(|i| t[i])
+    }
+}
+
+/// Everything a folder offers to the plots.
+pub struct Inputs {
+    pub reference: Option<Frame>,
+    pub runs: Vec<RunData>,
+    /// `runs.parquet` of a sweep.
+    pub table: Option<Frame>,
+    /// Nominal impact time τ (s).
+    pub tau: f64,
+    /// Time of the post-impact state (middle knot of the post-impact reference) (s).
+    pub t_post_state: f64,
+    /// Notes on inputs that could not be read.
+    pub notes: Vec<String>,
+}
+
+fn read_json(path: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(path).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The first numeric value under `key` anywhere in a JSON document (depth first).
+pub fn find_number(v: &serde_json::Value, key: &str) -> Option<f64> {
+    match v {
+        serde_json::Value::Object(m) => {
+            if let Some(x) = m.get(key).and_then(|x| x.as_f64()) {
+                return Some(x);
+            }
+            m.values().find_map(|x| find_number(x, key))
+        }
+        serde_json::Value::Array(a) => a.iter().find_map(|x| find_number(x, key)),
+        _ => None,
+    }
+}
+
+fn find_bool(v: &serde_json::Value, key: &str) -> Option<bool> {
+    match v {
+        serde_json::Value::Object(m) => {
+            if let Some(x) = m.get(key).and_then(|x| x.as_bool()) {
+                return Some(x);
+            }
+            m.values().find_map(|x| find_bool(x, key))
+        }
+        _ => None,
+    }
+}
+
+fn find_str(v: &serde_json::Value, key: &str) -> Option<String> {
+    v.get(key).and_then(|x| x.as_str()).map(|s| s.to_string())
+}
+
+/// A run folder (`trace.parquet` + optional `summary.json`).
+fn read_run_dir(dir: &Path) -> Result<RunData> {
+    let path = dir.join("trace.parquet");
+    let trace = Frame::read(&path)?;
+    let summary = read_json(&dir.join("summary.json"));
+    let fallback = dir
+        .file_name()
+        .and_then(|s| s.to_str())
+        .unwrap_or("run")
+        .to_string();
+    let s = summary.as_ref();
+    let config = s.and_then(|v| find_str(v, "config")).unwrap_or(fallback);
+    let variant = s
+        .and_then(|v| find_str(v, "variant"))
+        .unwrap_or_else(|| "open-loop".into());
+    let direction_task = s
+        .and_then(|v| find_bool(v, "direction_task"))
+        .unwrap_or(true);
+    let t_first_impact = s.and_then(|v| find_number(v, "t_first_impact"));
+    let group = format!(
+        "{config}{}",
+        if direction_task {
+            ""
+        } else {
+            " (no direction task)"
+        }
+    );
+    let mut r = RunData {
+        path,
+        label: group.clone(),
+        config,
+        variant,
+        direction_task,
+        group,
+        t_first_impact,
+        seed_index: 0,
+        trace: std::cell::OnceCell::from(trace),
+    };
+    if r.t_first_impact.is_none() {
+        r.t_first_impact = r.mode_switch_time();
+    }
+    Ok(r)
+}
+
+/// Columns of runs.parquet that are not axis columns.
+fn is_axis_column(name: &str) -> bool {
+    !(crate::sweep::table::KEY_COLUMNS.contains(&name)
+        || crate::sweep::METRICS.contains(&name)
+        || ["outcome", "error", "qp_failures", "qp_max_iterations"].contains(&name))
+}
+
+/// Traces of a sweep folder, labelled from `runs.parquet` (`traces/run-<index>.parquet`).
+fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
+    let mut files: Vec<(u64, PathBuf)> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                let p = e.path();
+                let name = p.file_name()?.to_str()?.to_string();
+                let idx = name
+                    .strip_prefix("run-")?
+                    .strip_suffix(".parquet")?
+                    .parse()
+                    .ok()?;
+                Some((idx, p))
+            })
+            .collect(),
+        Err(_) => return Vec::new(),
+    };
+    files.sort();
+    let idx_col = table.and_then(|t| t.f64("run_index"));
+    let get_s = |name: &str| table.and_then(|t| t.str(name));
+    let (configs, variants, scenarios) = (get_s("config"), get_s("variant"), get_s("scenario"));
+    let seeds = table.and_then(|t| t.f64("seed_index"));
+    let t1 = table.and_then(|t| t.f64("t_first_impact"));
+    let axes: Vec<(String, Vec<f64>)> = table
+        .map(|t| {
+            t.names()
+                .into_iter()
+                .filter(|n| is_axis_column(n))
+                .filter_map(|n| t.f64(&n).map(|v| (n, v)))
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut out = Vec::new();
+    for (idx, p) in files {
+        let row = idx_col
+            .as_ref()
+            .and_then(|c| c.iter().position(|&x| x == idx as f64));
+        let at = |c: &Option<Vec<String>>| row.and_then(|r| c.as_ref().map(|v| v[r].clone()));
+        let config = at(&configs).unwrap_or_else(|| format!("run {idx}"));
+        let variant = at(&variants).unwrap_or_else(|| "unknown".into());
+        let seed_index = row
+            .and_then(|r| seeds.as_ref().map(|s| s[r]))
+            .unwrap_or(0.0) as u64;
+        let mut group = format!(
+            "{} {config} seed {seed_index}",
+            at(&scenarios).unwrap_or_default()
+        );
+        let mut label = config.clone();
+        for (name, v) in &axes {
+            if let Some(r) = row {
+                if v[r].is_finite() {
+                    group.push_str(&format!(" {name}={}", v[r]));
+                    let short = name.rsplit('.').next().unwrap_or(name);
+                    label.push_str(&format!(", {short}={}", v[r]));
+                }
+            }
+        }
+        let mut r = RunData {
+            path: p,
+            label,
+            config,
+            variant,
+            direction_task: true,
+            group,
+            t_first_impact: row
+                .and_then(|r| t1.as_ref().map(|v| v[r]))
+                .filter(|x| x.is_finite()),
+            seed_index,
+            trace: std::cell::OnceCell::new(),
+        };
+        if table.is_none() {
+            r.t_first_impact = r.mode_switch_time();
+        }
+        out.push(r);
+    }
+    out
+}
+
+/// Reads what a results folder, a run folder or a folder of run folders holds.
+pub fn discover(input: &Path) -> Result<Inputs> {
+    if !input.is_dir() {
+        anyhow::bail!(
+            "{}: expected a results folder or a run folder",
+            input.display()
+        );
+    }
+    let mut notes = Vec::new();
+    let mut jsons = Vec::new();
+    let mut reference = None;
+    let mut runs = Vec::new();
+    let mut table = None;
+    let mut subdirs: Vec<PathBuf> = std::fs::read_dir(input)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    subdirs.sort();
+    for dir in std::iter::once(input.to_path_buf()).chain(subdirs.iter().cloned()) {
+        for name in ["manifest.json", "summary.json"] {
+            if let Some(v) = read_json(&dir.join(name)) {
+                jsons.push(v);
+            }
+        }
+        let rp = dir.join("reference.parquet");
+        if reference.is_none() && rp.is_file() {
+            match Frame::read(&rp) {
+                Ok(f) => reference = Some(f),
+                Err(e) => notes.push(format!("{e:#}")),
+            }
+        }
+        if dir.join("trace.parquet").is_file() {
+            match read_run_dir(&dir) {
+                Ok(r) => runs.push(r),
+                Err(e) => notes.push(format!("{e:#}")),
+            }
+        }
+    }
+    let rp = input.join("runs.parquet");
+    if rp.is_file() {
+        match Frame::read(&rp) {
+            Ok(f) => table = Some(f),
+            Err(e) => notes.push(format!("{e:#}")),
+        }
+    }
+    runs.extend(read_sweep_traces(&input.join("traces"), table.as_ref()));
+    let tau = jsons
+        .iter()
+        .find_map(|v| find_number(v, "tau"))
+        .unwrap_or(1.0);
+    let t_post_state = jsons
+        .iter()
+        .find_map(|v| find_number(v, "post_state_time"))
+        .unwrap_or(tau + 0.01);
+    Ok(Inputs {
+        reference,
+        runs,
+        table,
+        tau,
+        t_post_state,
+        notes,
+    })
+}

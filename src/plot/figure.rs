@@ -1,0 +1,876 @@
+//! A small figure description on top of plotters: panels of line series (solid or dashed),
+//! vertical markers (τ), shaded bands (controller modes), stacked bars and box plots, a
+//! figure-wide legend strip and an optional mode bar, rendered to PNG (bundled font) and SVG.
+
+use super::Format;
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::{Path, PathBuf};
+
+/// Image size (px).
+pub const WIDTH: u32 = 1200;
+pub const HEIGHT: u32 = 800;
+/// Font sizes (px).
+pub const TITLE_SIZE: u32 = 30;
+pub const CAPTION_SIZE: u32 = 25;
+pub const LABEL_SIZE: u32 = 24;
+const FONT: &str = "sans-serif";
+
+pub const BLACK_: RGBColor = RGBColor(0, 0, 0);
+pub const GREY: RGBColor = RGBColor(110, 110, 110);
+/// Component colours (x, y, z).
+pub const XYZ_COLORS: [RGBColor; 3] = [
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(31, 119, 180),
+];
+/// Qualitative palette (tab10).
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+pub fn palette(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Colour of a controller mode.
+pub fn mode_color(mode: &str) -> RGBColor {
+    match mode {
+        "ante" => RGBColor(31, 119, 180),
+        "intermediate" => RGBColor(255, 165, 0),
+        "post" => RGBColor(44, 160, 44),
+        _ => RGBColor(150, 150, 150),
+    }
+}
+
+/// One line (NaN values break it into segments).
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub color: RGBColor,
+    pub dashed: bool,
+    pub width: u32,
+}
+
+impl Series {
+    pub fn new(x: Vec<f64>, y: Vec<f64>, color: RGBColor) -> Series {
+        Series {
+            x,
+            y,
+            color,
+            dashed: false,
+            width: 2,
+        }
+    }
+
+    pub fn dashed(mut self) -> Series {
+        self.dashed = true;
+        self
+    }
+
+    pub fn width(mut self, w: u32) -> Series {
+        self.width = w;
+        self
+    }
+
+    /// Runs of consecutive finite points.
+    fn segments(&self) -> Vec<Vec<(f64, f64)>> {
+        let mut out = Vec::new();
+        let mut cur = Vec::new();
+        for (&x, &y) in self.x.iter().zip(&self.y) {
+            if x.is_finite() && y.is_finite() {
+                cur.push((x, y));
+            } else if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+        out
+    }
+}
+
+/// A vertical marker line with an optional label at its top.
+#[derive(Clone, Debug)]
+pub struct VLine {
+    pub x: f64,
+    pub label: String,
+    pub color: RGBColor,
+}
+
+/// A shaded x interval.
+#[derive(Clone, Debug)]
+pub struct Band {
+    pub x0: f64,
+    pub x1: f64,
+    pub color: RGBColor,
+}
+
+/// What a panel shows.
+#[derive(Clone, Debug)]
+pub enum Content {
+    Lines(Vec<Series>),
+    /// Stacked bars: one bar per category, one stack layer per `(colour, counts)`.
+    Bars {
+        categories: Vec<String>,
+        layers: Vec<(RGBColor, Vec<f64>)>,
+    },
+    /// One box (quartiles, 1.5 IQR whiskers, outliers) per category, with the samples jittered.
+    Boxes {
+        categories: Vec<String>,
+        samples: Vec<Vec<f64>>,
+        colors: Vec<RGBColor>,
+    },
+}
+
+#[derive(Clone, Debug)]
+pub struct Panel {
+    pub caption: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub content: Content,
+    pub vlines: Vec<VLine>,
+    pub bands: Vec<Band>,
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+}
+
+impl Panel {
+    pub fn lines(caption: &str, x_label: &str, y_label: &str, series: Vec<Series>) -> Panel {
+        Panel {
+            caption: caption.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            content: Content::Lines(series),
+            vlines: Vec::new(),
+            bands: Vec::new(),
+            x_range: None,
+            y_range: None,
+        }
+    }
+
+    pub fn with_content(caption: &str, x_label: &str, y_label: &str, content: Content) -> Panel {
+        Panel {
+            content,
+            ..Panel::lines(caption, x_label, y_label, Vec::new())
+        }
+    }
+
+    pub fn vline(mut self, x: f64, label: &str, color: RGBColor) -> Panel {
+        self.vlines.push(VLine {
+            x,
+            label: label.into(),
+            color,
+        });
+        self
+    }
+
+    pub fn x_range(mut self, a: f64, b: f64) -> Panel {
+        self.x_range = Some((a, b));
+        self
+    }
+
+    fn data_ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let mut xr = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut yr = (f64::INFINITY, f64::NEG_INFINITY);
+        let add = |r: &mut (f64, f64), v: f64| {
+            if v.is_finite() {
+                r.0 = r.0.min(v);
+                r.1 = r.1.max(v);
+            }
+        };
+        match &self.content {
+            Content::Lines(series) => {
+                let (x0, x1) = self.x_range.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                for s in series {
+                    for (&x, &y) in s.x.iter().zip(&s.y) {
+                        if x.is_finite() && y.is_finite() {
+                            add(&mut xr, x);
+                            if x >= x0 && x <= x1 {
+                                add(&mut yr, y);
+                            }
+                        }
+                    }
+                }
+            }
+            Content::Bars { categories, layers } => {
+                xr = (-0.5, categories.len().max(1) as f64 - 0.5);
+                yr = (0.0, 0.0);
+                for i in 0..categories.len() {
+                    let total: f64 = layers
+                        .iter()
+                        .map(|l| l.1.get(i).copied().unwrap_or(0.0))
+                        .sum();
+                    yr.1 = yr.1.max(total);
+                }
+                if yr.1 <= 0.0 {
+                    yr.1 = 1.0;
+                }
+                return (xr, (0.0, yr.1 * 1.1));
+            }
+            Content::Boxes {
+                categories,
+                samples,
+                ..
+            } => {
+                xr = (-0.5, categories.len().max(1) as f64 - 0.5);
+                for s in samples {
+                    for &v in s {
+                        add(&mut yr, v);
+                    }
+                }
+                let r = pad(yr);
+                return (xr, r);
+            }
+        }
+        if let Some(r) = self.x_range {
+            let i = (r.0.max(xr.0), r.1.min(xr.1));
+            xr = if i.1 > i.0 { i } else { r };
+        }
+        (pad_x(xr), pad(yr))
+    }
+}
+
+fn pad_x(r: (f64, f64)) -> (f64, f64) {
+    if !(r.0.is_finite() && r.1.is_finite()) {
+        return (0.0, 1.0);
+    }
+    if r.1 - r.0 <= 0.0 {
+        return (r.0 - 0.5, r.1 + 0.5);
+    }
+    r
+}
+
+fn pad(r: (f64, f64)) -> (f64, f64) {
+    if !(r.0.is_finite() && r.1.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let w = r.1 - r.0;
+    if w <= 1e-12 * r.0.abs().max(r.1.abs()).max(1e-12) {
+        let d = (r.0.abs() * 0.1).max(1e-3);
+        return (r.0 - d, r.1 + d);
+    }
+    (r.0 - 0.06 * w, r.1 + 0.06 * w)
+}
+
+/// A legend entry of the figure's legend strip.
+#[derive(Clone, Debug)]
+pub struct LegendEntry {
+    pub label: String,
+    pub color: RGBColor,
+    pub dashed: bool,
+    /// A filled square instead of a line (bars, bands).
+    pub filled: bool,
+}
+
+impl LegendEntry {
+    pub fn line(label: &str, color: RGBColor) -> LegendEntry {
+        LegendEntry {
+            label: label.into(),
+            color,
+            dashed: false,
+            filled: false,
+        }
+    }
+
+    pub fn dashed(label: &str, color: RGBColor) -> LegendEntry {
+        LegendEntry {
+            dashed: true,
+            ..LegendEntry::line(label, color)
+        }
+    }
+
+    pub fn filled(label: &str, color: RGBColor) -> LegendEntry {
+        LegendEntry {
+            filled: true,
+            ..LegendEntry::line(label, color)
+        }
+    }
+}
+
+/// Mode segments `(t0, t1, mode)` drawn as a bar over the panels (thesis Fig 3.14).
+#[derive(Clone, Debug)]
+pub struct ModeBar {
+    pub segments: Vec<(f64, f64, String)>,
+}
+
+/// A whole figure (one file per format).
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File stem.
+    pub name: String,
+    pub title: String,
+    pub panels: Vec<Panel>,
+    /// (rows, columns).
+    pub grid: (usize, usize),
+    pub legend: Vec<LegendEntry>,
+    pub mode_bar: Option<ModeBar>,
+}
+
+impl Figure {
+    pub fn new(name: &str, title: &str, panels: Vec<Panel>, grid: (usize, usize)) -> Figure {
+        Figure {
+            name: name.into(),
+            title: title.into(),
+            panels,
+            grid,
+            legend: Vec::new(),
+            mode_bar: None,
+        }
+    }
+
+    pub fn legend(mut self, legend: Vec<LegendEntry>) -> Figure {
+        self.legend = legend;
+        self
+    }
+
+    /// Writes `<dir>/<name>.png` and/or `.svg`.
+    pub fn render(&self, dir: &Path, format: Format) -> Result<Vec<PathBuf>> {
+        super::register_fonts();
+        let mut out = Vec::new();
+        if format.png() {
+            let p = dir.join(format!("{}.png", self.name));
+            {
+                let root = BitMapBackend::new(&p, (WIDTH, HEIGHT)).into_drawing_area();
+                self.draw(&root)?;
+                root.present()
+                    .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            }
+            out.push(p);
+        }
+        if format.svg() {
+            let p = dir.join(format!("{}.svg", self.name));
+            {
+                let root = SVGBackend::new(&p, (WIDTH, HEIGHT)).into_drawing_area();
+                self.draw(&root)?;
+                root.present()
+                    .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            }
+            out.push(p);
+        }
+        Ok(out)
+    }
+
+    /// Draws the figure on any plotters backend.
+    pub fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        root.fill(&WHITE).map_err(pe)?;
+        let (w, h) = root.dim_in_pixel();
+        // the title's size, shrunk (not below the label size) until it fits the width
+        let mut size = TITLE_SIZE;
+        while size > LABEL_SIZE {
+            let font: TextStyle = (FONT, size).into_font().into();
+            match root.estimate_text_size(&self.title, &font) {
+                Ok((tw, _)) if tw + 20 > w => size -= 1,
+                _ => break,
+            }
+        }
+        let title_font = (FONT, size).into_font();
+        let root_t = root.titled(&self.title, title_font).map_err(pe)?;
+        // legend strip at the bottom
+        let legend_rows = self.legend_layout(&root_t, w).len();
+        let legend_h = if legend_rows == 0 {
+            0
+        } else {
+            10 + 30 * legend_rows as u32
+        };
+        let (_, h_t) = root_t.dim_in_pixel();
+        let (body, legend_area) = root_t.split_vertically(h_t.saturating_sub(legend_h).max(h / 4));
+        let body = match &self.mode_bar {
+            Some(bar) => {
+                let (top, rest) = body.split_vertically(70);
+                let xr = self
+                    .panels
+                    .first()
+                    .map(|p| p.data_ranges().0)
+                    .unwrap_or((0.0, 1.0));
+                draw_mode_bar(&top, bar, xr)?;
+                rest
+            }
+            None => body,
+        };
+        let (rows, cols) = self.grid;
+        let areas = body.split_evenly((rows.max(1), cols.max(1)));
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            draw_panel(area, panel)?;
+        }
+        if legend_h > 0 {
+            self.draw_legend(&legend_area, w)?;
+        }
+        Ok(())
+    }
+
+    /// Legend entries laid out in rows: `(row, x offset, entry)`.
+    fn legend_layout<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        w: u32,
+    ) -> Vec<Vec<(i32, usize)>> {
+        let font: TextStyle = (FONT, LABEL_SIZE).into_font().into();
+        let mut rows: Vec<Vec<(i32, usize)>> = Vec::new();
+        let mut x = 20i32;
+        for (i, e) in self.legend.iter().enumerate() {
+            let tw = area
+                .estimate_text_size(&e.label, &font)
+                .map(|s| s.0 as i32)
+                .unwrap_or(10 * e.label.len() as i32);
+            let item = 40 + tw + 28;
+            if rows.is_empty() || (x + item > w as i32 - 20 && x > 20) {
+                rows.push(Vec::new());
+                x = 20;
+            }
+            rows.last_mut().unwrap().push((x, i));
+            x += item;
+        }
+        rows
+    }
+
+    fn draw_legend<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, w: u32) -> Result<()> {
+        let font = (FONT, LABEL_SIZE).into_font().color(&BLACK);
+        let rows = self.legend_layout(area, w);
+        for (r, row) in rows.iter().enumerate() {
+            // centre the row
+            let last = row.last().map(|&(x, i)| {
+                let tw = area
+                    .estimate_text_size(&self.legend[i].label, &font)
+                    .map(|s| s.0 as i32)
+                    .unwrap_or(0);
+                x + 40 + tw
+            });
+            let shift = ((w as i32 - last.unwrap_or(0)) / 2 - 20).max(0);
+            let y = 8 + 30 * r as i32 + 12;
+            for &(x, i) in row {
+                let e = &self.legend[i];
+                let x = x + shift;
+                if e.filled {
+                    area.draw(&Rectangle::new(
+                        [(x, y - 9), (x + 30, y + 9)],
+                        e.color.mix(0.7).filled(),
+                    ))
+                    .map_err(pe)?;
+                } else if e.dashed {
+                    for k in 0..3 {
+                        let x0 = x + k * 12;
+                        area.draw(&PathElement::new(
+                            vec![(x0, y), (x0 + 7, y)],
+                            e.color.stroke_width(3),
+                        ))
+                        .map_err(pe)?;
+                    }
+                } else {
+                    area.draw(&PathElement::new(
+                        vec![(x, y), (x + 30, y)],
+                        e.color.stroke_width(3),
+                    ))
+                    .map_err(pe)?;
+                }
+                area.draw(&Text::new(
+                    e.label.clone(),
+                    (x + 40, y),
+                    font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+                ))
+                .map_err(pe)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn pe<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plot: {e}")
+}
+
+/// Nice-looking tick labels.
+fn fmt_tick(v: f64) -> String {
+    if v.abs() < 1e-12 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e4).contains(&a) {
+        return format!("{v:.1e}");
+    }
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+fn draw_mode_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    bar: &ModeBar,
+    xr: (f64, f64),
+) -> Result<()> {
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(10)
+        .margin_right(20)
+        .margin_top(5)
+        .y_label_area_size(95)
+        .build_cartesian_2d(xr.0..xr.1, 0.0..1.0)
+        .map_err(pe)?;
+    let font = (FONT, LABEL_SIZE).into_font().color(&BLACK);
+    chart
+        .draw_series(bar.segments.iter().map(|(a, b, m)| {
+            Rectangle::new(
+                [(a.max(xr.0), 0.0), (b.min(xr.1), 1.0)],
+                mode_color(m).mix(0.45).filled(),
+            )
+        }))
+        .map_err(pe)?;
+    chart
+        .draw_series(bar.segments.iter().map(|(a, b, _)| {
+            Rectangle::new(
+                [(a.max(xr.0), 0.0), (b.min(xr.1), 1.0)],
+                BLACK.stroke_width(1),
+            )
+        }))
+        .map_err(pe)?;
+    let px_per_s = area.dim_in_pixel().0 as f64 / (xr.1 - xr.0).max(1e-9);
+    for (a, b, m) in &bar.segments {
+        let (a, b) = (a.max(xr.0), b.min(xr.1));
+        let tw = area
+            .estimate_text_size(m, &font)
+            .map(|s| s.0 as f64)
+            .unwrap_or(100.0);
+        if (b - a) * px_per_s > tw + 8.0 {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    m.clone(),
+                    (0.5 * (a + b), 0.5),
+                    font.clone().pos(Pos::new(HPos::Center, VPos::Center)),
+                )))
+                .map_err(pe)?;
+        }
+    }
+    // axis caption to the left
+    area.draw(&Text::new(
+        "mode".to_string(),
+        (12, area.dim_in_pixel().1 as i32 / 2),
+        font.pos(Pos::new(HPos::Left, VPos::Center)),
+    ))
+    .map_err(pe)?;
+    Ok(())
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
+    let (xr, mut yr) = p.data_ranges();
+    if let Some(r) = p.y_range {
+        yr = r;
+    }
+    let categorical = !matches!(p.content, Content::Lines(_));
+    // about one tick label per 90 px of plot width
+    let n_x_labels = ((area.dim_in_pixel().0 as f64 - 125.0) / 90.0).clamp(3.0, 10.0) as usize;
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin_left(10)
+        .margin_right(20)
+        .margin_top(5)
+        .margin_bottom(5)
+        .x_label_area_size(if p.x_label.is_empty() { 35 } else { 60 })
+        .y_label_area_size(95);
+    if !p.caption.is_empty() {
+        builder.caption(&p.caption, (FONT, CAPTION_SIZE));
+    }
+    let mut chart = builder
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(pe)?;
+    let cats: Vec<String> = match &p.content {
+        Content::Bars { categories, .. } | Content::Boxes { categories, .. } => categories.clone(),
+        Content::Lines(_) => Vec::new(),
+    };
+    let xfmt = |v: &f64| -> String {
+        if categorical {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
+                cats[i as usize].clone()
+            } else {
+                String::new()
+            }
+        } else {
+            fmt_tick(*v)
+        }
+    };
+    let yfmt = |v: &f64| fmt_tick(*v);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&p.x_label)
+        .y_desc(&p.y_label)
+        .label_style((FONT, LABEL_SIZE))
+        .axis_desc_style((FONT, LABEL_SIZE))
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
+        .x_labels(if categorical {
+            cats.len() + 1
+        } else {
+            n_x_labels
+        })
+        .y_labels(6)
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(RGBColor(245, 245, 245));
+    if categorical {
+        mesh.disable_x_mesh();
+    }
+    mesh.draw().map_err(pe)?;
+    for b in &p.bands {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(b.x0.max(xr.0), yr.0), (b.x1.min(xr.1), yr.1)],
+                b.color.mix(0.15).filled(),
+            )))
+            .map_err(pe)?;
+    }
+    match &p.content {
+        Content::Lines(series) => {
+            let (pw, ph) = chart.plotting_area().dim_in_pixel();
+            let dx = 2.0 * (xr.1 - xr.0) / pw.max(1) as f64;
+            let dy = 2.0 * (yr.1 - yr.0) / ph.max(1) as f64;
+            for s in series {
+                let style = s.color.stroke_width(s.width);
+                for seg in s.segments() {
+                    let seg: Vec<(f64, f64)> = decimate(clip_x(&seg, xr), dx, dy);
+                    if seg.len() < 2 {
+                        if let Some(&pt) = seg.first() {
+                            chart
+                                .draw_series(std::iter::once(Circle::new(pt, 3, s.color.filled())))
+                                .map_err(pe)?;
+                        }
+                        continue;
+                    }
+                    if s.dashed {
+                        chart
+                            .draw_series(DashedLineSeries::new(seg, 9, 6, style))
+                            .map_err(pe)?;
+                    } else {
+                        chart.draw_series(LineSeries::new(seg, style)).map_err(pe)?;
+                    }
+                }
+            }
+        }
+        Content::Bars { categories, layers } => {
+            for i in 0..categories.len() {
+                let mut base = 0.0;
+                for (color, counts) in layers {
+                    let c = counts.get(i).copied().unwrap_or(0.0);
+                    if c > 0.0 {
+                        let r = [(i as f64 - 0.32, base), (i as f64 + 0.32, base + c)];
+                        chart
+                            .draw_series(std::iter::once(Rectangle::new(
+                                r,
+                                color.mix(0.8).filled(),
+                            )))
+                            .map_err(pe)?;
+                        chart
+                            .draw_series(std::iter::once(Rectangle::new(r, BLACK.stroke_width(1))))
+                            .map_err(pe)?;
+                    }
+                    base += c;
+                }
+                let font = (FONT, LABEL_SIZE).into_font().color(&BLACK);
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        fmt_tick(base),
+                        (i as f64, base),
+                        font.pos(Pos::new(HPos::Center, VPos::Bottom)),
+                    )))
+                    .map_err(pe)?;
+            }
+        }
+        Content::Boxes {
+            samples, colors, ..
+        } => {
+            for (i, s) in samples.iter().enumerate() {
+                draw_box(
+                    &mut chart,
+                    i as f64,
+                    s,
+                    colors.get(i).copied().unwrap_or(PALETTE[0]),
+                )?;
+            }
+        }
+    }
+    let mut labelled = 0;
+    for v in &p.vlines {
+        if v.x < xr.0 || v.x > xr.1 {
+            continue;
+        }
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(v.x, yr.0), (v.x, yr.1)],
+                6,
+                5,
+                v.color.stroke_width(2),
+            ))
+            .map_err(pe)?;
+        if !v.label.is_empty() {
+            let font = (FONT, LABEL_SIZE).into_font().color(&v.color);
+            // successive labels one line lower, so close markers stay legible
+            let label = EmptyElement::at((v.x, yr.1))
+                + Text::new(
+                    v.label.clone(),
+                    (1, 1 + 22 * labelled),
+                    font.pos(Pos::new(HPos::Left, VPos::Top)),
+                );
+            chart.plotting_area().draw(&label).map_err(pe)?;
+            labelled += 1;
+        }
+    }
+    Ok(())
+}
+
+/// Drops points closer than `dx` in x and `dy` in y to the last kept one (about 2 px), so dense
+/// 1 kHz traces draw as smooth lines while jumps are kept.
+fn decimate(seg: Vec<(f64, f64)>, dx: f64, dy: f64) -> Vec<(f64, f64)> {
+    if seg.len() < 3 {
+        return seg;
+    }
+    let mut out = vec![seg[0]];
+    for &p in &seg[1..seg.len() - 1] {
+        let l = *out.last().unwrap();
+        if p.0 - l.0 >= dx || (p.1 - l.1).abs() >= dy {
+            out.push(p);
+        }
+    }
+    out.push(seg[seg.len() - 1]);
+    out
+}
+
+/// Points with x inside the range (plus one neighbour each side, so lines reach the edge).
+fn clip_x(seg: &[(f64, f64)], xr: (f64, f64)) -> Vec<(f64, f64)> {
+    let inside: Vec<usize> = (0..seg.len())
+        .filter(|&i| seg[i].0 >= xr.0 && seg[i].0 <= xr.1)
+        .collect();
+    let (Some(&a), Some(&b)) = (inside.first(), inside.last()) else {
+        return Vec::new();
+    };
+    // interpolate to the edges instead of drawing outside the plot
+    let mut out = Vec::new();
+    if a > 0 {
+        out.push(lerp_at(seg[a - 1], seg[a], xr.0));
+    }
+    out.extend_from_slice(&seg[a..=b]);
+    if b + 1 < seg.len() {
+        out.push(lerp_at(seg[b], seg[b + 1], xr.1));
+    }
+    out
+}
+
+fn lerp_at(p: (f64, f64), q: (f64, f64), x: f64) -> (f64, f64) {
+    let d = q.0 - p.0;
+    if d.abs() < 1e-15 {
+        return (x, p.1);
+    }
+    let s = ((x - p.0) / d).clamp(0.0, 1.0);
+    (x, p.1 + s * (q.1 - p.1))
+}
+
+/// Quartiles by linear interpolation.
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let h = q * (sorted.len() - 1) as f64;
+    let (i, f) = (h.floor() as usize, h - h.floor());
+    if i + 1 < sorted.len() {
+        sorted[i] + f * (sorted[i + 1] - sorted[i])
+    } else {
+        sorted[i]
+    }
+}
+
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn draw_box<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x: f64,
+    s: &[f64],
+    color: RGBColor,
+) -> Result<()> {
+    let mut v: Vec<f64> = s.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return Ok(());
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let (q1, med, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
+    let iqr = q3 - q1;
+    let lo = v
+        .iter()
+        .copied()
+        .find(|&x| x >= q1 - 1.5 * iqr)
+        .unwrap_or(q1);
+    let hi = v
+        .iter()
+        .rev()
+        .copied()
+        .find(|&x| x <= q3 + 1.5 * iqr)
+        .unwrap_or(q3);
+    let w = 0.28;
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(x - w, q1), (x + w, q3)],
+            color.mix(0.3).filled(),
+        )))
+        .map_err(pe)?;
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(x - w, q1), (x + w, q3)],
+            color.stroke_width(2),
+        )))
+        .map_err(pe)?;
+    let line = |a: (f64, f64), b: (f64, f64), width: u32| {
+        PathElement::new(vec![a, b], color.stroke_width(width))
+    };
+    chart
+        .draw_series([
+            line((x - w, med), (x + w, med), 4),
+            line((x, q3), (x, hi), 2),
+            line((x, q1), (x, lo), 2),
+            line((x - w / 2.0, hi), (x + w / 2.0, hi), 2),
+            line((x - w / 2.0, lo), (x + w / 2.0, lo), 2),
+        ])
+        .map_err(pe)?;
+    // samples, deterministically jittered
+    let n = v.len();
+    chart
+        .draw_series(
+            s.iter()
+                .copied()
+                .filter(|y| y.is_finite())
+                .enumerate()
+                .map(|(k, y)| {
+                    let j = if n > 1 {
+                        ((k * 7919) % 97) as f64 / 96.0 - 0.5
+                    } else {
+                        0.0
+                    };
+                    let outlier = y < lo || y > hi;
+                    Circle::new(
+                        (x + 0.4 * w * j, y),
+                        if outlier { 5 } else { 3 },
+                        if outlier {
+                            BLACK.filled()
+                        } else {
+                            color.mix(0.8).filled()
+                        },
+                    )
+                }),
+        )
+        .map_err(pe)?;
+    Ok(())
+}

@@ -1,0 +1,151 @@
+//! `refspread plot`: the paper figures of the bench (thesis chapter 4, Figs 2.3/2.4, 3.14, D.1/D.2
+//! and sweep summaries), drawn with plotters from the Parquet outputs only (never running the
+//! simulator).
+//!
+//! - [`data`]: reading `reference.parquet`, run folders (`trace.parquet` + `summary.json`),
+//!   folders of run folders, and sweep folders (`runs.parquet`, `traces/`, `manifest.json`);
+//! - [`figure`]: a small figure description (panels of solid/dashed series, τ markers, shaded
+//!   mode bands, a mode bar, stacked bars, box plots, a legend strip) rendered to PNG and SVG;
+//! - [`figures`]: one builder per figure kind.
+//!
+//! Text in PNGs uses DejaVu Sans, compiled into the binary from `assets/fonts/` (see
+//! `assets/fonts/LICENSE-DejaVu.txt`), so no system font is needed. SVGs name the
+//! `sans-serif` family and leave the font to the viewer.
+
+pub mod data;
+pub mod figure;
+pub mod figures;
+
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+
+/// The bundled font (DejaVu Sans, Bitstream Vera licence).
+pub static FONT_BYTES: &[u8] = include_bytes!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/assets/fonts/DejaVuSans.ttf"
+));
+
+/// Registers the bundled font as plotters' `sans-serif` family (once).
+pub fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        use plotters::style::FontStyle;
+        for style in [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ] {
+            if plotters::style::register_font("sans-serif", style, FONT_BYTES).is_err() {
+                panic!("the bundled font assets/fonts/DejaVuSans.ttf is not a valid font");
+            }
+        }
+    });
+}
+
+/// Output formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Png,
+    Svg,
+    Both,
+}
+
+impl Format {
+    pub fn parse(s: &str) -> Result<Format> {
+        Ok(match s {
+            "png" => Format::Png,
+            "svg" => Format::Svg,
+            "both" => Format::Both,
+            _ => bail!("--format {s:?}: expected png, svg or both"),
+        })
+    }
+
+    pub fn png(self) -> bool {
+        matches!(self, Format::Png | Format::Both)
+    }
+
+    pub fn svg(self) -> bool {
+        matches!(self, Format::Svg | Format::Both)
+    }
+}
+
+/// What [`plot_dir_report`] did.
+#[derive(Debug, Default)]
+pub struct Report {
+    /// Files written.
+    pub files: Vec<PathBuf>,
+    /// Figures not drawn: `(figure name, reason)`.
+    pub skipped: Vec<(String, String)>,
+    /// Inputs that could not be read.
+    pub notes: Vec<String>,
+}
+
+/// Draws every figure the folder's inputs allow into `out`; prints a note per skipped figure.
+pub fn plot_dir(input: &Path, out: &Path, format: Format) -> Result<Vec<PathBuf>> {
+    let r = plot_dir_report(input, out, format)?;
+    for n in &r.notes {
+        eprintln!("plot: note: {n}");
+    }
+    for (name, why) in &r.skipped {
+        eprintln!("plot: skipped {name}: {why}");
+    }
+    Ok(r.files)
+}
+
+/// [`plot_dir`] without printing.
+pub fn plot_dir_report(input: &Path, out: &Path, format: Format) -> Result<Report> {
+    let inp = data::discover(input)?;
+    if inp.reference.is_none() && inp.runs.is_empty() && inp.table.is_none() {
+        bail!(
+            "{}: nothing to plot (expected reference.parquet, trace.parquet, run folders or runs.parquet)",
+            input.display()
+        );
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut built = Vec::new();
+    built.extend(figures::reference_figures(&inp));
+    built.extend(figures::tracking_figures(&inp));
+    built.extend(figures::impact_figures(&inp));
+    built.push(("error_peaking", figures::error_peaking(&inp)));
+    built.push(("mode_bar", figures::mode_bar(&inp)));
+    built.extend(figures::sweep_figures(&inp));
+    let mut report = Report {
+        notes: inp.notes.clone(),
+        ..Report::default()
+    };
+    for (name, b) in built {
+        match b {
+            Ok(figs) => {
+                for f in figs {
+                    report.files.extend(f.render(out, format)?);
+                }
+            }
+            Err(why) => report.skipped.push((name.to_string(), why)),
+        }
+    }
+    Ok(report)
+}
+
+/// Names of all figure kinds (file stems), in drawing order.
+pub const FIGURES: [&str; 19] = [
+    "ref_ante_position",
+    "ref_ante_direction",
+    "ref_post_box_position",
+    "ref_post_box_orientation",
+    "ref_post_direction",
+    "tracking_position",
+    "tracking_orientation",
+    "tracking_direction",
+    "joints",
+    "joints_no_direction",
+    "impact_linear_velocity",
+    "impact_angular_velocity",
+    "impact_direction_velocity",
+    "error_peaking",
+    "mode_bar",
+    "sweep_outcomes",
+    "sweep_peak_pos_err",
+    "sweep_intermediate_duration",
+    "sweep_peak_tau_jump",
+];

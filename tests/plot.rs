@@ -1,0 +1,350 @@
+//! `refspread plot`: every figure kind renders from a small sweep folder (the real extended
+//! references, plus schema-correct synthetic traces and runs table with impacts and mode
+//! switches, which the closed loop does not produce yet), and each file is a valid, non-blank
+//! image. A second test plots a short real closed-loop run.
+
+use refspread::output::Table;
+use refspread::plot::{plot_dir_report, Format, FIGURES};
+use std::path::{Path, PathBuf};
+
+const ARMS: [&str; 2] = ["kuka1", "kuka2"];
+const XYZ: [&str; 3] = ["x", "y", "z"];
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("refspread-plot-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn thesis_scenario() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml")
+}
+
+/// A trace with the columns of `refspread run` (src/cli/run.rs): the arms converge from an
+/// offset `c` to a reference, hit the box at `t1` (velocity jump), an intermediate mode until
+/// `t1 + 0.02`, then post. The `no-rs` variant's error peaks between `t1` and τ.
+fn synthetic_trace(c: f64, t1: f64, variant: &str, tau: f64) -> Table {
+    let n = 1300;
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+    let t3 = t1 + 0.02;
+    let mode: Vec<String> = t
+        .iter()
+        .map(|&s| {
+            if s < t1 {
+                "ante"
+            } else if s < t3 {
+                "intermediate"
+            } else {
+                "post"
+            }
+        })
+        .map(String::from)
+        .collect();
+    let decay = |s: f64| c * (-8.0 * s).exp();
+    let mut tb = Table::new();
+    tb.f64("t", t.clone()).str("mode", mode);
+    for (a, arm) in ARMS.iter().enumerate() {
+        let sign = if a == 0 { 1.0 } else { -1.0 };
+        for j in 0..7 {
+            let q = t
+                .iter()
+                .map(|&s| 0.1 * j as f64 + sign * 0.3 * s + decay(s) * (1.0 + 0.1 * j as f64))
+                .collect();
+            tb.f64(&format!("{arm}_q_{j}"), q);
+            tb.f64(&format!("{arm}_dq_{j}"), vec![0.3 * sign; n]);
+            tb.f64(
+                &format!("{arm}_tau_{j}"),
+                t.iter().map(|&s| 10.0 * (s * 3.0).sin()).collect(),
+            );
+        }
+        for (k, x) in XYZ.iter().enumerate() {
+            let r = |s: f64| 0.3 * (k as f64 + 1.0) * sign * (1.0 - s) + 0.05 * s * s;
+            let pos: Vec<f64> = t
+                .iter()
+                .map(|&s| r(s) + decay(s) * (k as f64 - 1.0))
+                .collect();
+            let vel: Vec<f64> = t
+                .iter()
+                .map(|&s| if s < t1 { -0.3 * sign } else { 0.1 * k as f64 })
+                .collect();
+            let angvel: Vec<f64> = t
+                .iter()
+                .map(|&s| if s < t1 { 0.0 } else { 0.02 * sign })
+                .collect();
+            let dir: Vec<f64> = t
+                .iter()
+                .map(|&s| 0.5 * (s + k as f64).cos() + decay(s) * 0.2)
+                .collect();
+            let dirvel: Vec<f64> = t
+                .iter()
+                .map(|&s| if s < t1 { 0.2 * sign } else { -0.05 })
+                .collect();
+            tb.f64(&format!("{arm}_pos_{x}"), pos);
+            tb.f64(&format!("{arm}_vel_{x}"), vel);
+            tb.f64(&format!("{arm}_angvel_{x}"), angvel);
+            tb.f64(&format!("{arm}_dir_{x}"), dir);
+            tb.f64(&format!("{arm}_dirvel_{x}"), dirvel);
+            tb.f64(
+                &format!("ref_{arm}_pos_{x}"),
+                t.iter().map(|&s| r(s)).collect(),
+            );
+            tb.f64(
+                &format!("ref_{arm}_dir_{x}"),
+                t.iter().map(|&s| 0.5 * (s + k as f64).cos()).collect(),
+            );
+        }
+        let err = |s: f64| {
+            let base = decay(s).abs() + 1e-4;
+            let peaking = variant == "no-rs" && s >= t1.min(tau) && s < t1.max(tau);
+            base + if peaking { 0.05 } else { 0.0 }
+        };
+        tb.f64(
+            &format!("{arm}_pos_err"),
+            t.iter().map(|&s| err(s)).collect(),
+        );
+        tb.f64(
+            &format!("{arm}_ori_err"),
+            t.iter().map(|&s| 0.5 * err(s)).collect(),
+        );
+        tb.f64(
+            &format!("{arm}_dir_err"),
+            t.iter().map(|&s| 2.0 * err(s)).collect(),
+        );
+    }
+    for x in XYZ {
+        tb.f64(&format!("box_pos_{x}"), vec![0.0; n]);
+        tb.f64(
+            &format!("box_vel_{x}"),
+            t.iter().map(|&s| if s < t1 { 0.0 } else { 0.1 }).collect(),
+        );
+    }
+    tb.i64("qp_status", vec![0; n])
+        .i64("qp_iterations", vec![9; n])
+        .f64("qp_solve_us", vec![150.0; n]);
+    tb
+}
+
+/// A small sweep folder: runs.parquet (the schema of src/sweep/table.rs), traces/, a
+/// manifest with τ, the real reference.parquet, and a run folder without the direction task.
+fn small_sweep(dir: &Path) {
+    refspread::cli::reference::run(&thesis_scenario(), dir).unwrap();
+    let tau = 1.0;
+    let configs = [("nominal", 0.0, 0.985), ("p1", 0.3, 1.03)];
+    let variants = ["open-loop", "no-rs", "feedforward"];
+    let mut cols: Vec<Vec<Option<f64>>> = vec![Vec::new(); refspread::sweep::METRICS.len()];
+    let (mut idx, mut scen, mut conf, mut var, mut out, mut mass) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut i = 0i64;
+    for (seed, m) in [(0u64, 1.5), (1, 3.0)] {
+        for (config, c, t1) in configs {
+            for (v, variant) in variants.iter().enumerate() {
+                let t1 = t1 + 0.004 * seed as f64;
+                if seed == 0 {
+                    synthetic_trace(c, t1, variant, tau)
+                        .write_parquet(&dir.join(format!("traces/run-{i:06}.parquet")))
+                        .unwrap();
+                }
+                idx.push(i);
+                scen.push("plot-test".to_string());
+                conf.push(config.to_string());
+                var.push(variant.to_string());
+                mass.push(Some(m));
+                out.push(if i == 7 { "qp_failures" } else { "ok" }.to_string());
+                for (k, name) in refspread::sweep::METRICS.iter().enumerate() {
+                    let x = (i as f64 + 1.0) * (k as f64 + 1.0) * 1e-3 * (1.0 + v as f64);
+                    cols[k].push(Some(match *name {
+                        "t_first_impact" => t1,
+                        "intermediate_duration" => 0.02 + 0.001 * (i % 5) as f64,
+                        "peak_tau_jump" => 5.0 + 3.0 * v as f64 + (i % 4) as f64,
+                        _ => x,
+                    }));
+                }
+                i += 1;
+            }
+        }
+    }
+    let n = idx.len();
+    let mut t = Table::new();
+    t.i64("run_index", idx.clone())
+        .str("scenario", scen)
+        .opt_f64("setup.box_mass", mass)
+        .str("config", conf);
+    t.i64("seed_index", (0..n as i64).map(|k| k / 6).collect());
+    t.i64("seed", vec![1; n])
+        .i64("run_seed", vec![2; n])
+        .str("variant", var)
+        .str("outcome", out);
+    t.str("error", vec![String::new(); n]);
+    for (k, name) in refspread::sweep::METRICS.iter().enumerate() {
+        t.opt_f64(name, cols[k].clone());
+    }
+    t.i64("qp_failures", vec![0; n])
+        .i64("qp_max_iterations", vec![10; n]);
+    t.write_parquet(&dir.join("runs.parquet")).unwrap();
+    std::fs::write(
+        dir.join("manifest.json"),
+        r#"{"format": "refspread-sweep/1", "scenarios": [{"points": [{"scenario": {"timing": {"tau": 1.0, "post_state_time": 1.01}}}]}]}"#,
+    )
+    .unwrap();
+    // a run folder (refspread run --no-direction-task) next to the sweep tables
+    let nodir = dir.join("p1-no-direction");
+    synthetic_trace(0.3, 1.2, "open-loop", tau)
+        .write_parquet(&nodir.join("trace.parquet"))
+        .unwrap();
+    std::fs::write(
+        nodir.join("summary.json"),
+        r#"{"config": "p1", "variant": "open-loop", "direction_task": false, "outcome": "ok"}"#,
+    )
+    .unwrap();
+}
+
+/// PNG: signature, decodes, 1200×800, not one colour, and more than a sprinkle of ink.
+fn check_png(p: &Path) {
+    let bytes = std::fs::read(p).unwrap();
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{}: not a PNG",
+        p.display()
+    );
+    let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+        .to_rgb8();
+    assert_eq!(img.dimensions(), (1200, 800), "{}", p.display());
+    let first = *img.get_pixel(0, 0);
+    let differing = img.pixels().filter(|px| **px != first).count();
+    assert!(
+        differing > 5_000,
+        "{}: nearly blank ({differing} pixels differ)",
+        p.display()
+    );
+    // coloured (non-grey) pixels: data were drawn, not only axes and text
+    let coloured = img
+        .pixels()
+        .filter(|px| {
+            let [r, g, b] = px.0;
+            r.max(g).max(b) - r.min(g).min(b) > 60
+        })
+        .count();
+    assert!(
+        coloured > 500,
+        "{}: no coloured data ({coloured} px)",
+        p.display()
+    );
+}
+
+/// SVG: XML-ish text with an <svg> root, text and drawn paths/lines.
+fn check_svg(p: &Path) {
+    let s = std::fs::read_to_string(p).unwrap();
+    assert!(
+        s.contains("<svg") && s.trim_end().ends_with("</svg>"),
+        "{}: not an SVG",
+        p.display()
+    );
+    assert!(s.contains("<text"), "{}: no text", p.display());
+    assert!(
+        s.contains("<polyline") || s.contains("<path") || s.contains("<rect"),
+        "{}: nothing drawn",
+        p.display()
+    );
+    assert_eq!(s.matches("<svg").count(), 1, "{}", p.display());
+}
+
+#[test]
+fn every_figure_renders_from_a_small_sweep() {
+    let t0 = std::time::Instant::now();
+    let dir = scratch("sweep");
+    small_sweep(&dir);
+    let out = dir.join("figures");
+    let r = plot_dir_report(&dir, &out, Format::Both).unwrap();
+    assert!(r.skipped.is_empty(), "skipped: {:?}", r.skipped);
+    assert!(r.notes.is_empty(), "notes: {:?}", r.notes);
+    for name in FIGURES {
+        for ext in ["png", "svg"] {
+            let p = out.join(format!("{name}.{ext}"));
+            assert!(r.files.contains(&p), "{} not written", p.display());
+        }
+    }
+    assert_eq!(r.files.len(), 2 * FIGURES.len());
+    for f in &r.files {
+        match f.extension().and_then(|e| e.to_str()) {
+            Some("png") => check_png(f),
+            Some("svg") => check_svg(f),
+            _ => panic!("unexpected file {}", f.display()),
+        }
+    }
+    // PNG only / SVG only
+    let png = plot_dir_report(&dir, &dir.join("png"), Format::Png).unwrap();
+    assert!(
+        png.files.iter().all(|f| f.extension().unwrap() == "png")
+            && png.files.len() == FIGURES.len()
+    );
+    let svg = plot_dir_report(&dir, &dir.join("svg"), Format::Svg).unwrap();
+    assert!(
+        svg.files.iter().all(|f| f.extension().unwrap() == "svg")
+            && svg.files.len() == FIGURES.len()
+    );
+    eprintln!("plot test: {:.1} s", t0.elapsed().as_secs_f64());
+    // REFSPREAD_PLOT_KEEP=1 keeps the folder to look at the figures
+    if std::env::var_os("REFSPREAD_PLOT_KEEP").is_some() {
+        eprintln!("figures kept in {}", out.display());
+    } else {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn missing_inputs_skip_figures_with_a_reason() {
+    let dir = scratch("partial");
+    // only a reference: the reference figures, every other figure skipped with a reason
+    refspread::cli::reference::run(&thesis_scenario(), &dir).unwrap();
+    let r = plot_dir_report(&dir, &dir.join("f"), Format::Png).unwrap();
+    assert_eq!(r.files.len(), 5, "{:?}", r.files);
+    assert_eq!(r.skipped.len(), FIGURES.len() - 5);
+    assert!(r.skipped.iter().all(|(_, why)| !why.is_empty()));
+    // a trace lacking most columns: figures that need them are skipped, not failed
+    let run = dir.join("thin");
+    let mut t = Table::new();
+    t.f64("t", (0..100).map(|k| k as f64 * 1e-3).collect())
+        .f64("kuka1_q_0", vec![0.1; 100]);
+    t.write_parquet(&run.join("trace.parquet")).unwrap();
+    let r = plot_dir_report(&run, &run.join("f"), Format::Png).unwrap();
+    assert!(r.files.is_empty(), "{:?}", r.files);
+    assert!(r.skipped.iter().any(|(n, _)| n == "joints"));
+    // nothing at all: an error
+    let empty = scratch("empty");
+    assert!(plot_dir_report(&empty, &empty.join("f"), Format::Png).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&empty);
+}
+
+#[test]
+fn plots_a_real_closed_loop_run() {
+    let dir = scratch("real");
+    let sc = refspread::scenario::Scenario::load(&thesis_scenario()).unwrap();
+    let opts = refspread::sim::RunOptions {
+        config: "p1".into(),
+        t_end: Some(0.05),
+        ..refspread::sim::RunOptions::default()
+    };
+    let res = refspread::sim::run(&sc, &opts).unwrap();
+    refspread::cli::run::write_outputs(&dir.join("p1"), &res).unwrap();
+    let r = plot_dir_report(&dir, &dir.join("f"), Format::Png).unwrap();
+    for name in [
+        "tracking_position",
+        "tracking_orientation",
+        "tracking_direction",
+        "joints",
+        "mode_bar",
+    ] {
+        let p = dir.join("f").join(format!("{name}.png"));
+        assert!(
+            r.files.contains(&p),
+            "{name} not drawn: skipped {:?}",
+            r.skipped
+        );
+        check_png(&p);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
