@@ -30,12 +30,18 @@ fn time_batches(n_batches: usize, batch: usize, mut f: impl FnMut()) -> Vec<f64>
 }
 
 fn bench_plant(iterations: usize) {
-    let scene = SceneConfig { solver_iterations: iterations, ..SceneConfig::default() };
+    let scene = SceneConfig {
+        solver_iterations: iterations,
+        ..SceneConfig::default()
+    };
     let desc = scene.arm_description().unwrap();
     let bases = scene.mounting.bases(&desc);
     let model = scene.model().unwrap();
     let mut plant = Plant::new(&desc, &scene, bases).unwrap();
-    let q0 = [VecJ::from(scene.mounting.q0[0]), VecJ::from(scene.mounting.q0[1])];
+    let q0 = [
+        VecJ::from(scene.mounting.q0[0]),
+        VecJ::from(scene.mounting.q0[1]),
+    ];
     plant.set_state(&q0, &[VecJ::zeros(); 2]);
     let mut data = model.data();
     let mut cmd = TorqueCommand::default();
@@ -56,7 +62,10 @@ fn bench_model() {
     let scene = SceneConfig::default();
     let model = scene.model().unwrap();
     let mut data: Data = model.data();
-    let q = [VecJ::from(scene.mounting.q0[0]), VecJ::from(scene.mounting.q0[1])];
+    let q = [
+        VecJ::from(scene.mounting.q0[0]),
+        VecJ::from(scene.mounting.q0[1]),
+    ];
     let dq = [VecJ::from_element(0.3), VecJ::from_element(-0.2)];
     let mut jac = Jac::zeros();
     let samples = time_batches(500, 100, || {

@@ -14,6 +14,7 @@ pub mod math;
 pub mod model;
 pub mod output;
 pub mod plant;
+pub mod plot;
 pub mod scenario;
 pub mod scene;
 pub mod sim;

@@ -33,6 +33,10 @@ pub struct RunOptions {
     pub t_check: f64,
     /// QP tunables (regularisation, tolerances, iteration limit).
     pub qp: QpConfig,
+    /// Box pose perturbation of this run (m, rad about z); the post-impact reference stays
+    /// the nominal setup's.
+    pub box_offset: [f64; 3],
+    pub box_yaw: f64,
 }
 
 impl Default for RunOptions {
@@ -45,6 +49,8 @@ impl Default for RunOptions {
             t_end: None,
             t_check: 0.9,
             qp: QpConfig::default(),
+            box_offset: [0.0; 3],
+            box_yaw: 0.0,
         }
     }
 }
@@ -61,6 +67,8 @@ pub struct Setup {
 }
 
 impl Setup {
+    /// The setup with the post-impact reference from the scenario file's post-impact state
+    /// (for free-motion runs, where no impact happens).
     pub fn new(scenario: &Scenario, box_present: bool) -> Result<Setup> {
         let mut scene = scenario.scene()?;
         scene.box_present = box_present;
@@ -76,6 +84,155 @@ impl Setup {
             model,
             refs,
         })
+    }
+}
+
+/// The measured impact of a setup's nominal case (sec 4.2): when it happened, when it was
+/// complete, and the post-impact task state read there.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ImpactCalibration {
+    pub t_first_contact: f64,
+    /// First step after which both pads are in full surface contact and the box velocity
+    /// changes by less than [`IMPACT_SETTLED_DV`] per step.
+    pub t_complete: f64,
+    pub box_pos: [f64; 3],
+    pub box_vel: [f64; 3],
+    pub box_angvel: [f64; 3],
+    pub dir: [[f64; 3]; 2],
+    pub dirvel: [[f64; 3]; 2],
+}
+
+/// Box velocity change per control step below which the impact counts as complete (m/s).
+pub const IMPACT_SETTLED_DV: f64 = 2e-3;
+
+impl Setup {
+    /// The setup of a box-lift scenario with the post-impact reference made compatible with
+    /// this simulator's impact (sec 3.3.1, 4.2): simulate the nominal configuration tracking
+    /// the extended ante-impact reference into the impact, detect the impact's completion,
+    /// read the post-impact task state there and build the post-impact reference through it.
+    pub fn calibrated(
+        scenario: &Scenario,
+        scene: &SceneConfig,
+    ) -> Result<(Setup, ImpactCalibration)> {
+        let mut nominal = scene.clone();
+        nominal.box_offset = nalgebra::Vector3::zeros();
+        nominal.box_yaw = 0.0;
+        nominal.box_present = true;
+        let desc = nominal.arm_description()?;
+        let bases = nominal.mounting.bases(&desc);
+        let model = nominal.model()?;
+        let post_spec = scenario.post_spec(&nominal);
+        let refs = build(&model, &scenario.ante_spec()?, &post_spec)
+            .context("building the reference trajectories")?;
+        let q0 = scenario.initial_q("nominal")?;
+        let mut plant = Plant::new(&desc, &nominal, bases)?;
+        plant.set_state(&q0, &[crate::model::VecJ::zeros(); 2]);
+        let settings = controller_settings(
+            scenario,
+            &nominal,
+            Variant::OpenLoop,
+            true,
+            QpConfig::default(),
+            true,
+        );
+        let crit = settings.contact;
+        let mut ctrl = Controller::new(model.clone(), refs.clone(), &scenario.gains, settings);
+        let dt = scenario.timing.control_period;
+        let n = (scenario.timing.ante_tf / dt).round() as usize;
+        let mut first = None;
+        let mut prev_v: Option<nalgebra::Vector3<f64>> = None;
+        let mut found = None;
+        for _ in 0..n {
+            let s = plant.sense();
+            if first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
+                first = Some(s.t);
+            }
+            if first.is_some() {
+                let full = (0..2).all(|a| crit.full_contact(&s.pads[a], nominal.pad_side));
+                let settled = prev_v.is_some_and(|v| (s.box_linvel - v).norm() < IMPACT_SETTLED_DV);
+                if full && settled {
+                    found = Some(s);
+                    break;
+                }
+            }
+            prev_v = Some(s.box_linvel);
+            let cmd = ctrl.step(&s);
+            plant.step(&cmd);
+        }
+        let (Some(t1), Some(s)) = (first, found) else {
+            anyhow::bail!(
+                "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
+                scenario.name, scenario.timing.ante_tf
+            );
+        };
+        let mut d = model.data();
+        model.update(&mut d, &s.q, &s.dq);
+        let mut dirs = [(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()); 2];
+        for (a, dd) in dirs.iter_mut().enumerate() {
+            let u = d.arms[a].o_m[crate::model::LINK4].r * refs.u_body[a];
+            *dd = (u, d.arms[a].omega[crate::model::LINK4].cross(&u));
+        }
+        let mut spec = post_spec;
+        spec.t_state = s.t;
+        spec.state.box_pos = s.box_pose.p;
+        spec.state.box_vel = s.box_linvel;
+        spec.state.box_rot = s.box_pose.r;
+        spec.state.box_angvel = s.box_angvel;
+        spec.state.dir = Some(dirs);
+        let refs = build(&model, &scenario.ante_spec()?, &spec)
+            .context("building the post-impact reference through the measured impact state")?;
+        let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+        let cal = ImpactCalibration {
+            t_first_contact: t1,
+            t_complete: s.t,
+            box_pos: v3(&s.box_pose.p),
+            box_vel: v3(&s.box_linvel),
+            box_angvel: v3(&s.box_angvel),
+            dir: [v3(&dirs[0].0), v3(&dirs[1].0)],
+            dirvel: [v3(&dirs[0].1), v3(&dirs[1].1)],
+        };
+        let mut scene = scene.clone();
+        scene.box_present = true;
+        let desc = scene.arm_description()?;
+        let bases = scene.mounting.bases(&desc);
+        Ok((
+            Setup {
+                scene,
+                desc,
+                bases,
+                model,
+                refs,
+            },
+            cal,
+        ))
+    }
+}
+
+/// Controller settings for a scenario.
+pub fn controller_settings(
+    scenario: &Scenario,
+    scene: &SceneConfig,
+    variant: Variant,
+    use_direction_task: bool,
+    qp: QpConfig,
+    ante_only: bool,
+) -> ControllerSettings {
+    let t = &scenario.timing;
+    let mut post = crate::control::post::PostSettings::default();
+    post.friction = scene.friction;
+    post.box_position = scenario.gains.position;
+    post.box_orientation = scenario.gains.orientation;
+    ControllerSettings {
+        use_direction_task,
+        variant,
+        qp,
+        post,
+        pad_side: scene.pad_side,
+        dt: t.control_period,
+        tau: t.tau,
+        ante_tf: t.ante_tf,
+        ante_only,
+        ..ControllerSettings::default()
     }
 }
 
@@ -118,6 +275,236 @@ pub struct Summary {
     pub qp_iterations_max: u32,
     /// Wall time of the closed loop (s), without the setup.
     pub wall_time_s: f64,
+    /// Box-lift metrics (NaN where not applicable, e.g. without the box).
+    #[serde(flatten)]
+    pub lift: LiftMetrics,
+}
+
+/// Metrics of a box-lift run (issue "full lift"; NaN where not applicable).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct LiftMetrics {
+    pub t_first_impact: f64,
+    pub t_full_contact: f64,
+    pub intermediate_duration: f64,
+    pub impact_events_kuka1: f64,
+    pub impact_events_kuka2: f64,
+    pub peak_pos_err_ante: f64,
+    pub peak_pos_err_post: f64,
+    pub peak_ori_err_ante: f64,
+    pub peak_ori_err_post: f64,
+    pub peak_dir_err_ante: f64,
+    pub peak_dir_err_post: f64,
+    pub peak_tau: f64,
+    pub peak_tau_jump: f64,
+    pub peak_contact_force: f64,
+    pub final_box_pos_err: f64,
+    pub final_box_ori_err: f64,
+    pub impact_map_vel_err: f64,
+    /// Largest slide of a pad on the box after full contact (m).
+    pub max_pad_slip: f64,
+    /// Time the controller left the ante mode / entered the post mode.
+    pub t_leave_ante: f64,
+    pub t_enter_post: f64,
+}
+
+impl LiftMetrics {
+    fn nan() -> Self {
+        let n = f64::NAN;
+        LiftMetrics {
+            t_first_impact: n,
+            t_full_contact: n,
+            intermediate_duration: n,
+            impact_events_kuka1: n,
+            impact_events_kuka2: n,
+            peak_pos_err_ante: n,
+            peak_pos_err_post: n,
+            peak_ori_err_ante: n,
+            peak_ori_err_post: n,
+            peak_dir_err_ante: n,
+            peak_dir_err_post: n,
+            peak_tau: n,
+            peak_tau_jump: n,
+            peak_contact_force: n,
+            final_box_pos_err: n,
+            final_box_ori_err: n,
+            impact_map_vel_err: n,
+            max_pad_slip: n,
+            t_leave_ante: n,
+            t_enter_post: n,
+        }
+    }
+
+    /// (name, value) pairs in a fixed order (the sweep's metric columns).
+    pub fn pairs(&self) -> [(&'static str, f64); 20] {
+        [
+            ("t_first_impact", self.t_first_impact),
+            ("t_full_contact", self.t_full_contact),
+            ("intermediate_duration", self.intermediate_duration),
+            ("impact_events_kuka1", self.impact_events_kuka1),
+            ("impact_events_kuka2", self.impact_events_kuka2),
+            ("peak_pos_err_ante", self.peak_pos_err_ante),
+            ("peak_pos_err_post", self.peak_pos_err_post),
+            ("peak_ori_err_ante", self.peak_ori_err_ante),
+            ("peak_ori_err_post", self.peak_ori_err_post),
+            ("peak_dir_err_ante", self.peak_dir_err_ante),
+            ("peak_dir_err_post", self.peak_dir_err_post),
+            ("peak_tau", self.peak_tau),
+            ("peak_tau_jump", self.peak_tau_jump),
+            ("peak_contact_force", self.peak_contact_force),
+            ("final_box_pos_err", self.final_box_pos_err),
+            ("final_box_ori_err", self.final_box_ori_err),
+            ("impact_map_vel_err", self.impact_map_vel_err),
+            ("max_pad_slip", self.max_pad_slip),
+            ("t_leave_ante", self.t_leave_ante),
+            ("t_enter_post", self.t_enter_post),
+        ]
+    }
+}
+
+/// Running computation of the lift metrics from the sensor readings and the controller's
+/// telemetry (the simulator's internals are not needed).
+struct LiftTracker {
+    m: LiftMetrics,
+    crit: crate::control::detect::ContactCriteria,
+    pad_side: f64,
+    in_contact: [bool; 2],
+    episode_max_points: [usize; 2],
+    events: [u32; 2],
+    prev_tau: Option<[crate::model::VecJ; 2]>,
+    prev_state: Option<SensorReading>,
+    impact_pred: Option<crate::model::impact::VecV>,
+    slip_ref: Option<[nalgebra::Vector3<f64>; 2]>,
+}
+
+fn fmax(a: f64, b: f64) -> f64 {
+    if a.is_nan() {
+        b
+    } else {
+        a.max(b)
+    }
+}
+
+impl LiftTracker {
+    fn new(crit: crate::control::detect::ContactCriteria, pad_side: f64) -> Self {
+        LiftTracker {
+            m: LiftMetrics::nan(),
+            crit,
+            pad_side,
+            in_contact: [false; 2],
+            episode_max_points: [0; 2],
+            events: [0; 2],
+            prev_tau: None,
+            prev_state: None,
+            impact_pred: None,
+            slip_ref: None,
+        }
+    }
+
+    fn observe(&mut self, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Controller) {
+        let model = ctrl.model();
+        // contact onsets and new contact points (point → line → surface: separate impacts)
+        for a in 0..2 {
+            let c = &s.pads[a];
+            let now = self.crit.in_contact(c);
+            let counted = (0..c.n_points.min(c.points.len()))
+                .filter(|&i| c.point_normal_forces[i] > self.crit.point_force_min)
+                .count();
+            if now {
+                if !self.in_contact[a] {
+                    self.events[a] += 1;
+                    self.episode_max_points[a] = counted;
+                } else if counted > self.episode_max_points[a] {
+                    self.events[a] += 1;
+                    self.episode_max_points[a] = counted;
+                }
+            }
+            self.in_contact[a] = now;
+            self.m.peak_contact_force = fmax(self.m.peak_contact_force, c.normal_force);
+        }
+        self.m.impact_events_kuka1 = self.events[0] as f64;
+        self.m.impact_events_kuka2 = self.events[1] as f64;
+        let any = self.in_contact[0] || self.in_contact[1];
+        if any && self.m.t_first_impact.is_nan() {
+            self.m.t_first_impact = s.t;
+            // rigid impact map from the state just before the impact
+            if let Some(p) = &self.prev_state {
+                self.impact_pred = crate::model::impact::impact_map(
+                    model,
+                    &p.q,
+                    &p.dq,
+                    &p.box_pose,
+                    &p.box_linvel,
+                    &p.box_angvel,
+                );
+            }
+        }
+        let full = (0..2).all(|a| self.crit.full_contact(&s.pads[a], self.pad_side));
+        if full && self.m.t_full_contact.is_nan() && !self.m.t_first_impact.is_nan() {
+            self.m.t_full_contact = s.t;
+            if let Some(pred) = self.impact_pred {
+                let mut sim = crate::model::impact::VecV::zeros();
+                for a in 0..2 {
+                    sim.fixed_rows_mut::<7>(7 * a).copy_from(&s.dq[a]);
+                }
+                sim.fixed_rows_mut::<3>(14).copy_from(&s.box_linvel);
+                sim.fixed_rows_mut::<3>(17).copy_from(&s.box_angvel);
+                self.m.impact_map_vel_err = (sim - pred).norm() / pred.norm().max(1e-9);
+            }
+        }
+        // pad positions in the box frame: slip after full contact
+        if !self.m.t_full_contact.is_nan() {
+            let inv = s.box_pose.inverse();
+            let mut rel = [nalgebra::Vector3::zeros(); 2];
+            for (a, r) in rel.iter_mut().enumerate() {
+                let mut d = crate::model::ArmData::default();
+                model.arms[a].forward_kinematics(&mut d, &s.q[a]);
+                *r = inv.transform_point(&model.arms[a].pad_pose(&d).p);
+            }
+            match self.slip_ref {
+                None => self.slip_ref = Some(rel),
+                Some(r0) => {
+                    for a in 0..2 {
+                        let mut dv = rel[a] - r0[a];
+                        dv.y = 0.0; // along the face only (box y is the face normal)
+                        self.m.max_pad_slip = fmax(self.m.max_pad_slip, dv.norm());
+                    }
+                    if self.m.max_pad_slip.is_nan() {
+                        self.m.max_pad_slip = 0.0;
+                    }
+                }
+            }
+        }
+        // task errors before / after the first impact
+        let tm = ctrl.telemetry();
+        let bt = ctrl.box_telemetry();
+        let before = self.m.t_first_impact.is_nan();
+        let (pe, oe, de) = if bt.active {
+            (bt.pos_err, bt.ori_err, tm[0].dir_err.max(tm[1].dir_err))
+        } else {
+            (
+                tm[0].pos_err.max(tm[1].pos_err),
+                tm[0].ori_err.max(tm[1].ori_err),
+                tm[0].dir_err.max(tm[1].dir_err),
+            )
+        };
+        if before {
+            self.m.peak_pos_err_ante = fmax(self.m.peak_pos_err_ante, pe);
+            self.m.peak_ori_err_ante = fmax(self.m.peak_ori_err_ante, oe);
+            self.m.peak_dir_err_ante = fmax(self.m.peak_dir_err_ante, de);
+        } else {
+            self.m.peak_pos_err_post = fmax(self.m.peak_pos_err_post, pe);
+            self.m.peak_ori_err_post = fmax(self.m.peak_ori_err_post, oe);
+            self.m.peak_dir_err_post = fmax(self.m.peak_dir_err_post, de);
+        }
+        for a in 0..2 {
+            self.m.peak_tau = fmax(self.m.peak_tau, cmd.tau[a].amax());
+            if let Some(p) = &self.prev_tau {
+                self.m.peak_tau_jump = fmax(self.m.peak_tau_jump, (cmd.tau[a] - p[a]).amax());
+            }
+        }
+        self.prev_tau = Some(cmd.tau);
+        self.prev_state = Some(*s);
+    }
 }
 
 /// A finished run.
@@ -129,7 +516,14 @@ pub struct RunResult {
 
 /// Builds the setup and runs.
 pub fn run(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
-    let setup = Setup::new(scenario, opts.box_present)?;
+    let setup = if opts.box_present {
+        let mut scene = scenario.scene()?;
+        scene.box_offset = nalgebra::Vector3::from(opts.box_offset);
+        scene.box_yaw = opts.box_yaw;
+        Setup::calibrated(scenario, &scene)?.0
+    } else {
+        Setup::new(scenario, false)?
+    };
     run_with(scenario, &setup, opts)
 }
 
@@ -137,16 +531,25 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
 pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result<RunResult> {
     let q0 = scenario.initial_q(&opts.config)?;
     let dt = scenario.timing.control_period;
-    let t_end = opts.t_end.unwrap_or(scenario.timing.ante_tf);
+    let box_run = setup.scene.box_present;
+    let default_end = if box_run {
+        scenario.timing.post_tf
+    } else {
+        scenario.timing.ante_tf
+    };
+    let t_end = opts.t_end.unwrap_or(default_end);
     let n_steps = (t_end / dt).round().max(0.0) as usize;
     let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases)?;
     plant.set_state(&q0, &[crate::model::VecJ::zeros(); 2]);
-    let settings = ControllerSettings {
-        use_direction_task: opts.use_direction_task,
-        variant: opts.variant,
-        qp: opts.qp.clone(),
-        ..ControllerSettings::default()
-    };
+    let settings = controller_settings(
+        scenario,
+        &setup.scene,
+        opts.variant,
+        opts.use_direction_task,
+        opts.qp.clone(),
+        false,
+    );
+    let mut tracker = LiftTracker::new(settings.contact, setup.scene.pad_side);
     let mut ctrl = Controller::new(
         setup.model.clone(),
         setup.refs.clone(),
@@ -157,6 +560,8 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
     let mut solve_us = Vec::with_capacity(n_steps);
     let mut max_ratio: f64 = 0.0;
     let mut failures = 0;
+    let mut consecutive_failures = 0;
+    let mut max_consecutive_failures = 0;
     let mut iters_max = 0;
     let mut diverged = false;
     let mut check: Option<(f64, [ArmErrors; 2], [[f64; NJ]; 2])> = None;
@@ -164,13 +569,35 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         setup.model.arms[0].max_torque,
         setup.model.arms[1].max_torque,
     ];
+    let limits = [
+        (setup.model.arms[0].lower, setup.model.arms[0].upper),
+        (setup.model.arms[1].lower, setup.model.arms[1].upper),
+    ];
+    let mut last: Option<SensorReading> = None;
     let start = Instant::now();
     for _ in 0..n_steps {
         let s = plant.sense();
+        let finite =
+            s.q.iter()
+                .chain(&s.dq)
+                .all(|v| v.iter().all(|x| x.is_finite()))
+                && s.box_pose.p.iter().all(|x| x.is_finite());
+        let within = (0..2).all(|a| {
+            (0..NJ)
+                .all(|j| s.q[a][j] >= limits[a].0[j] - 0.01 && s.q[a][j] <= limits[a].1[j] + 0.01)
+        });
+        if !finite || !within {
+            diverged = true;
+            break;
+        }
         let cmd = ctrl.step(&s);
         let rep = ctrl.last_qp();
         if !rep.status.is_ok() {
             failures += 1;
+            consecutive_failures += 1;
+            max_consecutive_failures = max_consecutive_failures.max(consecutive_failures);
+        } else {
+            consecutive_failures = 0;
         }
         iters_max = iters_max.max(rep.iterations);
         solve_us.push(rep.solve_us);
@@ -190,13 +617,12 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
             let q = [0, 1].map(|a| std::array::from_fn(|j| s.q[a][j]));
             check = Some((dist, e, q));
         }
+        if box_run {
+            tracker.observe(&s, &cmd, &ctrl);
+        }
         record(&mut trace, &s, &cmd, &ctrl);
-        let finite =
-            s.q.iter()
-                .chain(&s.dq)
-                .all(|v| v.iter().all(|x| x.is_finite()));
-        if !finite {
-            diverged = true;
+        last = Some(s);
+        if ctrl.gave_up() {
             break;
         }
         plant.step(&cmd);
@@ -210,20 +636,36 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         sorted[sorted.len() / 2]
     };
     let (_, errors, q_at) = check.unwrap_or((0.0, [ArmErrors::default(); 2], [[0.0; NJ]; 2]));
+    let ev = ctrl.events();
+    let mut lift = tracker.m.clone();
+    lift.t_leave_ante = ev.t_leave_ante.unwrap_or(f64::NAN);
+    lift.t_enter_post = ev.t_enter_post.unwrap_or(f64::NAN);
+    if ctrl.settings().variant != Variant::NoRs
+        && ctrl.settings().variant != Variant::RsNoIntermediate
+    {
+        lift.intermediate_duration = lift.t_enter_post - lift.t_leave_ante;
+    }
+    let qp_failed = max_consecutive_failures >= 10 || failures * 20 > solve_us.len().max(1);
     let outcome = if diverged {
-        "diverged"
-    } else if failures > 0 {
-        "qp_failures"
+        "diverged".to_string()
+    } else if qp_failed {
+        "qp_failed".to_string()
+    } else if !box_run {
+        if failures > 0 {
+            "qp_failures".to_string()
+        } else {
+            "ok".to_string()
+        }
     } else {
-        "ok"
+        lift_outcome(&ctrl, &mut lift, last.as_ref(), &tracker, t_end)
     };
     let summary = Summary {
         scenario: scenario.name.clone(),
         config: opts.config.clone(),
         variant: opts.variant.as_str().into(),
-        box_present: setup.scene.box_present,
+        box_present: box_run,
         direction_task: opts.use_direction_task,
-        outcome: outcome.into(),
+        outcome,
         t_end,
         control_period: dt,
         n_steps: trace.n_rows(),
@@ -236,8 +678,41 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         qp_solve_us_max: sorted.last().copied().unwrap_or(0.0),
         qp_iterations_max: iters_max,
         wall_time_s: wall,
+        lift,
     };
     Ok(RunResult { trace, summary })
+}
+
+/// Outcome of a box-lift run (see the README): `lifted`, `slipped`, `dropped`,
+/// `no_full_contact`, `off_target` (held, but not within the target tolerances).
+fn lift_outcome(
+    ctrl: &Controller,
+    m: &mut LiftMetrics,
+    last: Option<&SensorReading>,
+    tr: &LiftTracker,
+    t_end: f64,
+) -> String {
+    let Some(s) = last else {
+        return "diverged".into();
+    };
+    let r = ctrl.references().post_at(t_end);
+    m.final_box_pos_err = (s.box_pose.p - r.box_pos.pos).norm();
+    m.final_box_ori_err = crate::math::so3::log(&(s.box_pose.r.transpose() * r.box_ori.rot)).norm();
+    if ctrl.gave_up() || m.t_full_contact.is_nan() {
+        return "no_full_contact".into();
+    }
+    let full_now = (0..2).all(|a| tr.crit.full_contact(&s.pads[a], tr.pad_side));
+    let held = (0..2).all(|a| tr.crit.in_contact(&s.pads[a]));
+    if m.final_box_pos_err <= 0.01 && m.final_box_ori_err <= 0.05 && full_now {
+        return "lifted".into();
+    }
+    if m.max_pad_slip > 0.01 {
+        return "slipped".into();
+    }
+    if !held {
+        return "dropped".into();
+    }
+    "off_target".into()
 }
 
 /// One trace row (column names: see [`crate::trace`] and the module documentation of
@@ -269,6 +744,61 @@ fn record(tr: &mut Trace, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Control
     }
     tr.put_vec3(|| "box_pos".into(), &s.box_pose.p);
     tr.put_vec3(|| "box_vel".into(), &s.box_linvel);
+    tr.put_mat3(|| "box_rot".into(), &s.box_pose.r);
+    tr.put_vec3(|| "box_angvel".into(), &s.box_angvel);
+    let bt = ctrl.box_telemetry();
+    let nan3 = nalgebra::Vector3::from_element(f64::NAN);
+    let (rp, rv, rr, rw) = match (bt.active, bt.ref_pos, bt.ref_ori) {
+        (true, Some(p), Some(o)) => (p.pos, p.vel, o.rot, o.angvel),
+        _ => (nan3, nan3, nalgebra::Matrix3::from_element(f64::NAN), nan3),
+    };
+    tr.put_vec3(|| "ref_box_pos".into(), &rp);
+    tr.put_vec3(|| "ref_box_vel".into(), &rv);
+    tr.put_mat3(|| "ref_box_rot".into(), &rr);
+    tr.put_vec3(|| "ref_box_angvel".into(), &rw);
+    tr.put_f64(
+        || "box_pos_err".into(),
+        if bt.active { bt.pos_err } else { f64::NAN },
+    );
+    tr.put_f64(
+        || "box_ori_err".into(),
+        if bt.active { bt.ori_err } else { f64::NAN },
+    );
+    for (k, name) in ["x", "y", "z"].iter().enumerate() {
+        tr.put_f64(
+            || format!("qp_box_acc_{name}"),
+            if bt.active {
+                bt.qp_box_acc[k]
+            } else {
+                f64::NAN
+            },
+        );
+        tr.put_f64(
+            || format!("qp_box_angacc_{name}"),
+            if bt.active {
+                bt.qp_box_acc[3 + k]
+            } else {
+                f64::NAN
+            },
+        );
+    }
+    for (a, arm) in ARM_NAMES.iter().enumerate() {
+        let c = &s.pads[a];
+        tr.put_f64(|| format!("{arm}_contact_normal_force"), c.normal_force);
+        tr.put_f64(
+            || format!("{arm}_contact_tangential_force"),
+            c.tangential_force,
+        );
+        tr.put_u32(|| format!("{arm}_contact_points"), c.n_points as u32);
+        tr.put_f64(
+            || format!("{arm}_qp_normal_force"),
+            if bt.active {
+                bt.qp_normal_force[a]
+            } else {
+                f64::NAN
+            },
+        );
+    }
     for (a, arm) in ARM_NAMES.iter().enumerate() {
         let t = &tm[a];
         tr.put_vec3(|| format!("ref_{arm}_pos"), &t.ref_pos.pos);

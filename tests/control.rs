@@ -446,7 +446,6 @@ fn a_failed_solve_is_recorded_and_falls_back_to_gravity_compensation() {
             max_iter: 1,
             ..QpConfig::default()
         },
-        initial_mode: Mode::Post, // not implemented: documented to stay in Ante
         ..ControllerSettings::default()
     };
     let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, settings);

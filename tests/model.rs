@@ -3,7 +3,9 @@
 
 use nalgebra::{Matrix3, Vector3, Vector6};
 use refspread::model::spatial::{rotation_angle, skew};
-use refspread::model::{ArmData, ArmModel, Jac, MatJ, Pose, VecJ, KUKA1, KUKA2, LINK4, NJ, PAD_LINK};
+use refspread::model::{
+    ArmData, ArmModel, Jac, MatJ, Pose, VecJ, KUKA1, KUKA2, LINK4, NJ, PAD_LINK,
+};
 use refspread::scene::SceneConfig;
 
 struct Rng(u64);
@@ -29,7 +31,10 @@ fn model() -> refspread::model::Model {
 fn fk_at_q0_puts_pads_at_thesis_pose() {
     let cfg = SceneConfig::default();
     let m = cfg.model().unwrap();
-    let want_p = [Vector3::new(0.0, 0.37, 0.63), Vector3::new(0.0, -0.37, 0.63)];
+    let want_p = [
+        Vector3::new(0.0, 0.37, 0.63),
+        Vector3::new(0.0, -0.37, 0.63),
+    ];
     let want_r = [
         Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0),
         Matrix3::new(-1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0),
@@ -49,9 +54,19 @@ fn mounting_matches_robot_model_notes() {
     let m = model();
     let b1 = m.arms[KUKA1].base;
     let b2 = m.arms[KUKA2].base;
-    assert!((b1.p - Vector3::new(-0.505, 0.144, 1.004)).norm() < 2e-3, "{:?}", b1.p);
-    assert!((b2.p - Vector3::new(-0.505, -0.144, 1.004)).norm() < 2e-3, "{:?}", b2.p);
-    let r1 = Matrix3::new(0.8682, -0.4962, -0.0005, 0.0005, -0.0001, 1.0, -0.4962, -0.8682, 0.0002);
+    assert!(
+        (b1.p - Vector3::new(-0.505, 0.144, 1.004)).norm() < 2e-3,
+        "{:?}",
+        b1.p
+    );
+    assert!(
+        (b2.p - Vector3::new(-0.505, -0.144, 1.004)).norm() < 2e-3,
+        "{:?}",
+        b2.p
+    );
+    let r1 = Matrix3::new(
+        0.8682, -0.4962, -0.0005, 0.0005, -0.0001, 1.0, -0.4962, -0.8682, 0.0002,
+    );
     assert!((b1.r - r1).norm() < 2e-3, "{:?}", b1.r);
     // kuka2's base is kuka1's reflected in y = 0 with its x axis flipped
     let s = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
@@ -68,7 +83,11 @@ fn fk_pose(arm: &ArmModel, q: &VecJ, link: usize, placement: &Pose) -> Pose {
 
 fn log_vee(r: &Matrix3<f64>) -> Vector3<f64> {
     let th = rotation_angle(r);
-    let v = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
+    let v = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    );
     if th < 1e-12 {
         0.5 * v
     } else {
@@ -82,7 +101,10 @@ fn jacobians_match_finite_differences_of_fk() {
     let mut rng = Rng(7);
     let frames = [
         (PAD_LINK, m.arms[0].pad),
-        (LINK4, Pose::from_translation(Vector3::new(0.01, -0.02, 0.1))),
+        (
+            LINK4,
+            Pose::from_translation(Vector3::new(0.01, -0.02, 0.1)),
+        ),
         (2, Pose::IDENTITY),
     ];
     for trial in 0..20 {
@@ -108,7 +130,10 @@ fn jacobians_match_finite_differences_of_fk() {
                 let col = j.column(c);
                 let err_lin = (Vector3::new(col[0], col[1], col[2]) - dp).norm();
                 let err_ang = (Vector3::new(col[3], col[4], col[5]) - dw).norm();
-                assert!(err_lin < 1e-6 && err_ang < 1e-6, "link {link} col {c}: {err_lin:e} {err_ang:e}");
+                assert!(
+                    err_lin < 1e-6 && err_ang < 1e-6,
+                    "link {link} col {c}: {err_lin:e} {err_ang:e}"
+                );
             }
         }
     }
@@ -122,7 +147,11 @@ fn jdot_qdot_matches_finite_differences() {
         let arm = &m.arms[trial % 2];
         let q = rng.vec(1.5);
         let dq = rng.vec(2.0);
-        let pl = if trial % 3 == 0 { Pose::from_translation(Vector3::new(0.0, 0.05, 0.1)) } else { arm.pad };
+        let pl = if trial % 3 == 0 {
+            Pose::from_translation(Vector3::new(0.0, 0.05, 0.1))
+        } else {
+            arm.pad
+        };
         let link = if trial % 3 == 0 { LINK4 } else { PAD_LINK };
         let mut d = ArmData::default();
         arm.forward_kinematics(&mut d, &q);
@@ -140,7 +169,11 @@ fn jdot_qdot_matches_finite_differences() {
             j * dq
         };
         let fd: Vector6<f64> = (jv(&(q + dq * h)) - jv(&(q - dq * h))) / (2.0 * h);
-        assert!((fd - jdqd).norm() < 1e-5, "trial {trial}: {:e}", (fd - jdqd).norm());
+        assert!(
+            (fd - jdqd).norm() < 1e-5,
+            "trial {trial}: {:e}",
+            (fd - jdqd).norm()
+        );
         // the velocity pass agrees with J q̇
         let mut j = Jac::zeros();
         arm.point_jacobian(&d, link, &p, &mut j);
@@ -165,7 +198,11 @@ fn mass_matrix_is_symmetric_positive_definite_and_matches_rnea() {
         assert!(eig.min() > 1e-4, "min eigenvalue {}", eig.min());
         // RNEA(q, q̇, q̈) = M q̈ + h
         let tau = arm.rnea(&d, &dq, &ddq, true);
-        assert!((tau - (mm * ddq + d.nle)).norm() < 1e-10, "{:e}", (tau - (mm * ddq + d.nle)).norm());
+        assert!(
+            (tau - (mm * ddq + d.nle)).norm() < 1e-10,
+            "{:e}",
+            (tau - (mm * ddq + d.nle)).norm()
+        );
         // CRBA columns = RNEA(q, 0, e_i) without gravity
         for c in 0..NJ {
             let mut e = VecJ::zeros();
@@ -221,7 +258,10 @@ fn pad_mass_rescales_with_side() {
 fn box_body_dynamics() {
     let m = model();
     let b = &m.box_body;
-    let pose = Pose::new(refspread::model::spatial::axis_angle(&Vector3::new(0.0, 0.6, 0.8), 0.3), Vector3::new(0.0, 0.0, 0.8));
+    let pose = Pose::new(
+        refspread::model::spatial::axis_angle(&Vector3::new(0.0, 0.6, 0.8), 0.3),
+        Vector3::new(0.0, 0.0, 0.8),
+    );
     let mm = b.mass_matrix(&pose);
     assert!((mm - mm.transpose()).norm() < 1e-15);
     assert!((mm[(0, 0)] - 1.5).abs() < 1e-15);

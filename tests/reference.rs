@@ -45,7 +45,12 @@ fn ante_boundary_conditions_hold() {
 fn body_vector_matches_u0_at_nominal_q0() {
     let (model, ante, _, r) = refs();
     for a in 0..2 {
-        let (u, _) = link4_direction(&model.arms[a], &ante.q0[a], &ante.q0[a].scale(0.0), &r.u_body[a]);
+        let (u, _) = link4_direction(
+            &model.arms[a],
+            &ante.q0[a],
+            &ante.q0[a].scale(0.0),
+            &r.u_body[a],
+        );
         assert!((u - ante.dir_thesis[a].t0.normalize()).norm() < 1e-12);
     }
 }
@@ -67,10 +72,20 @@ fn ante_reference_is_exactly_trackable_at_tau_and_tf() {
             let v = arm.point_velocity(&d, refspread::model::PAD_LINK, &pad.p);
             assert!((pad.p - s.pos.pos).norm() < 1e-9, "pos");
             assert!((pad.r - s.ori.rot).norm() < 1e-9, "rot");
-            assert!((Vector3::new(v[0], v[1], v[2]) - s.pos.vel).norm() < 1e-9, "vel");
-            assert!((Vector3::new(v[3], v[4], v[5]) - s.ori.angvel).norm() < 1e-9, "angvel");
+            assert!(
+                (Vector3::new(v[0], v[1], v[2]) - s.pos.vel).norm() < 1e-9,
+                "vel"
+            );
+            assert!(
+                (Vector3::new(v[3], v[4], v[5]) - s.ori.angvel).norm() < 1e-9,
+                "angvel"
+            );
             let (u, du) = link4_direction(arm, &q, &dq, &r.u_body[a]);
-            assert!((u - s.dir.dir).norm() < 1e-9, "dir {}", (u - s.dir.dir).norm());
+            assert!(
+                (u - s.dir.dir).norm() < 1e-9,
+                "dir {}",
+                (u - s.dir.dir).norm()
+            );
             assert!((du - s.dir.dirvel).norm() < 1e-9, "dirvel");
             for j in 0..7 {
                 assert!(q[j] > arm.lower[j] + 0.17 && q[j] < arm.upper[j] - 0.17);
@@ -94,7 +109,10 @@ fn post_boundary_conditions_hold() {
     assert!((s.box_ori.angvel - post.state.box_angvel).norm() < 1e-9);
     // the derived post directions are met by the knot configurations holding the box
     for a in 0..2 {
-        for (k, t, bp) in [(2usize, post.t0, post.box_pos_t0), (3, post.tf, post.box_pos_tf)] {
+        for (k, t, bp) in [
+            (2usize, post.t0, post.box_pos_t0),
+            (3, post.tf, post.box_pos_tf),
+        ] {
             let q = r.knot_q[a][k];
             let mut d = ArmData::default();
             model.arms[a].forward_kinematics(&mut d, &q);
@@ -113,7 +131,10 @@ fn post_boundary_conditions_hold() {
 fn report_direction_gaps_and_mid_path_consistency() {
     let (model, ante, _, r) = refs();
     for a in 0..2 {
-        println!("arm {a}: gap to thesis u at ante tau, ante tf, post t0, post tf = {:?}", r.knot_dir_gap[a]);
+        println!(
+            "arm {a}: gap to thesis u at ante tau, ante tf, post t0, post tf = {:?}",
+            r.knot_dir_gap[a]
+        );
         // the issue: over the whole self-motion the link-4 vector stays >= 0.195 from u(tau)
         assert!(r.knot_dir_gap[a][0] > 0.15 && r.knot_dir_gap[a][0] < 0.5);
         let mut seed = ante.q0[a];
@@ -122,7 +143,9 @@ fn report_direction_gaps_and_mid_path_consistency() {
             let t = k as f64 * 0.1;
             let s = r.ante_at(a, t);
             let pad = Pose::new(s.ori.rot, s.pos.pos);
-            let (pt, overall) = nearest_on_self_motion(&model.arms[a], &pad, &seed, &r.u_body[a], &s.dir.dir, 0.0).unwrap();
+            let (pt, overall) =
+                nearest_on_self_motion(&model.arms[a], &pad, &seed, &r.u_body[a], &s.dir.dir, 0.0)
+                    .unwrap();
             seed = pt.q;
             worst = worst.max(overall);
             println!("  t = {t:.1}: min |u(q) - u_ref| over the self-motion = {overall:.2e}");

@@ -68,7 +68,10 @@ pub fn inspect_model(model: &Model, q: &[f64], dq: &[f64]) -> Value {
 }
 
 fn fmt_row(v: &[f64]) -> String {
-    v.iter().map(|x| format!("{x:>10.5}")).collect::<Vec<_>>().join(" ")
+    v.iter()
+        .map(|x| format!("{x:>10.5}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Human-readable table of the same quantities.
@@ -77,29 +80,52 @@ pub fn inspect_table(v: &Value) -> String {
     for name in ARM_NAMES {
         let a = &v[name];
         let get = |k: &str| -> Vec<f64> {
-            a[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+            a[k].as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
         };
         s += &format!("== {name} ==\n");
         s += &format!("base_position      {}\n", fmt_row(&get("base_position")));
         let br = get("base_rotation");
         for r in 0..3 {
-            s += &format!("{:<19}{}\n", if r == 0 { "base_rotation" } else { "" }, fmt_row(&br[r * 3..r * 3 + 3]));
+            s += &format!(
+                "{:<19}{}\n",
+                if r == 0 { "base_rotation" } else { "" },
+                fmt_row(&br[r * 3..r * 3 + 3])
+            );
         }
         s += &format!("pad_position       {}\n", fmt_row(&get("pad_position")));
         let pr = get("pad_rotation");
         for r in 0..3 {
-            s += &format!("{:<19}{}\n", if r == 0 { "pad_rotation" } else { "" }, fmt_row(&pr[r * 3..r * 3 + 3]));
+            s += &format!(
+                "{:<19}{}\n",
+                if r == 0 { "pad_rotation" } else { "" },
+                fmt_row(&pr[r * 3..r * 3 + 3])
+            );
         }
         let j = get("jacobian");
         for r in 0..6 {
-            s += &format!("{:<19}{}\n", if r == 0 { "jacobian (pad)" } else { "" }, fmt_row(&j[r * 7..r * 7 + 7]));
+            s += &format!(
+                "{:<19}{}\n",
+                if r == 0 { "jacobian (pad)" } else { "" },
+                fmt_row(&j[r * 7..r * 7 + 7])
+            );
         }
         s += &format!("jdot_qdot          {}\n", fmt_row(&get("jdot_qdot")));
         let m = get("mass_matrix");
         for r in 0..7 {
-            s += &format!("{:<19}{}\n", if r == 0 { "mass_matrix" } else { "" }, fmt_row(&m[r * 7..r * 7 + 7]));
+            s += &format!(
+                "{:<19}{}\n",
+                if r == 0 { "mass_matrix" } else { "" },
+                fmt_row(&m[r * 7..r * 7 + 7])
+            );
         }
-        s += &format!("nonlinear_effects  {}\n", fmt_row(&get("nonlinear_effects")));
+        s += &format!(
+            "nonlinear_effects  {}\n",
+            fmt_row(&get("nonlinear_effects"))
+        );
         s += &format!("gravity            {}\n\n", fmt_row(&get("gravity")));
     }
     s

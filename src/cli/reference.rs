@@ -19,21 +19,38 @@ impl Cols {
         let mut names = Vec::new();
         for arm in ARM_NAMES {
             for (q, comps) in [
-                ("pos", XYZ), ("vel", XYZ), ("acc", XYZ), ("rot", ROT), ("angvel", XYZ), ("angacc", XYZ),
-                ("dir", XYZ), ("dirvel", XYZ), ("diracc", XYZ),
+                ("pos", XYZ),
+                ("vel", XYZ),
+                ("acc", XYZ),
+                ("rot", ROT),
+                ("angvel", XYZ),
+                ("angacc", XYZ),
+                ("dir", XYZ),
+                ("dirvel", XYZ),
+                ("diracc", XYZ),
             ] {
                 for c in comps {
                     names.push(format!("{arm}_{q}_{c}"));
                 }
             }
         }
-        for (q, comps) in [("pos", XYZ), ("vel", XYZ), ("acc", XYZ), ("rot", ROT), ("angvel", XYZ), ("angacc", XYZ)] {
+        for (q, comps) in [
+            ("pos", XYZ),
+            ("vel", XYZ),
+            ("acc", XYZ),
+            ("rot", ROT),
+            ("angvel", XYZ),
+            ("angacc", XYZ),
+        ] {
             for c in comps {
                 names.push(format!("box_{q}_{c}"));
             }
         }
         let n = names.len();
-        Cols { names, data: vec![Vec::new(); n] }
+        Cols {
+            names,
+            data: vec![Vec::new(); n],
+        }
     }
 
     fn push_row(&mut self, row: &[(String, f64)]) {

@@ -32,7 +32,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "nominal")]
     pub config: String,
     /// Reference-spreading variant: open-loop, partial-open-loop, no-rs, rs-no-intermediate,
-    /// feedforward (they only differ after an impact, which is not implemented yet).
+    /// feedforward (they differ in how the impact is handled).
     #[arg(long, default_value = "open-loop")]
     pub variant: String,
     /// Remove the box and its platform (free motion).
@@ -41,9 +41,16 @@ pub struct RunArgs {
     /// Disable the link-4 direction task (thesis Fig D.2).
     #[arg(long)]
     pub no_direction_task: bool,
-    /// End time (s); default: the end of the extended ante-impact reference.
+    /// End time (s); default: the end of the post-impact reference (with the box) or of the
+    /// extended ante-impact reference (without).
     #[arg(long)]
     pub t_end: Option<f64>,
+    /// Shift the box along world y (m) — one pad hits early, the other late.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub box_offset_y: f64,
+    /// Yaw the box about world z (degrees) — edge contact first.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub box_yaw_deg: f64,
     /// Output directory.
     #[arg(long)]
     pub out: std::path::PathBuf,
@@ -71,6 +78,8 @@ pub fn main(args: &RunArgs) -> Result<()> {
         box_present: !args.no_box,
         use_direction_task: !args.no_direction_task,
         t_end: args.t_end,
+        box_offset: [0.0, args.box_offset_y, 0.0],
+        box_yaw: args.box_yaw_deg.to_radians(),
         ..RunOptions::default()
     };
     let r = run(&scenario, &opts)?;

@@ -189,7 +189,11 @@ impl ArmModel {
         let mut f_ang = [Vector3::zeros(); NJ];
         let mut w = Vector3::zeros();
         let mut dw = Vector3::zeros();
-        let mut a = if with_gravity { -self.gravity } else { Vector3::zeros() };
+        let mut a = if with_gravity {
+            -self.gravity
+        } else {
+            Vector3::zeros()
+        };
         let mut o_prev = self.base.p;
         for i in 0..NJ {
             let x = &d.o_m[i];
@@ -229,7 +233,11 @@ impl ArmModel {
         for i in (0..NJ).rev() {
             let x = &d.o_m[i];
             let li = self.inertias[i].transformed(x);
-            comp = if comp.mass > 0.0 { comp.combined(&li) } else { li };
+            comp = if comp.mass > 0.0 {
+                comp.combined(&li)
+            } else {
+                li
+            };
             // momentum of the composite body for a unit rotation about joint i
             let zi = d.z[i];
             let lin = zi.cross(&(comp.com - x.p)) * comp.mass;

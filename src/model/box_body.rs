@@ -60,7 +60,12 @@ impl BoxModel {
     }
 
     /// J̇ν of the point `p`: [ω × (ω × (p − c)); 0].
-    pub fn point_jdot_nu(&self, pose: &Pose, omega: &Vector3<f64>, p: &Vector3<f64>) -> Vector6<f64> {
+    pub fn point_jdot_nu(
+        &self,
+        pose: &Pose,
+        omega: &Vector3<f64>,
+        p: &Vector3<f64>,
+    ) -> Vector6<f64> {
         let r = p - pose.p;
         let a = omega.cross(&omega.cross(&r));
         Vector6::new(a.x, a.y, a.z, 0.0, 0.0, 0.0)

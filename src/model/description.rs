@@ -138,7 +138,8 @@ impl ArmDescription {
     }
 
     pub fn from_urdf_str(s: &str) -> Result<ArmDescription, DescriptionError> {
-        let robot = urdf_rs::read_from_string(s).map_err(|e| DescriptionError::Parse(e.to_string()))?;
+        let robot =
+            urdf_rs::read_from_string(s).map_err(|e| DescriptionError::Parse(e.to_string()))?;
         let find_link = |name: &str| {
             robot
                 .links
@@ -149,7 +150,9 @@ impl ArmDescription {
         let inertia_of = |l: &urdf_rs::Link| {
             let o = &l.inertial.origin;
             let i = &l.inertial.inertia;
-            let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+            let tensor = Matrix3::new(
+                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+            );
             let frame = Pose::from_xyz_rpy(o.xyz.0, o.rpy.0);
             Inertia {
                 mass: l.inertial.mass.value,
@@ -170,7 +173,10 @@ impl ArmDescription {
             let axis = Vector3::from(j.axis.xyz.0);
             let n = axis.norm();
             if !(n > 0.0) {
-                return Err(DescriptionError::Structure(format!("joint `{}` has a zero axis", j.name)));
+                return Err(DescriptionError::Structure(format!(
+                    "joint `{}` has a zero axis",
+                    j.name
+                )));
             }
             let child = find_link(&j.child.link)?;
             joints.push(JointDesc {
@@ -195,14 +201,18 @@ impl ArmDescription {
             .joints
             .iter()
             .find(|j| j.parent.link == current && j.joint_type == urdf_rs::JointType::Fixed)
-            .ok_or_else(|| DescriptionError::Structure("no fixed pad joint on the last link".into()))?;
+            .ok_or_else(|| {
+                DescriptionError::Structure("no fixed pad joint on the last link".into())
+            })?;
         let pad_link = find_link(&mount_joint.child.link)?;
         let col = pad_link
             .collision
             .first()
             .ok_or_else(|| DescriptionError::Structure("pad link has no collision box".into()))?;
         let urdf_rs::Geometry::Box { size } = &col.geometry else {
-            return Err(DescriptionError::Structure("pad collision must be a box".into()));
+            return Err(DescriptionError::Structure(
+                "pad collision must be a box".into(),
+            ));
         };
         let (sx, sy, th) = (size.0[0], size.0[1], size.0[2]);
         if (sx - sy).abs() > 1e-12 {

@@ -17,7 +17,12 @@ pub fn pose_error(target: &Pose, x: &Pose) -> Vector6<f64> {
 /// Newton/damped-least-squares IK for the pad pose. If `fixed` is `Some(j)`, joint j is held
 /// at its seed value (the remaining six joints solve the 6D pose). Returns the joint angles
 /// when the pose error falls below 1e-12.
-pub fn solve_pad_pose(arm: &ArmModel, target: &Pose, seed: &VecJ, fixed: Option<usize>) -> Option<VecJ> {
+pub fn solve_pad_pose(
+    arm: &ArmModel,
+    target: &Pose,
+    seed: &VecJ,
+    fixed: Option<usize>,
+) -> Option<VecJ> {
     let mut q = *seed;
     let mut d = ArmData::default();
     let mut j = Jac::zeros();
@@ -52,12 +57,20 @@ pub fn min_norm_velocity(arm: &ArmModel, q: &VecJ, twist: &Vector6<f64>) -> VecJ
     let mut j = Jac::zeros();
     arm.point_jacobian(&d, PAD_LINK, &x.p, &mut j);
     let jjt = j * j.transpose();
-    let y = jjt.cholesky().expect("pad Jacobian has full row rank").solve(twist);
+    let y = jjt
+        .cholesky()
+        .expect("pad Jacobian has full row rank")
+        .solve(twist);
     j.transpose() * y
 }
 
 /// World direction of the link-4 body vector `u_body` at q, and its velocity for q̇.
-pub fn link4_direction(arm: &ArmModel, q: &VecJ, dq: &VecJ, u_body: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+pub fn link4_direction(
+    arm: &ArmModel,
+    q: &VecJ,
+    dq: &VecJ,
+    u_body: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let mut d = ArmData::default();
     arm.forward_kinematics(&mut d, q);
     arm.forward_velocity(&mut d, dq);
@@ -139,12 +152,18 @@ pub fn nearest_on_self_motion(
                 if d1 < d2 {
                     hi = m2;
                     if d1 < refined.distance && within_limits(arm, &q1, margin) {
-                        refined = SelfMotionPoint { q: q1, distance: d1 };
+                        refined = SelfMotionPoint {
+                            q: q1,
+                            distance: d1,
+                        };
                     }
                 } else {
                     lo = m1;
                     if d2 < refined.distance && within_limits(arm, &q2, margin) {
-                        refined = SelfMotionPoint { q: q2, distance: d2 };
+                        refined = SelfMotionPoint {
+                            q: q2,
+                            distance: d2,
+                        };
                     }
                 }
             }

@@ -39,7 +39,8 @@ pub fn impact_map(
         j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
         nu.fixed_rows_mut::<7>(7 * a).copy_from(&dq[a]);
     }
-    mm.fixed_view_mut::<6, 6>(14, 14).copy_from(&model.box_body.mass_matrix(box_pose));
+    mm.fixed_view_mut::<6, 6>(14, 14)
+        .copy_from(&model.box_body.mass_matrix(box_pose));
     nu.fixed_rows_mut::<3>(14).copy_from(box_linvel);
     nu.fixed_rows_mut::<3>(17).copy_from(box_angvel);
     let minv = mm.cholesky()?.inverse();

@@ -37,7 +37,12 @@ pub struct Data {
 }
 
 impl Model {
-    pub fn new(desc: &ArmDescription, bases: [Pose; 2], box_body: BoxModel, gravity: Vector3<f64>) -> Model {
+    pub fn new(
+        desc: &ArmDescription,
+        bases: [Pose; 2],
+        box_body: BoxModel,
+        gravity: Vector3<f64>,
+    ) -> Model {
         Model {
             arms: [
                 ArmModel::new(desc, bases[0], gravity),

@@ -88,7 +88,13 @@ pub fn rpy_to_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
 
 /// Rotation angle ‖log R‖ of a rotation matrix, robust over [0, π].
 pub fn rotation_angle(r: &Matrix3<f64>) -> f64 {
-    let s = 0.5 * Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]).norm();
+    let s = 0.5
+        * Vector3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        )
+        .norm();
     let c = 0.5 * (r.trace() - 1.0);
     s.atan2(c)
 }

@@ -11,7 +11,10 @@
 //! self-motion to the configuration whose link-4 vector is nearest the thesis's value, take u
 //! there and u̇ from the minimum-norm joint velocity producing the pad's reference twist.
 
-use super::{R3Conditions, R3Curve, R3Sample, S2Conditions, S2Curve, S2Sample, So3Conditions, So3Curve, So3Sample};
+use super::{
+    R3Conditions, R3Curve, R3Sample, S2Conditions, S2Curve, S2Sample, So3Conditions, So3Curve,
+    So3Sample,
+};
 use crate::model::ik::{link4_direction, min_norm_velocity, nearest_on_self_motion, twist};
 use crate::model::{ArmData, Model, Pose, VecJ, LINK4};
 use nalgebra::{Matrix3, Vector3};
@@ -128,7 +131,11 @@ pub struct PostSample {
 impl References {
     pub fn ante_at(&self, arm: usize, t: f64) -> AnteSample {
         let a = &self.ante[arm];
-        AnteSample { pos: a.pos.eval(t), ori: a.ori.eval(t), dir: a.dir.eval(t) }
+        AnteSample {
+            pos: a.pos.eval(t),
+            ori: a.ori.eval(t),
+            dir: a.dir.eval(t),
+        }
     }
 
     pub fn post_at(&self, t: f64) -> PostSample {
@@ -156,15 +163,23 @@ fn derive_direction(
 ) -> Result<(Vector3<f64>, Vector3<f64>, VecJ, f64), ReferenceError> {
     let a = &model.arms[arm];
     let want = u_thesis.normalize();
-    let (pt, _) = nearest_on_self_motion(a, pad, seed, u_body, &want, LIMIT_MARGIN)
-        .ok_or_else(|| ReferenceError::NoIk { what: what.to_string() })?;
+    let (pt, _) =
+        nearest_on_self_motion(a, pad, seed, u_body, &want, LIMIT_MARGIN).ok_or_else(|| {
+            ReferenceError::NoIk {
+                what: what.to_string(),
+            }
+        })?;
     let dq = min_norm_velocity(a, &pt.q, &twist(pad_twist.0, pad_twist.1));
     let (u, du) = link4_direction(a, &pt.q, &dq, u_body);
     Ok((u, du, pt.q, pt.distance))
 }
 
 /// Build all references.
-pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<References, ReferenceError> {
+pub fn build(
+    model: &Model,
+    ante: &AnteSpec,
+    post: &PostSpec,
+) -> Result<References, ReferenceError> {
     let zero = Vector3::zeros();
     let mut u_body = [zero; 2];
     let mut knot_q = [[VecJ::zeros(); 4]; 2];
@@ -179,12 +194,24 @@ pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<Referenc
         let r = ante.rot[a];
         let pad_tau = Pose::new(r, ante.pos[a].tau);
         let (u_tau, du_tau, q_tau, g_tau) = derive_direction(
-            model, a, &pad_tau, (&ante.vel[a].tau, &zero), &ante.q0[a], &u_body[a], &ante.dir_thesis[a].tau,
+            model,
+            a,
+            &pad_tau,
+            (&ante.vel[a].tau, &zero),
+            &ante.q0[a],
+            &u_body[a],
+            &ante.dir_thesis[a].tau,
             &format!("{} ante pad pose at tau", crate::model::ARM_NAMES[a]),
         )?;
         let pad_tf = Pose::new(r, ante.pos[a].tf);
         let (u_f, du_f, q_f, g_f) = derive_direction(
-            model, a, &pad_tf, (&ante.vel[a].tf, &zero), &q_tau, &u_body[a], &ante.dir_thesis[a].tf,
+            model,
+            a,
+            &pad_tf,
+            (&ante.vel[a].tf, &zero),
+            &q_tau,
+            &u_body[a],
+            &ante.dir_thesis[a].tf,
             &format!("{} ante pad pose at tf", crate::model::ARM_NAMES[a]),
         )?;
         knot_q[a][0] = q_tau;
@@ -193,34 +220,65 @@ pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<Referenc
         gap[a][1] = g_f;
         ante_dir_tau[a] = (u_tau, du_tau);
         let pos = R3Curve::new(R3Conditions {
-            t0: ante.t0, tau: ante.tau, tf: ante.tf,
-            p0: ante.pos[a].t0, p_tau: ante.pos[a].tau, p_f: ante.pos[a].tf,
-            v0: ante.vel[a].t0, v_tau: ante.vel[a].tau, v_f: ante.vel[a].tf,
+            t0: ante.t0,
+            tau: ante.tau,
+            tf: ante.tf,
+            p0: ante.pos[a].t0,
+            p_tau: ante.pos[a].tau,
+            p_f: ante.pos[a].tf,
+            v0: ante.vel[a].t0,
+            v_tau: ante.vel[a].tau,
+            v_f: ante.vel[a].tf,
             a_tau: ante.acc_tau[a],
         })?;
         let ori = So3Curve::new(So3Conditions {
-            t0: ante.t0, tau: ante.tau, tf: ante.tf,
-            r0: r, r_tau: r, r_f: r, w0: zero, w_tau: zero, w_f: zero,
+            t0: ante.t0,
+            tau: ante.tau,
+            tf: ante.tf,
+            r0: r,
+            r_tau: r,
+            r_f: r,
+            w0: zero,
+            w_tau: zero,
+            w_f: zero,
         })?;
         let dir = S2Curve::new(S2Conditions {
-            t0: ante.t0, tau: ante.tau, tf: ante.tf,
-            u0: ante.dir_thesis[a].t0, u_tau, u_f,
-            du0: zero, du_tau, du_f,
+            t0: ante.t0,
+            tau: ante.tau,
+            tf: ante.tf,
+            u0: ante.dir_thesis[a].t0,
+            u_tau,
+            u_f,
+            du0: zero,
+            du_tau,
+            du_f,
         })?;
         ante_arms.push(ArmAnte { pos, ori, dir });
     }
     // post-impact branch
     let st = &post.state;
     let box_pos = R3Curve::new(R3Conditions {
-        t0: post.t0, tau: post.t_state, tf: post.tf,
-        p0: post.box_pos_t0, p_tau: st.box_pos, p_f: post.box_pos_tf,
-        v0: post.box_vel_t0, v_tau: st.box_vel, v_f: post.box_vel_tf,
+        t0: post.t0,
+        tau: post.t_state,
+        tf: post.tf,
+        p0: post.box_pos_t0,
+        p_tau: st.box_pos,
+        p_f: post.box_pos_tf,
+        v0: post.box_vel_t0,
+        v_tau: st.box_vel,
+        v_f: post.box_vel_tf,
         a_tau: post.box_acc_state,
     })?;
     let box_ori = So3Curve::new(So3Conditions {
-        t0: post.t0, tau: post.t_state, tf: post.tf,
-        r0: post.box_rot_t0, r_tau: st.box_rot, r_f: post.box_rot_tf,
-        w0: post.box_angvel_t0, w_tau: st.box_angvel, w_f: post.box_angvel_tf,
+        t0: post.t0,
+        tau: post.t_state,
+        tf: post.tf,
+        r0: post.box_rot_t0,
+        r_tau: st.box_rot,
+        r_f: post.box_rot_tf,
+        w0: post.box_angvel_t0,
+        w_tau: st.box_angvel,
+        w_f: post.box_angvel_tf,
     })?;
     let mut post_dir = Vec::with_capacity(2);
     for a in 0..2 {
@@ -230,15 +288,33 @@ pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<Referenc
             Pose::new(br * ante.rot[a], bp + br * post.pad_offset_box[a])
         };
         let p0 = pad_pose_at(&post.box_pos_t0, &post.box_rot_t0);
-        let v0 = post.box_vel_t0 + post.box_angvel_t0.cross(&(post.box_rot_t0 * post.pad_offset_box[a]));
+        let v0 = post.box_vel_t0
+            + post
+                .box_angvel_t0
+                .cross(&(post.box_rot_t0 * post.pad_offset_box[a]));
         let (u0, du0, q0p, g0) = derive_direction(
-            model, a, &p0, (&v0, &post.box_angvel_t0), &knot_q[a][0], &u_body[a], &post.dir_thesis[a].t0,
+            model,
+            a,
+            &p0,
+            (&v0, &post.box_angvel_t0),
+            &knot_q[a][0],
+            &u_body[a],
+            &post.dir_thesis[a].t0,
             &format!("{} post pad pose at t0", crate::model::ARM_NAMES[a]),
         )?;
         let pf = pad_pose_at(&post.box_pos_tf, &post.box_rot_tf);
-        let vf = post.box_vel_tf + post.box_angvel_tf.cross(&(post.box_rot_tf * post.pad_offset_box[a]));
+        let vf = post.box_vel_tf
+            + post
+                .box_angvel_tf
+                .cross(&(post.box_rot_tf * post.pad_offset_box[a]));
         let (uf, duf, qfp, gf) = derive_direction(
-            model, a, &pf, (&vf, &post.box_angvel_tf), &knot_q[a][0], &u_body[a], &post.dir_thesis[a].tf,
+            model,
+            a,
+            &pf,
+            (&vf, &post.box_angvel_tf),
+            &knot_q[a][0],
+            &u_body[a],
+            &post.dir_thesis[a].tf,
             &format!("{} post pad pose at tf", crate::model::ARM_NAMES[a]),
         )?;
         knot_q[a][2] = q0p;
@@ -252,15 +328,31 @@ pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<Referenc
                 let ps = pad_pose_at(&st.box_pos, &st.box_rot);
                 let vs = st.box_vel + st.box_angvel.cross(&(st.box_rot * post.pad_offset_box[a]));
                 let (u, du, _, _) = derive_direction(
-                    model, a, &ps, (&vs, &st.box_angvel), &knot_q[a][0], &u_body[a], &ante_dir_tau[a].0,
-                    &format!("{} post pad pose at the state time", crate::model::ARM_NAMES[a]),
+                    model,
+                    a,
+                    &ps,
+                    (&vs, &st.box_angvel),
+                    &knot_q[a][0],
+                    &u_body[a],
+                    &ante_dir_tau[a].0,
+                    &format!(
+                        "{} post pad pose at the state time",
+                        crate::model::ARM_NAMES[a]
+                    ),
                 )?;
                 (u, du)
             }
         };
         post_dir.push(S2Curve::new(S2Conditions {
-            t0: post.t0, tau: post.t_state, tf: post.tf,
-            u0, u_tau: us, u_f: uf, du0, du_tau: dus, du_f: duf,
+            t0: post.t0,
+            tau: post.t_state,
+            tf: post.tf,
+            u0,
+            u_tau: us,
+            u_f: uf,
+            du0,
+            du_tau: dus,
+            du_f: duf,
         })?);
     }
     let [a0, a1]: [ArmAnte; 2] = ante_arms.try_into().map_err(|_| unreachable_err())?;
@@ -277,7 +369,9 @@ pub fn build(model: &Model, ante: &AnteSpec, post: &PostSpec) -> Result<Referenc
 }
 
 fn unreachable_err() -> ReferenceError {
-    ReferenceError::NoIk { what: "internal: arm count".into() }
+    ReferenceError::NoIk {
+        what: "internal: arm count".into(),
+    }
 }
 
 impl AnteSpec {
@@ -290,18 +384,42 @@ impl AnteSpec {
             tau: 1.0,
             tf: 1.33,
             pos: [
-                Knots { t0: v(0.0, 0.37, 0.63), tau: v(0.0, 0.15, 0.80), tf: v(0.0, 0.04, 0.90) },
-                Knots { t0: v(0.0, -0.37, 0.63), tau: v(0.0, -0.15, 0.80), tf: v(0.0, -0.04, 0.90) },
+                Knots {
+                    t0: v(0.0, 0.37, 0.63),
+                    tau: v(0.0, 0.15, 0.80),
+                    tf: v(0.0, 0.04, 0.90),
+                },
+                Knots {
+                    t0: v(0.0, -0.37, 0.63),
+                    tau: v(0.0, -0.15, 0.80),
+                    tf: v(0.0, -0.04, 0.90),
+                },
             ],
             vel: [
-                Knots { t0: v(0.0, 0.0, 0.0), tau: v(0.0, -0.33, 0.30), tf: v(0.0, -0.33, 0.30) },
-                Knots { t0: v(0.0, 0.0, 0.0), tau: v(0.0, 0.33, 0.30), tf: v(0.0, 0.33, 0.30) },
+                Knots {
+                    t0: v(0.0, 0.0, 0.0),
+                    tau: v(0.0, -0.33, 0.30),
+                    tf: v(0.0, -0.33, 0.30),
+                },
+                Knots {
+                    t0: v(0.0, 0.0, 0.0),
+                    tau: v(0.0, 0.33, 0.30),
+                    tf: v(0.0, 0.33, 0.30),
+                },
             ],
             acc_tau: [Vector3::zeros(); 2],
             rot: [m.pad_pose[0].r, m.pad_pose[1].r],
             dir_thesis: [
-                Knots { t0: v(-0.49, 0.79, 0.37), tau: v(-0.34, 0.93, 0.15), tf: v(-0.18, 0.98, 0.02) },
-                Knots { t0: v(0.49, 0.79, -0.37), tau: v(0.34, 0.93, -0.15), tf: v(0.18, 0.98, -0.02) },
+                Knots {
+                    t0: v(-0.49, 0.79, 0.37),
+                    tau: v(-0.34, 0.93, 0.15),
+                    tf: v(-0.18, 0.98, 0.02),
+                },
+                Knots {
+                    t0: v(0.49, 0.79, -0.37),
+                    tau: v(0.34, 0.93, -0.15),
+                    tf: v(0.18, 0.98, -0.02),
+                },
             ],
             q0: [VecJ::from(m.q0[0]), VecJ::from(m.q0[1])],
         }
@@ -335,10 +453,21 @@ impl PostSpec {
                 dir: None,
             },
             dir_thesis: [
-                Knots { t0: v(-0.11, 0.98, 0.18), tau: v(-0.34, 0.93, 0.15), tf: v(-0.34, 0.93, 0.15) },
-                Knots { t0: v(0.11, 0.98, -0.18), tau: v(0.34, 0.93, -0.15), tf: v(0.34, 0.93, -0.15) },
+                Knots {
+                    t0: v(-0.11, 0.98, 0.18),
+                    tau: v(-0.34, 0.93, 0.15),
+                    tf: v(-0.34, 0.93, 0.15),
+                },
+                Knots {
+                    t0: v(0.11, 0.98, -0.18),
+                    tau: v(0.34, 0.93, -0.15),
+                    tf: v(0.34, 0.93, -0.15),
+                },
             ],
-            pad_offset_box: [v(0.0, box_half_width_y, 0.0), v(0.0, -box_half_width_y, 0.0)],
+            pad_offset_box: [
+                v(0.0, box_half_width_y, 0.0),
+                v(0.0, -box_half_width_y, 0.0),
+            ],
         }
     }
 }

@@ -1,0 +1,147 @@
+//! The full reference-spreading box lift (issue "full lift"): impacts, intermediate-mode
+//! variants, post-impact multi-robot QP, baselines.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use refspread::control::Variant;
+use refspread::scenario::Scenario;
+use refspread::sim::{run_with, RunOptions, Setup, Summary};
+
+fn scenario() -> Scenario {
+    Scenario::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/thesis.toml"
+    )))
+    .unwrap()
+}
+
+fn run(
+    sc: &Scenario,
+    base: &Setup,
+    config: &str,
+    variant: Variant,
+    offset_y: f64,
+    yaw_deg: f64,
+) -> Summary {
+    let mut setup = base.clone();
+    setup.scene.box_offset = Vector3::new(0.0, offset_y, 0.0);
+    setup.scene.box_yaw = yaw_deg.to_radians();
+    let opts = RunOptions {
+        config: config.into(),
+        variant,
+        box_present: true,
+        ..RunOptions::default()
+    };
+    run_with(sc, &setup, &opts).unwrap().summary
+}
+
+#[test]
+fn post_impact_reference_passes_through_the_measured_impact_state() {
+    let sc = scenario();
+    let (setup, cal) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    // detected, not hard-coded: after the first contact, within the first 50 ms
+    assert!(
+        cal.t_complete >= cal.t_first_contact && cal.t_complete < cal.t_first_contact + 0.05,
+        "{cal:?}"
+    );
+    let r = setup.refs.post_at(cal.t_complete);
+    for k in 0..3 {
+        assert!((r.box_pos.pos[k] - cal.box_pos[k]).abs() < 1e-9);
+        assert!((r.box_pos.vel[k] - cal.box_vel[k]).abs() < 1e-9);
+        assert!((r.box_ori.angvel[k] - cal.box_angvel[k]).abs() < 1e-9);
+        for a in 0..2 {
+            assert!((r.dir[a].dir[k] - cal.dir[a][k]).abs() < 1e-9);
+            assert!((r.dir[a].dirvel[k] - cal.dirvel[a][k]).abs() < 1e-9);
+        }
+    }
+    // box to (0, 0, 1.00) at 2.0 s with zero final velocity
+    let f = setup.refs.post_at(2.0);
+    assert!(
+        (f.box_pos.pos - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-9 && f.box_pos.vel.norm() < 1e-9
+    );
+    println!("impact calibration: {cal:?} (thesis, V-REP/Vortex: box velocity (0.13, 0, 0.18) m/s at 1.01 s)");
+}
+
+#[test]
+fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
+    let sc = scenario();
+    let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let configs = sc.config_names();
+    assert_eq!(configs.len(), 7);
+    let jobs: Vec<(String, Variant)> = configs
+        .iter()
+        .flat_map(|c| [Variant::OpenLoop, Variant::PartialOpenLoop].map(|v| (c.clone(), v)))
+        .collect();
+    let out: Vec<Summary> = jobs
+        .par_iter()
+        .map(|(c, v)| run(&sc, &setup, c, *v, 0.0, 0.0))
+        .collect();
+    for s in &out {
+        println!(
+            "{} {}: {} final box error {:.2e} m / {:.2e} rad, impact {:.3} s, full contact {:.3} s, impact-map velocity error {:.3}",
+            s.config, s.variant, s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
+            s.lift.t_first_impact, s.lift.t_full_contact, s.lift.impact_map_vel_err
+        );
+        assert_eq!(s.outcome, "lifted", "{} {}", s.config, s.variant);
+        assert_eq!(s.qp_failures, 0);
+        assert!(s.max_torque_ratio <= 1.0 + 1e-6);
+    }
+}
+
+#[test]
+fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks() {
+    let sc = scenario();
+    let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let perturbations = [
+        (0.01, 0.0, "box +1 cm y"),
+        (-0.01, 0.0, "box -1 cm y"),
+        (0.0, 2.0, "box yaw +2°"),
+        (0.0, -2.0, "box yaw -2°"),
+    ];
+    let variants = [Variant::OpenLoop, Variant::PartialOpenLoop, Variant::NoRs];
+    let jobs: Vec<(usize, Variant)> = (0..4).flat_map(|p| variants.map(|v| (p, v))).collect();
+    let out: Vec<(usize, Variant, Summary)> = jobs
+        .par_iter()
+        .map(|&(p, v)| {
+            (
+                p,
+                v,
+                run(
+                    &sc,
+                    &setup,
+                    "nominal",
+                    v,
+                    perturbations[p].0,
+                    perturbations[p].1,
+                ),
+            )
+        })
+        .collect();
+    let get = |p: usize, v: Variant| &out.iter().find(|o| o.0 == p && o.1 == v).unwrap().2;
+    let mut ratios = Vec::new();
+    for (p, (_, _, name)) in perturbations.iter().enumerate() {
+        for v in [Variant::OpenLoop, Variant::PartialOpenLoop] {
+            let s = get(p, v);
+            let m = &s.lift;
+            println!(
+                "{name} {}: {} intermediate {:.1} ms, impact events {}/{}, peak post errors {:.2e} m / {:.2e} rad, peak torque jump {:.1} N m",
+                s.variant, s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
+                m.peak_pos_err_post, m.peak_ori_err_post, m.peak_tau_jump
+            );
+            assert_eq!(s.outcome, "lifted", "{name} {}", s.variant);
+            // the intermediate mode actually happens: non-zero duration, several impacts
+            assert!(m.intermediate_duration > 0.0);
+            assert!(m.impact_events_kuka1 + m.impact_events_kuka2 >= 3.0);
+        }
+        let n = get(p, Variant::NoRs);
+        let rs = get(p, Variant::OpenLoop);
+        let ratio = n.lift.peak_pos_err_post / rs.lift.peak_pos_err_post;
+        println!(
+            "{name} no-rs: {} peak post error {:.2e} m ({ratio:.2}x open-loop), peak torque jump {:.1} N m (open-loop {:.1})",
+            n.outcome, n.lift.peak_pos_err_post, n.lift.peak_tau_jump, rs.lift.peak_tau_jump
+        );
+        ratios.push(ratio);
+    }
+    // error peaking of the classical tracking when the impact comes early or late (box shifted)
+    assert!(ratios[0] > 1.2 && ratios[1] > 1.2, "{ratios:?}");
+}
