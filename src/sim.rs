@@ -300,6 +300,8 @@ pub struct LiftMetrics {
     pub final_box_pos_err: f64,
     pub final_box_ori_err: f64,
     pub impact_map_vel_err: f64,
+    /// The same for the box's linear velocity only.
+    pub impact_map_box_vel_err: f64,
     /// Largest slide of a pad on the box after full contact (m).
     pub max_pad_slip: f64,
     /// Time the controller left the ante mode / entered the post mode.
@@ -328,6 +330,7 @@ impl LiftMetrics {
             final_box_pos_err: n,
             final_box_ori_err: n,
             impact_map_vel_err: n,
+            impact_map_box_vel_err: n,
             max_pad_slip: n,
             t_leave_ante: n,
             t_enter_post: n,
@@ -335,7 +338,7 @@ impl LiftMetrics {
     }
 
     /// (name, value) pairs in a fixed order (the sweep's metric columns).
-    pub fn pairs(&self) -> [(&'static str, f64); 20] {
+    pub fn pairs(&self) -> [(&'static str, f64); 21] {
         [
             ("t_first_impact", self.t_first_impact),
             ("t_full_contact", self.t_full_contact),
@@ -354,6 +357,7 @@ impl LiftMetrics {
             ("final_box_pos_err", self.final_box_pos_err),
             ("final_box_ori_err", self.final_box_ori_err),
             ("impact_map_vel_err", self.impact_map_vel_err),
+            ("impact_map_box_vel_err", self.impact_map_box_vel_err),
             ("max_pad_slip", self.max_pad_slip),
             ("t_leave_ante", self.t_leave_ante),
             ("t_enter_post", self.t_enter_post),
@@ -441,7 +445,11 @@ impl LiftTracker {
         let full = (0..2).all(|a| self.crit.full_contact(&s.pads[a], self.pad_side));
         if full && self.m.t_full_contact.is_nan() && !self.m.t_first_impact.is_nan() {
             self.m.t_full_contact = s.t;
-            if let Some(pred) = self.impact_pred {
+        }
+        // impact complete (same criterion as the calibration): compare with the rigid map
+        if let (Some(pred), Some(p)) = (self.impact_pred, &self.prev_state) {
+            let settled = (s.box_linvel - p.box_linvel).norm() < IMPACT_SETTLED_DV;
+            if full && settled && self.m.impact_map_vel_err.is_nan() {
                 let mut sim = crate::model::impact::VecV::zeros();
                 for a in 0..2 {
                     sim.fixed_rows_mut::<7>(7 * a).copy_from(&s.dq[a]);
@@ -449,6 +457,8 @@ impl LiftTracker {
                 sim.fixed_rows_mut::<3>(14).copy_from(&s.box_linvel);
                 sim.fixed_rows_mut::<3>(17).copy_from(&s.box_angvel);
                 self.m.impact_map_vel_err = (sim - pred).norm() / pred.norm().max(1e-9);
+                let bp = nalgebra::Vector3::new(pred[14], pred[15], pred[16]);
+                self.m.impact_map_box_vel_err = (s.box_linvel - bp).norm() / bp.norm().max(1e-9);
             }
         }
         // pad positions in the box frame: slip after full contact

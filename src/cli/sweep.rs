@@ -110,10 +110,35 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 }
 
 /// Load every file; report every invalid one; fail if any is.
+/// Scenario paths with every directory replaced by the `*.toml` files in it (sorted by name),
+/// so that `refspread sweep scenarios/` runs the whole folder.
+pub fn expand_paths(paths: &[PathBuf]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map(|rd| {
+                    rd.filter_map(|e| e.ok().map(|e| e.path()))
+                        .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                        .collect()
+                })
+                .unwrap_or_default();
+            v.sort();
+            if v.is_empty() {
+                out.push(p.clone()); // reported as unreadable below
+            }
+            out.extend(v);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    out
+}
+
 fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
     let mut files = Vec::new();
     let mut bad = 0;
-    for p in paths {
+    for p in &expand_paths(paths) {
         match ScenarioFile::load(p) {
             Ok(f) => files.push(f),
             Err(e) => {
@@ -133,7 +158,7 @@ fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
 
 pub fn validate(args: &ValidateArgs) -> Result<()> {
     let mut bad = 0;
-    for p in &args.scenarios {
+    for p in &expand_paths(&args.scenarios) {
         let f = match ScenarioFile::load(p) {
             Ok(f) => f,
             Err(e) => {
@@ -220,7 +245,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         )
     };
     eprintln!(
-        "sweep `{}`: {} runs ({} run now, {} skipped, {} not ok); {what}",
+        "sweep `{}`: {} runs ({} run now, {} skipped, {} failed); {what}",
         plan.name, s.runs, s.ran, s.skipped, s.failed
     );
     Ok(())

@@ -468,7 +468,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
             idx.par_iter()
                 .map(|&i| {
                     let r = execute(plan, runner, i, traces.as_deref());
-                    progress.tick(r.outcome != "ok");
+                    progress.tick(is_failure(&r.outcome));
                     r
                 })
                 .collect()
@@ -479,7 +479,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
             let rs = &rows[off..off + n];
             off += n;
             ran += n;
-            failed += rs.iter().filter(|r| r.outcome != "ok").count();
+            failed += rs.iter().filter(|r| is_failure(&r.outcome)).count();
             write_part(out, "timing", c, timing_frame(plan, rs)?)?;
             write_part(out, "runs", c, runs_frame(plan, rs)?)?;
             written += 1;
@@ -597,4 +597,10 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     m["threads"] = Value::Null;
     m["end_time"] = now_utc().into();
     write_manifest(out, &m)
+}
+
+/// Outcomes that mean the run itself failed (as opposed to a physical outcome such as
+/// `dropped`): counted as failures by the progress report.
+pub fn is_failure(outcome: &str) -> bool {
+    matches!(outcome, "qp_failed" | "diverged" | "panicked" | "error")
 }

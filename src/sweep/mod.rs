@@ -31,7 +31,7 @@ pub use exec::{merge, run_sweep, SweepOptions, SweepSummary};
 
 /// The metric columns of `runs.parquet`, in order (fixed whatever the outcomes; null where a
 /// metric does not apply).
-pub const METRICS: [&str; 20] = [
+pub const METRICS: [&str; 21] = [
     "t_first_impact",
     "t_full_contact",
     "intermediate_duration",
@@ -49,6 +49,7 @@ pub const METRICS: [&str; 20] = [
     "final_box_pos_err",
     "final_box_ori_err",
     "impact_map_vel_err",
+    "impact_map_box_vel_err",
     "max_pad_slip",
     "t_leave_ante",
     "t_enter_post",
