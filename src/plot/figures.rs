@@ -676,8 +676,13 @@ fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs
 }
 
-/// Position-error norm of both arms.
+/// Norm of the active position-task error: the driver's `task_pos_err` column (pads against
+/// the ante-impact reference before the post-impact mode, the box against the post-impact
+/// reference after), else the pads' errors of both arms.
 fn task_error_norm(r: &RunData) -> Option<Vec<f64>> {
+    if let Some(v) = r.trace().f64("task_pos_err") {
+        return Some(v);
+    }
     let a = r.trace().f64("kuka1_pos_err")?;
     let b = r
         .trace()
