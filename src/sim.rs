@@ -774,6 +774,15 @@ fn record(tr: &mut Trace, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Control
         || "box_ori_err".into(),
         if bt.active { bt.ori_err } else { f64::NAN },
     );
+    // the active position task's error: pads (norm over both arms) before the post-impact
+    // mode, the box after
+    let tm = ctrl.telemetry();
+    let active = if bt.active {
+        bt.pos_err
+    } else {
+        tm[0].pos_err.hypot(tm[1].pos_err)
+    };
+    tr.put_f64(|| "task_pos_err".into(), active);
     for (k, name) in ["x", "y", "z"].iter().enumerate() {
         tr.put_f64(
             || format!("qp_box_acc_{name}"),

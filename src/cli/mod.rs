@@ -1,5 +1,6 @@
 //! Command-line interface (the binary is a thin wrapper around this module).
 
+pub mod compare;
 pub mod inspect;
 pub mod plot;
 pub mod reference;
@@ -49,6 +50,10 @@ pub enum Command {
     /// Paper figures (PNG/SVG) from a results, run or reference folder: <out> (default
     /// <input>/figures).
     Plot(plot::PlotArgs),
+    /// Paired comparison of a sweep's variants against a baseline variant (outcome rates,
+    /// metric medians/p95, median differences with bootstrap 95 % intervals):
+    /// <results>/compare.parquet.
+    Compare(compare::CompareArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -80,5 +85,6 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => sweep::merge(&args),
         Command::Check(args) => sweep::check(&args),
         Command::Plot(args) => plot::main(&args),
+        Command::Compare(args) => compare::main(&args),
     }
 }

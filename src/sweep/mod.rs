@@ -14,6 +14,7 @@
 
 pub mod check;
 pub mod closed_loop;
+pub mod compare;
 pub mod exec;
 pub mod progress;
 pub mod rng;
