@@ -659,10 +659,22 @@ impl Controller {
         }
         self.update_telemetry();
         for a in 0..2 {
-            // in the post-impact mode the arms' active reference is the direction task only
-            self.telemetry[a].ref_dir = r.dir[a];
-            let u = self.telemetry[a].dir;
-            self.telemetry[a].dir_err = (u - r.dir[a].dir).norm();
+            // in the post-impact mode a pad's reference is the pose the box reference implies
+            // through the held contact (pad pose in the box frame captured at the switch)
+            let rel = &self.post.rel_ref[a];
+            let (rb, wb, dwb) = (r.box_ori.rot, r.box_ori.angvel, r.box_ori.angacc);
+            let off = rb * rel.p;
+            let tm = &mut self.telemetry[a];
+            tm.ref_pos = R3Sample {
+                pos: r.box_pos.pos + off,
+                vel: r.box_pos.vel + wb.cross(&off),
+                acc: r.box_pos.acc + dwb.cross(&off) + wb.cross(&wb.cross(&off)),
+            };
+            tm.ref_ori = So3Sample { rot: rb * rel.r, angvel: wb, angacc: dwb };
+            tm.ref_dir = r.dir[a];
+            tm.pos_err = (tm.pos - tm.ref_pos.pos).norm();
+            tm.ori_err = so3::log(&(tm.rot.transpose() * tm.ref_ori.rot)).norm();
+            tm.dir_err = (tm.dir - r.dir[a].dir).norm();
         }
         let bt = &mut self.box_telemetry;
         bt.active = true;

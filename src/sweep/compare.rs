@@ -208,10 +208,7 @@ fn strings(df: &DataFrame, name: &str) -> Result<Vec<Option<String>>> {
         .column(name)
         .map_err(|_| anyhow!("runs table has no `{name}` column"))?
         .cast(&DataType::String)?;
-    Ok(c.str()?
-        .into_iter()
-        .map(|s| s.map(str::to_string))
-        .collect())
+    Ok(c.str()?.iter().map(|s| s.map(str::to_string)).collect())
 }
 
 /// Per-row token of a key column (floats by their bits: exact equality).
@@ -220,7 +217,7 @@ fn key_tokens(df: &DataFrame, name: &str) -> Result<Vec<String>> {
     if matches!(c.dtype(), DataType::Float32 | DataType::Float64) {
         let c = c.cast(&DataType::Float64)?;
         Ok(c.f64()?
-            .into_iter()
+            .iter()
             .map(|v| v.map_or("null".into(), |x| format!("{:016x}", x.to_bits())))
             .collect())
     } else {
@@ -294,7 +291,11 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
     }
     // partner[i]: the baseline row of the same key.
     let partner: Vec<Option<usize>> = (0..height)
-        .map(|i| by_key.get(&(opts.baseline.as_str(), keys[i].as_str())).copied())
+        .map(|i| {
+            by_key
+                .get(&(opts.baseline.as_str(), keys[i].as_str()))
+                .copied()
+        })
         .collect();
 
     let metric_names: Vec<&str> = METRICS
@@ -307,7 +308,7 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
         .map(|m| -> Result<Vec<Option<f64>>> {
             let c = df.column(m)?.cast(&DataType::Float64)?;
             Ok(c.f64()?
-                .into_iter()
+                .iter()
                 .map(|v| v.filter(|x| x.is_finite()))
                 .collect())
         })
@@ -437,13 +438,13 @@ impl Comparison {
             .max(7);
         let _ = write!(s, "\n{:<w$} {:>6}", "variant", "runs");
         for o in &self.outcomes {
-            let _ = write!(s, " {:>10}", o);
+            let _ = write!(s, " {:>ow$}", o, ow = o.len().max(8));
         }
         s.push('\n');
         for v in &self.variants {
             let _ = write!(s, "{:<w$} {:>6}", v.variant, v.runs);
-            for r in &v.rates {
-                let _ = write!(s, " {:>10.3}", r);
+            for (o, r) in self.outcomes.iter().zip(&v.rates) {
+                let _ = write!(s, " {:>ow$.3}", r, ow = o.len().max(8));
             }
             s.push('\n');
         }
@@ -453,8 +454,13 @@ impl Comparison {
             }
             let _ = writeln!(
                 s,
-                "\n{km:<w$} {:>6} {:>10} {:>10} {:>6}  diff vs {} [95 % CI]",
-                "n", "median", "p95", "pairs", self.baseline
+                "\n{km} (diff: paired variant − {}, median [bootstrap 95 % interval])",
+                self.baseline
+            );
+            let _ = writeln!(
+                s,
+                "{:<w$} {:>6} {:>10} {:>10} {:>6}  diff",
+                "variant", "n", "median", "p95", "pairs"
             );
             for v in &self.variants {
                 let Some(m) = v.metrics.iter().find(|m| m.metric == km) else {
@@ -478,13 +484,14 @@ impl Comparison {
     }
 }
 
-/// A number in about four significant digits.
+/// A number with four significant digits.
 fn num(x: f64) -> String {
     let a = x.abs();
     if x == 0.0 {
         "0".into()
-    } else if (1e-2..1e4).contains(&a) {
-        format!("{x:.4}")
+    } else if (1e-4..1e5).contains(&a) {
+        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
     } else {
         format!("{x:.3e}")
     }
