@@ -670,7 +670,11 @@ impl Controller {
                 vel: r.box_pos.vel + wb.cross(&off),
                 acc: r.box_pos.acc + dwb.cross(&off) + wb.cross(&wb.cross(&off)),
             };
-            tm.ref_ori = So3Sample { rot: rb * rel.r, angvel: wb, angacc: dwb };
+            tm.ref_ori = So3Sample {
+                rot: rb * rel.r,
+                angvel: wb,
+                angacc: dwb,
+            };
             tm.ref_dir = r.dir[a];
             tm.pos_err = (tm.pos - tm.ref_pos.pos).norm();
             tm.ori_err = so3::log(&(tm.rot.transpose() * tm.ref_ori.rot)).norm();

@@ -57,6 +57,8 @@ pub enum QpStatus {
     #[default]
     NotRun,
     Solved,
+    /// Solved exactly by the equality-constrained fast path (no inequality active).
+    SolvedExact,
     /// Clarabel's reduced-accuracy success; the solution is used.
     AlmostSolved,
     MaxIterations,
@@ -75,6 +77,7 @@ impl QpStatus {
         match self {
             QpStatus::NotRun => "not_run",
             QpStatus::Solved => "solved",
+            QpStatus::SolvedExact => "solved_exact",
             QpStatus::AlmostSolved => "almost_solved",
             QpStatus::MaxIterations => "max_iterations",
             QpStatus::PrimalInfeasible => "primal_infeasible",
@@ -88,7 +91,10 @@ impl QpStatus {
 
     /// Whether the solution may be applied.
     pub fn is_ok(self) -> bool {
-        matches!(self, QpStatus::Solved | QpStatus::AlmostSolved)
+        matches!(
+            self,
+            QpStatus::Solved | QpStatus::SolvedExact | QpStatus::AlmostSolved
+        )
     }
 
     fn from_clarabel(s: SolverStatus) -> QpStatus {
@@ -127,6 +133,9 @@ pub struct QpConfig {
     pub max_iter: u32,
     /// Clarabel's iterative refinement of the KKT solves (keep on: see the module docs).
     pub iterative_refinement: bool,
+    /// Try the exact equality-constrained solution first and call Clarabel only when it
+    /// violates an inequality (see [`Qp::solve`]).
+    pub fast_path: bool,
 }
 
 impl Default for QpConfig {
@@ -136,6 +145,7 @@ impl Default for QpConfig {
             tol: 1e-8,
             max_iter: 50,
             iterative_refinement: true,
+            fast_path: true,
         }
     }
 }
@@ -181,6 +191,9 @@ pub struct Qp {
     report: QpReport,
     /// Set when the assembled rows do not match the declared dimensions.
     assembly_error: bool,
+    /// KKT matrix and right-hand side of the equality-constrained fast path.
+    kkt: DMatrix<f64>,
+    kkt_rhs: DVector<f64>,
     /// Structural non-zeros of the upper triangle of P (index `j n + i`, i ≤ j) and of A
     /// (index `j m + i`), from the tasks' and constraints' declared columns, and scratch
     /// copies to detect a change of structure (which rebuilds the solver).
@@ -231,6 +244,8 @@ impl Qp {
             x: DVector::zeros(n),
             report: QpReport::default(),
             assembly_error: false,
+            kkt: DMatrix::zeros(n + n_eq, n + n_eq),
+            kkt_rhs: DVector::zeros(n + n_eq),
             p_mask: vec![false; n * n],
             a_mask: vec![false; m * n],
             p_mask_new: vec![false; n * n],
@@ -410,10 +425,114 @@ impl Qp {
             && s.update_b(&self.b_vec).is_ok()
     }
 
+    /// The exact fast path: when no inequality is active at the optimum, the QP's solution is
+    /// that of the equality-constrained least-squares problem, i.e. of the KKT system
+    /// `[P Aₑᵀ; Aₑ 0] [χ; ν] = [−c; bₑ]`. Solve it (dense, partial pivoting, in place) and
+    /// accept χ if it satisfies every inequality row; otherwise the caller runs Clarabel. The
+    /// result is the same optimum (rounded differently, and without the interior-point
+    /// tolerance).
+    fn try_fast_path(&mut self) -> bool {
+        let n = self.layout.n;
+        let ne = self.n_eq;
+        let k = n + ne;
+        let kk = &mut self.kkt;
+        let r = &mut self.kkt_rhs;
+        for j in 0..n {
+            for i in 0..n {
+                kk[(i, j)] = self.p[(i, j)];
+            }
+            r[j] = -self.c[j];
+        }
+        for e in 0..ne {
+            for j in 0..n {
+                let a = self.a[(e, j)];
+                kk[(n + e, j)] = a;
+                kk[(j, n + e)] = a;
+            }
+            for f in 0..ne {
+                kk[(n + e, n + f)] = 0.0;
+            }
+            r[n + e] = self.b[e];
+        }
+        // Gaussian elimination with partial pivoting (column-major friendly enough for k ≤ 70)
+        let mut scale: f64 = 0.0;
+        for v in kk.iter() {
+            scale = scale.max(v.abs());
+        }
+        if !(scale.is_finite() && scale > 0.0) {
+            return false;
+        }
+        for col in 0..k {
+            let mut piv = col;
+            let mut best = kk[(col, col)].abs();
+            for row in col + 1..k {
+                let v = kk[(row, col)].abs();
+                if v > best {
+                    best = v;
+                    piv = row;
+                }
+            }
+            if best <= 1e-13 * scale {
+                return false;
+            }
+            if piv != col {
+                kk.swap_rows(piv, col);
+                r.swap_rows(piv, col);
+            }
+            let d = kk[(col, col)];
+            for row in col + 1..k {
+                let f = kk[(row, col)] / d;
+                if f != 0.0 {
+                    for c2 in col..k {
+                        let v = kk[(col, c2)];
+                        kk[(row, c2)] -= f * v;
+                    }
+                    let rv = r[col];
+                    r[row] -= f * rv;
+                }
+            }
+        }
+        for col in (0..k).rev() {
+            let mut acc = r[col];
+            for c2 in col + 1..k {
+                acc -= kk[(col, c2)] * r[c2];
+            }
+            r[col] = acc / kk[(col, col)];
+        }
+        if !r.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // every inequality row A x ≤ b (small tolerance relative to the row's size)
+        for i in ne..ne + self.n_in {
+            let mut ax = 0.0;
+            let mut mag = self.b[i].abs();
+            for j in 0..n {
+                let t = self.a[(i, j)] * r[j];
+                ax += t;
+                mag = mag.max(t.abs());
+            }
+            if ax > self.b[i] + 1e-9 * (1.0 + mag) {
+                return false;
+            }
+        }
+        for j in 0..n {
+            self.x[j] = r[j];
+        }
+        true
+    }
+
     /// Solves the assembled problem; the solution is [`Qp::solution`] when the status is ok.
+    /// With [`QpConfig::fast_path`], the exact equality-constrained solution is tried first.
     pub fn solve(&mut self) -> QpReport {
         let start = Instant::now();
         let mut report = QpReport::default();
+        if self.config.fast_path && !self.assembly_error && self.try_fast_path() {
+            report.status = QpStatus::SolvedExact;
+            report.iterations = 0;
+            report.solve_us = start.elapsed().as_secs_f64() * 1e6;
+            self.report = report;
+            return report;
+        }
         let ready = !self.assembly_error
             && self
                 .p_nz

@@ -490,7 +490,12 @@ fn num(x: f64) -> String {
     if x == 0.0 {
         "0".into()
     } else if (1e-4..1e5).contains(&a) {
-        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        // decimal exponent after rounding to four digits (exact, unlike log10)
+        let sci = format!("{a:.3e}");
+        let e: i32 = sci[sci.find('e').expect("exponent") + 1..]
+            .parse()
+            .expect("exponent");
+        let decimals = (3 - e).max(0) as usize;
         format!("{x:.decimals$}")
     } else {
         format!("{x:.3e}")
