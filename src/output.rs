@@ -47,18 +47,23 @@ impl Table {
     }
 }
 
-/// Write a frame to `path` through a temporary file and a rename.
-pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<()> {
+/// The temporary file next to `path` used by the atomic writes (its directory is created).
+fn temp_path(path: &Path) -> Result<std::path::PathBuf> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let tmp = dir.join(format!(
+    Ok(dir.join(format!(
         ".{}.tmp-{}",
         path.file_name().and_then(|s| s.to_str()).unwrap_or("out"),
         std::process::id()
-    ));
+    )))
+}
+
+/// Write a frame to `path` through a temporary file and a rename.
+pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<()> {
+    let tmp = temp_path(path)?;
     {
         let f = std::fs::File::create(&tmp)
             .with_context(|| format!("cannot create {}", tmp.display()))?;
@@ -74,16 +79,7 @@ pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<()> {
 
 /// Write bytes to `path` atomically.
 pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        path.file_name().and_then(|s| s.to_str()).unwrap_or("out"),
-        std::process::id()
-    ));
+    let tmp = temp_path(path)?;
     std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path)
         .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;

@@ -446,20 +446,8 @@ impl Constraint for PostTorqueLimits<'_> {
         a: &mut DMatrixViewMut<'_, f64>,
         b: &mut DVectorViewMut<'_, f64>,
     ) {
-        let arm = &ctx.model.arms[self.arm];
-        let d = &ctx.data.arms[self.arm];
-        let col = ctx.layout.arm_ddq[self.arm];
+        super::tasks::torque_limit_rows(ctx, self.arm, self.scale, a, b);
         let pf = &self.frame.pads[self.arm];
-        for r in 0..NJ {
-            for c in 0..NJ {
-                let m = d.mass_matrix[(r, c)];
-                a[(r, col + c)] = m;
-                a[(NJ + r, col + c)] = -m;
-            }
-            let lim = arm.max_torque[r] * self.scale;
-            b[r] = lim - d.nle[r];
-            b[NJ + r] = lim + d.nle[r];
-        }
         for c in 0..N_CORNERS {
             for e in 0..N_EDGES {
                 let g = pf.corner_jac[c].transpose() * pf.edges[c][e];

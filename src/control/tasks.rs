@@ -272,18 +272,29 @@ impl Constraint for TorqueLimits {
         a: &mut DMatrixViewMut<'_, f64>,
         b: &mut DVectorViewMut<'_, f64>,
     ) {
-        let arm = &ctx.model.arms[self.arm];
-        let d = &ctx.data.arms[self.arm];
-        let col = ctx.layout.arm_ddq[self.arm];
-        for r in 0..NJ {
-            for c in 0..NJ {
-                let m = d.mass_matrix[(r, c)];
-                a[(r, col + c)] = m;
-                a[(NJ + r, col + c)] = -m;
-            }
-            let lim = arm.max_torque[r] * self.scale;
-            b[r] = lim - d.nle[r];
-            b[NJ + r] = lim + d.nle[r];
+        torque_limit_rows(ctx, self.arm, self.scale, a, b);
+    }
+}
+
+/// The rows `±M q̈ ≤ τ_max ∓ h` of one arm (the contact terms, if any, are added by the caller).
+pub(crate) fn torque_limit_rows(
+    ctx: &TaskContext,
+    arm_index: usize,
+    scale: f64,
+    a: &mut DMatrixViewMut<'_, f64>,
+    b: &mut DVectorViewMut<'_, f64>,
+) {
+    let arm = &ctx.model.arms[arm_index];
+    let d = &ctx.data.arms[arm_index];
+    let col = ctx.layout.arm_ddq[arm_index];
+    for r in 0..NJ {
+        for c in 0..NJ {
+            let m = d.mass_matrix[(r, c)];
+            a[(r, col + c)] = m;
+            a[(NJ + r, col + c)] = -m;
         }
+        let lim = arm.max_torque[r] * scale;
+        b[r] = lim - d.nle[r];
+        b[NJ + r] = lim + d.nle[r];
     }
 }
