@@ -57,11 +57,12 @@ pub struct SweepArgs {
 
 #[derive(Args, Debug)]
 pub struct CheckArgs {
-    /// Scenario files (TOML) of the regression set, e.g. scenarios/ci.toml.
+    /// Scenario files (TOML) of the regression set, e.g. scenarios/ci.toml — run fresh and
+    /// compared; or ONE results folder (holding runs.parquet) compared as it is.
     #[arg(required = true)]
     pub scenarios: Vec<PathBuf>,
     /// Folder of the baseline sweep (its runs.parquet).
-    #[arg(long)]
+    #[arg(long, alias = "against")]
     pub baseline: PathBuf,
     /// Output folder of the fresh sweep (default: results/check/<sweep name>).
     #[arg(long)]
@@ -264,6 +265,24 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
 /// Run the regression set and compare it with the baseline; an error (exit code 2) on any
 /// difference.
 pub fn check(args: &CheckArgs) -> Result<()> {
+    // `refspread check <results dir> --against <baseline>`: compare existing results
+    if let [dir] = args.scenarios.as_slice() {
+        if dir.join("runs.parquet").is_file() && !args.bless {
+            let base_runs = args.baseline.join("runs.parquet");
+            if !base_runs.is_file() {
+                bail!(
+                    "{}: no baseline: expected the runs.parquet of an earlier sweep",
+                    base_runs.display()
+                );
+            }
+            let tol = sweep::check::Tolerance {
+                rtol: args.rtol,
+                atol: args.atol,
+            };
+            let diffs = sweep::check::compare_runs(&dir.join("runs.parquet"), &base_runs, tol)?;
+            return report_check(&diffs, &base_runs, args);
+        }
+    }
     let files = load_all(&args.scenarios)?;
     let plan = Plan::new(args.name.clone(), files)?;
     let out = args
@@ -304,10 +323,13 @@ pub fn check(args: &CheckArgs) -> Result<()> {
         atol: args.atol,
     };
     let diffs = sweep::check::compare_runs(&runs, &base_runs, tol)?;
+    report_check(&diffs, &base_runs, args)
+}
+
+fn report_check(diffs: &[String], base_runs: &std::path::Path, args: &CheckArgs) -> Result<()> {
     if diffs.is_empty() {
         eprintln!(
-            "check: {} runs match the baseline {} (rtol {}, atol {})",
-            plan.len(),
+            "check: the runs match the baseline {} (rtol {}, atol {})",
             base_runs.display(),
             args.rtol,
             args.atol
