@@ -280,7 +280,12 @@ pub fn check(args: &CheckArgs) -> Result<()> {
                 atol: args.atol,
             };
             let diffs = sweep::check::compare_runs(&dir.join("runs.parquet"), &base_runs, tol)?;
-            return report_check(&diffs, &base_runs, args);
+            return report_check(
+                &diffs,
+                &format!("the runs of {}", dir.display()),
+                &base_runs,
+                args,
+            );
         }
     }
     let files = load_all(&args.scenarios)?;
@@ -323,13 +328,18 @@ pub fn check(args: &CheckArgs) -> Result<()> {
         atol: args.atol,
     };
     let diffs = sweep::check::compare_runs(&runs, &base_runs, tol)?;
-    report_check(&diffs, &base_runs, args)
+    report_check(&diffs, &format!("{} runs", plan.len()), &base_runs, args)
 }
 
-fn report_check(diffs: &[String], base_runs: &std::path::Path, args: &CheckArgs) -> Result<()> {
+fn report_check(
+    diffs: &[String],
+    what: &str,
+    base_runs: &std::path::Path,
+    args: &CheckArgs,
+) -> Result<()> {
     if diffs.is_empty() {
         eprintln!(
-            "check: the runs match the baseline {} (rtol {}, atol {})",
+            "check: {what} match the baseline {} (rtol {}, atol {})",
             base_runs.display(),
             args.rtol,
             args.atol
