@@ -218,10 +218,12 @@ pub fn controller_settings(
     ante_only: bool,
 ) -> ControllerSettings {
     let t = &scenario.timing;
-    let mut post = crate::control::post::PostSettings::default();
-    post.friction = scene.friction;
-    post.box_position = scenario.gains.position;
-    post.box_orientation = scenario.gains.orientation;
+    let post = crate::control::post::PostSettings {
+        friction: scene.friction,
+        box_position: scenario.gains.position,
+        box_orientation: scenario.gains.orientation,
+        ..Default::default()
+    };
     ControllerSettings {
         use_direction_task,
         variant,
@@ -413,14 +415,9 @@ impl LiftTracker {
             let counted = (0..c.n_points.min(c.points.len()))
                 .filter(|&i| c.point_normal_forces[i] > self.crit.point_force_min)
                 .count();
-            if now {
-                if !self.in_contact[a] {
-                    self.events[a] += 1;
-                    self.episode_max_points[a] = counted;
-                } else if counted > self.episode_max_points[a] {
-                    self.events[a] += 1;
-                    self.episode_max_points[a] = counted;
-                }
+            if now && (!self.in_contact[a] || counted > self.episode_max_points[a]) {
+                self.events[a] += 1;
+                self.episode_max_points[a] = counted;
             }
             self.in_contact[a] = now;
             self.m.peak_contact_force = fmax(self.m.peak_contact_force, c.normal_force);

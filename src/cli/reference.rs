@@ -139,10 +139,10 @@ pub fn run(scenario: &Path, out: &Path) -> Result<()> {
     let path = out.join("reference.parquet");
     table.write_parquet(&path)?;
     eprintln!("wrote {}", path.display());
-    for a in 0..2 {
+    for (a, name) in ARM_NAMES.iter().enumerate() {
         eprintln!(
             "{}: derived direction conditions differ from the thesis's by {:.3} (ante tau), {:.3} (ante tf), {:.3} (post t0), {:.3} (post tf)",
-            ARM_NAMES[a], refs.knot_dir_gap[a][0], refs.knot_dir_gap[a][1], refs.knot_dir_gap[a][2], refs.knot_dir_gap[a][3]
+            name, refs.knot_dir_gap[a][0], refs.knot_dir_gap[a][1], refs.knot_dir_gap[a][2], refs.knot_dir_gap[a][3]
         );
     }
     Ok(())

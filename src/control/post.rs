@@ -148,7 +148,7 @@ impl Default for PostSettings {
 impl PostFrame {
     /// Fill the per-step quantities. `rel_ref[a]` is the pad pose in the box frame that the
     /// contact constraint holds (captured when the post-impact mode starts).
-    #[allow(clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
     pub fn update(
         &mut self,
         ctx: &TaskContext,

@@ -172,7 +172,7 @@ impl ArmDescription {
             let Some(j) = next else { break };
             let axis = Vector3::from(j.axis.xyz.0);
             let n = axis.norm();
-            if !(n > 0.0) {
+            if n.is_nan() || n <= 0.0 {
                 return Err(DescriptionError::Structure(format!(
                     "joint `{}` has a zero axis",
                     j.name

@@ -151,6 +151,7 @@ impl References {
 pub const LIMIT_MARGIN: f64 = 0.1745; // 10°
 
 /// Derived direction condition at a pad pose and twist: (u, u̇, q, gap to the thesis value).
+#[allow(clippy::too_many_arguments)]
 fn derive_direction(
     model: &Model,
     arm: usize,
