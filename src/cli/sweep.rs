@@ -136,6 +136,18 @@ pub fn expand_paths(paths: &[PathBuf]) -> Vec<PathBuf> {
     out
 }
 
+/// The default sweep name for a single folder argument: the folder's name
+/// (`sweep scenarios/` → `results/scenarios/`).
+fn folder_name(paths: &[PathBuf]) -> Option<String> {
+    match paths {
+        [p] if p.is_dir() => p
+            .canonicalize()
+            .ok()
+            .and_then(|c| c.file_name().map(|n| n.to_string_lossy().into_owned())),
+        _ => None,
+    }
+}
+
 fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
     let mut files = Vec::new();
     let mut bad = 0;
@@ -198,7 +210,10 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
 
 pub fn sweep(args: &SweepArgs) -> Result<()> {
     let files = load_all(&args.scenarios)?;
-    let plan = Plan::new(args.name.clone(), files)?;
+    let plan = Plan::new(
+        args.name.clone().or_else(|| folder_name(&args.scenarios)),
+        files,
+    )?;
     let out = args
         .out
         .clone()
@@ -289,7 +304,10 @@ pub fn check(args: &CheckArgs) -> Result<()> {
         }
     }
     let files = load_all(&args.scenarios)?;
-    let plan = Plan::new(args.name.clone(), files)?;
+    let plan = Plan::new(
+        args.name.clone().or_else(|| folder_name(&args.scenarios)),
+        files,
+    )?;
     let out = args
         .out
         .clone()
