@@ -756,9 +756,16 @@ pub fn error_peaking(inp: &Inputs) -> Built {
             .find(|r| &r.group == group)
             .map(|r| r.label.as_str())
             .unwrap_or("");
-        let caption = match t1 {
-            Some(t) => format!("{what}: {config}, t₁ = {t:.3} s"),
-            None => format!("{what}: {config}"),
+        // long run labels (many sweep axes) would overlap the neighbouring panel's caption
+        let config = if chosen.len() > 1 && config.chars().count() > 24 {
+            ""
+        } else {
+            config
+        };
+        let caption = match (t1, config.is_empty()) {
+            (Some(t), false) => format!("{what}: {config}, t₁ = {t:.3} s"),
+            (Some(t), true) => format!("{what}, t₁ = {t:.3} s"),
+            (None, _) => format!("{what}: {config}"),
         };
         let mut p = tau_line(
             Panel::lines(&caption, T_LABEL, "‖e_p‖ (mm)", series),
