@@ -596,7 +596,11 @@ impl Controller {
             &tasks[2..]
         };
         let dyn_c = BoxDynamics { frame: &st.frame };
-        let dt = self.settings.dt;
+        let dt = self
+            .settings
+            .post
+            .contact_time_constant
+            .unwrap_or(self.settings.dt);
         let k = self.settings.post.contact_err_gain;
         let c0 = ContactConstraint {
             arm: 0,

@@ -122,6 +122,10 @@ pub struct PostSettings {
     pub force_weight: f64,
     /// Fraction of the contact pose error corrected per step (the thesis's Err/Δt is 1).
     pub contact_err_gain: f64,
+    /// Time constant used in place of Δt in the contact stabilisation (eq 2.52's Δt and Err/Δt):
+    /// `None` is the thesis's per-step law (it changes with the control period); `Some(T)`
+    /// keeps the same physical law at any period (equal to the thesis's at Δt = T).
+    pub contact_time_constant: Option<f64>,
     /// Box position / orientation task gains and weights.
     pub box_position: TaskGains,
     pub box_orientation: TaskGains,
@@ -139,6 +143,7 @@ impl Default for PostSettings {
             squeeze: 30.0,
             force_weight: 10.0,
             contact_err_gain: 0.002,
+            contact_time_constant: Some(1e-3),
             box_position: g,
             box_orientation: g,
         }
