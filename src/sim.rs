@@ -37,6 +37,9 @@ pub struct RunOptions {
     /// the nominal setup's.
     pub box_offset: [f64; 3],
     pub box_yaw: f64,
+    /// Explicit initial joint angles (rad), e.g. a sweep's randomly perturbed configuration;
+    /// `None`: the scenario's configuration named `config`. `config` labels the run either way.
+    pub q0: Option<[crate::model::VecJ; 2]>,
 }
 
 impl Default for RunOptions {
@@ -51,6 +54,7 @@ impl Default for RunOptions {
             qp: QpConfig::default(),
             box_offset: [0.0; 3],
             box_yaw: 0.0,
+            q0: None,
         }
     }
 }
@@ -536,7 +540,10 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
 
 /// Runs the closed loop on a prepared setup (`setup.scene.box_present` decides the box).
 pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result<RunResult> {
-    let q0 = scenario.initial_q(&opts.config)?;
+    let q0 = match opts.q0 {
+        Some(q) => q,
+        None => scenario.initial_q(&opts.config)?,
+    };
     let dt = scenario.timing.control_period;
     let box_run = setup.scene.box_present;
     let default_end = if box_run {

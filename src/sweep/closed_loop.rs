@@ -11,9 +11,6 @@ use anyhow::{anyhow, Result};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-/// Name under which the run's (perturbed) initial configuration is handed to the driver.
-const RUN_CONFIG: &str = "__sweep_run";
-
 /// Runs the full closed-loop lift. The setup of each distinct nominal configuration (box
 /// mass, pad size, skin, friction, …, gains and reference conditions — the box pose
 /// perturbation excluded) is calibrated once — the nominal impact is simulated and the
@@ -72,23 +69,17 @@ impl Runner for ClosedLoopRunner {
             .into_iter()
             .find(|v| v.as_str() == spec.variant)
             .ok_or_else(|| anyhow!("unknown variant `{}`", spec.variant))?;
-        let mut sc = (*spec.resolved).clone();
-        let deg = |a: usize| std::array::from_fn(|j| spec.q0[a][j].to_degrees());
-        sc.initial_configurations
-            .kuka1
-            .insert(RUN_CONFIG.into(), deg(0));
-        sc.initial_configurations
-            .kuka2
-            .insert(RUN_CONFIG.into(), deg(1));
-        let setup = self.setup(&sc, &spec.scene)?;
+        let sc = &*spec.resolved;
+        let setup = self.setup(sc, &spec.scene)?;
         let opts = RunOptions {
-            config: RUN_CONFIG.into(),
+            config: spec.config.clone(),
+            q0: Some(spec.q0),
             variant,
             box_present: spec.scene.box_present,
             t_end: Some(sc.timing.post_tf),
             ..RunOptions::default()
         };
-        let r = run_with(&sc, &setup, &opts)?;
+        let r = run_with(sc, &setup, &opts)?;
         let s = &r.summary;
         Ok(RunRecord {
             outcome: s.outcome.clone(),
