@@ -465,12 +465,9 @@ impl LiftTracker {
         // pad positions in the box frame: slip after full contact
         if !self.m.t_full_contact.is_nan() {
             let inv = s.box_pose.inverse();
-            let mut rel = [nalgebra::Vector3::zeros(); 2];
-            for (a, r) in rel.iter_mut().enumerate() {
-                let mut d = crate::model::ArmData::default();
-                model.arms[a].forward_kinematics(&mut d, &s.q[a]);
-                *r = inv.transform_point(&model.arms[a].pad_pose(&d).p);
-            }
+            // the controller already evaluated the pads at the measured state this step
+            let tm = ctrl.telemetry();
+            let rel = [0, 1].map(|a| inv.transform_point(&tm[a].pos));
             match self.slip_ref {
                 None => self.slip_ref = Some(rel),
                 Some(r0) => {
