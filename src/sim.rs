@@ -146,23 +146,28 @@ impl Setup {
         let mut first = None;
         let mut prev_v: Option<nalgebra::Vector3<f64>> = None;
         let mut found = None;
-        for _ in 0..n {
-            let s = plant.sense();
-            if first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
-                first = Some(s.t);
-            }
-            if first.is_some() {
-                let full = (0..2).all(|a| crit.full_contact(&s.pads[a], nominal.pad_side));
-                let settled = prev_v.is_some_and(|v| (s.box_linvel - v).norm() < IMPACT_SETTLED_DV);
-                if full && settled {
-                    found = Some(s);
-                    break;
+        drive(
+            &mut plant,
+            &mut ctrl,
+            n,
+            |s| {
+                if first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
+                    first = Some(s.t);
                 }
-            }
-            prev_v = Some(s.box_linvel);
-            let cmd = ctrl.step(&s);
-            plant.step(&cmd);
-        }
+                if first.is_some() {
+                    let full = (0..2).all(|a| crit.full_contact(&s.pads[a], nominal.pad_side));
+                    let settled =
+                        prev_v.is_some_and(|v| (s.box_linvel - v).norm() < IMPACT_SETTLED_DV);
+                    if full && settled {
+                        found = Some(*s);
+                        return false;
+                    }
+                }
+                prev_v = Some(s.box_linvel);
+                true
+            },
+            |_, _, _| true,
+        );
         let (Some(t1), Some(s)) = (first, found) else {
             anyhow::bail!(
                 "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
@@ -535,6 +540,29 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
     run_with(scenario, &setup, opts)
 }
 
+/// The closed loop, the one place where plant and controller meet: every control period
+/// `s = plant.sense()`; stop if `before(&s)` is false; `cmd = controller.step(&s)`; stop if
+/// `after(&s, &cmd, controller)` is false; `plant.step(&cmd)`.
+fn drive(
+    plant: &mut Plant,
+    ctrl: &mut Controller,
+    n_steps: usize,
+    mut before: impl FnMut(&SensorReading) -> bool,
+    mut after: impl FnMut(&SensorReading, &TorqueCommand, &Controller) -> bool,
+) {
+    for _ in 0..n_steps {
+        let s = plant.sense();
+        if !before(&s) {
+            return;
+        }
+        let cmd = ctrl.step(&s);
+        if !after(&s, &cmd, ctrl) {
+            return;
+        }
+        plant.step(&cmd);
+    }
+}
+
 /// Runs the closed loop on a prepared setup (`setup.scene.box_present` decides the box).
 pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result<RunResult> {
     let q0 = match opts.q0 {
@@ -586,58 +614,59 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
     ];
     let mut last: Option<SensorReading> = None;
     let start = Instant::now();
-    for _ in 0..n_steps {
-        let s = plant.sense();
-        let finite =
-            s.q.iter()
-                .chain(&s.dq)
-                .all(|v| v.iter().all(|x| x.is_finite()))
-                && s.box_pose.p.iter().all(|x| x.is_finite());
-        let within = (0..2).all(|a| {
-            (0..NJ)
-                .all(|j| s.q[a][j] >= limits[a].0[j] - 0.01 && s.q[a][j] <= limits[a].1[j] + 0.01)
-        });
-        if !finite || !within {
-            diverged = true;
-            break;
-        }
-        let cmd = ctrl.step(&s);
-        let rep = ctrl.last_qp();
-        if !rep.status.is_ok() {
-            failures += 1;
-            consecutive_failures += 1;
-            max_consecutive_failures = max_consecutive_failures.max(consecutive_failures);
-        } else {
-            consecutive_failures = 0;
-        }
-        iters_max = iters_max.max(rep.iterations);
-        solve_us.push(rep.solve_us);
-        for (tau, lim) in cmd.tau.iter().zip(&max_tau) {
-            for (t, l) in tau.iter().zip(lim) {
-                max_ratio = max_ratio.max(t.abs() / l);
-            }
-        }
-        let dist = (s.t - opts.t_check).abs();
-        if check.is_none_or(|c| dist < c.0) {
-            let tm = ctrl.telemetry();
-            let e = [0, 1].map(|a| ArmErrors {
-                pos_m: tm[a].pos_err,
-                ori_rad: tm[a].ori_err,
-                dir: tm[a].dir_err,
+    drive(
+        &mut plant,
+        &mut ctrl,
+        n_steps,
+        |s| {
+            let finite =
+                s.q.iter()
+                    .chain(&s.dq)
+                    .all(|v| v.iter().all(|x| x.is_finite()))
+                    && s.box_pose.p.iter().all(|x| x.is_finite());
+            let within = (0..2).all(|a| {
+                (0..NJ).all(|j| {
+                    s.q[a][j] >= limits[a].0[j] - 0.01 && s.q[a][j] <= limits[a].1[j] + 0.01
+                })
             });
-            let q = [0, 1].map(|a| std::array::from_fn(|j| s.q[a][j]));
-            check = Some((dist, e, q));
-        }
-        if box_run {
-            tracker.observe(&s, &cmd, &ctrl);
-        }
-        record(&mut trace, &s, &cmd, &ctrl);
-        last = Some(s);
-        if ctrl.gave_up() {
-            break;
-        }
-        plant.step(&cmd);
-    }
+            diverged = !finite || !within;
+            !diverged
+        },
+        |s, cmd, ctrl| {
+            let rep = ctrl.last_qp();
+            if !rep.status.is_ok() {
+                failures += 1;
+                consecutive_failures += 1;
+                max_consecutive_failures = max_consecutive_failures.max(consecutive_failures);
+            } else {
+                consecutive_failures = 0;
+            }
+            iters_max = iters_max.max(rep.iterations);
+            solve_us.push(rep.solve_us);
+            for (tau, lim) in cmd.tau.iter().zip(&max_tau) {
+                for (t, l) in tau.iter().zip(lim) {
+                    max_ratio = max_ratio.max(t.abs() / l);
+                }
+            }
+            let dist = (s.t - opts.t_check).abs();
+            if check.is_none_or(|c| dist < c.0) {
+                let tm = ctrl.telemetry();
+                let e = [0, 1].map(|a| ArmErrors {
+                    pos_m: tm[a].pos_err,
+                    ori_rad: tm[a].ori_err,
+                    dir: tm[a].dir_err,
+                });
+                let q = [0, 1].map(|a| std::array::from_fn(|j| s.q[a][j]));
+                check = Some((dist, e, q));
+            }
+            if box_run {
+                tracker.observe(s, cmd, ctrl);
+            }
+            record(&mut trace, s, cmd, ctrl);
+            last = Some(*s);
+            !ctrl.gave_up()
+        },
+    );
     let wall = start.elapsed().as_secs_f64();
     let mut sorted = solve_us.clone();
     sorted.sort_by(f64::total_cmp);
