@@ -4,6 +4,7 @@
 //! solve, with the QP solve time median / p99 per mode. Medians over repeated runs.
 //! Run: `cargo bench --bench lift`.
 
+use refspread::control::qp::QpStatus;
 use refspread::control::{Controller, Mode, Variant};
 use refspread::plant::Plant;
 use refspread::scenario::Scenario;
@@ -34,6 +35,8 @@ fn main() {
         let mut walls = Vec::new();
         let (mut plant_t, mut ctrl_t, mut solve_t) = (Vec::new(), Vec::new(), Vec::new());
         let mut per_mode: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        // steps solved by the exact fast path, per mode
+        let mut exact = [0usize; 3];
         for _rep in 0..5 {
             let mut s2 = setup.clone();
             s2.scene.box_offset.y = 0.01;
@@ -61,6 +64,9 @@ fn main() {
                     Mode::Post => 2,
                 };
                 per_mode[m].push(solve);
+                if ctrl.last_qp_status() == QpStatus::SolvedExact {
+                    exact[m] += 1;
+                }
             }
             walls.push(start.elapsed().as_secs_f64() * 1e3);
             plant_t.push(tp * 1e3);
@@ -75,15 +81,17 @@ fn main() {
             pct(&mut ctrl_t, 0.5),
             pct(&mut solve_t, 0.5)
         );
-        for (name, v) in ["ante", "intermediate", "post"]
+        for ((name, v), ex) in ["ante", "intermediate", "post"]
             .iter()
             .zip(per_mode.iter_mut())
+            .zip(exact)
         {
             println!(
-                "    QP solve, {name:<12}: median {:7.1} µs, p99 {:7.1} µs over {} steps",
+                "    QP solve, {name:<12}: median {:7.1} µs, p99 {:7.1} µs over {} steps ({:.1} % exact fast path)",
                 pct(v, 0.5),
                 pct(v, 0.99),
-                v.len()
+                v.len(),
+                100.0 * ex as f64 / v.len().max(1) as f64
             );
         }
     }

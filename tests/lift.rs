@@ -145,3 +145,74 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
     // error peaking of the classical tracking when the impact comes early or late (box shifted)
     assert!(ratios[0] > 1.2 && ratios[1] > 1.2, "{ratios:?}");
 }
+
+/// The exact fast path (block-Cholesky / Schur-complement solve of the equality-constrained
+/// problem, Clarabel only when an inequality would be violated) gives Clarabel's optimum in
+/// every mode: a shadow controller with the fast path off is fed the same sensor readings as
+/// the one driving the plant, and their torque commands agree at every step of a lift with an
+/// intermediate mode.
+#[test]
+fn fast_path_matches_clarabel_in_every_mode() {
+    use refspread::control::qp::{QpConfig, QpStatus};
+    use refspread::control::{Controller, Mode};
+    use refspread::plant::Plant;
+    use refspread::sim::controller_settings;
+    let sc = scenario();
+    let (mut setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    setup.scene.box_offset.y = 0.01;
+    let st = controller_settings(
+        &sc,
+        &setup.scene,
+        Variant::OpenLoop,
+        true,
+        Default::default(),
+        false,
+    );
+    let mut slow_st = st.clone();
+    slow_st.qp = QpConfig {
+        fast_path: false,
+        ..st.qp.clone()
+    };
+    let mut fast = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, st);
+    let mut slow = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, slow_st);
+    let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases).unwrap();
+    let q0 = sc.initial_q("nominal").unwrap();
+    plant.set_state(&q0, &[refspread::model::VecJ::zeros(); 2]);
+    let mut worst = [0.0f64; 3];
+    let mut exact = [0usize; 3];
+    let mut steps = [0usize; 3];
+    for _ in 0..1500 {
+        let s = plant.sense();
+        let a = fast.step(&s);
+        let b = slow.step(&s);
+        assert_eq!(fast.mode(), slow.mode(), "t = {}", s.t);
+        let m = match fast.mode() {
+            Mode::Ante => 0,
+            Mode::Intermediate => 1,
+            Mode::Post => 2,
+        };
+        assert!(fast.last_qp_status().is_ok() && slow.last_qp_status().is_ok());
+        assert_ne!(slow.last_qp_status(), QpStatus::SolvedExact);
+        steps[m] += 1;
+        if fast.last_qp_status() == QpStatus::SolvedExact {
+            exact[m] += 1;
+        }
+        for arm in 0..2 {
+            let d = (a.tau[arm] - b.tau[arm]).amax() / (1.0 + b.tau[arm].amax());
+            worst[m] = worst[m].max(d);
+        }
+        plant.step(&a);
+    }
+    println!("steps per mode {steps:?}, exact fast path {exact:?}, worst relative torque difference {worst:?}");
+    assert!(
+        steps.iter().all(|&n| n > 0),
+        "every mode is visited: {steps:?}"
+    );
+    assert!(
+        exact.iter().all(|&n| n > 0),
+        "the fast path is used in every mode: {exact:?}"
+    );
+    for (m, w) in worst.iter().enumerate() {
+        assert!(*w < 1e-4, "mode {m}: torques differ by {w} (relative)");
+    }
+}

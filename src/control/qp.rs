@@ -49,6 +49,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::{DMatrix, DVector};
+use std::ops::Range;
 use std::time::Instant;
 
 /// Outcome of one QP solve.
@@ -191,9 +192,35 @@ pub struct Qp {
     report: QpReport,
     /// Set when the assembled rows do not match the declared dimensions.
     assembly_error: bool,
-    /// KKT matrix and right-hand side of the equality-constrained fast path.
-    kkt: DMatrix<f64>,
-    kkt_rhs: DVector<f64>,
+    /// Workspace of the block-structured fast path (see [`Qp::try_fast_path`]): the Cholesky
+    /// factors of P's diagonal blocks (lower triangles, in place of a copy of P), Y = P⁻¹Aₑᵀ,
+    /// the Schur complement S = Aₑ P⁻¹ Aₑᵀ and its factor, the multipliers ν, the candidate χ.
+    chol_p: DMatrix<f64>,
+    y: DMatrix<f64>,
+    schur: DMatrix<f64>,
+    nu: DVector<f64>,
+    x_fast: DVector<f64>,
+    /// Aₑᵀ (n × n_eq, column-major: the equality rows contiguous).
+    a_eq_t: Vec<f64>,
+    /// Inverses of the Cholesky pivots of P's blocks and of S.
+    inv_diag_p: Vec<f64>,
+    inv_diag_s: Vec<f64>,
+    /// Inequality check: A χ and Σ|aᵢⱼ χⱼ| per row.
+    row_ax: Vec<f64>,
+    row_mag: Vec<f64>,
+    /// The diagonal blocks of P: maximal column ranges that no task's declared columns cross
+    /// (`[q̈₁] [q̈₂]` before contact, `[q̈₁] [q̈₂] [box lin] [box ang] [λ]` after).
+    blocks: Vec<Range<usize>>,
+    /// `eq_in_block[e * n_blocks + b]`: equality row e has a structural non-zero in block b.
+    eq_in_block: Vec<bool>,
+    /// The declared structure (columns of every task, kind/rows/columns of every
+    /// constraint) the masks and blocks were built from: the masks are rebuilt only when it
+    /// changes.
+    signature: Vec<(usize, usize, usize)>,
+    signature_new: Vec<(usize, usize, usize)>,
+    /// The CSC value arrays hold the current step's data (they are filled only when Clarabel
+    /// is needed).
+    csc_current: bool,
     /// Structural non-zeros of the upper triangle of P (index `j n + i`, i ≤ j) and of A
     /// (index `j m + i`), from the tasks' and constraints' declared columns, and scratch
     /// copies to detect a change of structure (which rebuilds the solver).
@@ -244,8 +271,21 @@ impl Qp {
             x: DVector::zeros(n),
             report: QpReport::default(),
             assembly_error: false,
-            kkt: DMatrix::zeros(n + n_eq, n + n_eq),
-            kkt_rhs: DVector::zeros(n + n_eq),
+            chol_p: DMatrix::zeros(n, n),
+            y: DMatrix::zeros(n, n_eq),
+            schur: DMatrix::zeros(n_eq, n_eq),
+            nu: DVector::zeros(n_eq),
+            x_fast: DVector::zeros(n),
+            a_eq_t: vec![0.0; n * n_eq],
+            inv_diag_p: vec![0.0; n],
+            inv_diag_s: vec![0.0; n_eq],
+            row_ax: vec![0.0; m],
+            row_mag: vec![0.0; m],
+            blocks: Vec::with_capacity(n),
+            eq_in_block: Vec::with_capacity(n_eq * n),
+            signature: Vec::with_capacity(32),
+            signature_new: Vec::with_capacity(32),
+            csc_current: false,
             p_mask: vec![false; n * n],
             a_mask: vec![false; m * n],
             p_mask_new: vec![false; n * n],
@@ -257,7 +297,8 @@ impl Qp {
         &self.layout
     }
 
-    /// Builds P, c, A, b from the tasks and constraints (no allocation).
+    /// Builds P, c, A, b from the tasks and constraints (no allocation). Each task's
+    /// `Hᵀ H` product runs over its declared columns only.
     pub fn assemble(
         &mut self,
         ctx: &TaskContext,
@@ -266,6 +307,7 @@ impl Qp {
     ) {
         let n = self.layout.n;
         self.assembly_error = false;
+        self.csc_current = false;
         self.p.fill(0.0);
         for i in 0..n {
             self.p[(i, i)] = self.config.regularisation;
@@ -273,7 +315,8 @@ impl Qp {
         self.c.fill(0.0);
         for t in tasks {
             let k = t.dim();
-            if k > self.h.nrows() {
+            let cols = t.columns(&self.layout);
+            if k > self.h.nrows() || cols.end > n || cols.start > cols.end {
                 self.assembly_error = true;
                 continue;
             }
@@ -282,11 +325,20 @@ impl Qp {
             hs.fill(0.0);
             es.fill(0.0);
             t.fill(ctx, &mut hs, &mut es);
+            debug_assert!(
+                (0..n)
+                    .filter(|j| !cols.contains(j))
+                    .all(|j| (0..k).all(|i| self.h[(i, j)] == 0.0)),
+                "a task wrote outside its declared columns"
+            );
             let w = t.weight();
-            let hs = self.h.rows(0, k);
+            let (s, len) = (cols.start, cols.len());
+            let hs = self.h.view((0, s), (k, len));
             let es = self.eta.rows(0, k);
-            self.p.gemm_tr(w, &hs, &hs, 1.0);
-            self.c.gemv_tr(w, &hs, &es, 1.0);
+            self.p
+                .view_mut((s, s), (len, len))
+                .gemm_tr(w, &hs, &hs, 1.0);
+            self.c.rows_mut(s, len).gemv_tr(w, &hs, &es, 1.0);
         }
         self.a.fill(0.0);
         self.b.fill(0.0);
@@ -315,7 +367,15 @@ impl Qp {
             self.assembly_error = true;
         }
         self.update_pattern(tasks, constraints);
-        // CSC value arrays (capacity reserved at construction: no reallocation)
+    }
+
+    /// Copies the structural non-zeros of P (upper triangle) and A into the CSC value arrays
+    /// Clarabel reads (capacity reserved at construction: no reallocation).
+    fn fill_csc(&mut self) {
+        if self.csc_current {
+            return;
+        }
+        let n = self.layout.n;
         let m = self.n_eq + self.n_in;
         self.p_nz.clear();
         for j in 0..n {
@@ -337,23 +397,64 @@ impl Qp {
         self.c_vec.extend_from_slice(self.c.as_slice());
         self.b_vec.clear();
         self.b_vec.extend_from_slice(self.b.as_slice());
+        self.csc_current = true;
     }
 
-    /// Structural non-zeros from the declared columns; a change drops the solver.
+    /// Structural non-zeros and diagonal blocks from the declared columns, rebuilt only when
+    /// the declared structure changes; a change of the masks drops the solver.
     fn update_pattern(&mut self, tasks: &[&dyn Task], constraints: &[&dyn Constraint]) {
         let n = self.layout.n;
         let m = self.n_eq + self.n_in;
+        self.signature_new.clear();
+        for t in tasks {
+            let r = t.columns(&self.layout);
+            self.signature_new.push((usize::MAX, r.start, r.end));
+        }
+        for con in constraints {
+            let r = con.columns(&self.layout);
+            let kind = match con.kind() {
+                ConstraintKind::Equality => 0,
+                ConstraintKind::Inequality => 1,
+            };
+            self.signature_new
+                .push((kind * m + con.dim(), r.start.min(n), r.end.min(n)));
+        }
+        if self.signature_new == self.signature && !self.blocks.is_empty() {
+            return;
+        }
+        std::mem::swap(&mut self.signature, &mut self.signature_new);
         self.p_mask_new.fill(false);
         for i in 0..n {
             self.p_mask_new[i * n + i] = true;
         }
+        // linked[j]: some task couples column j − 1 and column j (the blocks' boundaries)
+        let mut linked = [false; 128];
+        let big = n > linked.len();
         for t in tasks {
             let r = t.columns(&self.layout);
+            let r = r.start.min(n)..r.end.min(n);
             for j in r.clone() {
                 for i in r.start..=j {
                     self.p_mask_new[j * n + i] = true;
                 }
+                if j > r.start && !big {
+                    linked[j] = true;
+                }
             }
+        }
+        self.blocks.clear();
+        if big {
+            // one block (the fast path then factors P whole)
+            self.blocks.push(0..n);
+        } else {
+            let mut start = 0;
+            for (j, &l) in linked.iter().enumerate().take(n).skip(1) {
+                if !l {
+                    self.blocks.push(start..j);
+                    start = j;
+                }
+            }
+            self.blocks.push(start..n);
         }
         self.a_mask_new.fill(false);
         let (mut row_eq, mut row_in) = (0, self.n_eq);
@@ -365,9 +466,20 @@ impl Qp {
             let rows = *row..(*row + con.dim()).min(m);
             *row += con.dim();
             for j in con.columns(&self.layout) {
+                if j >= n {
+                    continue;
+                }
                 for i in rows.clone() {
                     self.a_mask_new[j * m + i] = true;
                 }
+            }
+        }
+        let nb = self.blocks.len();
+        self.eq_in_block.clear();
+        for e in 0..self.n_eq {
+            for b in 0..nb {
+                let any = self.blocks[b].clone().any(|j| self.a_mask_new[j * m + e]);
+                self.eq_in_block.push(any);
             }
         }
         if self.p_mask_new != self.p_mask || self.a_mask_new != self.a_mask {
@@ -427,97 +539,145 @@ impl Qp {
 
     /// The exact fast path: when no inequality is active at the optimum, the QP's solution is
     /// that of the equality-constrained least-squares problem, i.e. of the KKT system
-    /// `[P Aₑᵀ; Aₑ 0] [χ; ν] = [−c; bₑ]`. Solve it (dense, partial pivoting, in place) and
-    /// accept χ if it satisfies every inequality row; otherwise the caller runs Clarabel. The
-    /// result is the same optimum (rounded differently, and without the interior-point
-    /// tolerance).
+    /// `[P Aₑᵀ; Aₑ 0] [χ; ν] = [−c; bₑ]`. P is block diagonal (the tasks' declared columns:
+    /// the two arms are independent before contact; arms, box and contact-force weights after)
+    /// and positive definite (ε > 0), so the system is solved by block Cholesky factors of P
+    /// and the Schur complement S = Aₑ P⁻¹ Aₑᵀ:
+    /// `χ₀ = −P⁻¹ c`, `S ν = Aₑ χ₀ − bₑ`, `χ = χ₀ − P⁻¹ Aₑᵀ ν`.
+    /// χ is accepted if it satisfies every inequality row; otherwise (or if a factor is not
+    /// positive definite) the caller runs Clarabel. The result is the same optimum (rounded
+    /// differently, and without the interior-point tolerance).
     fn try_fast_path(&mut self) -> bool {
         let n = self.layout.n;
         let ne = self.n_eq;
-        let k = n + ne;
-        let kk = &mut self.kkt;
-        let r = &mut self.kkt_rhs;
-        for j in 0..n {
-            for i in 0..n {
-                kk[(i, j)] = self.p[(i, j)];
-            }
-            r[j] = -self.c[j];
-        }
-        for e in 0..ne {
-            for j in 0..n {
-                let a = self.a[(e, j)];
-                kk[(n + e, j)] = a;
-                kk[(j, n + e)] = a;
-            }
-            for f in 0..ne {
-                kk[(n + e, n + f)] = 0.0;
-            }
-            r[n + e] = self.b[e];
-        }
-        // Gaussian elimination with partial pivoting (column-major friendly enough for k ≤ 70)
+        let m = ne + self.n_in;
+        let nb = self.blocks.len();
+        // P is symmetric positive semi-definite: its largest entry is on the diagonal
         let mut scale: f64 = 0.0;
-        for v in kk.iter() {
-            scale = scale.max(v.abs());
+        for i in 0..n {
+            scale = scale.max(self.p[(i, i)].abs());
         }
         if !(scale.is_finite() && scale > 0.0) {
             return false;
         }
-        for col in 0..k {
-            let mut piv = col;
-            let mut best = kk[(col, col)].abs();
-            for row in col + 1..k {
-                let v = kk[(row, col)].abs();
-                if v > best {
-                    best = v;
-                    piv = row;
+        let tol = 1e-13 * scale;
+        // factor P block by block (lower triangle of chol_p)
+        {
+            let p = self.p.as_slice();
+            let l = self.chol_p.as_mut_slice();
+            for blk in &self.blocks {
+                for j in blk.clone() {
+                    for i in j..blk.end {
+                        l[j * n + i] = p[j * n + i];
+                    }
+                }
+                if !chol_in_place(l, &mut self.inv_diag_p, n, blk.clone(), tol) {
+                    return false;
                 }
             }
-            if best <= 1e-13 * scale {
+        }
+        // χ₀ = −P⁻¹ c
+        for j in 0..n {
+            self.x_fast[j] = -self.c[j];
+        }
+        for blk in &self.blocks {
+            chol_solve(
+                self.chol_p.as_slice(),
+                &self.inv_diag_p,
+                n,
+                blk.clone(),
+                &mut self.x_fast.as_mut_slice()[blk.clone()],
+            );
+        }
+        if ne > 0 {
+            // Aₑᵀ (column e = equality row e, contiguous) and Y = P⁻¹ Aₑᵀ (zero outside the
+            // blocks a row touches)
+            let a = self.a.as_slice();
+            let at = &mut self.a_eq_t[..n * ne];
+            for e in 0..ne {
+                for j in 0..n {
+                    at[e * n + j] = a[j * m + e];
+                }
+            }
+            let at = &self.a_eq_t[..n * ne];
+            for e in 0..ne {
+                let ycol = &mut self.y.as_mut_slice()[e * n..(e + 1) * n];
+                for (b, blk) in self.blocks.iter().enumerate() {
+                    let yb = &mut ycol[blk.clone()];
+                    if self.eq_in_block[e * nb + b] {
+                        yb.copy_from_slice(&at[e * n + blk.start..e * n + blk.end]);
+                        chol_solve(self.chol_p.as_slice(), &self.inv_diag_p, n, blk.clone(), yb);
+                    } else {
+                        yb.fill(0.0);
+                    }
+                }
+            }
+            // S = Aₑ Y (lower triangle), r = Aₑ χ₀ − bₑ
+            let y = self.y.as_slice();
+            let s = self.schur.as_mut_slice();
+            for f in 0..ne {
+                for e in f..ne {
+                    let mut acc = 0.0;
+                    for (b, blk) in self.blocks.iter().enumerate() {
+                        if self.eq_in_block[e * nb + b] && self.eq_in_block[f * nb + b] {
+                            acc += dot4(
+                                &at[e * n + blk.start..e * n + blk.end],
+                                &y[f * n + blk.start..f * n + blk.end],
+                            );
+                        }
+                    }
+                    s[f * ne + e] = acc;
+                }
+            }
+            for e in 0..ne {
+                self.nu[e] = dot4(&at[e * n..(e + 1) * n], self.x_fast.as_slice()) - self.b[e];
+            }
+            let mut s_scale: f64 = 0.0;
+            for e in 0..ne {
+                s_scale = s_scale.max(s[e * ne + e].abs());
+            }
+            let factored = s_scale.is_finite()
+                && s_scale > 0.0
+                && chol_in_place(s, &mut self.inv_diag_s, ne, 0..ne, 1e-13 * s_scale);
+            if !factored {
                 return false;
             }
-            if piv != col {
-                kk.swap_rows(piv, col);
-                r.swap_rows(piv, col);
-            }
-            let d = kk[(col, col)];
-            for row in col + 1..k {
-                let f = kk[(row, col)] / d;
-                if f != 0.0 {
-                    for c2 in col..k {
-                        let v = kk[(col, c2)];
-                        kk[(row, c2)] -= f * v;
+            chol_solve(s, &self.inv_diag_s, ne, 0..ne, self.nu.as_mut_slice());
+            // χ = χ₀ − Y ν
+            for e in 0..ne {
+                let v = self.nu[e];
+                if v != 0.0 {
+                    for j in 0..n {
+                        self.x_fast[j] -= y[e * n + j] * v;
                     }
-                    let rv = r[col];
-                    r[row] -= f * rv;
                 }
             }
         }
-        for col in (0..k).rev() {
-            let mut acc = r[col];
-            for c2 in col + 1..k {
-                acc -= kk[(col, c2)] * r[c2];
-            }
-            r[col] = acc / kk[(col, col)];
-        }
-        if !r.iter().all(|v| v.is_finite()) {
+        if !self.x_fast.iter().all(|v| v.is_finite()) {
             return false;
         }
-        // every inequality row A x ≤ b (small tolerance relative to the row's size)
-        for i in ne..ne + self.n_in {
-            let mut ax = 0.0;
-            let mut mag = self.b[i].abs();
-            for j in 0..n {
-                let t = self.a[(i, j)] * r[j];
-                ax += t;
-                mag = mag.max(t.abs());
+        // every inequality row A x ≤ b, with a small tolerance relative to the row's size
+        // |b| + Σ|aᵢⱼ xⱼ| (column by column, so that the loops vectorise)
+        let (ax, mag) = (&mut self.row_ax[..m], &mut self.row_mag[..m]);
+        ax.fill(0.0);
+        mag.fill(0.0);
+        let a = self.a.as_slice();
+        for j in 0..n {
+            let xj = self.x_fast[j];
+            let col = &a[j * m + ne..(j + 1) * m];
+            for ((o, g), &aij) in ax[ne..].iter_mut().zip(&mut mag[ne..]).zip(col) {
+                let t = aij * xj;
+                *o += t;
+                *g += t.abs();
             }
-            if ax > self.b[i] + 1e-9 * (1.0 + mag) {
+        }
+        for i in ne..m {
+            let bi = self.b[i];
+            if ax[i] > bi + 1e-9 * (1.0 + bi.abs() + mag[i]) {
                 return false;
             }
         }
-        for j in 0..n {
-            self.x[j] = r[j];
-        }
+        self.x.copy_from(&self.x_fast);
         true
     }
 
@@ -532,6 +692,9 @@ impl Qp {
             report.solve_us = start.elapsed().as_secs_f64() * 1e6;
             self.report = report;
             return report;
+        }
+        if !self.assembly_error {
+            self.fill_csc();
         }
         let ready = !self.assembly_error
             && self
@@ -580,4 +743,81 @@ impl Qp {
     pub fn constraints(&self) -> (&DMatrix<f64>, &DVector<f64>) {
         (&self.a, &self.b)
     }
+}
+
+/// In-place Cholesky factorisation `P_bb = L Lᵀ` of the diagonal block `blk` of the `n × n`
+/// column-major matrix `l` (lower triangle read and overwritten; right-looking, so that the
+/// inner loops run down contiguous columns). False if a pivot is ≤ `tol`.
+fn chol_in_place(
+    l: &mut [f64],
+    inv_diag: &mut [f64],
+    n: usize,
+    blk: Range<usize>,
+    tol: f64,
+) -> bool {
+    let end = blk.end;
+    for j in blk {
+        let d = l[j * n + j];
+        // also false for a NaN pivot
+        if d.partial_cmp(&tol) != Some(std::cmp::Ordering::Greater) {
+            return false;
+        }
+        let d = d.sqrt();
+        l[j * n + j] = d;
+        let inv = 1.0 / d;
+        inv_diag[j] = inv;
+        for v in &mut l[j * n + j + 1..j * n + end] {
+            *v *= inv;
+        }
+        // trailing update: column k −= L[k, j] · column j (rows k..end)
+        for k in j + 1..end {
+            let (head, tail) = l.split_at_mut(k * n);
+            let colj = &head[j * n + k..j * n + end];
+            let lkj = colj[0];
+            for (t, &c) in tail[k..end].iter_mut().zip(colj) {
+                *t -= lkj * c;
+            }
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = r` in place for the factored block `blk` (`r` holds that block's rows):
+/// forward substitution by columns (axpy), back substitution by dot products down L's
+/// columns (four accumulators).
+fn chol_solve(l: &[f64], inv_diag: &[f64], n: usize, blk: Range<usize>, r: &mut [f64]) {
+    let s = blk.start;
+    let len = blk.len();
+    for k in 0..len {
+        let col = &l[(s + k) * n + s..(s + k) * n + s + len];
+        let v = r[k] * inv_diag[s + k];
+        r[k] = v;
+        for (o, &c) in r[k + 1..].iter_mut().zip(&col[k + 1..]) {
+            *o -= c * v;
+        }
+    }
+    for i in (0..len).rev() {
+        let col = &l[(s + i) * n + s..(s + i) * n + s + len];
+        let dot = dot4(&col[i + 1..], &r[i + 1..]);
+        r[i] = (r[i] - dot) * inv_diag[s + i];
+    }
+}
+
+/// Dot product with four independent accumulators (the loop is latency-bound otherwise).
+#[inline]
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0; 4];
+    let chunks = len / 4;
+    for q in 0..chunks {
+        for u in 0..4 {
+            acc[u] += a[4 * q + u] * b[4 * q + u];
+        }
+    }
+    let mut dot = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for q in 4 * chunks..len {
+        dot += a[q] * b[q];
+    }
+    dot
 }
