@@ -32,6 +32,7 @@ fn time_batches(n_batches: usize, batch: usize, mut f: impl FnMut()) -> Vec<f64>
 fn bench_plant(iterations: usize) {
     let scene = SceneConfig {
         solver_iterations: iterations,
+        free_solver_iterations: iterations,
         ..SceneConfig::default()
     };
     let desc = scene.arm_description().unwrap();

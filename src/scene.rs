@@ -37,8 +37,14 @@ pub struct SceneConfig {
     pub contact_damping_ratio: f64,
     /// Control period (s); one plant step per control step.
     pub dt: f64,
-    /// rapier solver iterations (= substeps) per control step.
+    /// rapier solver iterations (= substeps) per control step while a pad is near the box
+    /// (within [`crate::plant::CONTACT_MARGIN`] of it, AABB test) — the contact phase.
     pub solver_iterations: usize,
+    /// Substeps per control step while neither pad is near the box (free flight of the
+    /// arms; the box rests on its platform). Equal to `solver_iterations`: uniform substeps.
+    pub free_solver_iterations: usize,
+    /// rapier's internal PGS iterations per substep (`num_internal_pgs_iterations`).
+    pub pgs_iterations: usize,
     /// Gravity along world z (m/s²).
     pub gravity_z: f64,
     /// Where the arms are mounted: derived from these thesis values.
@@ -63,6 +69,8 @@ impl Default for SceneConfig {
             contact_damping_ratio: 10.0,
             dt: 1e-3,
             solver_iterations: 4,
+            free_solver_iterations: 1,
+            pgs_iterations: 1,
             gravity_z: -9.81,
             mounting: MountingSpec::thesis(),
         }

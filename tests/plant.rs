@@ -269,6 +269,7 @@ fn single_joint_errors(solver_iterations: usize) -> [[f64; NJ]; 2] {
         box_present: false,
         gravity_z: 0.0,
         solver_iterations,
+        free_solver_iterations: solver_iterations,
         ..SceneConfig::default()
     });
     let q = q0(&s.cfg);
@@ -322,6 +323,7 @@ fn full_torque_errors(solver_iterations: usize) -> (f64, f64, f64) {
     let mut s = setup(SceneConfig {
         box_present: false,
         solver_iterations,
+        free_solver_iterations: solver_iterations,
         ..SceneConfig::default()
     });
     let mut rng = Rng(0x5eed_0002);
@@ -638,6 +640,7 @@ fn free_swing_energy(solver_iterations: usize) -> [(f64, f64, f64); 2] {
     let mut s = setup(SceneConfig {
         box_present: false,
         solver_iterations,
+        free_solver_iterations: solver_iterations,
         ..SceneConfig::default()
     });
     let q = q0(&s.cfg);
@@ -760,6 +763,7 @@ fn step_cost() {
     for iters in [4, 1] {
         let cfg = SceneConfig {
             solver_iterations: iters,
+            free_solver_iterations: iters,
             ..SceneConfig::default()
         };
         let mut s = setup(cfg);
@@ -810,4 +814,42 @@ fn step_cost() {
              step (world rebuild) {mr:.0} µs"
         );
     }
+}
+
+/// The free-flight substep count is used exactly while both pads are farther than
+/// `CONTACT_MARGIN` (AABB test) from the box, and the contact-phase count otherwise.
+#[test]
+fn substeps_follow_the_pads_distance_to_the_box() {
+    use refspread::plant::CONTACT_MARGIN;
+    let mut s = setup(SceneConfig::default());
+    assert_eq!(s.cfg.solver_iterations, 4);
+    assert_eq!(s.cfg.free_solver_iterations, 1);
+    // at q0 the pads are ~0.1 m from the box faces
+    let q = q0(&s.cfg);
+    s.plant.set_state(&q, &[VecJ::zeros(); 2]);
+    assert!(!s.plant.pads_near_box());
+    for _ in 0..10 {
+        let cmd = gravity_torques(&s.model, &s.plant.sense());
+        s.plant.step(&cmd);
+    }
+    assert_eq!(s.plant.step_counts(), (0, 10));
+    // pads at rest just outside / inside the margin (the pad AABB is the pad's box here: the
+    // pads are axis-aligned at the thesis pose)
+    for (gap, near) in [(2.0 * CONTACT_MARGIN, false), (0.5 * CONTACT_MARGIN, true)] {
+        let (q, _, _) = pads_near_box(&s, gap, 0.0);
+        s.plant.set_state(&q, &[VecJ::zeros(); 2]);
+        assert_eq!(s.plant.pads_near_box(), near, "gap {gap}");
+        assert_eq!(s.plant.step_counts(), (0, 0), "set_state resets the counts");
+        let cmd = gravity_torques(&s.model, &s.plant.sense());
+        s.plant.step(&cmd);
+        assert_eq!(s.plant.step_counts(), if near { (1, 0) } else { (0, 1) });
+    }
+    // without a box every step is free flight
+    let mut nb = setup(SceneConfig {
+        box_present: false,
+        ..SceneConfig::default()
+    });
+    let (q, _, _) = pads_near_box(&nb, 0.0, 0.0);
+    nb.plant.set_state(&q, &[VecJ::zeros(); 2]);
+    assert!(!nb.plant.pads_near_box());
 }

@@ -371,6 +371,21 @@ fn pad_side_friction_restitution_iterations_out_of_range() {
         &e,
         &["field `setup.solver_iterations`: expected an integer in [1, 100], got 2.5"],
     );
+    for (field, value) in [("free_solver_iterations", "0"), ("pgs_iterations", "101")] {
+        let e = err(
+            "bad.toml",
+            &edit(
+                "pad_side = 0.20",
+                &format!("pad_side = 0.20\n{field} = {value}"),
+            ),
+        );
+        expect(
+            &e,
+            &[&format!(
+                "field `setup.{field}`: expected an integer in [1, 100], got {value}"
+            )],
+        );
+    }
 }
 
 fn tmpdir(name: &str) -> PathBuf {

@@ -19,8 +19,11 @@
 //! - Materials: friction `scene.friction` (same value everywhere, so the combine rule is moot),
 //!   restitution `scene.restitution` with [`CoefficientCombineRule::Min`], `contact_skin` on the
 //!   pad and box colliders.
-//! - Integration: `dt = scene.dt`, `num_solver_iterations = scene.solver_iterations` (rapier's
-//!   substeps), the Coulomb friction model (per-point tangent impulses are then reported),
+//! - Integration: `dt = scene.dt`; rapier's substeps `num_solver_iterations` are
+//!   `scene.solver_iterations` while a pad's AABB is within [`CONTACT_MARGIN`] of the box's
+//!   (tested before every step) and `scene.free_solver_iterations` otherwise (free flight: the
+//!   convergence study in bench/README.md shows that 1 substep there changes no outcome rate or
+//!   metric distribution); `num_internal_pgs_iterations = scene.pgs_iterations`; the Coulomb friction model (per-point tangent impulses are then reported),
 //!   contact softness `(contact_natural_frequency, contact_damping_ratio)` for both the
 //!   dynamic–dynamic and the against-fixed contacts, contact recycling off (every step
 //!   recomputes the contact geometry, so the reported points are current). No body sleeps.
@@ -55,6 +58,7 @@ use crate::model::{Pose, VecJ};
 use crate::scene::SceneConfig;
 use nalgebra::{Matrix3, Vector3};
 use rapier3d_f64::math::{Pose as RPose, Rotation, Vector as RVec};
+use rapier3d_f64::parry::bounding_volume::BoundingVolume;
 use rapier3d_f64::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, GenericJoint,
     GenericJointBuilder, IntegrationParameters, JointAxesMask, MassProperties, MultibodyJoint,
@@ -62,6 +66,11 @@ use rapier3d_f64::prelude::{
 };
 use rapier3d_f64::utils::OrthonormalBasis;
 use thiserror::Error;
+
+/// Distance (m) by which the pad and box AABBs are enlarged for the free-flight test of
+/// [`SceneConfig::free_solver_iterations`]: 1 cm is ≥ 30 control steps ahead of a contact at
+/// the ≤ 0.3 m/s approach speeds of the lift.
+pub const CONTACT_MARGIN: f64 = 0.01;
 
 /// Index of a revolute joint's coordinate in rapier's 6-slot joint coordinates (angular x).
 const REVOLUTE_COORD: usize = 3;
@@ -125,6 +134,9 @@ pub struct Plant {
     torque_ws: [RVec; NJ + 1],
     dq_before: [VecJ; 2],
     last_acc: [VecJ; 2],
+    /// Control steps run with the contact-phase and with the free-flight substep count.
+    steps_contact: u64,
+    steps_free: u64,
 }
 
 impl std::fmt::Debug for Plant {
@@ -133,6 +145,7 @@ impl std::fmt::Debug for Plant {
             .field("time", &self.time)
             .field("dt", &self.scene.dt)
             .field("solver_iterations", &self.scene.solver_iterations)
+            .field("free_solver_iterations", &self.scene.free_solver_iterations)
             .field("box_present", &self.scene.box_present)
             .finish_non_exhaustive()
     }
@@ -186,6 +199,12 @@ fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantEr
     }
     if scene.solver_iterations == 0 {
         return bad("solver_iterations must be >= 1");
+    }
+    if scene.free_solver_iterations == 0 {
+        return bad("free_solver_iterations must be >= 1");
+    }
+    if scene.pgs_iterations == 0 {
+        return bad("pgs_iterations must be >= 1");
     }
     if !(scene.contact_natural_frequency.is_finite() && scene.contact_natural_frequency > 0.0) {
         return bad("contact_natural_frequency must be finite and > 0");
@@ -253,6 +272,7 @@ fn integration_parameters(scene: &SceneConfig) -> IntegrationParameters {
     IntegrationParameters {
         dt: scene.dt,
         num_solver_iterations: scene.solver_iterations,
+        num_internal_pgs_iterations: scene.pgs_iterations,
         contact_softness: softness,
         static_contact_softness: softness,
         friction_model: FrictionModel::Coulomb,
@@ -436,6 +456,8 @@ impl Plant {
             torque_ws: [RVec::ZERO; NJ + 1],
             dq_before: [VecJ::zeros(); 2],
             last_acc: [VecJ::zeros(); 2],
+            steps_contact: 0,
+            steps_free: 0,
         })
     }
 
@@ -450,6 +472,8 @@ impl Plant {
         }
         self.time = 0.0;
         self.last_acc = [VecJ::zeros(); 2];
+        self.steps_contact = 0;
+        self.steps_free = 0;
         let World { w, arms, .. } = &mut self.world;
         for (a, arm) in arms.iter().enumerate() {
             let (mb, _) = w
@@ -500,6 +524,15 @@ impl Plant {
                 body.add_torque(self.torque_ws[i + 1], false);
             }
         }
+        let near = self.pads_near_box();
+        let World { w, .. } = &mut self.world;
+        w.integration_parameters.num_solver_iterations = if near {
+            self.steps_contact += 1;
+            self.scene.solver_iterations
+        } else {
+            self.steps_free += 1;
+            self.scene.free_solver_iterations
+        };
         w.step();
         self.stepped = true;
         self.time += self.scene.dt;
@@ -617,6 +650,48 @@ impl Plant {
     /// the last step, (q̇_after − q̇_before)/dt.
     pub fn last_joint_acceleration(&self) -> [VecJ; 2] {
         self.last_acc
+    }
+
+    /// World pose of collider `h`, from its parent body's current pose (valid before the
+    /// first step too, when rapier has not yet moved the colliders).
+    fn collider_pose(&self, h: ColliderHandle) -> RPose {
+        let w = &self.world.w;
+        let col = &w.colliders[h];
+        match col.parent() {
+            Some(parent) => {
+                let rel = col
+                    .position_wrt_parent()
+                    .copied()
+                    .unwrap_or(RPose::IDENTITY);
+                *w.bodies[parent].position() * rel
+            }
+            None => *col.position(),
+        }
+    }
+
+    /// Whether a pad's AABB, enlarged by [`CONTACT_MARGIN`], overlaps the box's (the test that
+    /// selects the contact-phase substep count; false without a box).
+    pub fn pads_near_box(&self) -> bool {
+        let Some((_, bc)) = self.world.box_body else {
+            return false;
+        };
+        let w = &self.world.w;
+        let box_aabb = w.colliders[bc]
+            .shape()
+            .compute_aabb(&self.collider_pose(bc))
+            .loosened(CONTACT_MARGIN);
+        self.world.arms.iter().any(|arm| {
+            w.colliders[arm.pad]
+                .shape()
+                .compute_aabb(&self.collider_pose(arm.pad))
+                .intersects(&box_aabb)
+        })
+    }
+
+    /// Control steps run so far (since the last [`Plant::set_state`]) with the contact-phase
+    /// substep count and with the free-flight one.
+    pub fn step_counts(&self) -> (u64, u64) {
+        (self.steps_contact, self.steps_free)
     }
 
     /// World pose of arm `arm`'s pad frame, from the pad collider's placement (tests only).

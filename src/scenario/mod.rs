@@ -193,6 +193,8 @@ pub struct Setup<N = f64> {
     pub contact_natural_frequency: Option<N>,
     pub contact_damping_ratio: Option<N>,
     pub solver_iterations: Option<N>,
+    pub free_solver_iterations: Option<N>,
+    pub pgs_iterations: Option<N>,
     pub gravity_z: Option<N>,
 }
 
@@ -350,6 +352,13 @@ impl<N> Setup<N> {
             ),
             contact_damping_ratio: opt(p, "contact_damping_ratio", &self.contact_damping_ratio, f),
             solver_iterations: opt(p, "solver_iterations", &self.solver_iterations, f),
+            free_solver_iterations: opt(
+                p,
+                "free_solver_iterations",
+                &self.free_solver_iterations,
+                f,
+            ),
+            pgs_iterations: opt(p, "pgs_iterations", &self.pgs_iterations, f),
             gravity_z: opt(p, "gravity_z", &self.gravity_z, f),
         }
     }
@@ -740,12 +749,18 @@ impl Scenario {
             false,
             "a gravity (m/s²)",
         )?;
-        if let Some(n) = s.solver_iterations {
-            if !(n.fract() == 0.0 && (1.0..=100.0).contains(&n)) {
-                return Err(fe(
-                    "setup.solver_iterations",
-                    format!("expected an integer in [1, 100], got {n}"),
-                ));
+        for (k, v) in [
+            ("solver_iterations", s.solver_iterations),
+            ("free_solver_iterations", s.free_solver_iterations),
+            ("pgs_iterations", s.pgs_iterations),
+        ] {
+            if let Some(n) = v {
+                if !(n.fract() == 0.0 && (1.0..=100.0).contains(&n)) {
+                    return Err(fe(
+                        &format!("setup.{k}"),
+                        format!("expected an integer in [1, 100], got {n}"),
+                    ));
+                }
             }
         }
         for (k, v) in [("box_size", s.box_size), ("box_center", s.box_center)] {
@@ -1023,6 +1038,12 @@ impl Scenario {
         }
         if let Some(x) = s.solver_iterations {
             c.solver_iterations = x as usize;
+        }
+        if let Some(x) = s.free_solver_iterations {
+            c.free_solver_iterations = x as usize;
+        }
+        if let Some(x) = s.pgs_iterations {
+            c.pgs_iterations = x as usize;
         }
         if let Some(x) = s.gravity_z {
             c.gravity_z = x;
