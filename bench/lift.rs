@@ -34,6 +34,8 @@ fn main() {
     ] {
         let mut walls = Vec::new();
         let (mut plant_t, mut ctrl_t, mut solve_t) = (Vec::new(), Vec::new(), Vec::new());
+        // plant step time per step in the contact phase (4 substeps) and in free flight (1)
+        let (mut step_contact, mut step_free) = (Vec::new(), Vec::new());
         let mut per_mode: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         // steps solved by the exact fast path, per mode
         let mut exact = [0usize; 3];
@@ -52,8 +54,15 @@ fn main() {
                 let t1 = Instant::now();
                 let cmd = ctrl.step(&s);
                 let t2 = Instant::now();
+                let before = plant.step_counts();
                 plant.step(&cmd);
                 let t3 = Instant::now();
+                let us = (t3 - t2).as_secs_f64() * 1e6;
+                if plant.step_counts().0 > before.0 {
+                    step_contact.push(us);
+                } else {
+                    step_free.push(us);
+                }
                 let solve = ctrl.last_qp_solve_us();
                 tp += (t1 - t0 + (t3 - t2)).as_secs_f64();
                 tc += (t2 - t1).as_secs_f64() - solve * 1e-6;
@@ -80,6 +89,13 @@ fn main() {
             pct(&mut plant_t, 0.5),
             pct(&mut ctrl_t, 0.5),
             pct(&mut solve_t, 0.5)
+        );
+        println!(
+            "    plant step: contact phase median {:6.1} µs over {} steps, free flight median {:6.1} µs over {} steps",
+            pct(&mut step_contact, 0.5),
+            step_contact.len() / 5,
+            pct(&mut step_free, 0.5),
+            step_free.len() / 5
         );
         for ((name, v), ex) in ["ante", "intermediate", "post"]
             .iter()

@@ -200,6 +200,16 @@ pub struct Qp {
     schur: DMatrix<f64>,
     nu: DVector<f64>,
     x_fast: DVector<f64>,
+    /// The tasks' rows √w H (row-major, `G_ROWS` × n; only the task's own columns written),
+    /// their column ranges and first rows, and whether they all fitted.
+    g_rows: Vec<f64>,
+    task_rows: Vec<TaskRows>,
+    g_overflow: bool,
+    /// How each diagonal block of P is factored, and the low-rank factors' storage
+    /// (`LOW_RANK_MAX`² and `LOW_RANK_MAX` per block).
+    block_fact: Vec<BlockFactor>,
+    lowrank_k: Vec<f64>,
+    lowrank_inv: Vec<f64>,
     /// Aₑᵀ (n × n_eq, column-major: the equality rows contiguous).
     a_eq_t: Vec<f64>,
     /// Inverses of the Cholesky pivots of P's blocks and of S.
@@ -276,6 +286,12 @@ impl Qp {
             schur: DMatrix::zeros(n_eq, n_eq),
             nu: DVector::zeros(n_eq),
             x_fast: DVector::zeros(n),
+            g_rows: vec![0.0; G_ROWS * n],
+            task_rows: Vec::with_capacity(G_ROWS),
+            g_overflow: false,
+            block_fact: Vec::with_capacity(n),
+            lowrank_k: vec![0.0; n * LOW_RANK_MAX * LOW_RANK_MAX],
+            lowrank_inv: vec![0.0; n * LOW_RANK_MAX],
             a_eq_t: vec![0.0; n * n_eq],
             inv_diag_p: vec![0.0; n],
             inv_diag_s: vec![0.0; n_eq],
@@ -313,6 +329,8 @@ impl Qp {
             self.p[(i, i)] = self.config.regularisation;
         }
         self.c.fill(0.0);
+        self.task_rows.clear();
+        self.g_overflow = false;
         for t in tasks {
             let k = t.dim();
             let cols = t.columns(&self.layout);
@@ -333,6 +351,22 @@ impl Qp {
             );
             let w = t.weight();
             let (s, len) = (cols.start, cols.len());
+            let off = self.task_rows.last().map_or(0, |r| r.row + r.k);
+            if off + k <= G_ROWS && w >= 0.0 {
+                let sw = w.sqrt();
+                for i in 0..k {
+                    for j in cols.clone() {
+                        self.g_rows[(off + i) * n + j] = sw * self.h[(i, j)];
+                    }
+                }
+                self.task_rows.push(TaskRows {
+                    cols: cols.clone(),
+                    row: off,
+                    k,
+                });
+            } else {
+                self.g_overflow = true;
+            }
             let hs = self.h.view((0, s), (k, len));
             let es = self.eta.rows(0, k);
             self.p
@@ -561,30 +595,79 @@ impl Qp {
             return false;
         }
         let tol = 1e-13 * scale;
-        // factor P block by block (lower triangle of chol_p)
+        // factor P block by block: a block that holds a single task of k rows with 2k < its
+        // size is εI + GᵀG (G = √w H): Woodbury, P⁻¹ = (I − Gᵀ(εI + GGᵀ)⁻¹G)/ε, factors the
+        // k × k matrix only (the 32 cone weights under the 2-row force task); the others get
+        // a Cholesky factor (lower triangle of chol_p)
+        let eps = self.config.regularisation;
+        self.block_fact.clear();
         {
             let p = self.p.as_slice();
             let l = self.chol_p.as_mut_slice();
-            for blk in &self.blocks {
-                for j in blk.clone() {
-                    for i in j..blk.end {
-                        l[j * n + i] = p[j * n + i];
+            for (b, blk) in self.blocks.iter().enumerate() {
+                let mut inside = self
+                    .task_rows
+                    .iter()
+                    .filter(|t| t.cols.start >= blk.start && t.cols.end <= blk.end && t.k > 0);
+                let single = match (inside.next(), inside.next()) {
+                    (Some(t), None) => Some(t),
+                    _ => None,
+                };
+                let low_rank = single.filter(|t| {
+                    !self.g_overflow
+                        && eps > 0.0
+                        && t.k <= LOW_RANK_MAX
+                        && 2 * t.k < blk.len()
+                        && t.cols == *blk
+                });
+                if let Some(t) = low_rank {
+                    let kk = t.k;
+                    let km = &mut self.lowrank_k[b * LOW_RANK_MAX * LOW_RANK_MAX..];
+                    for jj in 0..kk {
+                        let gj =
+                            &self.g_rows[(t.row + jj) * n + blk.start..(t.row + jj) * n + blk.end];
+                        for ii in jj..kk {
+                            let gi = &self.g_rows
+                                [(t.row + ii) * n + blk.start..(t.row + ii) * n + blk.end];
+                            km[jj * kk + ii] = dot4(gi, gj) + if ii == jj { eps } else { 0.0 };
+                        }
                     }
-                }
-                if !chol_in_place(l, &mut self.inv_diag_p, n, blk.clone(), tol) {
-                    return false;
+                    let inv = &mut self.lowrank_inv[b * LOW_RANK_MAX..(b + 1) * LOW_RANK_MAX];
+                    if !chol_in_place(&mut km[..kk * kk], inv, kk, 0..kk, 1e-13 * scale) {
+                        return false;
+                    }
+                    self.block_fact
+                        .push(BlockFactor::LowRank { row: t.row, k: kk });
+                } else {
+                    for j in blk.clone() {
+                        for i in j..blk.end {
+                            l[j * n + i] = p[j * n + i];
+                        }
+                    }
+                    if !chol_in_place(l, &mut self.inv_diag_p, n, blk.clone(), tol) {
+                        return false;
+                    }
+                    self.block_fact.push(BlockFactor::Cholesky);
                 }
             }
         }
+        let solver = BlockSolver {
+            n,
+            chol: self.chol_p.as_slice(),
+            inv_diag: &self.inv_diag_p,
+            g: &self.g_rows,
+            lowrank_k: &self.lowrank_k,
+            lowrank_inv: &self.lowrank_inv,
+            eps,
+        };
         // χ₀ = −P⁻¹ c
         for j in 0..n {
             self.x_fast[j] = -self.c[j];
         }
-        for blk in &self.blocks {
-            chol_solve(
-                self.chol_p.as_slice(),
-                &self.inv_diag_p,
-                n,
+        for (b, blk) in self.blocks.iter().enumerate() {
+            solver.solve(
+                b,
+                self.block_fact[b],
                 blk.clone(),
                 &mut self.x_fast.as_mut_slice()[blk.clone()],
             );
@@ -606,7 +689,7 @@ impl Qp {
                     let yb = &mut ycol[blk.clone()];
                     if self.eq_in_block[e * nb + b] {
                         yb.copy_from_slice(&at[e * n + blk.start..e * n + blk.end]);
-                        chol_solve(self.chol_p.as_slice(), &self.inv_diag_p, n, blk.clone(), yb);
+                        solver.solve(b, self.block_fact[b], blk.clone(), yb);
                     } else {
                         yb.fill(0.0);
                     }
@@ -742,6 +825,73 @@ impl Qp {
     /// The assembled constraint rows (equalities first) and right-hand sides (for tests).
     pub fn constraints(&self) -> (&DMatrix<f64>, &DVector<f64>) {
         (&self.a, &self.b)
+    }
+}
+
+/// Rows of the task buffer kept for the low-rank block factors.
+const G_ROWS: usize = 48;
+/// Largest task (rows) whose block may be factored by Woodbury.
+const LOW_RANK_MAX: usize = 8;
+
+/// One task's rows in the low-rank buffer.
+#[derive(Clone, Debug)]
+struct TaskRows {
+    cols: Range<usize>,
+    row: usize,
+    k: usize,
+}
+
+/// How a diagonal block of P is factored.
+#[derive(Clone, Copy, Debug)]
+enum BlockFactor {
+    Cholesky,
+    /// εI + GᵀG with G the `k` task rows from `row` of the buffer.
+    LowRank {
+        row: usize,
+        k: usize,
+    },
+}
+
+/// The factored blocks of P (see [`Qp::try_fast_path`]).
+struct BlockSolver<'a> {
+    n: usize,
+    chol: &'a [f64],
+    inv_diag: &'a [f64],
+    g: &'a [f64],
+    lowrank_k: &'a [f64],
+    lowrank_inv: &'a [f64],
+    eps: f64,
+}
+
+impl BlockSolver<'_> {
+    /// r ← P_bb⁻¹ r for block `b` (`r` holds that block's rows).
+    fn solve(&self, b: usize, f: BlockFactor, blk: Range<usize>, r: &mut [f64]) {
+        match f {
+            BlockFactor::Cholesky => chol_solve(self.chol, self.inv_diag, self.n, blk, r),
+            BlockFactor::LowRank { row, k } => {
+                let n = self.n;
+                let mut z = [0.0; LOW_RANK_MAX];
+                for (i, zi) in z.iter_mut().enumerate().take(k) {
+                    *zi = dot4(
+                        &self.g[(row + i) * n + blk.start..(row + i) * n + blk.end],
+                        r,
+                    );
+                }
+                let km = &self.lowrank_k[b * LOW_RANK_MAX * LOW_RANK_MAX..];
+                let inv = &self.lowrank_inv[b * LOW_RANK_MAX..];
+                chol_solve(km, inv, k, 0..k, &mut z[..k]);
+                for (i, zi) in z.iter().enumerate().take(k) {
+                    let gi = &self.g[(row + i) * n + blk.start..(row + i) * n + blk.end];
+                    for (o, &g) in r.iter_mut().zip(gi) {
+                        *o -= g * zi;
+                    }
+                }
+                let inv_eps = 1.0 / self.eps;
+                for o in r.iter_mut() {
+                    *o *= inv_eps;
+                }
+            }
+        }
     }
 }
 
