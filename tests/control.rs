@@ -2,7 +2,7 @@
 //! QP on small problems, and the plant/controller separation.
 
 use nalgebra::{DMatrixViewMut, DVectorViewMut};
-use refspread::control::qp::{Qp, QpConfig};
+use refspread::control::qp::{Qp, QpConfig, QpStatus};
 use refspread::control::tasks::{
     Constraint, ConstraintKind, Task, TaskContext, TorqueLimits, VarLayout,
 };
@@ -285,15 +285,32 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
         coeffs: vec![1.0, 0.0, -1.0],
         rhs: 0.0,
     };
-    let mut qp = Qp::new(layout, 1, 1, 3, cfg);
-    for _ in 0..3 {
-        // solved repeatedly: the first call sets the solver up, later ones update its data
-        qp.assemble(&ctx, &[&task], &[&ineq, &eq]);
-        let rep = qp.solve();
-        assert!(rep.status.is_ok(), "{:?}", rep.status);
-        let x = qp.solution();
-        for (k, want) in [4.0 / 3.0, 2.0 / 3.0, 4.0 / 3.0].iter().enumerate() {
-            assert!((x[k] - want).abs() < 1e-6, "x = {x:?}");
+    for fast_path in [false, true] {
+        let mut qp = Qp::new(
+            layout,
+            1,
+            1,
+            3,
+            QpConfig {
+                fast_path,
+                ..cfg.clone()
+            },
+        );
+        for _ in 0..3 {
+            // solved repeatedly: the first call sets the solver up, later ones update its data
+            qp.assemble(&ctx, &[&task], &[&ineq, &eq]);
+            let rep = qp.solve();
+            assert!(rep.status.is_ok(), "{:?}", rep.status);
+            // the exact path holds the bound active (its multiplier μ = 4/3 > 0)
+            assert_eq!(rep.status == QpStatus::SolvedExact, fast_path);
+            if fast_path {
+                assert_eq!(rep.active_constraints, 1);
+            }
+            let x = qp.solution();
+            let tol = if fast_path { 1e-12 } else { 1e-6 };
+            for (k, want) in [4.0 / 3.0, 2.0 / 3.0, 4.0 / 3.0].iter().enumerate() {
+                assert!((x[k] - want).abs() < tol, "x = {x:?}");
+            }
         }
     }
     // unconstrained in x2 only when the equality is dropped: x = (0.5, 1.5, 3)
@@ -355,11 +372,31 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
         TorqueLimits { arm: 0, scale: 1.0 },
         TorqueLimits { arm: 1, scale: 1.0 },
     ];
+    // Clarabel and the exact active-set path agree
+    let mut ipm = Qp::new(
+        layout,
+        0,
+        4 * NJ,
+        14,
+        QpConfig {
+            fast_path: false,
+            ..QpConfig::default()
+        },
+    );
+    ipm.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
+    assert_eq!(ipm.solve().status, QpStatus::Solved);
     let mut qp = Qp::new(layout, 0, 4 * NJ, 14, QpConfig::default());
     qp.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     let rep = qp.solve();
     assert!(rep.status.is_ok(), "{:?}", rep.status);
+    println!(
+        "huge demand: {} with {} active torque bounds",
+        rep.status.as_str(),
+        rep.active_constraints
+    );
     let x = qp.solution();
+    let d = (x - ipm.solution()).amax() / ipm.solution().amax();
+    assert!(d < 1e-6, "fast path vs Clarabel: relative difference {d}");
     for a in 0..2 {
         let ddq = VecJ::from_fn(|j, _| x[7 * a + j]);
         let tau = data.arms[a].mass_matrix * ddq + data.arms[a].nle;
@@ -444,6 +481,8 @@ fn a_failed_solve_is_recorded_and_falls_back_to_gravity_compensation() {
     let settings = ControllerSettings {
         qp: QpConfig {
             max_iter: 1,
+            // Clarabel on every step (the exact fast path would solve this step)
+            fast_path: false,
             ..QpConfig::default()
         },
         ..ControllerSettings::default()

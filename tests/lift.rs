@@ -146,28 +146,23 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
     assert!(ratios[0] > 1.2 && ratios[1] > 1.2, "{ratios:?}");
 }
 
-/// The exact fast path (block-Cholesky / Schur-complement solve of the equality-constrained
-/// problem, Clarabel only when an inequality would be violated) gives Clarabel's optimum in
-/// every mode: a shadow controller with the fast path off is fed the same sensor readings as
-/// the one driving the plant, and their torque commands agree at every step of a lift with an
-/// intermediate mode.
-#[test]
-fn fast_path_matches_clarabel_in_every_mode() {
+/// Runs a lift with a shadow controller whose QP has the fast path off (Clarabel every step),
+/// fed the same sensor readings as the fast-path controller that drives the plant. Returns, per
+/// mode, the steps, the exact solves, the exact solves with active inequalities, and the worst
+/// relative torque difference.
+fn shadow_run(
+    variant: Variant,
+    joint_offset_deg: f64,
+    box_offset_y: f64,
+) -> ([usize; 3], [usize; 3], [usize; 3], [f64; 3]) {
     use refspread::control::qp::{QpConfig, QpStatus};
     use refspread::control::{Controller, Mode};
     use refspread::plant::Plant;
     use refspread::sim::controller_settings;
     let sc = scenario();
     let (mut setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
-    setup.scene.box_offset.y = 0.01;
-    let st = controller_settings(
-        &sc,
-        &setup.scene,
-        Variant::OpenLoop,
-        true,
-        Default::default(),
-        false,
-    );
+    setup.scene.box_offset.y = box_offset_y;
+    let st = controller_settings(&sc, &setup.scene, variant, true, Default::default(), false);
     let mut slow_st = st.clone();
     slow_st.qp = QpConfig {
         fast_path: false,
@@ -176,11 +171,16 @@ fn fast_path_matches_clarabel_in_every_mode() {
     let mut fast = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, st);
     let mut slow = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, slow_st);
     let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases).unwrap();
-    let q0 = sc.initial_q("nominal").unwrap();
+    let mut q0 = sc.initial_q("nominal").unwrap();
+    for (a, q) in q0.iter_mut().enumerate() {
+        for (j, v) in q.iter_mut().enumerate() {
+            let sign = if (a + j) % 2 == 0 { 1.0 } else { -1.0 };
+            *v += sign * joint_offset_deg.to_radians();
+        }
+    }
     plant.set_state(&q0, &[refspread::model::VecJ::zeros(); 2]);
+    let (mut steps, mut exact, mut active) = ([0usize; 3], [0usize; 3], [0usize; 3]);
     let mut worst = [0.0f64; 3];
-    let mut exact = [0usize; 3];
-    let mut steps = [0usize; 3];
     for _ in 0..1500 {
         let s = plant.sense();
         let a = fast.step(&s);
@@ -196,14 +196,36 @@ fn fast_path_matches_clarabel_in_every_mode() {
         steps[m] += 1;
         if fast.last_qp_status() == QpStatus::SolvedExact {
             exact[m] += 1;
+            if fast.last_qp_active_constraints() > 0 {
+                active[m] += 1;
+            }
         }
         for arm in 0..2 {
             let d = (a.tau[arm] - b.tau[arm]).amax() / (1.0 + b.tau[arm].amax());
             worst[m] = worst[m].max(d);
         }
         plant.step(&a);
+        if fast.gave_up() {
+            break;
+        }
     }
-    println!("steps per mode {steps:?}, exact fast path {exact:?}, worst relative torque difference {worst:?}");
+    println!(
+        "{} (joints ±{joint_offset_deg}°, box {box_offset_y} m): steps per mode {steps:?}, \
+         exact {exact:?}, exact with active inequalities {active:?}, worst relative torque \
+         difference {worst:?}",
+        variant.as_str()
+    );
+    (steps, exact, active, worst)
+}
+
+/// The exact fast path (block-Cholesky / Schur-complement solves of the equality-constrained
+/// problem, with an active set for the inequalities; Clarabel only when that does not settle)
+/// gives Clarabel's optimum in every mode: the torque commands of the two controllers agree at
+/// every step of a lift with an intermediate mode, and of one that starts with the torque
+/// limits active and enters the post-impact mode at the first impact (`no-rs`).
+#[test]
+fn fast_path_matches_clarabel_in_every_mode() {
+    let (steps, exact, _, worst) = shadow_run(Variant::OpenLoop, 0.0, 0.01);
     assert!(
         steps.iter().all(|&n| n > 0),
         "every mode is visited: {steps:?}"
@@ -214,5 +236,14 @@ fn fast_path_matches_clarabel_in_every_mode() {
     );
     for (m, w) in worst.iter().enumerate() {
         assert!(*w < 1e-4, "mode {m}: torques differ by {w} (relative)");
+    }
+    // partial contact in the post-impact QP: Clarabel takes the steps the active set cannot
+    let (steps, exact, _, worst) = shadow_run(Variant::NoRs, 3.0, 0.01);
+    assert!(exact[0] + exact[2] > 0 && steps[2] > 0);
+    for (m, w) in worst.iter().enumerate() {
+        assert!(
+            *w < 1e-4,
+            "no-rs, mode {m}: torques differ by {w} (relative)"
+        );
     }
 }

@@ -748,6 +748,11 @@ impl Controller {
         self.report.status
     }
 
+    /// Inequality rows the last exact (fast-path) solve held active.
+    pub fn last_qp_active_constraints(&self) -> usize {
+        self.report.active_constraints as usize
+    }
+
     pub fn last_qp_iterations(&self) -> u32 {
         self.report.iterations
     }

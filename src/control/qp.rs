@@ -58,7 +58,7 @@ pub enum QpStatus {
     #[default]
     NotRun,
     Solved,
-    /// Solved exactly by the equality-constrained fast path (no inequality active).
+    /// Solved exactly by the fast path (equality-constrained solve with an active set).
     SolvedExact,
     /// Clarabel's reduced-accuracy success; the solution is used.
     AlmostSolved,
@@ -121,6 +121,8 @@ impl QpStatus {
 pub struct QpReport {
     pub status: QpStatus,
     pub iterations: u32,
+    /// Inequality rows held active by an exact (fast-path) solve.
+    pub active_constraints: u32,
     /// Wall time of the data update and the solve (µs).
     pub solve_us: f64,
 }
@@ -134,8 +136,8 @@ pub struct QpConfig {
     pub max_iter: u32,
     /// Clarabel's iterative refinement of the KKT solves (keep on: see the module docs).
     pub iterative_refinement: bool,
-    /// Try the exact equality-constrained solution first and call Clarabel only when it
-    /// violates an inequality (see [`Qp::solve`]).
+    /// Try the exact solution first (block Cholesky / Schur complement with an active set)
+    /// and call Clarabel only when it does not settle (see [`Qp::try_fast_path`]).
     pub fast_path: bool,
 }
 
@@ -197,9 +199,16 @@ pub struct Qp {
     /// the Schur complement S = Aₑ P⁻¹ Aₑᵀ and its factor, the multipliers ν, the candidate χ.
     chol_p: DMatrix<f64>,
     y: DMatrix<f64>,
-    schur: DMatrix<f64>,
-    nu: DVector<f64>,
+    schur: Vec<f64>,
+    /// χ₀ = −P⁻¹ c, the working set's inequality rows, and their count at the last solve.
+    x0: DVector<f64>,
+    active: Vec<usize>,
+    active_last: usize,
+    nu: Vec<f64>,
     x_fast: DVector<f64>,
+    /// Inequality check: A χ and Σ|aᵢⱼ χⱼ| per row.
+    row_ax: Vec<f64>,
+    row_mag: Vec<f64>,
     /// The tasks' rows √w H (row-major, `G_ROWS` × n; only the task's own columns written),
     /// their column ranges and first rows, and whether they all fitted.
     g_rows: Vec<f64>,
@@ -210,19 +219,16 @@ pub struct Qp {
     block_fact: Vec<BlockFactor>,
     lowrank_k: Vec<f64>,
     lowrank_inv: Vec<f64>,
-    /// Aₑᵀ (n × n_eq, column-major: the equality rows contiguous).
-    a_eq_t: Vec<f64>,
+    /// Aᵀ (n × m, column-major: the rows of A contiguous).
+    a_t: Vec<f64>,
     /// Inverses of the Cholesky pivots of P's blocks and of S.
     inv_diag_p: Vec<f64>,
     inv_diag_s: Vec<f64>,
-    /// Inequality check: A χ and Σ|aᵢⱼ χⱼ| per row.
-    row_ax: Vec<f64>,
-    row_mag: Vec<f64>,
     /// The diagonal blocks of P: maximal column ranges that no task's declared columns cross
     /// (`[q̈₁] [q̈₂]` before contact, `[q̈₁] [q̈₂] [box lin] [box ang] [λ]` after).
     blocks: Vec<Range<usize>>,
-    /// `eq_in_block[e * n_blocks + b]`: equality row e has a structural non-zero in block b.
-    eq_in_block: Vec<bool>,
+    /// `row_in_block[i * n_blocks + b]`: row i of A has a structural non-zero in block b.
+    row_in_block: Vec<bool>,
     /// The declared structure (columns of every task, kind/rows/columns of every
     /// constraint) the masks and blocks were built from: the masks are rebuilt only when it
     /// changes.
@@ -282,9 +288,12 @@ impl Qp {
             report: QpReport::default(),
             assembly_error: false,
             chol_p: DMatrix::zeros(n, n),
-            y: DMatrix::zeros(n, n_eq),
-            schur: DMatrix::zeros(n_eq, n_eq),
-            nu: DVector::zeros(n_eq),
+            y: DMatrix::zeros(n, m.min(n)),
+            schur: vec![0.0; m.min(n).pow(2)],
+            x0: DVector::zeros(n),
+            active: Vec::with_capacity(n_in),
+            active_last: 0,
+            nu: vec![0.0; m.min(n)],
             x_fast: DVector::zeros(n),
             g_rows: vec![0.0; G_ROWS * n],
             task_rows: Vec::with_capacity(G_ROWS),
@@ -292,13 +301,13 @@ impl Qp {
             block_fact: Vec::with_capacity(n),
             lowrank_k: vec![0.0; n * LOW_RANK_MAX * LOW_RANK_MAX],
             lowrank_inv: vec![0.0; n * LOW_RANK_MAX],
-            a_eq_t: vec![0.0; n * n_eq],
-            inv_diag_p: vec![0.0; n],
-            inv_diag_s: vec![0.0; n_eq],
+            a_t: vec![0.0; n * m],
             row_ax: vec![0.0; m],
             row_mag: vec![0.0; m],
+            inv_diag_p: vec![0.0; n],
+            inv_diag_s: vec![0.0; m.min(n)],
             blocks: Vec::with_capacity(n),
-            eq_in_block: Vec::with_capacity(n_eq * n),
+            row_in_block: Vec::with_capacity(m * n),
             signature: Vec::with_capacity(32),
             signature_new: Vec::with_capacity(32),
             csc_current: false,
@@ -509,11 +518,11 @@ impl Qp {
             }
         }
         let nb = self.blocks.len();
-        self.eq_in_block.clear();
-        for e in 0..self.n_eq {
+        self.row_in_block.clear();
+        for e in 0..m {
             for b in 0..nb {
                 let any = self.blocks[b].clone().any(|j| self.a_mask_new[j * m + e]);
-                self.eq_in_block.push(any);
+                self.row_in_block.push(any);
             }
         }
         if self.p_mask_new != self.p_mask || self.a_mask_new != self.a_mask {
@@ -578,9 +587,14 @@ impl Qp {
     /// and positive definite (ε > 0), so the system is solved by block Cholesky factors of P
     /// and the Schur complement S = Aₑ P⁻¹ Aₑᵀ:
     /// `χ₀ = −P⁻¹ c`, `S ν = Aₑ χ₀ − bₑ`, `χ = χ₀ − P⁻¹ Aₑᵀ ν`.
-    /// χ is accepted if it satisfies every inequality row; otherwise (or if a factor is not
-    /// positive definite) the caller runs Clarabel. The result is the same optimum (rounded
-    /// differently, and without the interior-point tolerance).
+    /// If χ violates inequality rows, an active set takes over: the violated rows join the
+    /// equalities (all at once, in row order), an active row whose multiplier is negative
+    /// leaves (the most negative first), and the Schur system is solved again, until χ is
+    /// feasible with all active multipliers ≥ 0 — the KKT conditions of the convex QP, so χ
+    /// is its optimum. If that does not happen within [`MAX_ACTIVE_SET_ITERATIONS`], or a
+    /// factor is not positive definite (a degenerate working set), the caller runs Clarabel.
+    /// The result is the same optimum (rounded differently, and without the interior-point
+    /// tolerance).
     fn try_fast_path(&mut self) -> bool {
         let n = self.layout.n;
         let ne = self.n_eq;
@@ -672,106 +686,157 @@ impl Qp {
                 &mut self.x_fast.as_mut_slice()[blk.clone()],
             );
         }
-        if ne > 0 {
-            // Aₑᵀ (column e = equality row e, contiguous) and Y = P⁻¹ Aₑᵀ (zero outside the
-            // blocks a row touches)
-            let a = self.a.as_slice();
-            let at = &mut self.a_eq_t[..n * ne];
-            for e in 0..ne {
+        // Aᵀ (row i of A contiguous at i n) and the working set: the equality rows, then the
+        // inequality rows held active (`active`); Y = P⁻¹ A_Wᵀ has one column per working row
+        let a = self.a.as_slice();
+        {
+            // the equality rows now; an inequality row when it enters the working set
+            let at = &mut self.a_t[..n * m];
+            for i in 0..ne {
                 for j in 0..n {
-                    at[e * n + j] = a[j * m + e];
+                    at[i * n + j] = a[j * m + i];
                 }
             }
-            let at = &self.a_eq_t[..n * ne];
-            for e in 0..ne {
-                let ycol = &mut self.y.as_mut_slice()[e * n..(e + 1) * n];
-                for (b, blk) in self.blocks.iter().enumerate() {
-                    let yb = &mut ycol[blk.clone()];
-                    if self.eq_in_block[e * nb + b] {
-                        yb.copy_from_slice(&at[e * n + blk.start..e * n + blk.end]);
-                        solver.solve(b, self.block_fact[b], blk.clone(), yb);
-                    } else {
-                        yb.fill(0.0);
+        }
+        let rib = &self.row_in_block;
+        let y_col = |at: &[f64], row: usize, ycol: &mut [f64]| {
+            for (b, blk) in self.blocks.iter().enumerate() {
+                let yb = &mut ycol[blk.clone()];
+                if rib[row * nb + b] {
+                    yb.copy_from_slice(&at[row * n + blk.start..row * n + blk.end]);
+                    solver.solve(b, self.block_fact[b], blk.clone(), yb);
+                } else {
+                    yb.fill(0.0);
+                }
+            }
+        };
+        self.x0.copy_from(&self.x_fast);
+        self.active.clear();
+        let y = self.y.as_mut_slice();
+        for e in 0..ne {
+            y_col(&self.a_t, e, &mut y[e * n..(e + 1) * n]);
+        }
+        for _ in 0..MAX_ACTIVE_SET_ITERATIONS {
+            let k = ne + self.active.len();
+            let row = |q: usize| if q < ne { q } else { self.active[q - ne] };
+            let at = &self.a_t[..n * m];
+            self.x_fast.copy_from(&self.x0);
+            if k > 0 {
+                // S = A_W Y (lower triangle), r = A_W χ₀ − b_W, S ν = r, χ = χ₀ − Y ν
+                let s = &mut self.schur[..k * k];
+                for f in 0..k {
+                    let rf = row(f);
+                    for e in f..k {
+                        let re = row(e);
+                        let mut acc = 0.0;
+                        for (b, blk) in self.blocks.iter().enumerate() {
+                            if rib[re * nb + b] && rib[rf * nb + b] {
+                                acc += dot4(
+                                    &at[re * n + blk.start..re * n + blk.end],
+                                    &y[f * n + blk.start..f * n + blk.end],
+                                );
+                            }
+                        }
+                        s[f * k + e] = acc;
                     }
                 }
-            }
-            // S = Aₑ Y (lower triangle), r = Aₑ χ₀ − bₑ
-            let y = self.y.as_slice();
-            let s = self.schur.as_mut_slice();
-            for f in 0..ne {
-                for e in f..ne {
-                    let mut acc = 0.0;
-                    for (b, blk) in self.blocks.iter().enumerate() {
-                        if self.eq_in_block[e * nb + b] && self.eq_in_block[f * nb + b] {
-                            acc += dot4(
-                                &at[e * n + blk.start..e * n + blk.end],
-                                &y[f * n + blk.start..f * n + blk.end],
-                            );
+                for q in 0..k {
+                    let rq = row(q);
+                    self.nu[q] = dot4(&at[rq * n..(rq + 1) * n], self.x0.as_slice()) - self.b[rq];
+                }
+                let mut s_scale: f64 = 0.0;
+                for e in 0..k {
+                    s_scale = s_scale.max(s[e * k + e].abs());
+                }
+                let factored = s_scale.is_finite()
+                    && s_scale > 0.0
+                    && chol_in_place(s, &mut self.inv_diag_s, k, 0..k, 1e-13 * s_scale);
+                if !factored {
+                    return false;
+                }
+                chol_solve(s, &self.inv_diag_s, k, 0..k, &mut self.nu[..k]);
+                for q in 0..k {
+                    let v = self.nu[q];
+                    if v != 0.0 {
+                        for (xj, &yj) in self.x_fast.iter_mut().zip(&y[q * n..(q + 1) * n]) {
+                            *xj -= yj * v;
                         }
                     }
-                    s[f * ne + e] = acc;
                 }
             }
-            for e in 0..ne {
-                self.nu[e] = dot4(&at[e * n..(e + 1) * n], self.x_fast.as_slice()) - self.b[e];
-            }
-            let mut s_scale: f64 = 0.0;
-            for e in 0..ne {
-                s_scale = s_scale.max(s[e * ne + e].abs());
-            }
-            let factored = s_scale.is_finite()
-                && s_scale > 0.0
-                && chol_in_place(s, &mut self.inv_diag_s, ne, 0..ne, 1e-13 * s_scale);
-            if !factored {
+            if !self.x_fast.iter().all(|v| v.is_finite()) {
                 return false;
             }
-            chol_solve(s, &self.inv_diag_s, ne, 0..ne, self.nu.as_mut_slice());
-            // χ = χ₀ − Y ν
-            for e in 0..ne {
-                let v = self.nu[e];
-                if v != 0.0 {
-                    for j in 0..n {
-                        self.x_fast[j] -= y[e * n + j] * v;
+            // an active inequality with a negative multiplier leaves the working set
+            let nu_max = self.nu[..k].iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+            let mut leave: Option<(usize, f64)> = None;
+            for q in ne..k {
+                let v = self.nu[q];
+                if v < -1e-9 * (1.0 + nu_max) && leave.is_none_or(|(_, w)| v < w) {
+                    leave = Some((q, v));
+                }
+            }
+            if let Some((q, _)) = leave {
+                self.active.remove(q - ne);
+                y.copy_within((q + 1) * n..k * n, q * n);
+                continue;
+            }
+            // every other inequality row A x ≤ b, with a small tolerance relative to the
+            // row's size |b| + Σ|aᵢⱼ xⱼ| (column by column, so that the loops vectorise); all
+            // violated rows enter (in row order)
+            let (ax, mag) = (&mut self.row_ax[..m], &mut self.row_mag[..m]);
+            ax.fill(0.0);
+            mag.fill(0.0);
+            for j in 0..n {
+                let xj = self.x_fast[j];
+                let col = &a[j * m + ne..(j + 1) * m];
+                for ((o, g), &aij) in ax[ne..].iter_mut().zip(&mut mag[ne..]).zip(col) {
+                    let t = aij * xj;
+                    *o += t;
+                    *g += t.abs();
+                }
+            }
+            let mut entered = 0;
+            for i in ne..m {
+                let bi = self.b[i];
+                if ax[i] - bi > 1e-9 * (1.0 + bi.abs() + mag[i]) && !self.active.contains(&i) {
+                    let k = ne + self.active.len();
+                    if k >= n.min(m) {
+                        return false;
                     }
+                    self.active.push(i);
+                    let at = &mut self.a_t[..n * m];
+                    for j in 0..n {
+                        at[i * n + j] = a[j * m + i];
+                    }
+                    y_col(&self.a_t, i, &mut y[k * n..(k + 1) * n]);
+                    entered += 1;
                 }
             }
-        }
-        if !self.x_fast.iter().all(|v| v.is_finite()) {
-            return false;
-        }
-        // every inequality row A x ≤ b, with a small tolerance relative to the row's size
-        // |b| + Σ|aᵢⱼ xⱼ| (column by column, so that the loops vectorise)
-        let (ax, mag) = (&mut self.row_ax[..m], &mut self.row_mag[..m]);
-        ax.fill(0.0);
-        mag.fill(0.0);
-        let a = self.a.as_slice();
-        for j in 0..n {
-            let xj = self.x_fast[j];
-            let col = &a[j * m + ne..(j + 1) * m];
-            for ((o, g), &aij) in ax[ne..].iter_mut().zip(&mut mag[ne..]).zip(col) {
-                let t = aij * xj;
-                *o += t;
-                *g += t.abs();
+            if entered == 0 {
+                self.x.copy_from(&self.x_fast);
+                self.active_last = self.active.len();
+                return true;
             }
         }
-        for i in ne..m {
-            let bi = self.b[i];
-            if ax[i] > bi + 1e-9 * (1.0 + bi.abs() + mag[i]) {
-                return false;
-            }
-        }
-        self.x.copy_from(&self.x_fast);
-        true
+        false
+    }
+
+    /// Inequality rows held active by the last exact solve (0: none).
+    pub fn active_constraints(&self) -> usize {
+        self.active_last
     }
 
     /// Solves the assembled problem; the solution is [`Qp::solution`] when the status is ok.
-    /// With [`QpConfig::fast_path`], the exact equality-constrained solution is tried first.
+    /// With [`QpConfig::fast_path`], the exact solution (see [`Qp::try_fast_path`]) is tried
+    /// first.
     pub fn solve(&mut self) -> QpReport {
         let start = Instant::now();
         let mut report = QpReport::default();
         if self.config.fast_path && !self.assembly_error && self.try_fast_path() {
             report.status = QpStatus::SolvedExact;
             report.iterations = 0;
+            report.active_constraints = self.active_last as u32;
             report.solve_us = start.elapsed().as_secs_f64() * 1e6;
             self.report = report;
             return report;
@@ -827,6 +892,9 @@ impl Qp {
         (&self.a, &self.b)
     }
 }
+
+/// Working-set changes the exact active-set solve may take before it hands over to Clarabel.
+const MAX_ACTIVE_SET_ITERATIONS: usize = 30;
 
 /// Rows of the task buffer kept for the low-rank block factors.
 const G_ROWS: usize = 48;
