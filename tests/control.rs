@@ -94,7 +94,7 @@ fn closed_loop_tracks_and_joint_states_converge_only_with_the_direction_task() {
             .str_column("qp_status")
             .unwrap()
             .iter()
-            .filter(|x| **x != "solved")
+            .filter(|x| **x == "almost_solved")
             .count();
         if almost > 0 {
             println!("{c} dir {dir}: {almost} steps with reduced-accuracy status");
