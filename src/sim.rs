@@ -80,7 +80,8 @@ impl Setup {
         let bases = scene.mounting.bases(&desc);
         let model = scene.model()?;
         let refs = build(&model, &scenario.ante_spec()?, &scenario.post_spec(&scene))
-            .context("building the reference trajectories")?;
+            .context("building the reference trajectories")?
+            .with_sample_table(scene.dt, sample_horizon(scenario));
         Ok(Setup {
             scene,
             desc,
@@ -104,6 +105,11 @@ pub struct ImpactCalibration {
     pub box_angvel: [f64; 3],
     pub dir: [[f64; 3]; 2],
     pub dirvel: [[f64; 3]; 2],
+}
+
+/// How far the references' sample cache reaches: the longest run of the scenario.
+fn sample_horizon(scenario: &Scenario) -> f64 {
+    scenario.timing.ante_tf.max(scenario.timing.post_tf)
 }
 
 /// Box velocity change per control step below which the impact counts as complete (m/s).
@@ -189,7 +195,8 @@ impl Setup {
         spec.state.box_angvel = s.box_angvel;
         spec.state.dir = Some(dirs);
         let refs = build(&model, &scenario.ante_spec()?, &spec)
-            .context("building the post-impact reference through the measured impact state")?;
+            .context("building the post-impact reference through the measured impact state")?
+            .with_sample_table(nominal.dt, sample_horizon(scenario));
         let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
         let cal = ImpactCalibration {
             t_first_contact: t1,

@@ -153,3 +153,81 @@ fn report_direction_gaps_and_mid_path_consistency() {
         println!("arm {a}: worst mid-path inconsistency {worst:.3e}");
     }
 }
+
+/// The sample cache of a setup's references returns bit for bit what evaluating the curves
+/// gives, at every control step of the plant's clock; other times are evaluated.
+#[test]
+fn sample_table_is_an_exact_cache() {
+    use refspread::trajectory::reference::{AnteSample, PostSample};
+    let sc = refspread::scenario::Scenario::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml"),
+    )
+    .unwrap();
+    let setup = refspread::sim::Setup::new(&sc, true).unwrap();
+    assert!(setup.refs.has_sample_table());
+    let direct = setup.refs.clone().without_sample_table();
+    assert!(!direct.has_sample_table());
+    fn bits_ante(s: &AnteSample) -> Vec<u64> {
+        [
+            s.pos.pos.as_slice(),
+            s.pos.vel.as_slice(),
+            s.pos.acc.as_slice(),
+            s.ori.rot.as_slice(),
+            s.ori.angvel.as_slice(),
+            s.ori.angacc.as_slice(),
+            s.dir.dir.as_slice(),
+            s.dir.dirvel.as_slice(),
+            s.dir.diracc.as_slice(),
+        ]
+        .concat()
+        .iter()
+        .map(|v| v.to_bits())
+        .collect()
+    }
+    fn bits_post(s: &PostSample) -> Vec<u64> {
+        let mut v: Vec<f64> = [
+            s.box_pos.pos.as_slice(),
+            s.box_pos.vel.as_slice(),
+            s.box_pos.acc.as_slice(),
+            s.box_ori.rot.as_slice(),
+            s.box_ori.angvel.as_slice(),
+            s.box_ori.angacc.as_slice(),
+        ]
+        .concat();
+        for d in &s.dir {
+            v.extend_from_slice(d.dir.as_slice());
+            v.extend_from_slice(d.dirvel.as_slice());
+            v.extend_from_slice(d.diracc.as_slice());
+        }
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+    let dt = sc.timing.control_period;
+    let mut t = 0.0;
+    let n = (sc.timing.post_tf / dt).round() as usize;
+    for _ in 0..=n {
+        for arm in 0..2 {
+            assert_eq!(
+                bits_ante(&setup.refs.ante_at(arm, t)),
+                bits_ante(&direct.ante_at(arm, t)),
+                "ante, arm {arm}, t = {t}"
+            );
+        }
+        assert_eq!(
+            bits_post(&setup.refs.post_at(t)),
+            bits_post(&direct.post_at(t)),
+            "t = {t}"
+        );
+        t += dt;
+    }
+    // off the clock: evaluated
+    for t in [0.00049, 0.3333, 1.0000001, 5.0] {
+        assert_eq!(
+            bits_post(&setup.refs.post_at(t)),
+            bits_post(&direct.post_at(t))
+        );
+        assert_eq!(
+            bits_ante(&setup.refs.ante_at(1, t)),
+            bits_ante(&direct.ante_at(1, t))
+        );
+    }
+}

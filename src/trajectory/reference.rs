@@ -18,6 +18,7 @@ use super::{
 use crate::model::ik::{link4_direction, min_norm_velocity, nearest_on_self_motion, twist};
 use crate::model::{ArmData, Model, Pose, VecJ, LINK4};
 use nalgebra::{Matrix3, Vector3};
+use std::sync::Arc;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -110,6 +111,32 @@ pub struct References {
     pub knot_q: [[VecJ; 4]; 2],
     /// Distance of the derived direction to the thesis's value at each derived knot.
     pub knot_dir_gap: [[f64; 4]; 2],
+    /// Samples at the control steps (see [`References::with_sample_table`]); shared by the
+    /// clones the runs of a sweep make.
+    table: Option<Arc<SampleTable>>,
+}
+
+/// The references sampled at the plant's clock t₀ = 0, tₖ₊₁ = tₖ + Δt (the same floating-point
+/// accumulation as [`crate::plant::Plant`]'s time), so that a controller step finds its
+/// samples instead of evaluating the De Casteljau recursions. A lookup hits only when t equals
+/// tₖ bit for bit, so the cache returns exactly what the evaluation would.
+#[derive(Debug)]
+struct SampleTable {
+    dt: f64,
+    t: Vec<f64>,
+    ante: Vec<[AnteSample; 2]>,
+    post: Vec<PostSample>,
+}
+
+impl SampleTable {
+    fn index(&self, t: f64) -> Option<usize> {
+        let k = (t / self.dt).round();
+        if !(k >= 0.0 && k < self.t.len() as f64) {
+            return None;
+        }
+        let k = k as usize;
+        (self.t[k].to_bits() == t.to_bits()).then_some(k)
+    }
 }
 
 /// Samples of the ante reference of one arm at t.
@@ -129,7 +156,50 @@ pub struct PostSample {
 }
 
 impl References {
+    /// The same references with their samples at the control steps of period `dt` up to
+    /// `t_end` precomputed (a pure cache: `ante_at` / `post_at` return bit-identical values).
+    /// The curves must not be changed afterwards (or the cache dropped with
+    /// [`References::without_sample_table`]).
+    pub fn with_sample_table(mut self, dt: f64, t_end: f64) -> References {
+        self.table = None;
+        if !(dt > 0.0 && t_end.is_finite() && t_end >= 0.0) {
+            return self;
+        }
+        let n = (t_end / dt).ceil() as usize + 2;
+        let mut tb = SampleTable {
+            dt,
+            t: Vec::with_capacity(n),
+            ante: Vec::with_capacity(n),
+            post: Vec::with_capacity(n),
+        };
+        let mut t = 0.0;
+        for _ in 0..n {
+            tb.t.push(t);
+            tb.ante.push([self.ante_at(0, t), self.ante_at(1, t)]);
+            tb.post.push(self.post_at(t));
+            t += dt;
+        }
+        self.table = Some(Arc::new(tb));
+        self
+    }
+
+    /// The references without the sample cache (every call evaluates the curves).
+    pub fn without_sample_table(mut self) -> References {
+        self.table = None;
+        self
+    }
+
+    /// Whether a sample cache is attached.
+    pub fn has_sample_table(&self) -> bool {
+        self.table.is_some()
+    }
+
     pub fn ante_at(&self, arm: usize, t: f64) -> AnteSample {
+        if let Some(tb) = &self.table {
+            if let Some(k) = tb.index(t) {
+                return tb.ante[k][arm];
+            }
+        }
         let a = &self.ante[arm];
         AnteSample {
             pos: a.pos.eval(t),
@@ -139,6 +209,11 @@ impl References {
     }
 
     pub fn post_at(&self, t: f64) -> PostSample {
+        if let Some(tb) = &self.table {
+            if let Some(k) = tb.index(t) {
+                return tb.post[k];
+            }
+        }
         PostSample {
             box_pos: self.post_box_pos.eval(t),
             box_ori: self.post_box_ori.eval(t),
@@ -366,6 +441,7 @@ pub fn build(
         u_body,
         knot_q,
         knot_dir_gap: gap,
+        table: None,
     })
 }
 
