@@ -1,0 +1,40 @@
+"""Markdown tables of the physics-settings convergence studies (bench/README.md).
+
+    python3 bench/convergence_tables.py det  results/convergence/runs.parquet
+    python3 bench/convergence_tables.py rand results/convergence-random/runs.parquet
+    python3 bench/convergence_tables.py pgs  results/convergence-pgs/runs.parquet
+"""
+import polars as pl, sys
+def tab(path, keys, label):
+    a=pl.read_parquet(path)
+    g=a.group_by(keys).agg(
+      lifted=(pl.col('outcome')=='lifted').sum(), n=pl.len(),
+      t_first=pl.col('t_first_impact').mean()*1000,
+      final_mm=pl.col('final_box_pos_err').median()*1000,
+      peak_post_mm=pl.col('peak_pos_err_post').median()*1000,
+      map_box=pl.col('impact_map_box_vel_err').median(),
+      slip=pl.col('max_pad_slip').median()*1000,
+      fmax=pl.col('peak_contact_force').median(),
+    ).sort(keys, descending=[k=='timing.control_period' for k in keys])
+    print(f"\n{label}\n")
+    print("| "+" | ".join(k.split('.')[-1] for k in keys)+" | lifted | mean first impact (ms) | median final box error (mm) | median peak post error (mm) | median impact-map box-velocity error | median pad slip (mm) | median peak contact force (N) |")
+    print("|"+"---|"*(len(keys)+7))
+    for r in g.iter_rows(named=True):
+        ks=" | ".join(("%g"%r[k]) for k in keys)
+        print(f"| {ks} | {r['lifted']}/{r['n']} | {r['t_first']:.2f} | {r['final_mm']:.2f} | {r['peak_post_mm']:.2f} | {r['map_box']:.3f} | {r['slip']:.3f} | {r['fmax']:.0f} |")
+def paired(path):
+    a=pl.read_parquet(path)
+    def sel(s,f):
+        return a.filter((pl.col('setup.solver_iterations')==s)&(pl.col('setup.free_solver_iterations')==f)).sort('seed_index')
+    print("\n| pair (contact/free substeps) | same outcome | median abs. diff. of final box error (mm) | of peak post error (mm) | of impact-map box-velocity error |")
+    print("|---|---|---|---|---|")
+    for p,q in [((4,4),(4,1)),((4,4),(4,2)),((4,4),(8,8)),((8,8),(8,1)),((4,1),(8,1))]:
+        x=sel(*p); y=sel(*q)
+        same=(x['outcome']==y['outcome']).sum()
+        both=(x['outcome']=='lifted')&(y['outcome']=='lifted')
+        d=lambda c: ((x[c]-y[c]).abs().filter(both)).median()
+        print(f"| {p[0]}/{p[1]} vs {q[0]}/{q[1]} | {same}/{len(x)} | {d('final_box_pos_err')*1e3:.3f} | {d('peak_pos_err_post')*1e3:.3f} | {d('impact_map_box_vel_err'):.3f} |")
+which=sys.argv[1]
+if which=='det': tab(sys.argv[2], ['timing.control_period','setup.solver_iterations','setup.free_solver_iterations'], 'impact-timing perturbations')
+if which=='rand': tab(sys.argv[2], ['setup.solver_iterations','setup.free_solver_iterations'], 'random'); paired(sys.argv[2])
+if which=='pgs': tab(sys.argv[2], ['setup.solver_iterations','setup.pgs_iterations'], 'pgs')
