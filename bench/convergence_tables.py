@@ -3,6 +3,7 @@
     python3 bench/convergence_tables.py det  results/convergence/runs.parquet
     python3 bench/convergence_tables.py rand results/convergence-random/runs.parquet
     python3 bench/convergence_tables.py pgs  results/convergence-pgs/runs.parquet
+    python3 bench/convergence_tables.py hold results/convergence-hold/runs.parquet
 """
 import polars as pl, sys
 def tab(path, keys, label):
@@ -38,3 +39,17 @@ which=sys.argv[1]
 if which=='det': tab(sys.argv[2], ['timing.control_period','setup.solver_iterations','setup.free_solver_iterations'], 'impact-timing perturbations')
 if which=='rand': tab(sys.argv[2], ['setup.solver_iterations','setup.free_solver_iterations'], 'random'); paired(sys.argv[2])
 if which=='pgs': tab(sys.argv[2], ['setup.solver_iterations','setup.pgs_iterations'], 'pgs')
+
+def paired_hold(path):
+    a=pl.read_parquet(path)
+    k='setup.hold_solver_iterations'; h='setup.hold_after'
+    print("\n| hold after (s) | held-grasp substeps vs 4 | same outcome | median / max abs. diff. of final box error (mm) | median abs. diff. of pad slip (mm) |")
+    print("|---|---|---|---|---|")
+    for ha in sorted(set(a[h].to_list())):
+        b=a.filter((pl.col(k)==4)&(pl.col(h)==ha)).sort('seed_index')
+        for hs in [2,1]:
+            x=a.filter((pl.col(k)==hs)&(pl.col(h)==ha)).sort('seed_index')
+            both=(x['outcome']=='lifted')&(b['outcome']=='lifted')
+            d=lambda c: (x[c]-b[c]).abs().filter(both)
+            print(f"| {ha:g} | {hs} | {(x['outcome']==b['outcome']).sum()}/{len(b)} | {d('final_box_pos_err').median()*1e3:.3f} / {d('final_box_pos_err').max()*1e3:.3f} | {d('max_pad_slip').median()*1e3:.4f} |")
+if which=='hold': tab(sys.argv[2], ['setup.hold_after','setup.hold_solver_iterations'], 'hold'); paired_hold(sys.argv[2])

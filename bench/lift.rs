@@ -34,8 +34,9 @@ fn main() {
     ] {
         let mut walls = Vec::new();
         let (mut plant_t, mut ctrl_t, mut solve_t) = (Vec::new(), Vec::new(), Vec::new());
-        // plant step time per step in the contact phase (4 substeps) and in free flight (1)
-        let (mut step_contact, mut step_free) = (Vec::new(), Vec::new());
+        // plant step time per step in the contact phase (4 substeps), the held grasp (2) and
+        // free flight (1)
+        let (mut step_contact, mut step_hold, mut step_free) = (Vec::new(), Vec::new(), Vec::new());
         let mut per_mode: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         // steps solved by the exact fast path, per mode
         let mut exact = [0usize; 3];
@@ -58,8 +59,11 @@ fn main() {
                 plant.step(&cmd);
                 let t3 = Instant::now();
                 let us = (t3 - t2).as_secs_f64() * 1e6;
-                if plant.step_counts().0 > before.0 {
+                let after = plant.step_counts();
+                if after.contact > before.contact {
                     step_contact.push(us);
+                } else if after.hold > before.hold {
+                    step_hold.push(us);
                 } else {
                     step_free.push(us);
                 }
@@ -91,9 +95,11 @@ fn main() {
             pct(&mut solve_t, 0.5)
         );
         println!(
-            "    plant step: contact phase median {:6.1} µs over {} steps, free flight median {:6.1} µs over {} steps",
+            "    plant step median: contact phase {:5.1} µs ({} steps), held grasp {:5.1} µs ({} steps), free flight {:5.1} µs ({} steps)",
             pct(&mut step_contact, 0.5),
             step_contact.len() / 5,
+            pct(&mut step_hold, 0.5),
+            step_hold.len() / 5,
             pct(&mut step_free, 0.5),
             step_free.len() / 5
         );

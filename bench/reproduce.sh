@@ -40,13 +40,14 @@ timed "1000 runs, 2 threads" "$bin" sweep "$out/p1000.toml" --out "$out/p1000"
 
 if [ "${1:-}" = "--physics" ]; then
   echo "== physics-settings convergence"
-  for f in convergence convergence-random convergence-pgs; do
+  for f in convergence convergence-random convergence-pgs convergence-hold; do
     timed "$f" "$bin" sweep "bench/$f.toml" --out "$out/$f"
   done
   if python3 -c 'import polars' 2>/dev/null; then
     python3 bench/convergence_tables.py det "$out/convergence/runs.parquet"
     python3 bench/convergence_tables.py rand "$out/convergence-random/runs.parquet"
     python3 bench/convergence_tables.py pgs "$out/convergence-pgs/runs.parquet"
+    python3 bench/convergence_tables.py hold "$out/convergence-hold/runs.parquet"
   else
     echo "(python3 with polars not found: the tables are in $out/*/runs.parquet)"
   fi

@@ -43,6 +43,12 @@ pub struct SceneConfig {
     /// Substeps per control step while neither pad is near the box (free flight of the
     /// arms; the box rests on its platform). Equal to `solver_iterations`: uniform substeps.
     pub free_solver_iterations: usize,
+    /// Substeps once both pads have been in contact with the box without a break for
+    /// `hold_after` seconds (the held grasp, after the impact transients). Equal to
+    /// `solver_iterations`: no distinction (uniform substeps need all three counts equal).
+    pub hold_solver_iterations: usize,
+    /// Uninterrupted two-pad contact (s) after which `hold_solver_iterations` apply.
+    pub hold_after: f64,
     /// rapier's internal PGS iterations per substep (`num_internal_pgs_iterations`).
     pub pgs_iterations: usize,
     /// Gravity along world z (m/s²).
@@ -70,6 +76,8 @@ impl Default for SceneConfig {
             dt: 1e-3,
             solver_iterations: 4,
             free_solver_iterations: 1,
+            hold_solver_iterations: 2,
+            hold_after: 0.1,
             pgs_iterations: 1,
             gravity_z: -9.81,
             mounting: MountingSpec::thesis(),

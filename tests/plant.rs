@@ -820,10 +820,11 @@ fn step_cost() {
 /// `CONTACT_MARGIN` (AABB test) from the box, and the contact-phase count otherwise.
 #[test]
 fn substeps_follow_the_pads_distance_to_the_box() {
-    use refspread::plant::CONTACT_MARGIN;
+    use refspread::plant::{StepCounts, CONTACT_MARGIN};
     let mut s = setup(SceneConfig::default());
     assert_eq!(s.cfg.solver_iterations, 4);
     assert_eq!(s.cfg.free_solver_iterations, 1);
+    assert_eq!(s.cfg.hold_solver_iterations, 2);
     // at q0 the pads are ~0.1 m from the box faces
     let q = q0(&s.cfg);
     s.plant.set_state(&q, &[VecJ::zeros(); 2]);
@@ -832,18 +833,39 @@ fn substeps_follow_the_pads_distance_to_the_box() {
         let cmd = gravity_torques(&s.model, &s.plant.sense());
         s.plant.step(&cmd);
     }
-    assert_eq!(s.plant.step_counts(), (0, 10));
+    let counts = |c: StepCounts| (c.contact, c.hold, c.free);
+    assert_eq!(counts(s.plant.step_counts()), (0, 0, 10));
     // pads at rest just outside / inside the margin (the pad AABB is the pad's box here: the
     // pads are axis-aligned at the thesis pose)
     for (gap, near) in [(2.0 * CONTACT_MARGIN, false), (0.5 * CONTACT_MARGIN, true)] {
         let (q, _, _) = pads_near_box(&s, gap, 0.0);
         s.plant.set_state(&q, &[VecJ::zeros(); 2]);
         assert_eq!(s.plant.pads_near_box(), near, "gap {gap}");
-        assert_eq!(s.plant.step_counts(), (0, 0), "set_state resets the counts");
+        assert_eq!(
+            counts(s.plant.step_counts()),
+            (0, 0, 0),
+            "set_state resets the counts"
+        );
         let cmd = gravity_torques(&s.model, &s.plant.sense());
         s.plant.step(&cmd);
-        assert_eq!(s.plant.step_counts(), if near { (1, 0) } else { (0, 1) });
+        assert_eq!(
+            counts(s.plant.step_counts()),
+            if near { (1, 0, 0) } else { (0, 0, 1) }
+        );
     }
+    // pads pressed onto the box faces: the held-grasp count after `hold_after` of contact
+    let (q, dq, _) = pads_near_box(&s, 0.002, 0.05);
+    s.plant.set_state(&q, &dq);
+    let hold_steps = (s.cfg.hold_after / s.cfg.dt).round() as u64;
+    for _ in 0..hold_steps + 100 {
+        let r = s.plant.sense();
+        let cmd = pressing_torques(&s.model, &r, 20.0, 5.0);
+        s.plant.step(&cmd);
+    }
+    let c = s.plant.step_counts();
+    println!("pressing: {c:?}");
+    assert!(c.hold > 0 && c.hold <= 100, "{c:?}");
+    assert_eq!(c.free, 0, "{c:?}");
     // without a box every step is free flight
     let mut nb = setup(SceneConfig {
         box_present: false,

@@ -371,7 +371,22 @@ fn pad_side_friction_restitution_iterations_out_of_range() {
         &e,
         &["field `setup.solver_iterations`: expected an integer in [1, 100], got 2.5"],
     );
-    for (field, value) in [("free_solver_iterations", "0"), ("pgs_iterations", "101")] {
+    let e = err(
+        "bad.toml",
+        &edit("pad_side = 0.20", "pad_side = 0.20\nhold_after = -1.0"),
+    );
+    expect(
+        &e,
+        &[
+            "field `setup.hold_after`",
+            "a duration (s) in [0, 10], got -1",
+        ],
+    );
+    for (field, value) in [
+        ("free_solver_iterations", "0"),
+        ("hold_solver_iterations", "0"),
+        ("pgs_iterations", "101"),
+    ] {
         let e = err(
             "bad.toml",
             &edit(

@@ -21,9 +21,11 @@
 //!   pad and box colliders.
 //! - Integration: `dt = scene.dt`; rapier's substeps `num_solver_iterations` are
 //!   `scene.solver_iterations` while a pad's AABB is within [`CONTACT_MARGIN`] of the box's
-//!   (tested before every step) and `scene.free_solver_iterations` otherwise (free flight: the
-//!   convergence study in bench/README.md shows that 1 substep there changes no outcome rate or
-//!   metric distribution); `num_internal_pgs_iterations = scene.pgs_iterations`; the Coulomb friction model (per-point tangent impulses are then reported),
+//!   (tested before every step), `scene.hold_solver_iterations` once both pads have touched the
+//!   box without a break for `scene.hold_after`, and `scene.free_solver_iterations` otherwise
+//!   (the convergence studies in bench/README.md: 1 substep in free flight and 2 in the held
+//!   grasp change no outcome rate or metric distribution); `num_internal_pgs_iterations =
+//!   scene.pgs_iterations`; the Coulomb friction model (per-point tangent impulses are then reported),
 //!   contact softness `(contact_natural_frequency, contact_damping_ratio)` for both the
 //!   dynamic–dynamic and the against-fixed contacts, contact recycling off (every step
 //!   recomputes the contact geometry, so the reported points are current). No body sleeps.
@@ -71,6 +73,17 @@ use thiserror::Error;
 /// [`SceneConfig::free_solver_iterations`]: 1 cm is ≥ 30 control steps ahead of a contact at
 /// the ≤ 0.3 m/s approach speeds of the lift.
 pub const CONTACT_MARGIN: f64 = 0.01;
+
+/// Control steps per substep regime (see [`Plant::step_counts`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepCounts {
+    /// A pad within [`CONTACT_MARGIN`] of the box: `solver_iterations`.
+    pub contact: u64,
+    /// Both pads in contact for `hold_after`: `hold_solver_iterations`.
+    pub hold: u64,
+    /// Otherwise: `free_solver_iterations`.
+    pub free: u64,
+}
 
 /// Index of a revolute joint's coordinate in rapier's 6-slot joint coordinates (angular x).
 const REVOLUTE_COORD: usize = 3;
@@ -136,7 +149,10 @@ pub struct Plant {
     last_acc: [VecJ; 2],
     /// Control steps run with the contact-phase and with the free-flight substep count.
     steps_contact: u64,
+    steps_hold: u64,
     steps_free: u64,
+    /// Consecutive steps with both pads in contact with the box.
+    held_steps: u64,
 }
 
 impl std::fmt::Debug for Plant {
@@ -205,6 +221,12 @@ fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantEr
     }
     if scene.pgs_iterations == 0 {
         return bad("pgs_iterations must be >= 1");
+    }
+    if scene.hold_solver_iterations == 0 {
+        return bad("hold_solver_iterations must be >= 1");
+    }
+    if !(scene.hold_after.is_finite() && scene.hold_after >= 0.0) {
+        return bad("hold_after must be finite and >= 0");
     }
     if !(scene.contact_natural_frequency.is_finite() && scene.contact_natural_frequency > 0.0) {
         return bad("contact_natural_frequency must be finite and > 0");
@@ -457,7 +479,9 @@ impl Plant {
             dq_before: [VecJ::zeros(); 2],
             last_acc: [VecJ::zeros(); 2],
             steps_contact: 0,
+            steps_hold: 0,
             steps_free: 0,
+            held_steps: 0,
         })
     }
 
@@ -473,7 +497,9 @@ impl Plant {
         self.time = 0.0;
         self.last_acc = [VecJ::zeros(); 2];
         self.steps_contact = 0;
+        self.steps_hold = 0;
         self.steps_free = 0;
+        self.held_steps = 0;
         let World { w, arms, .. } = &mut self.world;
         for (a, arm) in arms.iter().enumerate() {
             let (mb, _) = w
@@ -525,8 +551,22 @@ impl Plant {
             }
         }
         let near = self.pads_near_box();
+        let both = self.world.box_body.is_some_and(|(_, bc)| {
+            self.world.arms.iter().all(|arm| {
+                self.world
+                    .w
+                    .narrow_phase
+                    .contact_pair(arm.pad, bc)
+                    .is_some_and(|p| p.has_any_active_contact())
+            })
+        });
+        self.held_steps = if both { self.held_steps + 1 } else { 0 };
+        let held = self.held_steps as f64 * self.scene.dt >= self.scene.hold_after;
         let World { w, .. } = &mut self.world;
-        w.integration_parameters.num_solver_iterations = if near {
+        w.integration_parameters.num_solver_iterations = if near && held {
+            self.steps_hold += 1;
+            self.scene.hold_solver_iterations
+        } else if near {
             self.steps_contact += 1;
             self.scene.solver_iterations
         } else {
@@ -688,10 +728,14 @@ impl Plant {
         })
     }
 
-    /// Control steps run so far (since the last [`Plant::set_state`]) with the contact-phase
-    /// substep count and with the free-flight one.
-    pub fn step_counts(&self) -> (u64, u64) {
-        (self.steps_contact, self.steps_free)
+    /// Control steps run so far (since the last [`Plant::set_state`]) with the contact-phase,
+    /// the held-grasp and the free-flight substep counts.
+    pub fn step_counts(&self) -> StepCounts {
+        StepCounts {
+            contact: self.steps_contact,
+            hold: self.steps_hold,
+            free: self.steps_free,
+        }
     }
 
     /// World pose of arm `arm`'s pad frame, from the pad collider's placement (tests only).

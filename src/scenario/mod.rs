@@ -194,6 +194,8 @@ pub struct Setup<N = f64> {
     pub contact_damping_ratio: Option<N>,
     pub solver_iterations: Option<N>,
     pub free_solver_iterations: Option<N>,
+    pub hold_solver_iterations: Option<N>,
+    pub hold_after: Option<N>,
     pub pgs_iterations: Option<N>,
     pub gravity_z: Option<N>,
 }
@@ -358,6 +360,13 @@ impl<N> Setup<N> {
                 &self.free_solver_iterations,
                 f,
             ),
+            hold_solver_iterations: opt(
+                p,
+                "hold_solver_iterations",
+                &self.hold_solver_iterations,
+                f,
+            ),
+            hold_after: opt(p, "hold_after", &self.hold_after, f),
             pgs_iterations: opt(p, "pgs_iterations", &self.pgs_iterations, f),
             gravity_z: opt(p, "gravity_z", &self.gravity_z, f),
         }
@@ -742,6 +751,14 @@ impl Scenario {
             "a contact damping ratio",
         )?;
         chk(
+            "hold_after",
+            s.hold_after,
+            0.0,
+            10.0,
+            false,
+            "a duration (s)",
+        )?;
+        chk(
             "gravity_z",
             s.gravity_z,
             -100.0,
@@ -752,6 +769,7 @@ impl Scenario {
         for (k, v) in [
             ("solver_iterations", s.solver_iterations),
             ("free_solver_iterations", s.free_solver_iterations),
+            ("hold_solver_iterations", s.hold_solver_iterations),
             ("pgs_iterations", s.pgs_iterations),
         ] {
             if let Some(n) = v {
@@ -1044,6 +1062,12 @@ impl Scenario {
         }
         if let Some(x) = s.pgs_iterations {
             c.pgs_iterations = x as usize;
+        }
+        if let Some(x) = s.hold_solver_iterations {
+            c.hold_solver_iterations = x as usize;
+        }
+        if let Some(x) = s.hold_after {
+            c.hold_after = x;
         }
         if let Some(x) = s.gravity_z {
             c.gravity_z = x;
