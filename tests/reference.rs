@@ -167,39 +167,37 @@ fn sample_table_is_an_exact_cache() {
     assert!(setup.refs.has_sample_table());
     let direct = setup.refs.clone().without_sample_table();
     assert!(!direct.has_sample_table());
+    use refspread::trajectory::{R3Sample, S2Sample, So3Sample};
+    // every number of a sample, as bits
+    fn r3(s: &R3Sample, o: &mut Vec<u64>) {
+        for v in [&s.pos, &s.vel, &s.acc] {
+            o.extend(v.iter().map(|x| x.to_bits()));
+        }
+    }
+    fn so3(s: &So3Sample, o: &mut Vec<u64>) {
+        o.extend(s.rot.iter().map(|x| x.to_bits()));
+        for v in [&s.angvel, &s.angacc] {
+            o.extend(v.iter().map(|x| x.to_bits()));
+        }
+    }
+    fn s2(s: &S2Sample, o: &mut Vec<u64>) {
+        for v in [&s.dir, &s.dirvel, &s.diracc] {
+            o.extend(v.iter().map(|x| x.to_bits()));
+        }
+    }
     fn bits_ante(s: &AnteSample) -> Vec<u64> {
-        [
-            s.pos.pos.as_slice(),
-            s.pos.vel.as_slice(),
-            s.pos.acc.as_slice(),
-            s.ori.rot.as_slice(),
-            s.ori.angvel.as_slice(),
-            s.ori.angacc.as_slice(),
-            s.dir.dir.as_slice(),
-            s.dir.dirvel.as_slice(),
-            s.dir.diracc.as_slice(),
-        ]
-        .concat()
-        .iter()
-        .map(|v| v.to_bits())
-        .collect()
+        let mut o = Vec::new();
+        r3(&s.pos, &mut o);
+        so3(&s.ori, &mut o);
+        s2(&s.dir, &mut o);
+        o
     }
     fn bits_post(s: &PostSample) -> Vec<u64> {
-        let mut v: Vec<f64> = [
-            s.box_pos.pos.as_slice(),
-            s.box_pos.vel.as_slice(),
-            s.box_pos.acc.as_slice(),
-            s.box_ori.rot.as_slice(),
-            s.box_ori.angvel.as_slice(),
-            s.box_ori.angacc.as_slice(),
-        ]
-        .concat();
-        for d in &s.dir {
-            v.extend_from_slice(d.dir.as_slice());
-            v.extend_from_slice(d.dirvel.as_slice());
-            v.extend_from_slice(d.diracc.as_slice());
-        }
-        v.iter().map(|x| x.to_bits()).collect()
+        let mut o = Vec::new();
+        r3(&s.box_pos, &mut o);
+        so3(&s.box_ori, &mut o);
+        s.dir.iter().for_each(|d| s2(d, &mut o));
+        o
     }
     let dt = sc.timing.control_period;
     let mut t = 0.0;
