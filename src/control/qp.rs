@@ -333,11 +333,12 @@ impl Qp {
         let n = self.layout.n;
         self.assembly_error = false;
         self.csc_current = false;
-        self.p.fill(0.0);
+        // slice fills (memset): nalgebra's `fill` walks a strided iterator element by element
+        self.p.as_mut_slice().fill(0.0);
         for i in 0..n {
             self.p[(i, i)] = self.config.regularisation;
         }
-        self.c.fill(0.0);
+        self.c.as_mut_slice().fill(0.0);
         self.task_rows.clear();
         self.g_overflow = false;
         for t in tasks {
@@ -347,10 +348,10 @@ impl Qp {
                 self.assembly_error = true;
                 continue;
             }
+            self.h.as_mut_slice().fill(0.0);
+            self.eta.as_mut_slice().fill(0.0);
             let mut hs = self.h.rows_mut(0, k);
             let mut es = self.eta.rows_mut(0, k);
-            hs.fill(0.0);
-            es.fill(0.0);
             t.fill(ctx, &mut hs, &mut es);
             debug_assert!(
                 (0..n)
@@ -383,8 +384,8 @@ impl Qp {
                 .gemm_tr(w, &hs, &hs, 1.0);
             self.c.rows_mut(s, len).gemv_tr(w, &hs, &es, 1.0);
         }
-        self.a.fill(0.0);
-        self.b.fill(0.0);
+        self.a.as_mut_slice().fill(0.0);
+        self.b.as_mut_slice().fill(0.0);
         let (mut row_eq, mut row_in) = (0, self.n_eq);
         for con in constraints {
             let k = con.dim();
