@@ -1,5 +1,7 @@
 //! The task-based QP (thesis eqs 2.25–2.29) assembled from [`Task`]s and [`Constraint`]s and
-//! solved with Clarabel every control step.
+//! solved every control step: exactly, by block Cholesky factors of P, the Schur complement of
+//! the equalities and an active set for the inequalities ([`Qp::try_fast_path`]), and by
+//! Clarabel when that does not settle (the settings below).
 //!
 //! # Formulation
 //! Decision variables χ (for the ante-impact mode χ = [q̈₁; q̈₂] ∈ R¹⁴, see [`VarLayout`]):
