@@ -35,7 +35,7 @@ pub enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
-    /// One closed-loop run (ante-impact mode): <out>/trace.parquet and <out>/summary.json.
+    /// One closed-loop run (the full lift with the box; free motion with --no-box): <out>/trace.parquet and <out>/summary.json.
     Run(run::RunArgs),
     /// Check scenario files (syntax, fields, ranges, every sweep point) without running.
     Validate(sweep::ValidateArgs),

@@ -2,12 +2,14 @@
 //! [--no-direction-task] [--t-end T] --out <dir>`: one closed-loop run, written as
 //! `<dir>/trace.parquet` and `<dir>/summary.json`.
 //!
-//! Only the ante-impact mode of the controller exists so far: the run tracks the extended
-//! ante-impact reference up to `--t-end` (default: the reference's end, `timing.ante_tf`).
-//! With the box present the arms do hit it, but the controller does not switch mode (impact
-//! handling is a later issue). The `--variant`s (`open-loop` (default), `partial-open-loop`,
-//! `no-rs`, `rs-no-intermediate`, `feedforward`) only differ after an impact, so for now they
-//! produce identical runs; the variant is recorded in the summary.
+//! With the box, the run is the full lift: the ante-impact mode until the first impact, the
+//! intermediate mode of the `--variant` until full surface contact, then the post-impact mode
+//! to `--t-end` (default: the end of the post-impact reference, `timing.post_tf`); the
+//! post-impact reference is the calibrated one (see [`crate::sim::Setup::calibrated`]).
+//! Without the box (`--no-box`), the arms track the extended ante-impact reference in free
+//! motion (default end `timing.ante_tf`). The `--variant`s (`open-loop` (default),
+//! `partial-open-loop`, `no-rs`, `rs-no-intermediate`, `feedforward`) differ from the first
+//! impact on; the variant is recorded in the summary.
 //!
 //! Trace columns: `t`, `mode`, `<arm>_q_j`, `<arm>_dq_j`, `<arm>_tau_j` (j = 0..6, arm =
 //! kuka1|kuka2); the actual task quantities `<arm>_pos_*`, `<arm>_vel_*`, `<arm>_rot_ij`

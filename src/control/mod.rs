@@ -6,14 +6,19 @@
 //! touches the simulator.
 //!
 //! # Modes
-//! Only the ante-impact mode (sec 3.4.2: position, orientation and direction tasks of both
-//! arms, eq 3.79, joint torque limits) is implemented. [`Mode::Intermediate`] and
-//! [`Mode::Post`] exist so that the impact-detection/mode-switch logic and their QPs (a later
-//! issue) slot in as further arms of the `match` in [`Controller::step`]; until then the
-//! controller never leaves [`Mode::Ante`], and a controller constructed with
-//! [`ControllerSettings::initial_mode`] ≠ `Ante` runs the ante-impact mode (and reports
-//! `Ante`). The reference-spreading [`Variant`]s only differ after an impact, so they have no
-//! effect yet.
+//! - [`Mode::Ante`] (sec 3.4.2, eq 3.79): position, orientation and direction tasks of both
+//!   arms on the extended ante-impact references, joint torque limits.
+//! - [`Mode::Intermediate`] (sec 3.4.3), from the first detected impact until full surface
+//!   contact on both pads: the ante-impact QP on the reference joint state (`open-loop`), on
+//!   the measured q with the reference q̇ (`partial-open-loop`), or without feedback
+//!   (`feedforward`, eq 3.80); it gives up after `intermediate_timeout`.
+//! - [`Mode::Post`] (sec 3.4.4): the multi-robot QP of [`post`] (box as an unactuated robot,
+//!   contact constraints, friction-cone weights, force task) on the post-impact references.
+//!
+//! The baselines [`Variant::NoRs`] (switch at the nominal τ whatever the contacts do) and
+//! [`Variant::RsNoIntermediate`] (straight to post at the first impact) use the same QPs;
+//! [`ControllerSettings::ante_only`] keeps the ante-impact mode throughout (the nominal run
+//! that measures the impact).
 
 pub mod detect;
 pub mod post;
@@ -59,18 +64,23 @@ impl Mode {
     }
 }
 
-/// Reference-spreading variants compared in the study. They differ only in the intermediate
-/// and post-impact modes (not implemented yet: all behave identically for now).
+/// Reference-spreading variants compared in the study. They differ only from the first impact
+/// on (the intermediate and post-impact modes, sec 3.4.3–3.4.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Variant {
-    /// Intermediate mode: open-loop feedforward of the post-impact reference (thesis default).
+    /// Intermediate mode: the ante-impact QP on a reference joint state integrated from its own
+    /// q̈ (sec 3.4.3, open loop).
     #[default]
     OpenLoop,
+    /// Intermediate mode: the ante-impact QP on the measured q with the reference q̇.
     PartialOpenLoop,
-    /// No reference spreading: track the ante reference through the impact.
+    /// No reference spreading: references and QP switch from ante to post at the nominal τ,
+    /// whatever the contacts do.
     NoRs,
-    /// Reference spreading without an intermediate mode.
+    /// Reference spreading without an intermediate mode: straight to post at the first impact.
     RsNoIntermediate,
+    /// Intermediate mode: the ante-impact QP on the measured state without the feedback terms
+    /// (eq 3.80).
     Feedforward,
 }
 

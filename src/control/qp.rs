@@ -1,6 +1,6 @@
 //! The task-based QP (thesis eqs 2.25–2.29) assembled from [`Task`]s and [`Constraint`]s and
 //! solved every control step: exactly, by block Cholesky factors of P, the Schur complement of
-//! the equalities and an active set for the inequalities ([`Qp::try_fast_path`]), and by
+//! the equalities and an active set for the inequalities (`Qp::try_fast_path`), and by
 //! Clarabel when that does not settle (the settings below).
 //!
 //! # Formulation
@@ -139,7 +139,7 @@ pub struct QpConfig {
     /// Clarabel's iterative refinement of the KKT solves (keep on: see the module docs).
     pub iterative_refinement: bool,
     /// Try the exact solution first (block Cholesky / Schur complement with an active set)
-    /// and call Clarabel only when it does not settle (see [`Qp::try_fast_path`]).
+    /// and call Clarabel only when it does not settle (see `Qp::try_fast_path`).
     pub fast_path: bool,
 }
 
@@ -196,7 +196,7 @@ pub struct Qp {
     report: QpReport,
     /// Set when the assembled rows do not match the declared dimensions.
     assembly_error: bool,
-    /// Workspace of the block-structured fast path (see [`Qp::try_fast_path`]): the Cholesky
+    /// Workspace of the block-structured fast path (see `Qp::try_fast_path`): the Cholesky
     /// factors of P's diagonal blocks (lower triangles, in place of a copy of P), Y = P⁻¹Aₑᵀ,
     /// the Schur complement S = Aₑ P⁻¹ Aₑᵀ and its factor, the multipliers ν, the candidate χ.
     chol_p: DMatrix<f64>,
@@ -831,7 +831,7 @@ impl Qp {
     }
 
     /// Solves the assembled problem; the solution is [`Qp::solution`] when the status is ok.
-    /// With [`QpConfig::fast_path`], the exact solution (see [`Qp::try_fast_path`]) is tried
+    /// With [`QpConfig::fast_path`], the exact solution (see `Qp::try_fast_path`) is tried
     /// first.
     pub fn solve(&mut self) -> QpReport {
         let start = Instant::now();
@@ -923,7 +923,7 @@ enum BlockFactor {
     },
 }
 
-/// The factored blocks of P (see [`Qp::try_fast_path`]).
+/// The factored blocks of P (see `Qp::try_fast_path`).
 struct BlockSolver<'a> {
     n: usize,
     chol: &'a [f64],

@@ -9,10 +9,9 @@
 //! `ÿ = J q̈ + J̇q̇`, target `ÿ* = ÿ_ref + kd (ẏ_ref − ẏ) + kp (y_ref − y)`, so
 //! `H = J` and `η = J̇q̇ − ÿ*` (the rows the task would like to be zero).
 //!
-//! The post-impact mode (a later issue) adds more implementations — a force task, contact
-//! constraints, box tasks — that act on further decision variables (box acceleration,
-//! contact-force weights) declared in [`VarLayout`]; the assembly in [`super::qp`] does not
-//! change.
+//! The post-impact mode adds more implementations ([`super::post`]: a force task, contact
+//! constraints, box tasks) that act on further decision variables (box acceleration,
+//! contact-force weights) declared in [`VarLayout`]; the assembly in [`super::qp`] is the same.
 
 use crate::math::so3;
 use crate::model::{Data, Jac, Model, LINK4, NJ, PAD_LINK};
