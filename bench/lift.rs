@@ -34,6 +34,7 @@ fn main() {
     ] {
         let mut walls = Vec::new();
         let (mut plant_t, mut ctrl_t, mut solve_t) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut model_t, mut assemble_t) = (Vec::new(), Vec::new());
         // plant step time per step in the contact phase (4 substeps), the held grasp (2) and
         // free flight (1)
         let (mut step_contact, mut step_hold, mut step_free) = (Vec::new(), Vec::new(), Vec::new());
@@ -48,6 +49,7 @@ fn main() {
             let mut plant = Plant::new(&s2.desc, &s2.scene, s2.bases).unwrap();
             plant.set_state(&q0, &[refspread::model::VecJ::zeros(); 2]);
             let (mut tp, mut tc, mut ts) = (0.0, 0.0, 0.0);
+            let (mut tm, mut ta) = (0.0, 0.0);
             let start = Instant::now();
             for _ in 0..n {
                 let t0 = Instant::now();
@@ -68,6 +70,9 @@ fn main() {
                     step_free.push(us);
                 }
                 let solve = ctrl.last_qp_solve_us();
+                let parts = ctrl.last_step_timing();
+                tm += parts.model_us * 1e-6;
+                ta += parts.assemble_us * 1e-6;
                 tp += (t1 - t0 + (t3 - t2)).as_secs_f64();
                 tc += (t2 - t1).as_secs_f64() - solve * 1e-6;
                 ts += solve * 1e-6;
@@ -85,6 +90,8 @@ fn main() {
             plant_t.push(tp * 1e3);
             ctrl_t.push(tc * 1e3);
             solve_t.push(ts * 1e3);
+            model_t.push(tm * 1e3);
+            assemble_t.push(ta * 1e3);
         }
         println!(
             "{:<18} run {:6.1} ms (median of 5) = plant {:5.1} ms + controller {:5.1} ms + QP solve {:5.1} ms",
@@ -93,6 +100,11 @@ fn main() {
             pct(&mut plant_t, 0.5),
             pct(&mut ctrl_t, 0.5),
             pct(&mut solve_t, 0.5)
+        );
+        println!(
+            "    of the controller: model update {:5.1} ms, QP assembly {:5.1} ms (the rest: references, post-impact frame, telemetry, mode logic)",
+            pct(&mut model_t, 0.5),
+            pct(&mut assemble_t, 0.5)
         );
         println!(
             "    plant step median: contact phase {:5.1} µs ({} steps), held grasp {:5.1} µs ({} steps), free flight {:5.1} µs ({} steps)",

@@ -20,6 +20,21 @@
 //! [`ControllerSettings::ante_only`] keeps the ante-impact mode throughout (the nominal run
 //! that measures the impact).
 
+/// Wall time of parts of one controller step (µs): the model updates (M, h, G, Jacobians,
+/// J̇q̇; two in the open-loop intermediate mode) and the QP assembly.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTiming {
+    pub model_us: f64,
+    pub assemble_us: f64,
+}
+
+/// `model.update` with its wall time added to `acc` (µs).
+fn timed_update(model: &Model, data: &mut Data, q: &[VecJ; 2], dq: &[VecJ; 2], acc: &mut f64) {
+    let start = std::time::Instant::now();
+    model.update(data, q, dq);
+    *acc += start.elapsed().as_secs_f64() * 1e6;
+}
+
 pub mod detect;
 pub mod post;
 pub mod qp;
@@ -346,6 +361,7 @@ pub struct Controller {
     full_count: u32,
     events: ModeEvents,
     report: QpReport,
+    timing: StepTiming,
     telemetry: [ArmTelemetry; 2],
     box_telemetry: BoxTelemetry,
     ddq: [VecJ; 2],
@@ -377,6 +393,7 @@ impl Controller {
             full_count: 0,
             events: ModeEvents::default(),
             report: QpReport::default(),
+            timing: StepTiming::default(),
             telemetry: [ArmTelemetry::default(); 2],
             box_telemetry: BoxTelemetry::default(),
             ddq: [VecJ::zeros(); 2],
@@ -443,15 +460,28 @@ impl Controller {
 
     /// One control step: sensor reading in, joint torques out.
     pub fn step(&mut self, s: &SensorReading) -> TorqueCommand {
+        self.timing = StepTiming::default();
         self.switch_modes(s);
         let cmd = match self.mode {
             Mode::Ante => {
-                self.model.update(&mut self.data, &s.q, &s.dq);
+                timed_update(
+                    &self.model,
+                    &mut self.data,
+                    &s.q,
+                    &s.dq,
+                    &mut self.timing.model_us,
+                );
                 self.ante_step(s.t, false, true)
             }
             Mode::Intermediate => self.intermediate_step(s),
             Mode::Post => {
-                self.model.update(&mut self.data, &s.q, &s.dq);
+                timed_update(
+                    &self.model,
+                    &mut self.data,
+                    &s.q,
+                    &s.dq,
+                    &mut self.timing.model_us,
+                );
                 self.post_step(s)
             }
         };
@@ -466,7 +496,13 @@ impl Controller {
     fn intermediate_step(&mut self, s: &SensorReading) -> TorqueCommand {
         match self.settings.variant {
             Variant::Feedforward => {
-                self.model.update(&mut self.data, &s.q, &s.dq);
+                timed_update(
+                    &self.model,
+                    &mut self.data,
+                    &s.q,
+                    &s.dq,
+                    &mut self.timing.model_us,
+                );
                 self.ante_step(s.t, false, false)
             }
             v => {
@@ -475,7 +511,13 @@ impl Controller {
                 } else {
                     self.q_ref
                 };
-                self.model.update(&mut self.data_ref, &q, &self.dq_ref);
+                timed_update(
+                    &self.model,
+                    &mut self.data_ref,
+                    &q,
+                    &self.dq_ref,
+                    &mut self.timing.model_us,
+                );
                 let cmd = self.ante_step(s.t, true, true);
                 // integrate the reference joint state from its own q̈ (semi-implicit Euler)
                 let dt = self.settings.dt;
@@ -484,7 +526,13 @@ impl Controller {
                     self.q_ref[a] += self.dq_ref[a] * dt;
                 }
                 // telemetry shows the measured arm
-                self.model.update(&mut self.data, &s.q, &s.dq);
+                timed_update(
+                    &self.model,
+                    &mut self.data,
+                    &s.q,
+                    &s.dq,
+                    &mut self.timing.model_us,
+                );
                 self.update_telemetry();
                 cmd
             }
@@ -539,6 +587,7 @@ impl Controller {
         let [t0, t1] = &st.torque;
         let cons: [&dyn Constraint; 2] = [t0, t1];
         st.qp.assemble(&ctx, tasks, &cons);
+        self.timing.assemble_us += st.qp.last_assemble_us();
         self.report = st.qp.solve();
         let mut cmd = TorqueCommand::default();
         for a in 0..2 {
@@ -637,6 +686,7 @@ impl Controller {
         };
         let cons: [&dyn Constraint; 6] = [&dyn_c, &c0, &c1, &l0, &l1, &LambdaNonNegative];
         st.qp.assemble(&ctx, tasks, &cons);
+        self.timing.assemble_us += st.qp.last_assemble_us();
         self.report = st.qp.solve();
         let mut cmd = TorqueCommand::default();
         let mut lambda = [0.0; N_LAMBDA];
@@ -769,6 +819,11 @@ impl Controller {
 
     pub fn last_qp_solve_us(&self) -> f64 {
         self.report.solve_us
+    }
+
+    /// Wall time of the last step's model updates and QP assembly (for the benches).
+    pub fn last_step_timing(&self) -> StepTiming {
+        self.timing
     }
 
     /// Task quantities of the last step, per arm.

@@ -194,6 +194,8 @@ pub struct Qp {
     solver: Option<DefaultSolver<f64>>,
     x: DVector<f64>,
     report: QpReport,
+    /// Wall time of the last assembly (µs).
+    assemble_us: f64,
     /// Set when the assembled rows do not match the declared dimensions.
     assembly_error: bool,
     /// Workspace of the block-structured fast path (see `Qp::try_fast_path`): the Cholesky
@@ -288,6 +290,7 @@ impl Qp {
             solver: None,
             x: DVector::zeros(n),
             report: QpReport::default(),
+            assemble_us: 0.0,
             assembly_error: false,
             chol_p: DMatrix::zeros(n, n),
             y: DMatrix::zeros(n, m.min(n)),
@@ -327,6 +330,22 @@ impl Qp {
     /// Builds P, c, A, b from the tasks and constraints (no allocation). Each task's
     /// `Hᵀ H` product runs over its declared columns only.
     pub fn assemble(
+        &mut self,
+        ctx: &TaskContext,
+        tasks: &[&dyn Task],
+        constraints: &[&dyn Constraint],
+    ) {
+        let start = Instant::now();
+        self.assemble_inner(ctx, tasks, constraints);
+        self.assemble_us = start.elapsed().as_secs_f64() * 1e6;
+    }
+
+    /// Wall time of the last [`Qp::assemble`] (µs), the tasks' and constraints' fills included.
+    pub fn last_assemble_us(&self) -> f64 {
+        self.assemble_us
+    }
+
+    fn assemble_inner(
         &mut self,
         ctx: &TaskContext,
         tasks: &[&dyn Task],
