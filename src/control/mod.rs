@@ -458,30 +458,29 @@ impl Controller {
         }
     }
 
+    /// The model workspace at the measured joint state (timed).
+    fn update_measured(&mut self, s: &SensorReading) {
+        timed_update(
+            &self.model,
+            &mut self.data,
+            &s.q,
+            &s.dq,
+            &mut self.timing.model_us,
+        );
+    }
+
     /// One control step: sensor reading in, joint torques out.
     pub fn step(&mut self, s: &SensorReading) -> TorqueCommand {
         self.timing = StepTiming::default();
         self.switch_modes(s);
         let cmd = match self.mode {
             Mode::Ante => {
-                timed_update(
-                    &self.model,
-                    &mut self.data,
-                    &s.q,
-                    &s.dq,
-                    &mut self.timing.model_us,
-                );
+                self.update_measured(s);
                 self.ante_step(s.t, false, true)
             }
             Mode::Intermediate => self.intermediate_step(s),
             Mode::Post => {
-                timed_update(
-                    &self.model,
-                    &mut self.data,
-                    &s.q,
-                    &s.dq,
-                    &mut self.timing.model_us,
-                );
+                self.update_measured(s);
                 self.post_step(s)
             }
         };
@@ -496,13 +495,7 @@ impl Controller {
     fn intermediate_step(&mut self, s: &SensorReading) -> TorqueCommand {
         match self.settings.variant {
             Variant::Feedforward => {
-                timed_update(
-                    &self.model,
-                    &mut self.data,
-                    &s.q,
-                    &s.dq,
-                    &mut self.timing.model_us,
-                );
+                self.update_measured(s);
                 self.ante_step(s.t, false, false)
             }
             v => {
@@ -526,13 +519,7 @@ impl Controller {
                     self.q_ref[a] += self.dq_ref[a] * dt;
                 }
                 // telemetry shows the measured arm
-                timed_update(
-                    &self.model,
-                    &mut self.data,
-                    &s.q,
-                    &s.dq,
-                    &mut self.timing.model_us,
-                );
+                self.update_measured(s);
                 self.update_telemetry();
                 cmd
             }
