@@ -12,18 +12,25 @@ bin="$CARGO_TARGET_DIR/release/refspread"
 out=results/bench
 rm -rf "$out" && mkdir -p "$out"
 
-timed() { # label, command...: wall time and peak RSS
+timed() { # label, command...: wall time and peak RSS; a failing command stops the script
   local label=$1; shift
+  local log="$out/last-command.log"
   if [ -x /usr/bin/time ]; then
-    /usr/bin/time -f "$label: %e s wall, %M KB peak RSS" "$@" >/dev/null 2>"$out/time.log" || true
-    tail -1 "$out/time.log"
+    if ! /usr/bin/time -o "$out/time.txt" -f "$label: %e s wall, %M KB peak RSS" "$@" >"$log" 2>&1; then
+      echo "$label: FAILED ($*); its output:" >&2; tail -20 "$log" >&2; exit 1
+    fi
+    cat "$out/time.txt"
   else
-    local s=$(date +%s.%N); "$@" >/dev/null 2>&1; echo "$label: $(echo "$(date +%s.%N) - $s" | bc) s wall"
+    local s=$SECONDS
+    if ! "$@" >"$log" 2>&1; then
+      echo "$label: FAILED ($*); its output:" >&2; tail -20 "$log" >&2; exit 1
+    fi
+    echo "$label: $((SECONDS - s)) s wall (install GNU time for the peak RSS)"
   fi
 }
 
-echo "== cargo bench --bench foundation"; cargo bench --quiet --bench foundation 2>/dev/null | grep -v '^$'
-echo "== cargo bench --bench lift";       cargo bench --quiet --bench lift 2>/dev/null | grep -v '^$'
+echo "== cargo bench --bench foundation"; cargo bench --quiet --bench foundation | grep -v '^$'
+echo "== cargo bench --bench lift";       cargo bench --quiet --bench lift | grep -v '^$'
 
 echo "== sweeps (perturbations.toml shards; runs are independent, so the speed-up is the parallel efficiency)"
 for shard in 1/10 1/5; do
