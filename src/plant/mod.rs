@@ -145,7 +145,9 @@ pub struct Plant {
     pad_from_collider: Pose,
     /// Per-body torque workspace: index 0 = base, 1..=7 = links.
     torque_ws: [RVec; NJ + 1],
-    dq_before: [VecJ; 2],
+    /// Joint state after the last step or `set_state` (what `sense` reports).
+    q_now: [VecJ; 2],
+    dq_now: [VecJ; 2],
     last_acc: [VecJ; 2],
     /// Control steps run with the contact-phase and with the free-flight substep count.
     steps_contact: u64,
@@ -476,7 +478,8 @@ impl Plant {
             axes,
             pad_from_collider,
             torque_ws: [RVec::ZERO; NJ + 1],
-            dq_before: [VecJ::zeros(); 2],
+            q_now: [VecJ::zeros(); 2],
+            dq_now: [VecJ::zeros(); 2],
             last_acc: [VecJ::zeros(); 2],
             steps_contact: 0,
             steps_hold: 0,
@@ -525,12 +528,12 @@ impl Plant {
             // The world is fresh (never stepped): every body still carries rapier's
             // "all changed" flags, so the first step moves the pad colliders to these poses.
         }
+        (self.q_now, self.dq_now) = self.read_joint_state();
     }
 
     /// Applies the joint torques (as equal and opposite body torques on each joint's child
     /// and parent links about the joint's world axis) and advances one control period.
     pub fn step(&mut self, cmd: &TorqueCommand) {
-        self.dq_before = self.joint_velocities();
         let World { w, arms, .. } = &mut self.world;
         for (a, arm) in arms.iter().enumerate() {
             self.torque_ws.fill(RVec::ZERO);
@@ -576,14 +579,18 @@ impl Plant {
         w.step();
         self.stepped = true;
         self.time += self.scene.dt;
-        let dq = self.joint_velocities();
-        for ((acc, after), before) in self.last_acc.iter_mut().zip(&dq).zip(&self.dq_before) {
+        let (q, dq) = self.read_joint_state();
+        for ((acc, after), before) in self.last_acc.iter_mut().zip(&dq).zip(&self.dq_now) {
             *acc = (after - before) / self.scene.dt;
         }
+        self.q_now = q;
+        self.dq_now = dq;
     }
 
-    fn joint_velocities(&self) -> [VecJ; 2] {
-        let mut out = [VecJ::zeros(); 2];
+    /// Joint positions and velocities of both arms, read from the multibodies (once after each
+    /// step and after [`Plant::set_state`]; [`Plant::sense`] reports the stored copy).
+    fn read_joint_state(&self) -> ([VecJ; 2], [VecJ; 2]) {
+        let (mut q, mut dq) = ([VecJ::zeros(); 2], [VecJ::zeros(); 2]);
         for (a, arm) in self.world.arms.iter().enumerate() {
             let (mb, _) = self
                 .world
@@ -592,27 +599,16 @@ impl Plant {
                 .get(arm.joints[0])
                 .expect("arm multibody exists");
             let v = mb.generalized_velocity();
-            for (o, &dof) in out[a].iter_mut().zip(&arm.dof) {
-                *o = v[dof];
+            for i in 0..NJ {
+                q[a][i] = mb
+                    .link(arm.link_id[i])
+                    .expect("arm link exists")
+                    .joint()
+                    .coords()[REVOLUTE_COORD];
+                dq[a][i] = v[arm.dof[i]];
             }
         }
-        out
-    }
-
-    fn joint_positions(&self) -> [VecJ; 2] {
-        let mut out = [VecJ::zeros(); 2];
-        for (a, arm) in self.world.arms.iter().enumerate() {
-            let (mb, _) = self
-                .world
-                .w
-                .multibody_joints
-                .get(arm.joints[0])
-                .expect("arm multibody exists");
-            for (o, &id) in out[a].iter_mut().zip(&arm.link_id) {
-                *o = mb.link(id).expect("arm link exists").joint().coords()[REVOLUTE_COORD];
-            }
-        }
-        out
+        (q, dq)
     }
 
     /// The sensors: joint states, box state and the pad–box contact reports of the last step
@@ -621,8 +617,8 @@ impl Plant {
     pub fn sense(&self) -> SensorReading {
         let mut r = SensorReading {
             t: self.time,
-            q: self.joint_positions(),
-            dq: self.joint_velocities(),
+            q: self.q_now,
+            dq: self.dq_now,
             ..SensorReading::default()
         };
         if let Some((bh, bc)) = self.world.box_body {
