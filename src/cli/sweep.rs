@@ -208,16 +208,24 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn sweep(args: &SweepArgs) -> Result<()> {
-    let files = load_all(&args.scenarios)?;
-    let plan = Plan::new(
-        args.name.clone().or_else(|| folder_name(&args.scenarios)),
-        files,
-    )?;
-    let out = args
-        .out
+/// The run plan of scenario files (named by `--name`, else their folder) and the output
+/// folder (`--out`, else `<root>/<plan name>`).
+fn plan_and_out(
+    scenarios: &[PathBuf],
+    name: &Option<String>,
+    out: &Option<PathBuf>,
+    root: &str,
+) -> Result<(Plan, PathBuf)> {
+    let files = load_all(scenarios)?;
+    let plan = Plan::new(name.clone().or_else(|| folder_name(scenarios)), files)?;
+    let out = out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
+        .unwrap_or_else(|| PathBuf::from(root).join(&plan.name));
+    Ok((plan, out))
+}
+
+pub fn sweep(args: &SweepArgs) -> Result<()> {
+    let (plan, out) = plan_and_out(&args.scenarios, &args.name, &args.out, "results")?;
     if args.dry_run {
         println!(
             "sweep `{}`: {} runs in {} chunks → {}",
@@ -303,15 +311,7 @@ pub fn check(args: &CheckArgs) -> Result<()> {
             );
         }
     }
-    let files = load_all(&args.scenarios)?;
-    let plan = Plan::new(
-        args.name.clone().or_else(|| folder_name(&args.scenarios)),
-        files,
-    )?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results/check").join(&plan.name));
+    let (plan, out) = plan_and_out(&args.scenarios, &args.name, &args.out, "results/check")?;
     let base_runs = args.baseline.join("runs.parquet");
     if !args.bless && !base_runs.is_file() {
         bail!(
