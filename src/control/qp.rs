@@ -732,7 +732,9 @@ impl Qp {
                 }
             }
         };
-        self.x0.copy_from(&self.x_fast);
+        self.x0
+            .as_mut_slice()
+            .copy_from_slice(self.x_fast.as_slice());
         self.active.clear();
         let y = self.y.as_mut_slice();
         for e in 0..ne {
@@ -742,7 +744,9 @@ impl Qp {
             let k = ne + self.active.len();
             let row = |q: usize| if q < ne { q } else { self.active[q - ne] };
             let at = &self.a_t[..n * m];
-            self.x_fast.copy_from(&self.x0);
+            self.x_fast
+                .as_mut_slice()
+                .copy_from_slice(self.x0.as_slice());
             if k > 0 {
                 // S = A_W Y (lower triangle), r = A_W χ₀ − b_W, S ν = r, χ = χ₀ − Y ν
                 let s = &mut self.schur[..k * k];
@@ -836,17 +840,14 @@ impl Qp {
                 }
             }
             if entered == 0 {
-                self.x.copy_from(&self.x_fast);
+                self.x
+                    .as_mut_slice()
+                    .copy_from_slice(self.x_fast.as_slice());
                 self.active_last = self.active.len();
                 return true;
             }
         }
         false
-    }
-
-    /// Inequality rows held active by the last exact solve (0: none).
-    pub fn active_constraints(&self) -> usize {
-        self.active_last
     }
 
     /// Solves the assembled problem; the solution is [`Qp::solution`] when the status is ok.

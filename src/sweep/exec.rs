@@ -456,8 +456,11 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         .num_threads(threads)
         .build()
         .context("cannot start the worker threads")?;
-    // Several chunks per parallel window when there are many threads.
-    let window = (4 * threads).div_ceil(CHUNK).max(1);
+    // Chunks per parallel window: the workers meet at the end of each window (its parts are
+    // written then), so a window of one chunk left a thread idle until the slowest of its 32
+    // runs finished, four times in a 116-run sweep. About 64 runs per thread per window keeps
+    // that tail small; an interruption loses at most the window in progress (it resumes).
+    let window = (64 * threads).div_ceil(CHUNK).max(1);
     let mut ran = 0;
     let mut failed = 0;
     let mut written = 0;
