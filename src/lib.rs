@@ -12,6 +12,7 @@ pub mod control;
 pub mod interface;
 pub mod math;
 pub mod model;
+pub mod outcome;
 pub mod output;
 pub mod plant;
 pub mod plot;
