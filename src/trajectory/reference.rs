@@ -250,88 +250,92 @@ fn derive_direction(
     Ok((u, du, pt.q, pt.distance))
 }
 
-/// Build all references.
-pub fn build(
+/// One arm's ante-impact branch (sec 3.3.2): its curves, the direction u(τ), u̇(τ), and the
+/// IK configurations and direction gaps at τ and t_f.
+struct AnteArm {
+    curves: ArmAnte,
+    dir_tau: (Vector3<f64>, Vector3<f64>),
+    q: [VecJ; 2],
+    gap: [f64; 2],
+}
+
+/// The ante-impact branch of arm `a` (pad position eq 3.8, orientation eq 3.15, link-4
+/// direction eq 3.20).
+fn ante_arm(
     model: &Model,
     ante: &AnteSpec,
-    post: &PostSpec,
-) -> Result<References, ReferenceError> {
+    a: usize,
+    u_body: &Vector3<f64>,
+) -> Result<AnteArm, ReferenceError> {
     let zero = Vector3::zeros();
-    let mut u_body = [zero; 2];
-    let mut knot_q = [[VecJ::zeros(); 4]; 2];
-    let mut gap = [[0.0; 4]; 2];
-    let mut ante_arms = Vec::with_capacity(2);
-    let mut ante_dir_tau = [(zero, zero); 2];
-    for a in 0..2 {
-        // body vector: u(0) of table 4.2 expressed in link 4 at the nominal q0
-        let mut d = ArmData::default();
-        model.arms[a].forward_kinematics(&mut d, &ante.q0[a]);
-        u_body[a] = d.o_m[LINK4].r.transpose() * ante.dir_thesis[a].t0.normalize();
-        let r = ante.rot[a];
-        let pad_tau = Pose::new(r, ante.pos[a].tau);
-        let (u_tau, du_tau, q_tau, g_tau) = derive_direction(
-            model,
-            a,
-            &pad_tau,
-            (&ante.vel[a].tau, &zero),
-            &ante.q0[a],
-            &u_body[a],
-            &ante.dir_thesis[a].tau,
-            &format!("{} ante pad pose at tau", crate::model::ARM_NAMES[a]),
-        )?;
-        let pad_tf = Pose::new(r, ante.pos[a].tf);
-        let (u_f, du_f, q_f, g_f) = derive_direction(
-            model,
-            a,
-            &pad_tf,
-            (&ante.vel[a].tf, &zero),
-            &q_tau,
-            &u_body[a],
-            &ante.dir_thesis[a].tf,
-            &format!("{} ante pad pose at tf", crate::model::ARM_NAMES[a]),
-        )?;
-        knot_q[a][0] = q_tau;
-        knot_q[a][1] = q_f;
-        gap[a][0] = g_tau;
-        gap[a][1] = g_f;
-        ante_dir_tau[a] = (u_tau, du_tau);
-        let pos = R3Curve::new(R3Conditions {
-            t0: ante.t0,
-            tau: ante.tau,
-            tf: ante.tf,
-            p0: ante.pos[a].t0,
-            p_tau: ante.pos[a].tau,
-            p_f: ante.pos[a].tf,
-            v0: ante.vel[a].t0,
-            v_tau: ante.vel[a].tau,
-            v_f: ante.vel[a].tf,
-            a_tau: ante.acc_tau[a],
-        })?;
-        let ori = So3Curve::new(So3Conditions {
-            t0: ante.t0,
-            tau: ante.tau,
-            tf: ante.tf,
-            r0: r,
-            r_tau: r,
-            r_f: r,
-            w0: zero,
-            w_tau: zero,
-            w_f: zero,
-        })?;
-        let dir = S2Curve::new(S2Conditions {
-            t0: ante.t0,
-            tau: ante.tau,
-            tf: ante.tf,
-            u0: ante.dir_thesis[a].t0,
-            u_tau,
-            u_f,
-            du0: zero,
-            du_tau,
-            du_f,
-        })?;
-        ante_arms.push(ArmAnte { pos, ori, dir });
-    }
-    // post-impact branch
+    let r = ante.rot[a];
+    let arm = crate::model::ARM_NAMES[a];
+    let pad_tau = Pose::new(r, ante.pos[a].tau);
+    let (u_tau, du_tau, q_tau, g_tau) = derive_direction(
+        model,
+        a,
+        &pad_tau,
+        (&ante.vel[a].tau, &zero),
+        &ante.q0[a],
+        u_body,
+        &ante.dir_thesis[a].tau,
+        &format!("{arm} ante pad pose at tau"),
+    )?;
+    let pad_tf = Pose::new(r, ante.pos[a].tf);
+    let (u_f, du_f, q_f, g_f) = derive_direction(
+        model,
+        a,
+        &pad_tf,
+        (&ante.vel[a].tf, &zero),
+        &q_tau,
+        u_body,
+        &ante.dir_thesis[a].tf,
+        &format!("{arm} ante pad pose at tf"),
+    )?;
+    let pos = R3Curve::new(R3Conditions {
+        t0: ante.t0,
+        tau: ante.tau,
+        tf: ante.tf,
+        p0: ante.pos[a].t0,
+        p_tau: ante.pos[a].tau,
+        p_f: ante.pos[a].tf,
+        v0: ante.vel[a].t0,
+        v_tau: ante.vel[a].tau,
+        v_f: ante.vel[a].tf,
+        a_tau: ante.acc_tau[a],
+    })?;
+    let ori = So3Curve::new(So3Conditions {
+        t0: ante.t0,
+        tau: ante.tau,
+        tf: ante.tf,
+        r0: r,
+        r_tau: r,
+        r_f: r,
+        w0: zero,
+        w_tau: zero,
+        w_f: zero,
+    })?;
+    let dir = S2Curve::new(S2Conditions {
+        t0: ante.t0,
+        tau: ante.tau,
+        tf: ante.tf,
+        u0: ante.dir_thesis[a].t0,
+        u_tau,
+        u_f,
+        du0: zero,
+        du_tau,
+        du_f,
+    })?;
+    Ok(AnteArm {
+        curves: ArmAnte { pos, ori, dir },
+        dir_tau: (u_tau, du_tau),
+        q: [q_tau, q_f],
+        gap: [g_tau, g_f],
+    })
+}
+
+/// The box's post-impact position and orientation curves through the post-impact state.
+fn post_box_curves(post: &PostSpec) -> Result<(R3Curve, So3Curve), ReferenceError> {
     let st = &post.state;
     let box_pos = R3Curve::new(R3Conditions {
         t0: post.t0,
@@ -356,99 +360,126 @@ pub fn build(
         w_tau: st.box_angvel,
         w_f: post.box_angvel_tf,
     })?;
-    let mut post_dir = Vec::with_capacity(2);
-    for a in 0..2 {
-        // pads holding the box at its reference pose; pad orientation = ante pad orientation
-        // expressed relative to the box's reference orientation
-        let pad_pose_at = |bp: &Vector3<f64>, br: &Matrix3<f64>| {
-            Pose::new(br * ante.rot[a], bp + br * post.pad_offset_box[a])
-        };
-        let p0 = pad_pose_at(&post.box_pos_t0, &post.box_rot_t0);
-        let v0 = post.box_vel_t0
-            + post
-                .box_angvel_t0
-                .cross(&(post.box_rot_t0 * post.pad_offset_box[a]));
-        let (u0, du0, q0p, g0) = derive_direction(
+    Ok((box_pos, box_ori))
+}
+
+/// Arm `a`'s post-impact link-4 direction curve, with the IK configurations and direction
+/// gaps at the post knots t0 and t_f. The pads hold the box at its reference pose; the pad
+/// orientation is the ante pad orientation expressed relative to the box's.
+fn post_direction(
+    model: &Model,
+    ante: &AnteSpec,
+    post: &PostSpec,
+    a: usize,
+    u_body: &Vector3<f64>,
+    ante_arm: &AnteArm,
+) -> Result<(S2Curve, [VecJ; 2], [f64; 2]), ReferenceError> {
+    let arm = crate::model::ARM_NAMES[a];
+    let seed = &ante_arm.q[0];
+    let off = post.pad_offset_box[a];
+    let pad_pose_at =
+        |bp: &Vector3<f64>, br: &Matrix3<f64>| Pose::new(br * ante.rot[a], bp + br * off);
+    // the pad's pose and twist when the box has this pose and twist
+    let pad_state = |bp, br: &Matrix3<f64>, bv: &Vector3<f64>, bw: &Vector3<f64>| {
+        (pad_pose_at(bp, br), bv + bw.cross(&(br * off)))
+    };
+    let derive = |(p, v): (Pose, Vector3<f64>), w: &Vector3<f64>, u: &Vector3<f64>, what| {
+        derive_direction(
             model,
             a,
-            &p0,
-            (&v0, &post.box_angvel_t0),
-            &knot_q[a][0],
-            &u_body[a],
-            &post.dir_thesis[a].t0,
-            &format!("{} post pad pose at t0", crate::model::ARM_NAMES[a]),
-        )?;
-        let pf = pad_pose_at(&post.box_pos_tf, &post.box_rot_tf);
-        let vf = post.box_vel_tf
-            + post
-                .box_angvel_tf
-                .cross(&(post.box_rot_tf * post.pad_offset_box[a]));
-        let (uf, duf, qfp, gf) = derive_direction(
-            model,
-            a,
-            &pf,
-            (&vf, &post.box_angvel_tf),
-            &knot_q[a][0],
-            &u_body[a],
-            &post.dir_thesis[a].tf,
-            &format!("{} post pad pose at tf", crate::model::ARM_NAMES[a]),
-        )?;
-        knot_q[a][2] = q0p;
-        knot_q[a][3] = qfp;
-        gap[a][2] = g0;
-        gap[a][3] = gf;
-        let (us, dus) = match st.dir {
-            Some(d) => d[a],
-            None => {
-                // consistent with the ante configuration at τ moving with the box state
-                let ps = pad_pose_at(&st.box_pos, &st.box_rot);
-                let vs = st.box_vel + st.box_angvel.cross(&(st.box_rot * post.pad_offset_box[a]));
-                let (u, du, _, _) = derive_direction(
-                    model,
-                    a,
-                    &ps,
-                    (&vs, &st.box_angvel),
-                    &knot_q[a][0],
-                    &u_body[a],
-                    &ante_dir_tau[a].0,
-                    &format!(
-                        "{} post pad pose at the state time",
-                        crate::model::ARM_NAMES[a]
-                    ),
-                )?;
-                (u, du)
-            }
-        };
-        post_dir.push(S2Curve::new(S2Conditions {
-            t0: post.t0,
-            tau: post.t_state,
-            tf: post.tf,
-            u0,
-            u_tau: us,
-            u_f: uf,
-            du0,
-            du_tau: dus,
-            du_f: duf,
-        })?);
-    }
-    let [a0, a1]: [ArmAnte; 2] = ante_arms.try_into().map_err(|_| unreachable_err())?;
-    let [d0, d1]: [S2Curve; 2] = post_dir.try_into().map_err(|_| unreachable_err())?;
+            &p,
+            (&v, w),
+            seed,
+            u_body,
+            u,
+            &format!("{arm} {what}"),
+        )
+    };
+    let (u0, du0, q0p, g0) = derive(
+        pad_state(
+            &post.box_pos_t0,
+            &post.box_rot_t0,
+            &post.box_vel_t0,
+            &post.box_angvel_t0,
+        ),
+        &post.box_angvel_t0,
+        &post.dir_thesis[a].t0,
+        "post pad pose at t0",
+    )?;
+    let (uf, duf, qfp, gf) = derive(
+        pad_state(
+            &post.box_pos_tf,
+            &post.box_rot_tf,
+            &post.box_vel_tf,
+            &post.box_angvel_tf,
+        ),
+        &post.box_angvel_tf,
+        &post.dir_thesis[a].tf,
+        "post pad pose at tf",
+    )?;
+    let st = &post.state;
+    let (us, dus) = match st.dir {
+        Some(d) => d[a],
+        None => {
+            // consistent with the ante configuration at τ moving with the box state
+            let (u, du, _, _) = derive(
+                pad_state(&st.box_pos, &st.box_rot, &st.box_vel, &st.box_angvel),
+                &st.box_angvel,
+                &ante_arm.dir_tau.0,
+                "post pad pose at the state time",
+            )?;
+            (u, du)
+        }
+    };
+    let curve = S2Curve::new(S2Conditions {
+        t0: post.t0,
+        tau: post.t_state,
+        tf: post.tf,
+        u0,
+        u_tau: us,
+        u_f: uf,
+        du0,
+        du_tau: dus,
+        du_f: duf,
+    })?;
+    Ok((curve, [q0p, qfp], [g0, gf]))
+}
+
+/// Build all references.
+pub fn build(
+    model: &Model,
+    ante: &AnteSpec,
+    post: &PostSpec,
+) -> Result<References, ReferenceError> {
+    let u_body: [Vector3<f64>; 2] = [0, 1].map(|a| {
+        // body vector: u(0) of table 4.2 expressed in link 4 at the nominal q0
+        let mut d = ArmData::default();
+        model.arms[a].forward_kinematics(&mut d, &ante.q0[a]);
+        d.o_m[LINK4].r.transpose() * ante.dir_thesis[a].t0.normalize()
+    });
+    let a0 = ante_arm(model, ante, 0, &u_body[0])?;
+    let a1 = ante_arm(model, ante, 1, &u_body[1])?;
+    let (post_box_pos, post_box_ori) = post_box_curves(post)?;
+    let (d0, q0, g0) = post_direction(model, ante, post, 0, &u_body[0], &a0)?;
+    let (d1, q1, g1) = post_direction(model, ante, post, 1, &u_body[1], &a1)?;
+    let knot_q = [
+        [a0.q[0], a0.q[1], q0[0], q0[1]],
+        [a1.q[0], a1.q[1], q1[0], q1[1]],
+    ];
+    let knot_dir_gap = [
+        [a0.gap[0], a0.gap[1], g0[0], g0[1]],
+        [a1.gap[0], a1.gap[1], g1[0], g1[1]],
+    ];
     Ok(References {
-        ante: [a0, a1],
-        post_box_pos: box_pos,
-        post_box_ori: box_ori,
+        ante: [a0.curves, a1.curves],
+        post_box_pos,
+        post_box_ori,
         post_dir: [d0, d1],
         u_body,
         knot_q,
-        knot_dir_gap: gap,
+        knot_dir_gap,
         table: None,
     })
-}
-
-fn unreachable_err() -> ReferenceError {
-    ReferenceError::NoIk {
-        what: "internal: arm count".into(),
-    }
 }
 
 impl AnteSpec {
