@@ -228,38 +228,32 @@ fn key_tokens(df: &DataFrame, name: &str) -> Result<Vec<String>> {
     }
 }
 
-/// Compare the variants of a runs table.
-pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison> {
-    let height = df.height();
-    if height == 0 {
-        bail!("runs table is empty: nothing to compare");
-    }
-    let variant: Vec<String> = strings(df, "variant")?
+/// The non-null strings of a column ("" for null).
+fn string_column(df: &DataFrame, name: &str) -> Result<Vec<String>> {
+    Ok(strings(df, name)?
         .into_iter()
         .map(|v| v.unwrap_or_default())
-        .collect();
-    let outcome: Vec<String> = strings(df, "outcome")?
-        .into_iter()
-        .map(|v| v.unwrap_or_default())
-        .collect();
-    let mut variants: Vec<String> = Vec::new();
-    for v in &variant {
-        if !variants.contains(v) {
-            variants.push(v.clone());
+        .collect())
+}
+
+/// Distinct values in order of first appearance.
+fn first_seen(values: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for v in values {
+        if !out.contains(v) {
+            out.push(v.clone());
         }
     }
-    if !variants.contains(&opts.baseline) {
-        bail!(
-            "baseline variant `{}` is not in the runs table; variants present: {} (choose one with --baseline)",
-            opts.baseline,
-            variants.join(", ")
-        );
-    }
-    let mut outcomes: Vec<String> = outcome.clone();
-    outcomes.sort();
-    outcomes.dedup();
+    out
+}
 
-    // Pairing keys.
+/// The pairing: key columns (every column but the variant, outcome, error, metrics and QP
+/// statistics) and, per row, the baseline row with the same key.
+fn pair_rows(
+    df: &DataFrame,
+    variant: &[String],
+    baseline: &str,
+) -> Result<(Vec<String>, Vec<Option<usize>>)> {
     let key_columns: Vec<String> = df
         .get_column_names()
         .iter()
@@ -270,7 +264,7 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
         .iter()
         .map(|c| key_tokens(df, c))
         .collect::<Result<_>>()?;
-    let keys: Vec<String> = (0..height)
+    let keys: Vec<String> = (0..df.height())
         .map(|i| {
             tokens
                 .iter()
@@ -280,7 +274,7 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
         })
         .collect();
     let mut by_key: HashMap<(&str, &str), usize> = HashMap::new();
-    for i in 0..height {
+    for i in 0..df.height() {
         if let Some(j) = by_key.insert((variant[i].as_str(), keys[i].as_str()), i) {
             bail!(
                 "runs table rows {j} and {i} (variant `{}`) differ only in columns outside the pairing key ({}): cannot pair them",
@@ -289,21 +283,20 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
             );
         }
     }
-    // partner[i]: the baseline row of the same key.
-    let partner: Vec<Option<usize>> = (0..height)
-        .map(|i| {
-            by_key
-                .get(&(opts.baseline.as_str(), keys[i].as_str()))
-                .copied()
-        })
+    let partner = (0..df.height())
+        .map(|i| by_key.get(&(baseline, keys[i].as_str())).copied())
         .collect();
+    Ok((key_columns, partner))
+}
 
-    let metric_names: Vec<&str> = METRICS
+/// The metric columns present, with their finite values (others null).
+fn metric_columns(df: &DataFrame) -> Result<(Vec<&'static str>, Vec<Vec<Option<f64>>>)> {
+    let names: Vec<&'static str> = METRICS
         .iter()
         .copied()
         .filter(|m| df.column(m).is_ok())
         .collect();
-    let metric_values: Vec<Vec<Option<f64>>> = metric_names
+    let values = names
         .iter()
         .map(|m| -> Result<Vec<Option<f64>>> {
             let c = df.column(m)?.cast(&DataType::Float64)?;
@@ -313,7 +306,60 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
                 .collect())
         })
         .collect::<Result<_>>()?;
+    Ok((names, values))
+}
 
+/// Median, p95 and the paired difference to the baseline (bootstrap interval) of one metric
+/// over a variant's rows.
+fn metric_stats(
+    m: &str,
+    vals: &[Option<f64>],
+    rows: &[usize],
+    partner: &[Option<usize>],
+    seed: u64,
+    resamples: usize,
+) -> MetricStats {
+    let mut xs: Vec<f64> = rows.iter().filter_map(|&i| vals[i]).collect();
+    xs.sort_by(f64::total_cmp);
+    let d: Vec<f64> = rows
+        .iter()
+        .filter_map(|&i| Some(vals[i]? - vals[partner[i]?]?))
+        .collect();
+    let diff = match (median(&d), bootstrap_median_ci(&d, resamples, seed)) {
+        (Some(median), Some((lo, hi))) => Some(Diff { median, lo, hi }),
+        _ => None,
+    };
+    MetricStats {
+        metric: m.to_string(),
+        n: xs.len(),
+        median: quantile(&xs, 0.5),
+        p95: quantile(&xs, 0.95),
+        n_pairs: d.len(),
+        diff,
+    }
+}
+
+/// Compare the variants of a runs table.
+pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison> {
+    let height = df.height();
+    if height == 0 {
+        bail!("runs table is empty: nothing to compare");
+    }
+    let variant = string_column(df, "variant")?;
+    let outcome = string_column(df, "outcome")?;
+    let variants = first_seen(&variant);
+    if !variants.contains(&opts.baseline) {
+        bail!(
+            "baseline variant `{}` is not in the runs table; variants present: {} (choose one with --baseline)",
+            opts.baseline,
+            variants.join(", ")
+        );
+    }
+    let mut outcomes: Vec<String> = outcome.clone();
+    outcomes.sort();
+    outcomes.dedup();
+    let (key_columns, partner) = pair_rows(df, &variant, &opts.baseline)?;
+    let (metric_names, metric_values) = metric_columns(df)?;
     let mut summaries = Vec::new();
     for v in &variants {
         let rows: Vec<usize> = (0..height).filter(|&i| &variant[i] == v).collect();
@@ -326,25 +372,8 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
             .par_iter()
             .zip(metric_values.par_iter())
             .map(|(m, vals)| {
-                let mut xs: Vec<f64> = rows.iter().filter_map(|&i| vals[i]).collect();
-                xs.sort_by(f64::total_cmp);
-                let d: Vec<f64> = rows
-                    .iter()
-                    .filter_map(|&i| Some(vals[i]? - vals[partner[i]?]?))
-                    .collect();
                 let seed = super::rng::mix(super::rng::mix(opts.seed, fnv1a(v)), fnv1a(m));
-                let diff = match (median(&d), bootstrap_median_ci(&d, opts.resamples, seed)) {
-                    (Some(median), Some((lo, hi))) => Some(Diff { median, lo, hi }),
-                    _ => None,
-                };
-                MetricStats {
-                    metric: m.to_string(),
-                    n: xs.len(),
-                    median: quantile(&xs, 0.5),
-                    p95: quantile(&xs, 0.95),
-                    n_pairs: d.len(),
-                    diff,
-                }
+                metric_stats(m, vals, &rows, &partner, seed, opts.resamples)
             })
             .collect();
         summaries.push(VariantSummary {
