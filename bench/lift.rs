@@ -8,7 +8,7 @@ use refspread::control::qp::QpStatus;
 use refspread::control::{Controller, Mode, Variant};
 use refspread::plant::Plant;
 use refspread::scenario::Scenario;
-use refspread::sim::{controller_settings, Setup};
+use refspread::sim::{controller_settings, ModeScope, RunOptions, Setup};
 use std::time::Instant;
 
 fn pct(v: &mut [f64], p: f64) -> f64 {
@@ -44,7 +44,11 @@ fn main() {
         for _rep in 0..5 {
             let mut s2 = setup.clone();
             s2.scene.box_offset.y = 0.01;
-            let st = controller_settings(&sc, &s2.scene, variant, true, Default::default(), false);
+            let opts = RunOptions {
+                variant,
+                ..RunOptions::default()
+            };
+            let st = controller_settings(&sc, &s2.scene, &opts, ModeScope::AllModes);
             let mut ctrl = Controller::new(s2.model.clone(), s2.refs.clone(), &sc.gains, st);
             let mut plant = Plant::new(&s2.desc, &s2.scene, s2.bases).unwrap();
             plant.set_state(&q0, &[refspread::model::VecJ::zeros(); 2]);

@@ -117,3 +117,63 @@ impl FromStr for Outcome {
         Outcome::parse(s).ok_or_else(|| UnknownOutcome(s.to_string()))
     }
 }
+
+/// How many runs ended in each outcome.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OutcomeCounts([usize; Outcome::ALL.len()]);
+
+impl OutcomeCounts {
+    pub fn add(&mut self, o: Outcome) {
+        self.0[Outcome::ALL.iter().position(|x| *x == o).unwrap_or(0)] += 1;
+    }
+
+    pub fn get(&self, o: Outcome) -> usize {
+        Outcome::ALL
+            .iter()
+            .position(|x| *x == o)
+            .map_or(0, |i| self.0[i])
+    }
+
+    /// Runs counted in a class.
+    pub fn class(&self, c: OutcomeClass) -> usize {
+        Outcome::ALL
+            .iter()
+            .zip(&self.0)
+            .filter(|(o, _)| o.class() == c)
+            .map(|(_, n)| n)
+            .sum()
+    }
+
+    pub fn total(&self) -> usize {
+        self.0.iter().sum()
+    }
+}
+
+impl FromIterator<Outcome> for OutcomeCounts {
+    fn from_iter<I: IntoIterator<Item = Outcome>>(it: I) -> Self {
+        let mut c = OutcomeCounts::default();
+        for o in it {
+            c.add(o);
+        }
+        c
+    }
+}
+
+/// `471 lifted, 213 other outcomes, 0 errors`: the successes by name, the controller's task
+/// failures together, and the software failures (`error`, `panicked`) that left no result.
+impl fmt::Display for OutcomeCounts {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let successes: Vec<String> = Outcome::ALL
+            .iter()
+            .filter(|o| o.is_success() && (self.get(**o) > 0 || **o == Outcome::Lifted))
+            .map(|o| format!("{} {o}", self.get(*o)))
+            .collect();
+        write!(
+            f,
+            "{}, {} other outcomes, {} errors",
+            successes.join(", "),
+            self.class(OutcomeClass::TaskFailure),
+            self.class(OutcomeClass::SoftwareFailure)
+        )
+    }
+}

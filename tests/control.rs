@@ -7,6 +7,7 @@ use refspread::control::tasks::{
     Constraint, ConstraintKind, Task, TaskContext, TorqueLimits, VarLayout,
 };
 use refspread::model::{VecJ, NJ};
+use refspread::outcome::Outcome;
 use refspread::scenario::Scenario;
 use refspread::scene::SceneConfig;
 use refspread::sim::{run_with, RunOptions, RunResult, Setup};
@@ -99,7 +100,7 @@ fn closed_loop_tracks_and_joint_states_converge_only_with_the_direction_task() {
         if almost > 0 {
             println!("{c} dir {dir}: {almost} steps with reduced-accuracy status");
         }
-        assert_eq!(s.outcome, "ok");
+        assert_eq!(s.outcome, Outcome::Ok);
         assert!(
             s.max_torque_ratio <= 1.0 + 1e-6,
             "{c} dir {dir}: torque ratio {}",

@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use refspread::control::Variant;
+use refspread::outcome::Outcome;
 use refspread::scenario::Scenario;
 use refspread::sim::{run_with, RunOptions, Setup, Summary};
 
@@ -29,7 +30,6 @@ fn run(
     let opts = RunOptions {
         config: config.into(),
         variant,
-        box_present: true,
         ..RunOptions::default()
     };
     run_with(sc, &setup, &opts).unwrap().summary
@@ -79,10 +79,16 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
     for s in &out {
         println!(
             "{} {}: {} final box error {:.2e} m / {:.2e} rad, impact {:.3} s, full contact {:.3} s, impact-map velocity error {:.3}",
-            s.config, s.variant, s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
+            s.config, s.variant.as_str(), s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
             s.lift.t_first_impact, s.lift.t_full_contact, s.lift.impact_map_vel_err
         );
-        assert_eq!(s.outcome, "lifted", "{} {}", s.config, s.variant);
+        assert_eq!(
+            s.outcome,
+            Outcome::Lifted,
+            "{} {}",
+            s.config,
+            s.variant.as_str()
+        );
         assert_eq!(s.qp_failures, 0);
         assert!(s.max_torque_ratio <= 1.0 + 1e-6);
     }
@@ -125,10 +131,10 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
             let m = &s.lift;
             println!(
                 "{name} {}: {} intermediate {:.1} ms, impact events {}/{}, peak post errors {:.2e} m / {:.2e} rad, peak torque jump {:.1} N m",
-                s.variant, s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
+                s.variant.as_str(), s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
                 m.peak_pos_err_post, m.peak_ori_err_post, m.peak_tau_jump
             );
-            assert_eq!(s.outcome, "lifted", "{name} {}", s.variant);
+            assert_eq!(s.outcome, Outcome::Lifted, "{name} {}", s.variant.as_str());
             // the intermediate mode actually happens: non-zero duration, several impacts
             assert!(m.intermediate_duration > 0.0);
             assert!(m.impact_events_kuka1 + m.impact_events_kuka2 >= 3.0);
@@ -158,11 +164,15 @@ fn shadow_run(
     use refspread::control::qp::{QpConfig, QpStatus};
     use refspread::control::{Controller, Mode};
     use refspread::plant::Plant;
-    use refspread::sim::controller_settings;
+    use refspread::sim::{controller_settings, ModeScope};
     let sc = scenario();
     let (mut setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
     setup.scene.box_offset.y = box_offset_y;
-    let st = controller_settings(&sc, &setup.scene, variant, true, Default::default(), false);
+    let opts = RunOptions {
+        variant,
+        ..RunOptions::default()
+    };
+    let st = controller_settings(&sc, &setup.scene, &opts, ModeScope::AllModes);
     let mut slow_st = st.clone();
     slow_st.qp = QpConfig {
         fast_path: false,

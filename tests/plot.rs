@@ -328,7 +328,7 @@ fn plots_a_real_closed_loop_run() {
         t_end: Some(0.05),
         ..refspread::sim::RunOptions::default()
     };
-    let res = refspread::sim::run(&sc, &opts).unwrap();
+    let res = refspread::sim::run(&sc, refspread::sim::BoxPlacement::Absent, &opts).unwrap();
     refspread::cli::run::write_outputs(&dir.join("p1"), &res).unwrap();
     let r = plot_dir_report(&dir, &dir.join("f"), Format::Png).unwrap();
     for name in [

@@ -2,7 +2,9 @@
 //! nothing written for a bad file, the Parquet columns (checked from Python too).
 
 use polars::prelude::*;
+use refspread::outcome::{Outcome, OutcomeClass};
 use refspread::scenario::ScenarioFile;
+use refspread::sim::LiftMetrics;
 use refspread::sweep::{self, exec, Plan, RunRecord, RunSpec, Runner, SweepOptions, METRICS};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -34,7 +36,7 @@ fn plan(dir: &Path) -> Plan {
 }
 
 /// Test runner: a deterministic function of the spec; run 17 panics, run 18 errors, configs
-/// `p5` give NaN metrics, runs with index % 11 == 0 report an unknown metric.
+/// `p5` give NaN metrics (outcome `diverged`).
 struct TestRunner;
 
 impl Runner for TestRunner {
@@ -46,18 +48,14 @@ impl Runner for TestRunner {
             anyhow::bail!("test error in run 18");
         }
         let x = spec.q0[0].sum() * spec.scene.box_mass + (spec.run_seed % 1000) as f64 * 1e-6;
-        let mut metrics: Vec<(&'static str, f64)> = METRICS
-            .iter()
-            .enumerate()
-            .map(|(k, n)| (*n, x + k as f64))
-            .collect();
-        let mut outcome = "ok";
-        if spec.config == "p5" {
-            metrics.iter_mut().for_each(|m| m.1 = f64::NAN);
-            outcome = "diverged";
+        let mut metrics = LiftMetrics::nan();
+        for (k, n) in METRICS.iter().enumerate() {
+            *metrics.get_mut(n).unwrap() = x + k as f64;
         }
-        if spec.run_index == 22 {
-            metrics.push(("no_such_metric", 1.0));
+        let mut outcome = Outcome::Ok;
+        if spec.config == "p5" {
+            metrics = LiftMetrics::nan();
+            outcome = Outcome::Diverged;
         }
         let trace = want_trace.then(|| {
             DataFrame::new_infer_height(vec![
@@ -67,14 +65,13 @@ impl Runner for TestRunner {
             .unwrap()
         });
         Ok(RunRecord {
-            outcome: outcome.into(),
             metrics,
             qp_failures: spec.run_index as u64 % 2,
             qp_max_iterations: 12,
             qp_solve_us_median: 100.0,
             qp_solve_us_max: 300.0,
             trace,
-            ..RunRecord::default()
+            ..RunRecord::new(outcome)
         })
     }
 }
@@ -137,18 +134,13 @@ fn failing_runs_are_rows_and_the_sweep_goes_on() {
     assert!(error.get(17).unwrap().contains("test panic in run 17"));
     assert_eq!(outcome.get(18), Some("error"));
     assert!(error.get(18).unwrap().contains("test error in run 18"));
-    assert_eq!(outcome.get(22), Some("error"));
-    assert!(error
-        .get(22)
-        .unwrap()
-        .contains("unknown metric `no_such_metric`"));
     assert_eq!(outcome.get(0), Some("ok"));
     assert_eq!(error.get(0), None);
     // NaN metrics are nulls, the other rows have values
     let m = df.column("peak_tau").unwrap().f64().unwrap().clone();
     let cfg = df.column("config").unwrap().str().unwrap().clone();
     for i in 0..210 {
-        let nan = cfg.get(i) == Some("p5") || [17, 18, 22].contains(&i);
+        let nan = cfg.get(i) == Some("p5") || [17, 18].contains(&i);
         assert_eq!(m.get(i).is_none(), nan, "row {i}");
     }
     // the row order is the run list's
@@ -162,7 +154,7 @@ fn failing_runs_are_rows_and_the_sweep_goes_on() {
     assert_eq!(idx, (0..210).collect::<Vec<u64>>());
     // traces: one per run that returned one
     let n = std::fs::read_dir(out.join("traces")).unwrap().count();
-    assert_eq!(n, 210 - 3);
+    assert_eq!(n, 210 - 2);
     assert!(out.join("traces/run-000000.parquet").is_file());
     // timing is keyed like runs
     let t = read(&out.join("timing.parquet"));
@@ -468,8 +460,8 @@ fn closed_loop_runner_is_thread_count_independent() {
     let df = read(&d.join("t1/runs.parquet"));
     let oc = df.column("outcome").unwrap().str().unwrap().clone();
     for i in 0..oc.len() {
-        let o = oc.get(i).unwrap();
-        assert!(o != "error" && o != "panicked", "run {i}: {o}");
+        let o: Outcome = oc.get(i).unwrap().parse().unwrap();
+        assert_ne!(o.class(), OutcomeClass::SoftwareFailure, "run {i}: {o}");
     }
     let tau = df.column("peak_tau").unwrap().f64().unwrap().clone();
     assert!((0..tau.len())

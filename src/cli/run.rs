@@ -20,7 +20,7 @@
 
 use crate::control::Variant;
 use crate::scenario::Scenario;
-use crate::sim::{run, RunOptions};
+use crate::sim::{run, BoxPlacement, RunOptions};
 use crate::trace::write_json;
 use anyhow::{bail, Result};
 use std::path::Path;
@@ -77,14 +77,19 @@ pub fn main(args: &RunArgs) -> Result<()> {
     let opts = RunOptions {
         config: args.config.clone(),
         variant,
-        box_present: !args.no_box,
         use_direction_task: !args.no_direction_task,
         t_end: args.t_end,
-        box_offset: [0.0, args.box_offset_y, 0.0],
-        box_yaw: args.box_yaw_deg.to_radians(),
         ..RunOptions::default()
     };
-    let r = run(&scenario, &opts)?;
+    let placement = if args.no_box {
+        BoxPlacement::Absent
+    } else {
+        BoxPlacement::Present {
+            offset: [0.0, args.box_offset_y, 0.0],
+            yaw: args.box_yaw_deg.to_radians(),
+        }
+    };
+    let r = run(&scenario, placement, &opts)?;
     write_outputs(&args.out, &r)?;
     let s = &r.summary;
     println!(
@@ -93,7 +98,7 @@ pub fn main(args: &RunArgs) -> Result<()> {
          QP median {:.0} us max {:.0} us, wall {:.3} s",
         args.out.display(),
         s.config,
-        s.variant,
+        s.variant.as_str(),
         s.box_present,
         s.direction_task,
         s.n_steps,

@@ -269,8 +269,8 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         )
     };
     eprintln!(
-        "sweep `{}`: {} runs ({} run now, {} skipped, {} failed); {what}",
-        plan.name, s.runs, s.ran, s.skipped, s.failed
+        "sweep `{}`: {}/{} runs run now ({} skipped): {}; {what}",
+        plan.name, s.ran, s.runs, s.skipped, s.outcomes
     );
     Ok(())
 }

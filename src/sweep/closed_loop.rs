@@ -3,60 +3,87 @@
 //! [`crate::sim::LiftMetrics`] (null where the driver reports NaN).
 
 use super::{RunRecord, RunSpec, Runner};
-use crate::control::Variant;
 use crate::output::Table;
+use crate::scenario::{Ante, Gains, Post, Scenario, Timing};
+use crate::scene::SceneConfig;
 use crate::sim::{run_with, RunOptions, Setup};
 use crate::trace::{ColumnData, Trace};
 use anyhow::{anyhow, Result};
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// What a calibrated setup depends on: the scene at the nominal box pose, the timing, gains
+/// and reference conditions (the box pose perturbation and the variant excluded). Compared by
+/// value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SetupKey {
+    nominal: SceneConfig,
+    timing: Timing,
+    gains: Gains,
+    ante: Ante,
+    post: Post,
+}
+
+impl SetupKey {
+    pub fn new(sc: &Scenario, scene: &SceneConfig) -> Self {
+        let mut nominal = scene.clone();
+        nominal.box_offset = nalgebra::Vector3::zeros();
+        nominal.box_yaw = 0.0;
+        SetupKey {
+            nominal,
+            timing: sc.timing.clone(),
+            gains: sc.gains.clone(),
+            ante: sc.ante.clone(),
+            post: sc.post.clone(),
+        }
+    }
+}
+
+/// A setup calibrated at most once; later users wait for the first.
+type Calibration = Arc<OnceLock<Result<Arc<Setup>, String>>>;
 
 /// Runs the full closed-loop lift. The setup of each distinct nominal configuration (box
 /// mass, pad size, skin, friction, …, gains and reference conditions — the box pose
-/// perturbation excluded) is calibrated once — the nominal impact is simulated and the
-/// post-impact reference built through the measured post-impact state — and reused by every
-/// perturbed run of that setup.
+/// perturbation excluded) is calibrated once per [`SetupKey`] — the nominal impact is
+/// simulated and the post-impact reference built through the measured post-impact state —
+/// and reused by every perturbed run of that setup.
 #[derive(Debug, Default)]
 pub struct ClosedLoopRunner {
-    cache: Mutex<HashMap<String, Arc<Setup>>>,
+    /// A handful of distinct setups per sweep: a linear search by value.
+    cache: Mutex<Vec<(SetupKey, Calibration)>>,
 }
 
 impl ClosedLoopRunner {
-    fn setup(
-        &self,
-        sc: &crate::scenario::Scenario,
-        scene: &crate::scene::SceneConfig,
-    ) -> Result<Setup> {
+    /// The calibration slot of a key (created empty on first use).
+    fn slot(&self, key: SetupKey) -> Result<Calibration> {
+        let mut cache = self
+            .cache
+            .lock()
+            .map_err(|_| anyhow!("setup cache poisoned"))?;
+        if let Some((_, c)) = cache.iter().find(|(k, _)| *k == key) {
+            return Ok(c.clone());
+        }
+        let c = Calibration::default();
+        cache.push((key, c.clone()));
+        Ok(c)
+    }
+
+    fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup> {
         if !scene.box_present {
             let mut s = Setup::new(sc, false)?;
             s.scene = scene.clone();
             return Ok(s);
         }
-        let mut nominal = scene.clone();
-        nominal.box_offset = nalgebra::Vector3::zeros();
-        nominal.box_yaw = 0.0;
-        let key = format!(
-            "{nominal:?}|{:?}|{:?}|{:?}|{:?}",
-            sc.timing, sc.gains, sc.ante, sc.post
-        );
-        let cached = self
-            .cache
-            .lock()
-            .map_err(|_| anyhow!("setup cache poisoned"))?
-            .get(&key)
-            .cloned();
-        let base = match cached {
-            Some(s) => s,
-            None => {
-                let (s, _) = Setup::calibrated(sc, &nominal)?;
-                let s = Arc::new(s);
-                self.cache
-                    .lock()
-                    .map_err(|_| anyhow!("setup cache poisoned"))?
-                    .insert(key, s.clone());
-                s
-            }
-        };
+        let key = SetupKey::new(sc, scene);
+        let nominal = key.nominal.clone();
+        let slot = self.slot(key)?;
+        let base = slot
+            .get_or_init(|| {
+                Setup::calibrated(sc, &nominal)
+                    .map(|(s, _)| Arc::new(s))
+                    .map_err(|e| format!("{e:#}"))
+            })
+            .clone()
+            .map_err(|e| anyhow!(e))?;
         let mut s = (*base).clone();
         s.scene = scene.clone(); // this run's box pose
         Ok(s)
@@ -65,25 +92,20 @@ impl ClosedLoopRunner {
 
 impl Runner for ClosedLoopRunner {
     fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord> {
-        let variant = Variant::ALL
-            .into_iter()
-            .find(|v| v.as_str() == spec.variant)
-            .ok_or_else(|| anyhow!("unknown variant `{}`", spec.variant))?;
         let sc = &*spec.resolved;
         let setup = self.setup(sc, &spec.scene)?;
         let opts = RunOptions {
             config: spec.config.clone(),
             q0: Some(spec.q0),
-            variant,
-            box_present: spec.scene.box_present,
+            variant: spec.variant,
             t_end: Some(sc.timing.post_tf),
             ..RunOptions::default()
         };
         let r = run_with(sc, &setup, &opts)?;
         let s = &r.summary;
         Ok(RunRecord {
-            outcome: s.outcome.clone(),
-            metrics: s.lift.pairs().to_vec(),
+            outcome: s.outcome,
+            metrics: s.lift.clone(),
             qp_failures: s.qp_failures as u64,
             qp_max_iterations: s.qp_iterations_max as u64,
             qp_solve_us_median: s.qp_solve_us_median,
@@ -93,7 +115,7 @@ impl Runner for ClosedLoopRunner {
             } else {
                 None
             },
-            ..RunRecord::default()
+            wall_ms: f64::NAN,
         })
     }
 }

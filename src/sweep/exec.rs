@@ -7,10 +7,12 @@
 use super::progress::Progress;
 use super::table::{runs_frame, timing_frame, Row};
 use super::{Plan, RunRecord, Runner, METRICS};
+use crate::outcome::{Outcome, OutcomeCounts};
 use crate::output::{write_bytes_atomic, write_frame_atomic};
 use anyhow::{anyhow, bail, Context, Result};
 use polars::prelude::*;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -68,8 +70,8 @@ pub struct SweepSummary {
     pub ran: usize,
     /// Runs skipped (finished by an earlier invocation).
     pub skipped: usize,
-    /// Runs executed now whose outcome is not `ok`.
-    pub failed: usize,
+    /// Outcomes of the runs executed now.
+    pub outcomes: OutcomeCounts,
     /// Whether runs.parquet and timing.parquet were written (false for a shard or an
     /// interrupted invocation).
     pub tables_written: bool,
@@ -190,7 +192,66 @@ pub fn git_revision() -> String {
     }
 }
 
-fn read_manifest(dir: &Path) -> Result<Option<Value>> {
+/// Where a sweep folder stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SweepStatus {
+    Running,
+    /// Every run of the sweep is in runs.parquet.
+    Complete,
+    /// This shard's chunks are done; `merge` combines the shards.
+    ShardComplete,
+    Interrupted,
+}
+
+/// Which shard of a sweep a folder holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    pub index: usize,
+    pub count: usize,
+}
+
+/// One shard folder a merged sweep came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MergedFrom {
+    pub folder: String,
+    pub shard: Option<ShardInfo>,
+    pub threads: Option<usize>,
+    pub git_revision: String,
+    pub start_time: String,
+    pub end_time: Option<String>,
+}
+
+/// `manifest.json` of a sweep folder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub sweep: String,
+    pub status: SweepStatus,
+    pub crate_version: String,
+    pub git_revision: String,
+    /// Worker threads (None for a merged sweep).
+    pub threads: Option<usize>,
+    pub start_time: String,
+    pub end_time: Option<String>,
+    pub command_line: Vec<String>,
+    /// [`fingerprint`] of the run list: resume and merge refuse another sweep's parts.
+    pub fingerprint: String,
+    pub runs: usize,
+    pub chunk_size: usize,
+    pub chunks: usize,
+    pub shard: Option<ShardInfo>,
+    pub axis_columns: Vec<String>,
+    pub metrics: Vec<String>,
+    pub traces: bool,
+    /// The resolved scenarios: file, axes, configurations, run count and every point.
+    pub scenarios: Value,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merged_from: Option<Vec<MergedFrom>>,
+}
+
+/// The manifest of a folder, if it has one.
+pub fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     let p = dir.join("manifest.json");
     if !p.is_file() {
         return Ok(None);
@@ -202,8 +263,8 @@ fn read_manifest(dir: &Path) -> Result<Option<Value>> {
     })?))
 }
 
-fn write_manifest(dir: &Path, v: &Value) -> Result<()> {
-    let text = serde_json::to_string_pretty(v)? + "\n";
+fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
+    let text = serde_json::to_string_pretty(m)? + "\n";
     write_bytes_atomic(&dir.join("manifest.json"), text.as_bytes())
 }
 
@@ -229,7 +290,7 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     let wall_ms = start.elapsed().as_secs_f64() * 1e3;
     let mut row = Row {
         run_index: i,
-        outcome: String::new(),
+        outcome: Outcome::Error,
         error: None,
         metrics: [None; METRICS.len()],
         qp_failures: 0,
@@ -241,12 +302,11 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     let rec: RunRecord = match res {
         Ok(Ok(r)) => r,
         Ok(Err(e)) => {
-            row.outcome = "error".into();
             row.error = Some(format!("{e:#}"));
             return row;
         }
         Err(p) => {
-            row.outcome = "panicked".into();
+            row.outcome = Outcome::Panicked;
             row.error = Some(panic_message(p.as_ref()));
             return row;
         }
@@ -256,19 +316,7 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     row.qp_max_iterations = rec.qp_max_iterations;
     row.qp_solve_us_median = rec.qp_solve_us_median;
     row.qp_solve_us_max = rec.qp_solve_us_max;
-    for (name, x) in rec.metrics {
-        match METRICS.iter().position(|m| *m == name) {
-            Some(k) => row.metrics[k] = (!x.is_nan()).then_some(x),
-            None => {
-                row.outcome = "error".into();
-                row.error = Some(format!(
-                    "the runner returned an unknown metric `{name}` (expected one of {METRICS:?})"
-                ));
-                row.metrics = [None; METRICS.len()];
-                return row;
-            }
-        }
-    }
+    row.metrics = rec.metrics.values().map(|x| (!x.is_nan()).then_some(x));
     if let (Some(dir), Some(mut t)) = (traces, rec.trace) {
         let p = dir.join(format!("run-{i:06}.parquet"));
         if let Err(e) = write_frame_atomic(&mut t, &p) {
@@ -345,6 +393,20 @@ fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
         .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
 }
 
+/// Removes an earlier sweep's parts, traces and tables from a folder (a fresh start).
+fn clear_outputs(out: &Path) -> Result<()> {
+    for d in ["parts", "traces"] {
+        let p = out.join(d);
+        if p.exists() {
+            std::fs::remove_dir_all(&p).with_context(|| format!("cannot clear {}", p.display()))?;
+        }
+    }
+    for f in ["runs.parquet", "timing.parquet"] {
+        let _ = std::fs::remove_file(out.join(f));
+    }
+    Ok(())
+}
+
 fn clean_tmp(dir: &Path) {
     if let Ok(rd) = std::fs::read_dir(dir) {
         for e in rd.flatten() {
@@ -356,102 +418,100 @@ fn clean_tmp(dir: &Path) {
     }
 }
 
-/// Run a sweep (or one shard of it) into `opts.out`.
-pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Result<SweepSummary> {
-    let out = &opts.out;
-    let nchunks = chunk_count(plan.len());
-    if let Some((k, n)) = opts.shard {
-        if n == 0 || k == 0 || k > n {
-            bail!("--shard {k}/{n}: expected K/N with 1 <= K <= N");
+/// The chunks of this invocation: all, or those of `--shard k/n`.
+fn my_chunks(nchunks: usize, shard: Option<(usize, usize)>) -> Result<Vec<usize>> {
+    Ok(match shard {
+        Some((k, n)) if n == 0 || k == 0 || k > n => {
+            bail!("--shard {k}/{n}: expected K/N with 1 <= K <= N")
         }
-    }
-    let mine: Vec<usize> = match opts.shard {
         Some((k, n)) => (0..nchunks).filter(|c| c % n == k - 1).collect(),
         None => (0..nchunks).collect(),
-    };
-    let fp = fingerprint(plan);
-    let threads = opts
-        .threads
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
-        .max(1);
-    // The folder: resume checks it holds this sweep; a fresh start clears our own files.
+    })
+}
+
+/// Makes the output folder ready: resume checks it holds this sweep, a fresh start clears our
+/// own files; leftover temporary files go. Returns the earlier manifest (if any).
+fn prepare_folder(opts: &SweepOptions, fp: &str) -> Result<Option<Manifest>> {
+    let out = &opts.out;
     let previous = read_manifest(out)?;
     if opts.resume {
-        if let Some(m) = &previous {
-            if m.get("fingerprint").and_then(Value::as_str) != Some(fp.as_str()) {
-                bail!(
-                    "{}: holds a different sweep (fingerprint {} ≠ {fp}): expected the same scenario files; use another --out or run without --resume",
-                    out.display(),
-                    m.get("fingerprint").and_then(Value::as_str).unwrap_or("?")
-                );
-            }
+        if let Some(m) = previous.as_ref().filter(|m| m.fingerprint != fp) {
+            bail!(
+                "{}: holds a different sweep (fingerprint {} ≠ {fp}): expected the same scenario files; use another --out or run without --resume",
+                out.display(),
+                m.fingerprint
+            );
         }
     } else if previous.is_some() || out.join("parts").exists() {
-        for d in ["parts", "traces"] {
-            let p = out.join(d);
-            if p.exists() {
-                std::fs::remove_dir_all(&p)
-                    .with_context(|| format!("cannot clear {}", p.display()))?;
-            }
-        }
-        for f in ["runs.parquet", "timing.parquet"] {
-            let _ = std::fs::remove_file(out.join(f));
-        }
+        clear_outputs(out)?;
     }
     std::fs::create_dir_all(out.join("parts"))
         .with_context(|| format!("cannot create {}", out.display()))?;
     clean_tmp(out);
     clean_tmp(&out.join("parts"));
-    let traces = opts.traces.then(|| out.join("traces"));
-    if let Some(t) = &traces {
-        std::fs::create_dir_all(t).with_context(|| format!("cannot create {}", t.display()))?;
-        clean_tmp(t);
+    if opts.traces {
+        let t = out.join("traces");
+        std::fs::create_dir_all(&t).with_context(|| format!("cannot create {}", t.display()))?;
+        clean_tmp(&t);
     }
-    let start_time = previous
-        .as_ref()
-        .filter(|_| opts.resume)
-        .and_then(|m| m.get("start_time").cloned())
-        .unwrap_or_else(|| Value::String(now_utc()));
-    let mut manifest = json!({
-        "format": FORMAT,
-        "sweep": plan.name,
-        "status": "running",
-        "crate_version": env!("CARGO_PKG_VERSION"),
-        "git_revision": git_revision(),
-        "threads": threads,
-        "start_time": start_time,
-        "end_time": Value::Null,
-        "command_line": opts.command_line,
-        "fingerprint": fp,
-        "runs": plan.len(),
-        "chunk_size": CHUNK,
-        "chunks": nchunks,
-        "shard": opts.shard.map(|(k, n)| json!({"index": k, "count": n})),
-        "axis_columns": plan.axis_columns,
-        "metrics": METRICS,
-        "traces": opts.traces,
-        "scenarios": scenarios_json(plan),
-    });
-    write_manifest(out, &manifest)?;
+    Ok(previous)
+}
 
-    let run_range = |c: usize| c * CHUNK..((c + 1) * CHUNK).min(plan.len());
-    let todo: Vec<usize> = mine
-        .iter()
-        .copied()
-        .filter(|&c| !(opts.resume && chunk_done(out, c)))
-        .collect();
-    let total: usize = mine.iter().map(|&c| run_range(c).len()).sum();
-    let skipped: usize = total - todo.iter().map(|&c| run_range(c).len()).sum::<usize>();
-    let progress = Progress::new(
-        opts.progress,
-        &format!("sweep {}", plan.name),
-        total,
-        skipped,
-    );
+impl Manifest {
+    /// The manifest of a sweep that starts now (or resumes, keeping its start time).
+    fn start(plan: &Plan, opts: &SweepOptions, threads: usize, previous: Option<Manifest>) -> Self {
+        let start_time = previous
+            .filter(|_| opts.resume)
+            .map(|m| m.start_time)
+            .unwrap_or_else(now_utc);
+        Manifest {
+            format: FORMAT.into(),
+            sweep: plan.name.clone(),
+            status: SweepStatus::Running,
+            crate_version: env!("CARGO_PKG_VERSION").into(),
+            git_revision: git_revision(),
+            threads: Some(threads),
+            start_time,
+            end_time: None,
+            command_line: opts.command_line.clone(),
+            fingerprint: fingerprint(plan),
+            runs: plan.len(),
+            chunk_size: CHUNK,
+            chunks: chunk_count(plan.len()),
+            shard: opts.shard.map(|(index, count)| ShardInfo { index, count }),
+            axis_columns: plan.axis_columns.clone(),
+            metrics: METRICS.iter().map(|m| m.to_string()).collect(),
+            traces: opts.traces,
+            scenarios: scenarios_json(plan),
+            merged_from: None,
+        }
+    }
+}
+
+/// The runs of chunk `c`.
+fn run_range(plan: &Plan, c: usize) -> std::ops::Range<usize> {
+    c * CHUNK..((c + 1) * CHUNK).min(plan.len())
+}
+
+/// What the windows of an invocation did.
+#[derive(Default)]
+struct Executed {
+    ran: usize,
+    outcomes: OutcomeCounts,
+    interrupted: bool,
+}
+
+/// Runs the chunks `todo` in parallel windows, writing each chunk's parts as its window ends.
+fn execute_chunks(
+    plan: &Plan,
+    runner: &dyn Runner,
+    opts: &SweepOptions,
+    todo: &[usize],
+    threads: usize,
+    progress: &Progress,
+) -> Result<Executed> {
+    let out = &opts.out;
+    let traces = opts.traces.then(|| out.join("traces"));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -461,70 +521,102 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
     // runs finished, four times in a 116-run sweep. About 64 runs per thread per window keeps
     // that tail small; an interruption loses at most the window in progress (it resumes).
     let window = (64 * threads).div_ceil(CHUNK).max(1);
-    let mut ran = 0;
-    let mut failed = 0;
+    let mut done = Executed::default();
     let mut written = 0;
-    let mut interrupted = false;
-    'outer: for w in todo.chunks(window) {
-        let idx: Vec<usize> = w.iter().flat_map(|&c| run_range(c)).collect();
+    for w in todo.chunks(window) {
+        let idx: Vec<usize> = w.iter().flat_map(|&c| run_range(plan, c)).collect();
         let rows: Vec<Row> = pool.install(|| {
             idx.par_iter()
                 .map(|&i| {
                     let r = execute(plan, runner, i, traces.as_deref());
-                    progress.tick(is_failure(&r.outcome));
+                    progress.tick(is_failure(r.outcome));
                     r
                 })
                 .collect()
         });
         let mut off = 0;
         for &c in w {
-            let n = run_range(c).len();
-            let rs = &rows[off..off + n];
-            off += n;
-            ran += n;
-            failed += rs.iter().filter(|r| is_failure(&r.outcome)).count();
+            let rs = &rows[off..off + run_range(plan, c).len()];
+            off += rs.len();
+            done.ran += rs.len();
+            rs.iter().for_each(|r| done.outcomes.add(r.outcome));
             write_part(out, "timing", c, timing_frame(plan, rs)?)?;
             write_part(out, "runs", c, runs_frame(plan, rs)?)?;
             written += 1;
             if opts.stop_after_chunks.is_some_and(|k| written >= k) {
-                interrupted = true;
-                break 'outer;
+                done.interrupted = true;
+                return Ok(done);
             }
         }
     }
+    Ok(done)
+}
+
+/// Run a sweep (or one shard of it) into `opts.out`.
+pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Result<SweepSummary> {
+    let out = &opts.out;
+    let nchunks = chunk_count(plan.len());
+    let mine = my_chunks(nchunks, opts.shard)?;
+    let threads = opts
+        .threads
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .max(1);
+    let previous = prepare_folder(opts, &fingerprint(plan))?;
+    let mut manifest = Manifest::start(plan, opts, threads, previous);
+    write_manifest(out, &manifest)?;
+
+    let todo: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|&c| !(opts.resume && chunk_done(out, c)))
+        .collect();
+    let total: usize = mine.iter().map(|&c| run_range(plan, c).len()).sum();
+    let skipped = total
+        - todo
+            .iter()
+            .map(|&c| run_range(plan, c).len())
+            .sum::<usize>();
+    let progress = Progress::new(
+        opts.progress,
+        &format!("sweep {}", plan.name),
+        total,
+        skipped,
+    );
+    let done = execute_chunks(plan, runner, opts, &todo, threads, &progress)?;
     progress.finish();
     let all_done = (0..nchunks).all(|c| chunk_done(out, c));
     let mine_done = mine.iter().all(|&c| chunk_done(out, c));
-    let mut tables_written = false;
-    if all_done {
+    manifest.status = if all_done {
         let sources = vec![out.clone(); nchunks];
         assemble("runs", &sources, out)?;
         assemble("timing", &sources, out)?;
-        tables_written = true;
-        manifest["status"] = "complete".into();
-    } else if mine_done && !interrupted {
-        manifest["status"] = "shard-complete".into();
+        SweepStatus::Complete
+    } else if mine_done && !done.interrupted {
+        SweepStatus::ShardComplete
     } else {
-        manifest["status"] = "interrupted".into();
-    }
-    manifest["end_time"] = now_utc().into();
+        SweepStatus::Interrupted
+    };
+    manifest.end_time = Some(now_utc());
     write_manifest(out, &manifest)?;
     Ok(SweepSummary {
         runs: total,
-        ran,
+        ran: done.ran,
         skipped,
-        failed,
-        tables_written,
+        outcomes: done.outcomes,
+        tables_written: all_done,
     })
 }
 
-/// Combine the parts of shard folders into the tables a single-machine sweep writes.
-/// Nothing is written unless the parts belong to one sweep and cover every chunk.
-pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
+/// The manifests of shard folders, checked to belong to one sweep.
+fn shard_manifests(parts: &[PathBuf]) -> Result<Vec<Manifest>> {
     if parts.is_empty() {
         bail!("merge: expected at least one shard folder");
     }
-    let mut manifests = Vec::new();
+    let mut manifests: Vec<Manifest> = Vec::new();
     for p in parts {
         let m = read_manifest(p)?.ok_or_else(|| {
             anyhow!(
@@ -532,26 +624,22 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
                 p.display()
             )
         })?;
-        manifests.push(m);
-    }
-    let fp = manifests[0]["fingerprint"]
-        .as_str()
-        .unwrap_or_default()
-        .to_string();
-    for (p, m) in parts.iter().zip(&manifests) {
-        if m["fingerprint"].as_str() != Some(fp.as_str()) {
+        if let Some(first) = manifests.first().filter(|f| f.fingerprint != m.fingerprint) {
             bail!(
-                "{}: belongs to another sweep (fingerprint {} ≠ {fp} of {}): expected shards of one sweep",
+                "{}: belongs to another sweep (fingerprint {} ≠ {} of {}): expected shards of one sweep",
                 p.display(),
-                m["fingerprint"].as_str().unwrap_or("?"),
+                m.fingerprint,
+                first.fingerprint,
                 parts[0].display()
             );
         }
+        manifests.push(m);
     }
-    let nchunks = manifests[0]["chunks"]
-        .as_u64()
-        .ok_or_else(|| anyhow!("{}: manifest without `chunks`", parts[0].display()))?
-        as usize;
+    Ok(manifests)
+}
+
+/// For every chunk the folder that has it finished.
+fn chunk_sources(parts: &[PathBuf], nchunks: usize) -> Result<Vec<PathBuf>> {
     let mut sources = Vec::with_capacity(nchunks);
     let mut missing = Vec::new();
     for c in 0..nchunks {
@@ -569,41 +657,65 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
             if missing.len() > 10 { ", …" } else { "" }
         );
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    assemble("runs", &sources, out)?;
-    assemble("timing", &sources, out)?;
-    // traces
+    Ok(sources)
+}
+
+/// Copies the shards' traces into `out/traces` (the first copy of a run wins).
+fn copy_traces(parts: &[PathBuf], out: &Path) -> Result<()> {
     for p in parts {
         let t = p.join("traces");
-        if t.is_dir() && p != out {
-            let dst = out.join("traces");
-            std::fs::create_dir_all(&dst)?;
-            for e in std::fs::read_dir(&t)?.flatten() {
-                let n = e.file_name();
-                if !n.to_string_lossy().starts_with('.') && !dst.join(&n).exists() {
-                    std::fs::copy(e.path(), dst.join(&n))
-                        .with_context(|| format!("cannot copy {}", e.path().display()))?;
-                }
+        if !t.is_dir() || p == out {
+            continue;
+        }
+        let dst = out.join("traces");
+        std::fs::create_dir_all(&dst)?;
+        for e in std::fs::read_dir(&t)?.flatten() {
+            let n = e.file_name();
+            if !n.to_string_lossy().starts_with('.') && !dst.join(&n).exists() {
+                std::fs::copy(e.path(), dst.join(&n))
+                    .with_context(|| format!("cannot copy {}", e.path().display()))?;
             }
         }
     }
+    Ok(())
+}
+
+/// Combine the parts of shard folders into the tables a single-machine sweep writes.
+/// Nothing is written unless the parts belong to one sweep and cover every chunk.
+pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
+    let manifests = shard_manifests(parts)?;
+    let sources = chunk_sources(parts, manifests[0].chunks)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    assemble("runs", &sources, out)?;
+    assemble("timing", &sources, out)?;
+    copy_traces(parts, out)?;
     let mut m = manifests[0].clone();
-    m["status"] = "complete".into();
-    m["shard"] = Value::Null;
-    m["merged_from"] = Value::Array(
+    m.status = SweepStatus::Complete;
+    m.shard = None;
+    m.merged_from = Some(
         parts
             .iter()
             .zip(&manifests)
-            .map(|(p, mm)| json!({"folder": p.display().to_string(), "shard": mm["shard"], "threads": mm["threads"], "git_revision": mm["git_revision"], "start_time": mm["start_time"], "end_time": mm["end_time"]}))
+            .map(|(p, mm)| MergedFrom {
+                folder: p.display().to_string(),
+                shard: mm.shard,
+                threads: mm.threads,
+                git_revision: mm.git_revision.clone(),
+                start_time: mm.start_time.clone(),
+                end_time: mm.end_time.clone(),
+            })
             .collect(),
     );
-    m["threads"] = Value::Null;
-    m["end_time"] = now_utc().into();
+    m.threads = None;
+    m.end_time = Some(now_utc());
     write_manifest(out, &m)
 }
 
 /// Outcomes that mean the run itself failed (as opposed to a physical outcome such as
 /// `dropped`): counted as failures by the progress report.
-pub fn is_failure(outcome: &str) -> bool {
-    matches!(outcome, "qp_failed" | "diverged" | "panicked" | "error")
+pub fn is_failure(outcome: Outcome) -> bool {
+    matches!(
+        outcome,
+        Outcome::QpFailed | Outcome::Diverged | Outcome::Panicked | Outcome::Error
+    )
 }

@@ -21,9 +21,12 @@ pub mod rng;
 pub mod synthetic;
 pub mod table;
 
+use crate::control::Variant;
 use crate::model::{VecJ, NJ};
+use crate::outcome::Outcome;
 use crate::scenario::{Scenario, ScenarioFile};
 use crate::scene::SceneConfig;
+use crate::sim::LiftMetrics;
 use anyhow::{bail, Result};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -31,30 +34,8 @@ use std::sync::Arc;
 pub use exec::{merge, run_sweep, SweepOptions, SweepSummary};
 
 /// The metric columns of `runs.parquet`, in order (fixed whatever the outcomes; null where a
-/// metric does not apply).
-pub const METRICS: [&str; 21] = [
-    "t_first_impact",
-    "t_full_contact",
-    "intermediate_duration",
-    "impact_events_kuka1",
-    "impact_events_kuka2",
-    "peak_pos_err_ante",
-    "peak_pos_err_post",
-    "peak_ori_err_ante",
-    "peak_ori_err_post",
-    "peak_dir_err_ante",
-    "peak_dir_err_post",
-    "peak_tau",
-    "peak_tau_jump",
-    "peak_contact_force",
-    "final_box_pos_err",
-    "final_box_ori_err",
-    "impact_map_vel_err",
-    "impact_map_box_vel_err",
-    "max_pad_slip",
-    "t_leave_ante",
-    "t_enter_post",
-];
+/// metric does not apply): the names of [`crate::sim::METRIC_TABLE`].
+pub const METRICS: [&str; crate::sim::metrics::METRIC_COUNT] = crate::sim::METRIC_NAMES;
 
 /// Everything one run needs, resolved.
 #[derive(Clone, Debug)]
@@ -73,8 +54,8 @@ pub struct RunSpec {
     pub seed: u64,
     /// Per-run seed `mix(mix(scenario seed, RUN_DOMAIN), run index)` for any other randomness.
     pub run_seed: u64,
-    /// Controller variant (one of [`crate::scenario::VARIANTS`]).
-    pub variant: String,
+    /// Controller variant.
+    pub variant: Variant,
     /// The resolved scenario of this point.
     pub resolved: Arc<Scenario>,
     /// Initial joint angles (rad): the named configuration plus the random joint perturbation.
@@ -86,11 +67,11 @@ pub struct RunSpec {
 /// What a run produced.
 #[derive(Debug)]
 pub struct RunRecord {
-    /// `ok`, or the runner's own failure word (`qp_failures`, `diverged`, …). The sweep itself
-    /// adds `error` (the runner returned an error) and `panicked`.
-    pub outcome: String,
-    /// Metric values by name (names from [`METRICS`]; missing or NaN → null).
-    pub metrics: Vec<(&'static str, f64)>,
+    /// How the run ended. The sweep itself records [`Outcome::Error`] (the runner returned an
+    /// error) and [`Outcome::Panicked`].
+    pub outcome: Outcome,
+    /// The metrics (NaN → null in the tables).
+    pub metrics: LiftMetrics,
     pub qp_failures: u64,
     pub qp_max_iterations: u64,
     /// Wall time (ms): measured by the sweep around [`Runner::run`] (the runner's value is
@@ -102,11 +83,12 @@ pub struct RunRecord {
     pub trace: Option<polars::prelude::DataFrame>,
 }
 
-impl Default for RunRecord {
-    fn default() -> Self {
+impl RunRecord {
+    /// A record with this outcome, NaN metrics and no QP statistics.
+    pub fn new(outcome: Outcome) -> Self {
         RunRecord {
-            outcome: "ok".into(),
-            metrics: Vec::new(),
+            outcome,
+            metrics: LiftMetrics::nan(),
             qp_failures: 0,
             qp_max_iterations: 0,
             wall_ms: f64::NAN,
@@ -288,7 +270,9 @@ impl Plan {
             seed_index: k.seed_index,
             seed,
             run_seed,
-            variant: resolved.variants[k.variant].clone(),
+            variant: Variant::parse(&resolved.variants[k.variant]).ok_or_else(|| {
+                anyhow::anyhow!("unknown variant `{}`", resolved.variants[k.variant])
+            })?,
             resolved,
             q0,
             scene,

@@ -1,6 +1,7 @@
 //! The rows of `runs.parquet` and `timing.parquet` and their fixed schema.
 
 use super::{Plan, METRICS};
+use crate::outcome::Outcome;
 use anyhow::Result;
 use polars::prelude::*;
 
@@ -21,7 +22,7 @@ pub const TIMING_COLUMNS: [&str; 3] = ["wall_ms", "qp_solve_us_median", "qp_solv
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     pub run_index: usize,
-    pub outcome: String,
+    pub outcome: Outcome,
     pub error: Option<String>,
     pub metrics: [Option<f64>; METRICS.len()],
     pub qp_failures: u64,
@@ -77,8 +78,8 @@ pub fn runs_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
     cols.push(Column::new(
         "outcome".into(),
         rows.iter()
-            .map(|r| r.outcome.clone())
-            .collect::<Vec<String>>(),
+            .map(|r| r.outcome.as_str())
+            .collect::<Vec<&str>>(),
     ));
     cols.push(Column::new(
         "error".into(),

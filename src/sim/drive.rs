@@ -1,0 +1,192 @@
+//! The closed loop, the one place where plant and controller meet, and the small observers
+//! that watch it (in the manner of Drake's `Simulator` with monitors and loggers).
+//!
+//! Every control period: `s = plant.sense()`; every observer's [`Observer::before`];
+//! `cmd = controller.step(&s)`; every observer's [`Observer::after`]; `plant.step(&cmd)`. A
+//! [`Flow::Stop`] from any observer ends the run at that point (the remaining observers of
+//! that phase still see the step). The controller only ever sees the [`SensorReading`].
+
+use crate::control::Controller;
+use crate::interface::{SensorReading, TorqueCommand};
+use crate::model::{Model, NJ};
+use crate::plant::Plant;
+
+/// Whether the loop goes on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+/// Something that watches the closed loop.
+pub trait Observer {
+    /// On the sensed state, before the controller step (`Stop`: end before stepping).
+    fn before(&mut self, _s: &SensorReading) -> Flow {
+        Flow::Continue
+    }
+    /// After the controller step, before the plant step (`Stop`: end without stepping).
+    fn after(&mut self, _s: &SensorReading, _cmd: &TorqueCommand, _ctrl: &Controller) -> Flow {
+        Flow::Continue
+    }
+}
+
+/// Runs the closed loop for at most `n_steps` control periods.
+pub fn drive(
+    plant: &mut Plant,
+    ctrl: &mut Controller,
+    n_steps: usize,
+    observers: &mut [&mut dyn Observer],
+) {
+    for _ in 0..n_steps {
+        let s = plant.sense();
+        if any_stop(observers.iter_mut().map(|o| o.before(&s))) {
+            return;
+        }
+        let cmd = ctrl.step(&s);
+        if any_stop(observers.iter_mut().map(|o| o.after(&s, &cmd, ctrl))) {
+            return;
+        }
+        plant.step(&cmd);
+    }
+}
+
+/// Runs every flow of the iterator (no short circuit); whether any said stop.
+fn any_stop(flows: impl Iterator<Item = Flow>) -> bool {
+    flows.fold(false, |stop, f| stop | (f == Flow::Stop))
+}
+
+/// Stops the run on a non-finite state or a joint beyond its limit (+0.01 rad): outcome
+/// `diverged`.
+pub struct DivergenceGuard {
+    limits: [([f64; NJ], [f64; NJ]); 2],
+    pub diverged: bool,
+}
+
+impl DivergenceGuard {
+    pub fn new(model: &Model) -> Self {
+        let l = |a: usize| (model.arms[a].lower, model.arms[a].upper);
+        DivergenceGuard {
+            limits: [l(0), l(1)],
+            diverged: false,
+        }
+    }
+}
+
+impl Observer for DivergenceGuard {
+    fn before(&mut self, s: &SensorReading) -> Flow {
+        let finite =
+            s.q.iter()
+                .chain(&s.dq)
+                .all(|v| v.iter().all(|x| x.is_finite()))
+                && s.box_pose.p.iter().all(|x| x.is_finite());
+        let lim = &self.limits;
+        let within = (0..2).all(|a| {
+            (0..NJ).all(|j| s.q[a][j] >= lim[a].0[j] - 0.01 && s.q[a][j] <= lim[a].1[j] + 0.01)
+        });
+        self.diverged = !finite || !within;
+        if self.diverged {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+/// QP statistics of a run: failed solves (total and longest streak), iterations, solve times.
+#[derive(Default)]
+pub struct QpStats {
+    pub failures: usize,
+    consecutive: usize,
+    pub max_consecutive: usize,
+    pub iterations_max: u32,
+    /// Solve time of every step (µs).
+    pub solve_us: Vec<f64>,
+}
+
+impl QpStats {
+    pub fn with_capacity(n: usize) -> Self {
+        QpStats {
+            solve_us: Vec::with_capacity(n),
+            ..QpStats::default()
+        }
+    }
+
+    /// ≥ 10 consecutive failed solves or > 5 % of all: outcome `qp_failed`.
+    pub fn failed(&self) -> bool {
+        self.max_consecutive >= 10 || self.failures * 20 > self.solve_us.len().max(1)
+    }
+
+    /// (median, max) solve time (µs; 0 without steps).
+    pub fn solve_time_median_max(&self) -> (f64, f64) {
+        let mut sorted = self.solve_us.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+        (median, sorted.last().copied().unwrap_or(0.0))
+    }
+}
+
+impl Observer for QpStats {
+    fn after(&mut self, _s: &SensorReading, _cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
+        let rep = ctrl.last_qp();
+        if rep.status.is_ok() {
+            self.consecutive = 0;
+        } else {
+            self.failures += 1;
+            self.consecutive += 1;
+            self.max_consecutive = self.max_consecutive.max(self.consecutive);
+        }
+        self.iterations_max = self.iterations_max.max(rep.iterations);
+        self.solve_us.push(rep.solve_us);
+        Flow::Continue
+    }
+}
+
+/// max over steps, arms and joints of |τ| / τ_max.
+pub struct TorqueRatio {
+    max_tau: [[f64; NJ]; 2],
+    pub max_ratio: f64,
+}
+
+impl TorqueRatio {
+    pub fn new(model: &Model) -> Self {
+        TorqueRatio {
+            max_tau: [model.arms[0].max_torque, model.arms[1].max_torque],
+            max_ratio: 0.0,
+        }
+    }
+}
+
+impl Observer for TorqueRatio {
+    fn after(&mut self, _s: &SensorReading, cmd: &TorqueCommand, _ctrl: &Controller) -> Flow {
+        for (tau, lim) in cmd.tau.iter().zip(&self.max_tau) {
+            for (t, l) in tau.iter().zip(lim) {
+                self.max_ratio = self.max_ratio.max(t.abs() / l);
+            }
+        }
+        Flow::Continue
+    }
+}
+
+/// The last sensor reading the controller acted on.
+#[derive(Default)]
+pub struct LastReading(pub Option<SensorReading>);
+
+impl Observer for LastReading {
+    fn after(&mut self, s: &SensorReading, _cmd: &TorqueCommand, _ctrl: &Controller) -> Flow {
+        self.0 = Some(*s);
+        Flow::Continue
+    }
+}
+
+/// Stops the run when the controller gave up (the intermediate mode timed out).
+pub struct StopWhenGaveUp;
+
+impl Observer for StopWhenGaveUp {
+    fn after(&mut self, _s: &SensorReading, _cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
+        if ctrl.gave_up() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}

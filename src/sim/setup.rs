@@ -1,0 +1,257 @@
+//! What runs share: the scene, the controller's model and the references ([`Setup`]); the
+//! impact calibration of the post-impact reference (sec 3.3.1, 4.2); the mapping from a
+//! scenario to the controller's settings.
+
+use super::drive::{drive, Flow, Observer};
+use super::metrics::IMPACT_SETTLED_DV;
+use super::RunOptions;
+use crate::control::detect::ContactCriteria;
+use crate::control::{Controller, ControllerSettings};
+use crate::interface::SensorReading;
+use crate::model::{ArmDescription, Model, Pose, VecJ, LINK4};
+use crate::plant::Plant;
+use crate::scenario::Scenario;
+use crate::scene::SceneConfig;
+use crate::trajectory::reference::{build, PostSpec, References};
+use anyhow::{Context, Result};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// The scene, the controller's model and the references of a scenario (shared by runs that
+/// differ only in the initial configuration or controller options).
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub scene: SceneConfig,
+    pub desc: ArmDescription,
+    pub bases: [Pose; 2],
+    pub model: Model,
+    pub refs: References,
+}
+
+/// The measured impact of a setup's nominal case (sec 4.2): when it happened, when it was
+/// complete, and the post-impact task state read there.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ImpactCalibration {
+    pub t_first_contact: f64,
+    /// First step after which both pads are in full surface contact and the box velocity
+    /// changes by less than [`IMPACT_SETTLED_DV`] per step.
+    pub t_complete: f64,
+    pub box_pos: [f64; 3],
+    pub box_vel: [f64; 3],
+    pub box_angvel: [f64; 3],
+    pub dir: [[f64; 3]; 2],
+    pub dirvel: [[f64; 3]; 2],
+}
+
+/// Which controller modes a run may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModeScope {
+    /// Ante-impact mode only, whatever the contacts do (the calibration's nominal run, as the
+    /// thesis did).
+    AnteOnly,
+    /// The variant's mode switches.
+    AllModes,
+}
+
+/// How far the references' sample cache reaches: the longest run of the scenario.
+fn sample_horizon(scenario: &Scenario) -> f64 {
+    scenario.timing.ante_tf.max(scenario.timing.post_tf)
+}
+
+/// `(x, y, z)` as an array.
+fn v3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl Setup {
+    /// The setup with the post-impact reference from the scenario file's post-impact state
+    /// (for free-motion runs, where no impact happens).
+    pub fn new(scenario: &Scenario, box_present: bool) -> Result<Setup> {
+        let mut scene = scenario.scene()?;
+        scene.box_present = box_present;
+        let model = scene.model()?;
+        let refs = build(&model, &scenario.ante_spec()?, &scenario.post_spec(&scene))
+            .context("building the reference trajectories")?
+            .with_sample_table(scene.dt, sample_horizon(scenario));
+        Setup::assemble(scene, model, refs)
+    }
+
+    fn assemble(scene: SceneConfig, model: Model, refs: References) -> Result<Setup> {
+        let desc = scene.arm_description()?;
+        let bases = scene.mounting.bases(&desc);
+        Ok(Setup {
+            scene,
+            desc,
+            bases,
+            model,
+            refs,
+        })
+    }
+
+    /// The setup of a box-lift scenario with the post-impact reference made compatible with
+    /// this simulator's impact (sec 3.3.1, 4.2): simulate the nominal configuration tracking
+    /// the extended ante-impact reference into the impact, detect the impact's completion,
+    /// read the post-impact task state there and build the post-impact reference through it.
+    pub fn calibrated(
+        scenario: &Scenario,
+        scene: &SceneConfig,
+    ) -> Result<(Setup, ImpactCalibration)> {
+        let nominal = nominal_scene(scene);
+        let model = nominal.model()?;
+        let post_spec = scenario.post_spec(&nominal);
+        let refs = build(&model, &scenario.ante_spec()?, &post_spec)
+            .context("building the reference trajectories")?;
+        let (t1, s) = simulate_nominal_impact(scenario, &nominal, &model, &refs)?;
+        let dirs = link4_directions(&model, &refs, &s);
+        let spec = post_spec_through(post_spec, &s, dirs);
+        let refs = build(&model, &scenario.ante_spec()?, &spec)
+            .context("building the post-impact reference through the measured impact state")?
+            .with_sample_table(nominal.dt, sample_horizon(scenario));
+        let cal = ImpactCalibration {
+            t_first_contact: t1,
+            t_complete: s.t,
+            box_pos: v3(&s.box_pose.p),
+            box_vel: v3(&s.box_linvel),
+            box_angvel: v3(&s.box_angvel),
+            dir: [v3(&dirs[0].0), v3(&dirs[1].0)],
+            dirvel: [v3(&dirs[0].1), v3(&dirs[1].1)],
+        };
+        let mut scene = scene.clone();
+        scene.box_present = true;
+        Ok((Setup::assemble(scene, model, refs)?, cal))
+    }
+}
+
+/// The scene with the box present at its nominal pose.
+pub fn nominal_scene(scene: &SceneConfig) -> SceneConfig {
+    let mut nominal = scene.clone();
+    nominal.box_offset = Vector3::zeros();
+    nominal.box_yaw = 0.0;
+    nominal.box_present = true;
+    nominal
+}
+
+/// Watches the nominal run for the first contact and the completed impact (both pads in full
+/// surface contact, box velocity settled).
+struct ImpactCompletion {
+    crit: ContactCriteria,
+    pad_side: f64,
+    first: Option<f64>,
+    prev_v: Option<Vector3<f64>>,
+    found: Option<SensorReading>,
+}
+
+impl Observer for ImpactCompletion {
+    fn before(&mut self, s: &SensorReading) -> Flow {
+        let crit = &self.crit;
+        if self.first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
+            self.first = Some(s.t);
+        }
+        if self.first.is_some() {
+            let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.pad_side));
+            let settled = self
+                .prev_v
+                .is_some_and(|v| (s.box_linvel - v).norm() < IMPACT_SETTLED_DV);
+            if full && settled {
+                self.found = Some(*s);
+                return Flow::Stop;
+            }
+        }
+        self.prev_v = Some(s.box_linvel);
+        Flow::Continue
+    }
+}
+
+/// The nominal configuration tracking the extended ante-impact reference into the box (ante
+/// mode only): (first contact time, reading at the completed impact).
+fn simulate_nominal_impact(
+    scenario: &Scenario,
+    nominal: &SceneConfig,
+    model: &Model,
+    refs: &References,
+) -> Result<(f64, SensorReading)> {
+    let desc = nominal.arm_description()?;
+    let mut plant = Plant::new(&desc, nominal, nominal.mounting.bases(&desc))?;
+    plant.set_state(&scenario.initial_q("nominal")?, &[VecJ::zeros(); 2]);
+    let settings = controller_settings(
+        scenario,
+        nominal,
+        &RunOptions::default(),
+        ModeScope::AnteOnly,
+    );
+    let mut watch = ImpactCompletion {
+        crit: settings.contact,
+        pad_side: nominal.pad_side,
+        first: None,
+        prev_v: None,
+        found: None,
+    };
+    let mut ctrl = Controller::new(model.clone(), refs.clone(), &scenario.gains, settings);
+    let n = (scenario.timing.ante_tf / scenario.timing.control_period).round() as usize;
+    drive(&mut plant, &mut ctrl, n, &mut [&mut watch]);
+    match (watch.first, watch.found) {
+        (Some(t1), Some(s)) => Ok((t1, s)),
+        _ => anyhow::bail!(
+            "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
+            scenario.name,
+            scenario.timing.ante_tf
+        ),
+    }
+}
+
+/// The link-4 directions u and velocities u̇ of both arms at a reading (eq 3.20).
+fn link4_directions(
+    model: &Model,
+    refs: &References,
+    s: &SensorReading,
+) -> [(Vector3<f64>, Vector3<f64>); 2] {
+    let mut d = model.data();
+    model.update(&mut d, &s.q, &s.dq);
+    [0, 1].map(|a| {
+        let u = d.arms[a].o_m[LINK4].r * refs.u_body[a];
+        (u, d.arms[a].omega[LINK4].cross(&u))
+    })
+}
+
+/// The post-impact reference conditions moved to pass through the measured state at `s.t`.
+fn post_spec_through(
+    mut spec: PostSpec,
+    s: &SensorReading,
+    dirs: [(Vector3<f64>, Vector3<f64>); 2],
+) -> PostSpec {
+    spec.t_state = s.t;
+    spec.state.box_pos = s.box_pose.p;
+    spec.state.box_vel = s.box_linvel;
+    spec.state.box_rot = s.box_pose.r;
+    spec.state.box_angvel = s.box_angvel;
+    spec.state.dir = Some(dirs);
+    spec
+}
+
+/// Controller settings for a scenario and run options.
+pub fn controller_settings(
+    scenario: &Scenario,
+    scene: &SceneConfig,
+    opts: &RunOptions,
+    scope: ModeScope,
+) -> ControllerSettings {
+    let t = &scenario.timing;
+    let post = crate::control::post::PostSettings {
+        friction: scene.friction,
+        box_position: scenario.gains.position,
+        box_orientation: scenario.gains.orientation,
+        ..Default::default()
+    };
+    ControllerSettings {
+        use_direction_task: opts.use_direction_task,
+        variant: opts.variant,
+        qp: opts.qp.clone(),
+        post,
+        pad_side: scene.pad_side,
+        dt: t.control_period,
+        tau: t.tau,
+        ante_tf: t.ante_tf,
+        ante_only: scope == ModeScope::AnteOnly,
+        ..ControllerSettings::default()
+    }
+}
