@@ -55,10 +55,10 @@ fn main() {
                 let t0 = Instant::now();
                 let s = plant.sense();
                 let t1 = Instant::now();
-                let cmd = ctrl.step(&s);
+                let out = ctrl.step(&s);
                 let t2 = Instant::now();
                 let before = plant.step_counts();
-                plant.step(&cmd);
+                plant.step(&out.command);
                 let t3 = Instant::now();
                 let us = (t3 - t2).as_secs_f64() * 1e6;
                 let after = plant.step_counts();
@@ -69,20 +69,20 @@ fn main() {
                 } else {
                     step_free.push(us);
                 }
-                let solve = ctrl.last_qp_solve_us();
-                let parts = ctrl.last_step_timing();
+                let solve = out.qp.solve_us;
+                let parts = out.timing;
                 tm += parts.model_us * 1e-6;
                 ta += parts.assemble_us * 1e-6;
                 tp += (t1 - t0 + (t3 - t2)).as_secs_f64();
                 tc += (t2 - t1).as_secs_f64() - solve * 1e-6;
                 ts += solve * 1e-6;
-                let m = match ctrl.mode() {
+                let m = match out.mode {
                     Mode::Ante => 0,
                     Mode::Intermediate => 1,
                     Mode::Post => 2,
                 };
                 per_mode[m].push(solve);
-                if ctrl.last_qp_status() == QpStatus::SolvedExact {
+                if out.qp.status == QpStatus::SolvedExact {
                     exact[m] += 1;
                 }
             }

@@ -562,7 +562,7 @@ fn drive(
         if !before(&s) {
             return;
         }
-        let cmd = ctrl.step(&s);
+        let cmd = ctrl.step(&s).command;
         if !after(&s, &cmd, ctrl) {
             return;
         }
@@ -687,9 +687,7 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
     let mut lift = tracker.m.clone();
     lift.t_leave_ante = ev.t_leave_ante.unwrap_or(f64::NAN);
     lift.t_enter_post = ev.t_enter_post.unwrap_or(f64::NAN);
-    if ctrl.settings().variant != Variant::NoRs
-        && ctrl.settings().variant != Variant::RsNoIntermediate
-    {
+    if ctrl.settings().variant.has_intermediate_mode() {
         lift.intermediate_duration = lift.t_enter_post - lift.t_leave_ante;
     }
     let qp_failed = max_consecutive_failures >= 10 || failures * 20 > solve_us.len().max(1);

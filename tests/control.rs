@@ -2,7 +2,7 @@
 //! QP on small problems, and the plant/controller separation.
 
 use nalgebra::{DMatrixViewMut, DVectorViewMut};
-use refspread::control::qp::{Qp, QpConfig, QpStatus};
+use refspread::control::qp::{Qp, QpConfig, QpDims, QpStatus};
 use refspread::control::tasks::{
     Constraint, ConstraintKind, Task, TaskContext, TorqueLimits, VarLayout,
 };
@@ -288,9 +288,7 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
     for fast_path in [false, true] {
         let mut qp = Qp::new(
             layout,
-            1,
-            1,
-            3,
+            QpDims::of(&[&task], &[&ineq, &eq]),
             QpConfig {
                 fast_path,
                 ..cfg.clone()
@@ -316,9 +314,7 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
     // unconstrained in x2 only when the equality is dropped: x = (0.5, 1.5, 3)
     let mut qp2 = Qp::new(
         layout,
-        0,
-        1,
-        3,
+        QpDims::of(&[&task], &[&ineq]),
         QpConfig {
             regularisation: 0.0,
             ..QpConfig::default()
@@ -342,7 +338,11 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
         coeffs: vec![1.0, 0.0, 0.0],
         rhs: 1.0,
     }; // x0 ≤ 1
-    let mut qp3 = Qp::new(layout, 0, 2, 3, QpConfig::default());
+    let mut qp3 = Qp::new(
+        layout,
+        QpDims::of(&[&task], &[&lo, &hi]),
+        QpConfig::default(),
+    );
     qp3.assemble(&ctx, &[&task], &[&lo, &hi]);
     let rep = qp3.solve();
     assert!(!rep.status.is_ok(), "{:?}", rep.status);
@@ -373,11 +373,10 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
         TorqueLimits { arm: 1, scale: 1.0 },
     ];
     // Clarabel and the exact active-set path agree
+    let dims = QpDims::of(&[&task], &[&lims[0], &lims[1]]);
     let mut ipm = Qp::new(
         layout,
-        0,
-        4 * NJ,
-        14,
+        dims,
         QpConfig {
             fast_path: false,
             ..QpConfig::default()
@@ -385,7 +384,7 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
     );
     ipm.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     assert_eq!(ipm.solve().status, QpStatus::Solved);
-    let mut qp = Qp::new(layout, 0, 4 * NJ, 14, QpConfig::default());
+    let mut qp = Qp::new(layout, dims, QpConfig::default());
     qp.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     let rep = qp.solve();
     assert!(rep.status.is_ok(), "{:?}", rep.status);
@@ -418,9 +417,7 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
     // without the bounds the demand is met
     let mut free = Qp::new(
         layout,
-        0,
-        0,
-        14,
+        QpDims::of(&[&task], &[]),
         QpConfig {
             regularisation: 0.0,
             ..QpConfig::default()
@@ -493,10 +490,11 @@ fn a_failed_solve_is_recorded_and_falls_back_to_gravity_compensation() {
         q,
         ..SensorReading::default()
     };
-    let cmd = ctrl.step(&s);
-    assert_eq!(ctrl.mode(), Mode::Ante);
-    assert_eq!(ctrl.last_qp_status().as_str(), "max_iterations");
-    assert_eq!(ctrl.last_qp_iterations(), 1);
+    let out = ctrl.step(&s);
+    let cmd = out.command;
+    assert_eq!(out.mode, Mode::Ante);
+    assert_eq!(out.qp.status, QpStatus::MaxIterations);
+    assert_eq!(out.qp.iterations, 1);
     let mut d = setup.model.data();
     setup.model.update(&mut d, &q, &[VecJ::zeros(); 2]);
     for a in 0..2 {
@@ -559,8 +557,7 @@ fn controller_step_does_not_allocate_after_setup() {
     let before = alloc_count::count();
     for k in 1..=100 {
         s.t = k as f64 * 1e-3;
-        ctrl.step(&s);
-        assert!(ctrl.last_qp_status().is_ok());
+        assert!(ctrl.step(&s).qp.status.is_ok());
     }
     let n = alloc_count::count() - before;
     println!("heap allocations in 100 controller steps: {n}");
@@ -583,7 +580,8 @@ fn controller_step_does_not_allocate_after_setup() {
         TorqueLimits { arm: 0, scale: 1.0 },
         TorqueLimits { arm: 1, scale: 1.0 },
     ];
-    let mut qp = Qp::new(layout, 0, 4 * NJ, 14, QpConfig::default());
+    let dims = QpDims::of(&[&task], &[&lims[0], &lims[1]]);
+    let mut qp = Qp::new(layout, dims, QpConfig::default());
     qp.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     qp.solve();
     let c0 = alloc_count::count();

@@ -185,26 +185,27 @@ fn shadow_run(
         let s = plant.sense();
         let a = fast.step(&s);
         let b = slow.step(&s);
-        assert_eq!(fast.mode(), slow.mode(), "t = {}", s.t);
-        let m = match fast.mode() {
+        assert_eq!(a.mode, b.mode, "t = {}", s.t);
+        let m = match a.mode {
             Mode::Ante => 0,
             Mode::Intermediate => 1,
             Mode::Post => 2,
         };
-        assert!(fast.last_qp_status().is_ok() && slow.last_qp_status().is_ok());
-        assert_ne!(slow.last_qp_status(), QpStatus::SolvedExact);
+        assert!(a.qp.status.is_ok() && b.qp.status.is_ok());
+        assert_ne!(b.qp.status, QpStatus::SolvedExact);
         steps[m] += 1;
-        if fast.last_qp_status() == QpStatus::SolvedExact {
+        if a.qp.status == QpStatus::SolvedExact {
             exact[m] += 1;
-            if fast.last_qp_active_constraints() > 0 {
+            if a.qp.active_constraints > 0 {
                 active[m] += 1;
             }
         }
         for arm in 0..2 {
-            let d = (a.tau[arm] - b.tau[arm]).amax() / (1.0 + b.tau[arm].amax());
+            let (ta, tb) = (&a.command.tau[arm], &b.command.tau[arm]);
+            let d = (ta - tb).amax() / (1.0 + tb.amax());
             worst[m] = worst[m].max(d);
         }
-        plant.step(&a);
+        plant.step(&a.command);
         if fast.gave_up() {
             break;
         }

@@ -15,7 +15,7 @@
 
 use super::tasks::{Constraint, ConstraintKind, Task, TaskContext, VarLayout};
 use crate::math::so3;
-use crate::model::{Jac, Pose, NJ, PAD_LINK};
+use crate::model::{pose_error, Jac, Pose, NJ, PAD_LINK};
 use crate::scenario::TaskGains;
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{DMatrixViewMut, DVectorViewMut, Matrix3, Matrix6, SMatrix, Vector3, Vector6};
@@ -38,9 +38,16 @@ pub const fn post_layout() -> VarLayout {
     }
 }
 
+/// Index of the cone weight λ of (arm, corner, edge) within λ.
+#[inline]
+pub fn lambda_index(arm: usize, corner: usize, edge: usize) -> usize {
+    (arm * N_CORNERS + corner) * N_EDGES + edge
+}
+
+/// Column of the cone weight λ of (arm, corner, edge) in χ.
 #[inline]
 pub fn lambda_col(arm: usize, corner: usize, edge: usize) -> usize {
-    LAMBDA_COL + (arm * N_CORNERS + corner) * N_EDGES + edge
+    LAMBDA_COL + lambda_index(arm, corner, edge)
 }
 
 /// Per-pad kinematic quantities of one step.
@@ -213,10 +220,7 @@ impl PostFrame {
                     pf.edges[c][e] = pf.pose.r * le;
                 }
             }
-            let des = box_pose.compose(&rel_ref[a]);
-            let dp = des.p - pf.pose.p;
-            let dr = so3::log(&(des.r * pf.pose.r.transpose()));
-            pf.err = Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z);
+            pf.err = pose_error(&box_pose.compose(&rel_ref[a]), &pf.pose);
         }
     }
 
@@ -227,7 +231,7 @@ impl PostFrame {
         for c in 0..N_CORNERS {
             let mut f = Vector3::zeros();
             for e in 0..N_EDGES {
-                f += pf.edges[c][e] * lambda[(a * N_CORNERS + c) * N_EDGES + e];
+                f += pf.edges[c][e] * lambda[lambda_index(a, c, e)];
             }
             tau += pf.corner_jac[c].transpose() * f;
         }
@@ -314,6 +318,20 @@ pub struct ForceTask {
     /// Pad normals (world), per arm.
     pub normals: [Vector3<f64>; 2],
     pub edges: [[[Vector3<f64>; N_EDGES]; N_CORNERS]; 2],
+}
+
+impl ForceTask {
+    /// Σ_cμ (n · r_cμ) λ_cμ: the normal force pad a exerts on the box for the cone weights
+    /// `lambda` (the task's row; eq 3.81).
+    pub fn normal_force(&self, a: usize, lambda: &[f64]) -> f64 {
+        let mut fnorm = 0.0;
+        for c in 0..N_CORNERS {
+            for e in 0..N_EDGES {
+                fnorm += self.normals[a].dot(&self.edges[a][c][e]) * lambda[lambda_index(a, c, e)];
+            }
+        }
+        fnorm
+    }
 }
 
 impl Task for ForceTask {

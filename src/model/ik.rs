@@ -3,16 +3,9 @@
 //! made consistent with this project's arm model).
 
 use super::arm::{ArmData, ArmModel, Jac, VecJ, LINK4, PAD_LINK};
+use super::pose_error::pose_error;
 use super::spatial::Pose;
-use crate::math::so3;
 use nalgebra::{SMatrix, SVector, Vector3, Vector6};
-
-/// 6D pad pose error [p* − p; log(R* Rᵀ)] (world).
-pub fn pose_error(target: &Pose, x: &Pose) -> Vector6<f64> {
-    let dp = target.p - x.p;
-    let dr = so3::log(&(target.r * x.r.transpose()));
-    Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
-}
 
 /// Newton/damped-least-squares IK for the pad pose. If `fixed` is `Some(j)`, joint j is held
 /// at its seed value (the remaining six joints solve the 6D pose). Returns the joint angles

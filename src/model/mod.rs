@@ -9,11 +9,13 @@ pub mod description;
 pub mod ik;
 pub mod impact;
 pub mod mounting;
+pub mod pose_error;
 pub mod spatial;
 
 pub use arm::{ArmData, ArmModel, Jac, MatJ, VecJ, LINK4, PAD_LINK};
 pub use box_body::BoxModel;
 pub use description::{ArmDescription, Inertia, PadDesc, NJ};
+pub use pose_error::pose_error;
 pub use spatial::Pose;
 
 use nalgebra::Vector3;

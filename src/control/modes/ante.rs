@@ -1,0 +1,153 @@
+//! The ante-impact mode (sec 3.4.2, eq 3.79): position, orientation and direction tasks of both
+//! arms on the extended ante-impact references, joint torque limits. The intermediate mode runs
+//! the same QP on its own joint state, with or without the feedback terms (eq 3.80).
+
+use super::StepTiming;
+use crate::control::qp::{Qp, QpConfig, QpDims, QpReport};
+use crate::control::tasks::{
+    Constraint, DirectionTask, OrientationTask, PositionTask, Task, TaskContext, TorqueLimits,
+    VarLayout,
+};
+use crate::interface::TorqueCommand;
+use crate::model::{Data, Model, VecJ, NJ};
+use crate::scenario::{Gains, TaskGains};
+use crate::trajectory::reference::References;
+
+/// Whether the tasks keep their PD feedback terms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Feedback {
+    /// The tasks' PD laws (eq 3.79).
+    Pd,
+    /// The reference accelerations only, kp = kd = 0 (eq 3.80).
+    FeedforwardOnly,
+}
+
+/// The ante-impact QP: its tasks, constraints and solver, and the q̈ of its last solve.
+pub struct AnteMode {
+    gains: Gains,
+    pos: [PositionTask; 2],
+    ori: [OrientationTask; 2],
+    dir: [DirectionTask; 2],
+    torque: [TorqueLimits; 2],
+    qp: Qp,
+    /// Joint accelerations of the last solve (zero after a failure).
+    pub ddq: [VecJ; 2],
+}
+
+impl AnteMode {
+    pub fn new(refs: &References, gains: &Gains, torque_scale: f64, qp: &QpConfig) -> AnteMode {
+        let r0 = [refs.ante_at(0, 0.0), refs.ante_at(1, 0.0)];
+        let pos = [0, 1].map(|a| PositionTask {
+            arm: a,
+            gains: gains.position,
+            reference: r0[a].pos,
+        });
+        let ori = [0, 1].map(|a| OrientationTask {
+            arm: a,
+            gains: gains.orientation,
+            reference: r0[a].ori,
+        });
+        let dir = [0, 1].map(|a| DirectionTask {
+            arm: a,
+            gains: gains.direction,
+            u_body: refs.u_body[a],
+            reference: r0[a].dir,
+        });
+        let torque = [0, 1].map(|a| TorqueLimits {
+            arm: a,
+            scale: torque_scale,
+        });
+        let dims = {
+            let ([p0, p1], [o0, o1], [d0, d1], [t0, t1]) = (&pos, &ori, &dir, &torque);
+            QpDims::of(&[p0, o0, d0, p1, o1, d1], &[t0, t1])
+        };
+        AnteMode {
+            gains: gains.clone(),
+            pos,
+            ori,
+            dir,
+            torque,
+            qp: Qp::new(VarLayout::joints_only(), dims, qp.clone()),
+            ddq: [VecJ::zeros(); 2],
+        }
+    }
+
+    /// The tasks' references at t and their gains.
+    pub fn set_references(&mut self, refs: &References, t: f64, feedback: Feedback) {
+        let g = &self.gains;
+        let strip = |x: TaskGains| match feedback {
+            Feedback::Pd => x,
+            Feedback::FeedforwardOnly => TaskGains {
+                kp: 0.0,
+                kd: 0.0,
+                weight: x.weight,
+            },
+        };
+        for a in 0..2 {
+            let r = refs.ante_at(a, t);
+            self.pos[a].reference = r.pos;
+            self.ori[a].reference = r.ori;
+            self.dir[a].reference = r.dir;
+            self.pos[a].gains = strip(g.position);
+            self.ori[a].gains = strip(g.orientation);
+            self.dir[a].gains = strip(g.direction);
+        }
+    }
+
+    /// Assembles and solves the QP on the workspace `data` (the measured state or the
+    /// intermediate mode's reference state): τ = M q̈ + h (eq 2.29b), or gravity compensation
+    /// when the QP failed.
+    pub fn solve(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        use_direction_task: bool,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        let layout = *self.qp.layout();
+        let ctx = TaskContext {
+            model,
+            data,
+            layout: &layout,
+        };
+        let [p0, p1] = &self.pos;
+        let [o0, o1] = &self.ori;
+        let [d0, d1] = &self.dir;
+        let all: [&dyn Task; 6] = [p0, o0, d0, p1, o1, d1];
+        let tasks: &[&dyn Task] = if use_direction_task {
+            &all
+        } else {
+            &[p0, o0, p1, o1]
+        };
+        let [t0, t1] = &self.torque;
+        let cons: [&dyn Constraint; 2] = [t0, t1];
+        self.qp.assemble(&ctx, tasks, &cons);
+        timing.assemble_us += self.qp.last_assemble_us();
+        let report = self.qp.solve();
+        let mut cmd = TorqueCommand::default();
+        for a in 0..2 {
+            let d = &data.arms[a];
+            if report.status.is_ok() {
+                let x = self.qp.solution();
+                let c0 = layout.arm_ddq[a];
+                for j in 0..NJ {
+                    self.ddq[a][j] = x[c0 + j];
+                }
+                cmd.tau[a] = d.mass_matrix * self.ddq[a] + d.nle;
+            } else {
+                self.ddq[a].fill(0.0);
+                cmd.tau[a] = d.gravity;
+            }
+        }
+        (cmd, report)
+    }
+
+    /// The references set by the last [`AnteMode::set_references`] (for telemetry).
+    pub fn references(&self, a: usize) -> crate::trajectory::reference::AnteSample {
+        crate::trajectory::reference::AnteSample {
+            pos: self.pos[a].reference,
+            ori: self.ori[a].reference,
+            dir: self.dir[a].reference,
+        }
+    }
+}

@@ -1,0 +1,235 @@
+//! The post-impact mode (sec 3.4.4): the multi-robot QP of [`crate::control::post`] (box as an
+//! unactuated robot, contact constraints, friction-cone weights, force task) on the
+//! post-impact references (eq 2.54 with the cost of eq 3.82).
+
+use super::StepTiming;
+use crate::control::post::{
+    post_layout, BoxDynamics, BoxOrientationTask, BoxPositionTask, ContactConstraint, ForceTask,
+    LambdaNonNegative, PostFrame, PostTorqueLimits, BOX_COL, LAMBDA_COL, N_CORNERS, N_EDGES,
+    N_LAMBDA, N_POST,
+};
+use crate::control::qp::{Qp, QpDims, QpReport};
+use crate::control::tasks::{Constraint, DirectionTask, Task, TaskContext};
+use crate::control::telemetry::BoxTelemetry;
+use crate::control::ControllerSettings;
+use crate::interface::{SensorReading, TorqueCommand};
+use crate::model::{ArmData, Data, Model, Pose, VecJ, NJ};
+use crate::scenario::Gains;
+use crate::trajectory::reference::{PostSample, References};
+use crate::trajectory::{R3Sample, So3Sample};
+use nalgebra::{Matrix3, Vector3};
+
+/// The post-impact QP: tasks, per-step contact frame, held pad poses and solver.
+pub struct PostMode {
+    dir: [DirectionTask; 2],
+    box_pos: BoxPositionTask,
+    box_ori: BoxOrientationTask,
+    force: ForceTask,
+    frame: PostFrame,
+    /// Pad poses in the box frame held by the contact constraints.
+    rel_ref: [Pose; 2],
+    qp: Qp,
+}
+
+/// The constraints of one step (they read the step's [`PostFrame`]).
+struct PostConstraints<'f> {
+    dynamics: BoxDynamics<'f>,
+    contact: [ContactConstraint<'f>; 2],
+    torque: [PostTorqueLimits<'f>; 2],
+}
+
+impl<'f> PostConstraints<'f> {
+    fn new(frame: &'f PostFrame, settings: &ControllerSettings) -> PostConstraints<'f> {
+        let dt = settings.post.contact_time_constant.unwrap_or(settings.dt);
+        let err_gain = settings.post.contact_err_gain;
+        let scale = settings.torque_limit_scale;
+        PostConstraints {
+            dynamics: BoxDynamics { frame },
+            contact: [0, 1].map(|arm| ContactConstraint {
+                arm,
+                frame,
+                dt,
+                err_gain,
+            }),
+            torque: [0, 1].map(|arm| PostTorqueLimits { arm, frame, scale }),
+        }
+    }
+
+    /// Equalities (box dynamics, contacts), then inequalities (torque limits, λ ≥ 0).
+    fn list(&self) -> [&dyn Constraint; 6] {
+        let [c0, c1] = &self.contact;
+        let [l0, l1] = &self.torque;
+        [&self.dynamics, c0, c1, l0, l1, &LambdaNonNegative]
+    }
+}
+
+impl PostMode {
+    pub fn new(refs: &References, gains: &Gains, settings: &ControllerSettings) -> PostMode {
+        let r = refs.post_at(0.0);
+        let post = &settings.post;
+        let dir = [0, 1].map(|a| DirectionTask {
+            arm: a,
+            gains: gains.direction,
+            u_body: refs.u_body[a],
+            reference: r.dir[a],
+        });
+        let box_pos = BoxPositionTask {
+            gains: post.box_position,
+            reference: r.box_pos,
+            p: Vector3::zeros(),
+            v: Vector3::zeros(),
+        };
+        let box_ori = BoxOrientationTask {
+            gains: post.box_orientation,
+            reference: r.box_ori,
+            r: Matrix3::identity(),
+            w: Vector3::zeros(),
+        };
+        let force = ForceTask {
+            weight: post.force_weight,
+            squeeze: post.squeeze,
+            normals: [Vector3::zeros(); 2],
+            edges: [[[Vector3::zeros(); N_EDGES]; N_CORNERS]; 2],
+        };
+        let frame = PostFrame::default();
+        let dims = QpDims::of(
+            &[&dir[0], &dir[1], &box_pos, &box_ori, &force],
+            &PostConstraints::new(&frame, settings).list(),
+        );
+        PostMode {
+            dir,
+            box_pos,
+            box_ori,
+            force,
+            frame,
+            rel_ref: [Pose::IDENTITY; 2],
+            qp: Qp::new(post_layout(), dims, settings.qp.clone()),
+        }
+    }
+
+    /// Captures the pad poses in the box frame that the contact constraints hold.
+    pub fn enter(&mut self, model: &Model, s: &SensorReading) {
+        let inv = s.box_pose.inverse();
+        for a in 0..2 {
+            let mut d = ArmData::default();
+            model.arms[a].forward_kinematics(&mut d, &s.q[a]);
+            self.rel_ref[a] = inv.compose(&model.arms[a].pad_pose(&d));
+        }
+    }
+
+    /// The step's contact frame and the tasks' per-step state and references.
+    pub fn update(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        s: &SensorReading,
+        r: &PostSample,
+        settings: &ControllerSettings,
+    ) {
+        let layout = post_layout();
+        let ctx = TaskContext {
+            model,
+            data,
+            layout: &layout,
+        };
+        self.frame.update(
+            &ctx,
+            &s.box_pose,
+            &s.box_linvel,
+            &s.box_angvel,
+            &self.rel_ref,
+            settings.pad_side,
+            settings.post.friction,
+        );
+        for a in 0..2 {
+            self.dir[a].reference = r.dir[a];
+            self.force.normals[a] = self.frame.pads[a].pose.r.column(2).into_owned();
+            self.force.edges[a] = self.frame.pads[a].edges;
+        }
+        self.box_pos.reference = r.box_pos;
+        self.box_pos.p = s.box_pose.p;
+        self.box_pos.v = s.box_linvel;
+        self.box_ori.reference = r.box_ori;
+        self.box_ori.r = s.box_pose.r;
+        self.box_ori.w = s.box_angvel;
+    }
+
+    /// Assembles and solves the QP: τ = M q̈ + h + Σ J_cᵀ f_c (eq 2.42), or gravity
+    /// compensation when it failed. Writes the QP's box acceleration and normal forces to `bt`.
+    pub fn solve(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        settings: &ControllerSettings,
+        timing: &mut StepTiming,
+        bt: &mut BoxTelemetry,
+    ) -> (TorqueCommand, QpReport) {
+        let layout = post_layout();
+        let ctx = TaskContext {
+            model,
+            data,
+            layout: &layout,
+        };
+        let tasks: [&dyn Task; 5] = [
+            &self.dir[0],
+            &self.dir[1],
+            &self.box_pos,
+            &self.box_ori,
+            &self.force,
+        ];
+        let tasks = if settings.use_direction_task {
+            &tasks[..]
+        } else {
+            &tasks[2..]
+        };
+        let cons = PostConstraints::new(&self.frame, settings);
+        self.qp.assemble(&ctx, tasks, &cons.list());
+        timing.assemble_us += self.qp.last_assemble_us();
+        let report = self.qp.solve();
+        let mut ddq = [VecJ::zeros(); 2];
+        let mut lambda = [0.0; N_LAMBDA];
+        let ok = report.status.is_ok();
+        if ok {
+            let x = self.qp.solution();
+            lambda.copy_from_slice(&x.as_slice()[LAMBDA_COL..N_POST]);
+            for k in 0..6 {
+                bt.qp_box_acc[k] = x[BOX_COL + k];
+            }
+            for (dd, c0) in ddq.iter_mut().zip(layout.arm_ddq) {
+                for j in 0..NJ {
+                    dd[j] = x[c0 + j];
+                }
+            }
+        }
+        let mut cmd = TorqueCommand::default();
+        for a in 0..2 {
+            let d = &data.arms[a];
+            cmd.tau[a] = if ok {
+                d.mass_matrix * ddq[a] + d.nle + self.frame.contact_torque(a, &lambda)
+            } else {
+                d.gravity
+            };
+            bt.qp_normal_force[a] = self.force.normal_force(a, &lambda);
+        }
+        (cmd, report)
+    }
+
+    /// Arm a's pad reference in the post-impact mode: the pose the box reference implies
+    /// through the held contact (pad pose in the box frame captured at the switch).
+    pub fn pad_reference(&self, a: usize, r: &PostSample) -> (R3Sample, So3Sample) {
+        let rel = &self.rel_ref[a];
+        let (rb, wb, dwb) = (r.box_ori.rot, r.box_ori.angvel, r.box_ori.angacc);
+        let off = rb * rel.p;
+        let pos = R3Sample {
+            pos: r.box_pos.pos + off,
+            vel: r.box_pos.vel + wb.cross(&off),
+            acc: r.box_pos.acc + dwb.cross(&off) + wb.cross(&wb.cross(&off)),
+        };
+        let ori = So3Sample {
+            rot: rb * rel.r,
+            angvel: wb,
+            angacc: dwb,
+        };
+        (pos, ori)
+    }
+}
