@@ -15,7 +15,7 @@
 
 use super::tasks::{Constraint, ConstraintKind, Task, TaskContext, VarLayout};
 use crate::math::so3;
-use crate::model::{pose_error, Jac, Pose, NJ, PAD_LINK};
+use crate::model::{pose_error, ArmData, ArmModel, BoxModel, Jac, Pose, NJ, PAD_LINK};
 use crate::scenario::TaskGains;
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{DMatrixViewMut, DVectorViewMut, Matrix3, Matrix6, SMatrix, Vector3, Vector6};
@@ -85,6 +85,34 @@ impl Default for PadFrame {
             corner_jb: [SMatrix::zeros(); N_CORNERS],
             edges: [[Vector3::zeros(); N_EDGES]; N_CORNERS],
             err: Vector6::zeros(),
+        }
+    }
+}
+
+impl PadFrame {
+    /// The corner Jacobians (arm and box) and the cone edges (world) at the pad's corners
+    /// (`corners` and `local_edges` in pad coordinates); `self.pose` must be set.
+    fn fill_corners(
+        &mut self,
+        arm: &ArmModel,
+        d: &ArmData,
+        bm: &BoxModel,
+        box_pose: &Pose,
+        corners: &[Vector3<f64>; N_CORNERS],
+        local_edges: &[Vector3<f64>; N_EDGES],
+    ) {
+        let mut jc = Jac::zeros();
+        for (c, corner) in corners.iter().enumerate() {
+            let p = self.pose.transform_point(corner);
+            arm.point_jacobian(d, PAD_LINK, &p, &mut jc);
+            self.corner_jac[c] = jc.fixed_rows::<3>(0).into_owned();
+            self.corner_jb[c] = bm
+                .point_jacobian(box_pose, &p)
+                .fixed_rows::<3>(0)
+                .into_owned();
+            for (e, le) in local_edges.iter().enumerate() {
+                self.edges[c][e] = self.pose.r * le;
+            }
         }
     }
 }
@@ -207,19 +235,7 @@ impl PostFrame {
             pf.jb = bm.point_jacobian(box_pose, &pf.pose.p);
             pf.jbdnu = bm.point_jdot_nu(box_pose, box_angvel, &pf.pose.p);
             pf.box_twist = pf.jb * nu;
-            let mut jc = Jac::zeros();
-            for (c, corner) in corners.iter().enumerate() {
-                let p = pf.pose.transform_point(corner);
-                arm.point_jacobian(d, PAD_LINK, &p, &mut jc);
-                pf.corner_jac[c] = jc.fixed_rows::<3>(0).into_owned();
-                pf.corner_jb[c] = bm
-                    .point_jacobian(box_pose, &p)
-                    .fixed_rows::<3>(0)
-                    .into_owned();
-                for (e, le) in local_edges.iter().enumerate() {
-                    pf.edges[c][e] = pf.pose.r * le;
-                }
-            }
+            pf.fill_corners(arm, d, bm, box_pose, &corners, &local_edges);
             pf.err = pose_error(&box_pose.compose(&rel_ref[a]), &pf.pose);
         }
     }

@@ -84,6 +84,9 @@ pub struct SelfMotionPoint {
     pub distance: f64,
 }
 
+/// Joint A3 (the elbow joint that parametrises the self-motion).
+const A3: usize = 2;
+
 /// Walk the self-motion at `target` (parametrised by joint A3, continuation from `seed`)
 /// and return the configuration within limits (shrunk by `margin`) whose link-4 vector is
 /// nearest `u_want`. Also returns the smallest distance over the whole walk, limits ignored.
@@ -95,7 +98,6 @@ pub fn nearest_on_self_motion(
     u_want: &Vector3<f64>,
     margin: f64,
 ) -> Option<(SelfMotionPoint, f64)> {
-    const A3: usize = 2;
     let start = solve_pad_pose(arm, target, seed, None)?;
     let zero = VecJ::zeros();
     let dist = |q: &VecJ| (link4_direction(arm, q, &zero, u_body).0 - u_want).norm();
@@ -128,7 +130,20 @@ pub fn nearest_on_self_motion(
         }
     }
     // refine around the best point with a golden-section search on A3
-    let b = best?;
+    let refined = refine_on_a3(arm, target, best?, step, margin, &dist);
+    Some((refined, overall.min(refined.distance)))
+}
+
+/// Golden-section search on A3 in ±`step` around `b` (the self-motion walk's nearest point):
+/// the nearest configuration within limits.
+fn refine_on_a3(
+    arm: &ArmModel,
+    target: &Pose,
+    b: SelfMotionPoint,
+    step: f64,
+    margin: f64,
+    dist: &dyn Fn(&VecJ) -> f64,
+) -> SelfMotionPoint {
     let (mut lo, mut hi) = (b.q[A3] - step, b.q[A3] + step);
     let eval = |a3: f64| {
         let mut s = b.q;
@@ -163,7 +178,7 @@ pub fn nearest_on_self_motion(
             _ => break,
         }
     }
-    Some((refined, overall.min(refined.distance)))
+    refined
 }
 
 /// Fixed-size helper: a 6-vector from linear and angular parts.

@@ -46,9 +46,9 @@
 //! A non-converged solve is reported as a [`QpStatus`] (never a panic); the controller then
 //! sends the gravity-compensation torque.
 
-mod clarabel;
-mod exact;
-mod problem;
+pub mod clarabel;
+pub mod exact;
+pub mod problem;
 
 pub use exact::MAX_ACTIVE_SET_ITERATIONS;
 
