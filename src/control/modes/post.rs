@@ -202,10 +202,10 @@ impl PostMode {
             }
         }
         let mut cmd = TorqueCommand::default();
-        for a in 0..2 {
+        for (a, dd) in ddq.iter().enumerate() {
             let d = &data.arms[a];
             cmd.tau[a] = if ok {
-                d.mass_matrix * ddq[a] + d.nle + self.frame.contact_torque(a, &lambda)
+                d.mass_matrix * dd + d.nle + self.frame.contact_torque(a, &lambda)
             } else {
                 d.gravity
             };
