@@ -374,6 +374,12 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
     ];
     // Clarabel and the exact active-set path agree
     let dims = QpDims::of(&[&task], &[&lims[0], &lims[1]]);
+    let want = QpDims {
+        n_eq: 0,
+        n_in: 4 * NJ,
+        max_task_dim: 14,
+    };
+    assert_eq!(dims, want, "the QP is sized from the declared dimensions");
     let mut ipm = Qp::new(
         layout,
         dims,
@@ -708,4 +714,48 @@ fn task_rows_match_finite_differences() {
             );
         }
     }
+}
+
+/// The variants' names are the same for `as_str`, `Display`, `FromStr`, serde and clap, and
+/// each variant maps to its switch policy and intermediate state source.
+#[test]
+fn variant_names_and_axes() {
+    use clap::ValueEnum;
+    use refspread::control::{IntermediateSource as Src, SwitchPolicy as Sw, Variant};
+    for v in Variant::ALL {
+        assert_eq!(v.to_string(), v.as_str());
+        assert_eq!(v.as_str().parse::<Variant>(), Ok(v));
+        let json = serde_json::to_string(&v).unwrap();
+        assert_eq!(json, format!("\"{}\"", v.as_str()));
+        assert_eq!(serde_json::from_str::<Variant>(&json).unwrap(), v);
+        assert_eq!(v.to_possible_value().unwrap().get_name(), v.as_str());
+        assert_eq!(v.has_intermediate_mode(), v.intermediate_source().is_some());
+    }
+    let axes = [
+        (Variant::OpenLoop, Sw::ViaIntermediate, Some(Src::OpenLoop)),
+        (
+            Variant::PartialOpenLoop,
+            Sw::ViaIntermediate,
+            Some(Src::PartialOpenLoop),
+        ),
+        (Variant::NoRs, Sw::AtNominalTau, None),
+        (Variant::RsNoIntermediate, Sw::AtFirstImpact, None),
+        (
+            Variant::Feedforward,
+            Sw::ViaIntermediate,
+            Some(Src::Feedforward),
+        ),
+    ];
+    for (v, sw, src) in axes {
+        assert_eq!(
+            (v.switch_policy(), v.intermediate_source()),
+            (sw, src),
+            "{v}"
+        );
+    }
+    let err = "open_loop".parse::<Variant>().unwrap_err().to_string();
+    assert!(
+        err.contains("`open_loop`") && err.contains("open-loop, partial-open-loop"),
+        "{err}"
+    );
 }
