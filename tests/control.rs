@@ -2,7 +2,7 @@
 //! QP on small problems, and the plant/controller separation.
 
 use nalgebra::{DMatrixViewMut, DVectorViewMut};
-use refspread::control::qp::{Qp, QpConfig, QpStatus};
+use refspread::control::qp::{Qp, QpConfig, QpDims, QpStatus};
 use refspread::control::tasks::{
     Constraint, ConstraintKind, Task, TaskContext, TorqueLimits, VarLayout,
 };
@@ -289,9 +289,7 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
     for fast_path in [false, true] {
         let mut qp = Qp::new(
             layout,
-            1,
-            1,
-            3,
+            QpDims::of(&[&task], &[&ineq, &eq]),
             QpConfig {
                 fast_path,
                 ..cfg.clone()
@@ -317,9 +315,7 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
     // unconstrained in x2 only when the equality is dropped: x = (0.5, 1.5, 3)
     let mut qp2 = Qp::new(
         layout,
-        0,
-        1,
-        3,
+        QpDims::of(&[&task], &[&ineq]),
         QpConfig {
             regularisation: 0.0,
             ..QpConfig::default()
@@ -343,7 +339,11 @@ fn qp_solves_a_tiny_problem_with_a_known_solution() {
         coeffs: vec![1.0, 0.0, 0.0],
         rhs: 1.0,
     }; // x0 ≤ 1
-    let mut qp3 = Qp::new(layout, 0, 2, 3, QpConfig::default());
+    let mut qp3 = Qp::new(
+        layout,
+        QpDims::of(&[&task], &[&lo, &hi]),
+        QpConfig::default(),
+    );
     qp3.assemble(&ctx, &[&task], &[&lo, &hi]);
     let rep = qp3.solve();
     assert!(!rep.status.is_ok(), "{:?}", rep.status);
@@ -374,11 +374,16 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
         TorqueLimits { arm: 1, scale: 1.0 },
     ];
     // Clarabel and the exact active-set path agree
+    let dims = QpDims::of(&[&task], &[&lims[0], &lims[1]]);
+    let want = QpDims {
+        n_eq: 0,
+        n_in: 4 * NJ,
+        max_task_dim: 14,
+    };
+    assert_eq!(dims, want, "the QP is sized from the declared dimensions");
     let mut ipm = Qp::new(
         layout,
-        0,
-        4 * NJ,
-        14,
+        dims,
         QpConfig {
             fast_path: false,
             ..QpConfig::default()
@@ -386,7 +391,7 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
     );
     ipm.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     assert_eq!(ipm.solve().status, QpStatus::Solved);
-    let mut qp = Qp::new(layout, 0, 4 * NJ, 14, QpConfig::default());
+    let mut qp = Qp::new(layout, dims, QpConfig::default());
     qp.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     let rep = qp.solve();
     assert!(rep.status.is_ok(), "{:?}", rep.status);
@@ -419,9 +424,7 @@ fn torque_bound_becomes_active_for_a_huge_demanded_acceleration() {
     // without the bounds the demand is met
     let mut free = Qp::new(
         layout,
-        0,
-        0,
-        14,
+        QpDims::of(&[&task], &[]),
         QpConfig {
             regularisation: 0.0,
             ..QpConfig::default()
@@ -494,10 +497,11 @@ fn a_failed_solve_is_recorded_and_falls_back_to_gravity_compensation() {
         q,
         ..SensorReading::default()
     };
-    let cmd = ctrl.step(&s);
-    assert_eq!(ctrl.mode(), Mode::Ante);
-    assert_eq!(ctrl.last_qp_status().as_str(), "max_iterations");
-    assert_eq!(ctrl.last_qp_iterations(), 1);
+    let out = ctrl.step(&s);
+    let cmd = out.command;
+    assert_eq!(out.mode, Mode::Ante);
+    assert_eq!(out.qp.status, QpStatus::MaxIterations);
+    assert_eq!(out.qp.iterations, 1);
     let mut d = setup.model.data();
     setup.model.update(&mut d, &q, &[VecJ::zeros(); 2]);
     for a in 0..2 {
@@ -560,8 +564,7 @@ fn controller_step_does_not_allocate_after_setup() {
     let before = alloc_count::count();
     for k in 1..=100 {
         s.t = k as f64 * 1e-3;
-        ctrl.step(&s);
-        assert!(ctrl.last_qp_status().is_ok());
+        assert!(ctrl.step(&s).qp.status.is_ok());
     }
     let n = alloc_count::count() - before;
     println!("heap allocations in 100 controller steps: {n}");
@@ -584,7 +587,8 @@ fn controller_step_does_not_allocate_after_setup() {
         TorqueLimits { arm: 0, scale: 1.0 },
         TorqueLimits { arm: 1, scale: 1.0 },
     ];
-    let mut qp = Qp::new(layout, 0, 4 * NJ, 14, QpConfig::default());
+    let dims = QpDims::of(&[&task], &[&lims[0], &lims[1]]);
+    let mut qp = Qp::new(layout, dims, QpConfig::default());
     qp.assemble(&ctx, &[&task], &[&lims[0], &lims[1]]);
     qp.solve();
     let c0 = alloc_count::count();
@@ -711,4 +715,48 @@ fn task_rows_match_finite_differences() {
             );
         }
     }
+}
+
+/// The variants' names are the same for `as_str`, `Display`, `FromStr`, serde and clap, and
+/// each variant maps to its switch policy and intermediate state source.
+#[test]
+fn variant_names_and_axes() {
+    use clap::ValueEnum;
+    use refspread::control::{IntermediateSource as Src, SwitchPolicy as Sw, Variant};
+    for v in Variant::ALL {
+        assert_eq!(v.to_string(), v.as_str());
+        assert_eq!(v.as_str().parse::<Variant>(), Ok(v));
+        let json = serde_json::to_string(&v).unwrap();
+        assert_eq!(json, format!("\"{}\"", v.as_str()));
+        assert_eq!(serde_json::from_str::<Variant>(&json).unwrap(), v);
+        assert_eq!(v.to_possible_value().unwrap().get_name(), v.as_str());
+        assert_eq!(v.has_intermediate_mode(), v.intermediate_source().is_some());
+    }
+    let axes = [
+        (Variant::OpenLoop, Sw::ViaIntermediate, Some(Src::OpenLoop)),
+        (
+            Variant::PartialOpenLoop,
+            Sw::ViaIntermediate,
+            Some(Src::PartialOpenLoop),
+        ),
+        (Variant::NoRs, Sw::AtNominalTau, None),
+        (Variant::RsNoIntermediate, Sw::AtFirstImpact, None),
+        (
+            Variant::Feedforward,
+            Sw::ViaIntermediate,
+            Some(Src::Feedforward),
+        ),
+    ];
+    for (v, sw, src) in axes {
+        assert_eq!(
+            (v.switch_policy(), v.intermediate_source()),
+            (sw, src),
+            "{v}"
+        );
+    }
+    let err = "open_loop".parse::<Variant>().unwrap_err().to_string();
+    assert!(
+        err.contains("`open_loop`") && err.contains("open-loop, partial-open-loop"),
+        "{err}"
+    );
 }

@@ -79,16 +79,10 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
     for s in &out {
         println!(
             "{} {}: {} final box error {:.2e} m / {:.2e} rad, impact {:.3} s, full contact {:.3} s, impact-map velocity error {:.3}",
-            s.config, s.variant.as_str(), s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
+            s.config, s.variant, s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
             s.lift.t_first_impact, s.lift.t_full_contact, s.lift.impact_map_vel_err
         );
-        assert_eq!(
-            s.outcome,
-            Outcome::Lifted,
-            "{} {}",
-            s.config,
-            s.variant.as_str()
-        );
+        assert_eq!(s.outcome, Outcome::Lifted, "{} {}", s.config, s.variant);
         assert_eq!(s.qp_failures, 0);
         assert!(s.max_torque_ratio <= 1.0 + 1e-6);
     }
@@ -131,10 +125,10 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
             let m = &s.lift;
             println!(
                 "{name} {}: {} intermediate {:.1} ms, impact events {}/{}, peak post errors {:.2e} m / {:.2e} rad, peak torque jump {:.1} N m",
-                s.variant.as_str(), s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
+                s.variant, s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
                 m.peak_pos_err_post, m.peak_ori_err_post, m.peak_tau_jump
             );
-            assert_eq!(s.outcome, Outcome::Lifted, "{name} {}", s.variant.as_str());
+            assert_eq!(s.outcome, Outcome::Lifted, "{name} {}", s.variant);
             // the intermediate mode actually happens: non-zero duration, several impacts
             assert!(m.intermediate_duration > 0.0);
             assert!(m.impact_events_kuka1 + m.impact_events_kuka2 >= 3.0);
@@ -195,26 +189,27 @@ fn shadow_run(
         let s = plant.sense();
         let a = fast.step(&s);
         let b = slow.step(&s);
-        assert_eq!(fast.mode(), slow.mode(), "t = {}", s.t);
-        let m = match fast.mode() {
+        assert_eq!(a.mode, b.mode, "t = {}", s.t);
+        let m = match a.mode {
             Mode::Ante => 0,
             Mode::Intermediate => 1,
             Mode::Post => 2,
         };
-        assert!(fast.last_qp_status().is_ok() && slow.last_qp_status().is_ok());
-        assert_ne!(slow.last_qp_status(), QpStatus::SolvedExact);
+        assert!(a.qp.status.is_ok() && b.qp.status.is_ok());
+        assert_ne!(b.qp.status, QpStatus::SolvedExact);
         steps[m] += 1;
-        if fast.last_qp_status() == QpStatus::SolvedExact {
+        if a.qp.status == QpStatus::SolvedExact {
             exact[m] += 1;
-            if fast.last_qp_active_constraints() > 0 {
+            if a.qp.active_constraints > 0 {
                 active[m] += 1;
             }
         }
         for arm in 0..2 {
-            let d = (a.tau[arm] - b.tau[arm]).amax() / (1.0 + b.tau[arm].amax());
+            let (ta, tb) = (&a.command.tau[arm], &b.command.tau[arm]);
+            let d = (ta - tb).amax() / (1.0 + tb.amax());
             worst[m] = worst[m].max(d);
         }
-        plant.step(&a);
+        plant.step(&a.command);
         if fast.gave_up() {
             break;
         }

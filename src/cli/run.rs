@@ -98,7 +98,7 @@ pub fn main(args: &RunArgs) -> Result<()> {
          QP median {:.0} us max {:.0} us, wall {:.3} s",
         args.out.display(),
         s.config,
-        s.variant.as_str(),
+        s.variant,
         s.box_present,
         s.direction_task,
         s.n_steps,

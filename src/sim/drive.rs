@@ -2,12 +2,12 @@
 //! that watch it (in the manner of Drake's `Simulator` with monitors and loggers).
 //!
 //! Every control period: `s = plant.sense()`; every observer's [`Observer::before`];
-//! `cmd = controller.step(&s)`; every observer's [`Observer::after`]; `plant.step(&cmd)`. A
+//! `out = controller.step(&s)`; every observer's [`Observer::after`]; `plant.step(&out.command)`. A
 //! [`Flow::Stop`] from any observer ends the run at that point (the remaining observers of
 //! that phase still see the step). The controller only ever sees the [`SensorReading`].
 
-use crate::control::Controller;
-use crate::interface::{SensorReading, TorqueCommand};
+use crate::control::{Controller, StepOutput};
+use crate::interface::SensorReading;
 use crate::model::{Model, NJ};
 use crate::plant::Plant;
 
@@ -24,8 +24,9 @@ pub trait Observer {
     fn before(&mut self, _s: &SensorReading) -> Flow {
         Flow::Continue
     }
-    /// After the controller step, before the plant step (`Stop`: end without stepping).
-    fn after(&mut self, _s: &SensorReading, _cmd: &TorqueCommand, _ctrl: &Controller) -> Flow {
+    /// After the controller step (its output `out`), before the plant step (`Stop`: end
+    /// without stepping).
+    fn after(&mut self, _s: &SensorReading, _out: &StepOutput, _ctrl: &Controller) -> Flow {
         Flow::Continue
     }
 }
@@ -42,11 +43,11 @@ pub fn drive(
         if any_stop(observers.iter_mut().map(|o| o.before(&s))) {
             return;
         }
-        let cmd = ctrl.step(&s);
-        if any_stop(observers.iter_mut().map(|o| o.after(&s, &cmd, ctrl))) {
+        let out = ctrl.step(&s);
+        if any_stop(observers.iter_mut().map(|o| o.after(&s, &out, ctrl))) {
             return;
         }
-        plant.step(&cmd);
+        plant.step(&out.command);
     }
 }
 
@@ -126,8 +127,8 @@ impl QpStats {
 }
 
 impl Observer for QpStats {
-    fn after(&mut self, _s: &SensorReading, _cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
-        let rep = ctrl.last_qp();
+    fn after(&mut self, _s: &SensorReading, out: &StepOutput, _ctrl: &Controller) -> Flow {
+        let rep = out.qp;
         if rep.status.is_ok() {
             self.consecutive = 0;
         } else {
@@ -157,8 +158,8 @@ impl TorqueRatio {
 }
 
 impl Observer for TorqueRatio {
-    fn after(&mut self, _s: &SensorReading, cmd: &TorqueCommand, _ctrl: &Controller) -> Flow {
-        for (tau, lim) in cmd.tau.iter().zip(&self.max_tau) {
+    fn after(&mut self, _s: &SensorReading, out: &StepOutput, _ctrl: &Controller) -> Flow {
+        for (tau, lim) in out.command.tau.iter().zip(&self.max_tau) {
             for (t, l) in tau.iter().zip(lim) {
                 self.max_ratio = self.max_ratio.max(t.abs() / l);
             }
@@ -172,7 +173,7 @@ impl Observer for TorqueRatio {
 pub struct LastReading(pub Option<SensorReading>);
 
 impl Observer for LastReading {
-    fn after(&mut self, s: &SensorReading, _cmd: &TorqueCommand, _ctrl: &Controller) -> Flow {
+    fn after(&mut self, s: &SensorReading, _out: &StepOutput, _ctrl: &Controller) -> Flow {
         self.0 = Some(*s);
         Flow::Continue
     }
@@ -182,7 +183,7 @@ impl Observer for LastReading {
 pub struct StopWhenGaveUp;
 
 impl Observer for StopWhenGaveUp {
-    fn after(&mut self, _s: &SensorReading, _cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
+    fn after(&mut self, _s: &SensorReading, _out: &StepOutput, ctrl: &Controller) -> Flow {
         if ctrl.gave_up() {
             Flow::Stop
         } else {

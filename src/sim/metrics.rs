@@ -8,7 +8,7 @@
 
 use super::drive::{Flow, Observer};
 use crate::control::detect::ContactCriteria;
-use crate::control::Controller;
+use crate::control::{Controller, StepOutput};
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::impact::{impact_map, VecV};
 use crate::model::VecJ;
@@ -332,7 +332,8 @@ impl LiftTracker {
 }
 
 impl Observer for LiftTracker {
-    fn after(&mut self, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
+    fn after(&mut self, s: &SensorReading, out: &StepOutput, ctrl: &Controller) -> Flow {
+        let cmd = &out.command;
         self.count_events(s);
         let full = self.impact_times(s, ctrl);
         self.impact_map_error(s, full);

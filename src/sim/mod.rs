@@ -22,8 +22,8 @@ pub use metrics::{LiftMetrics, MetricDef, IMPACT_SETTLED_DV, METRIC_NAMES, METRI
 pub use setup::{controller_settings, ImpactCalibration, ModeScope, Setup};
 
 use crate::control::qp::QpConfig;
-use crate::control::{Controller, Variant};
-use crate::interface::{SensorReading, TorqueCommand};
+use crate::control::{Controller, StepOutput, Variant};
+use crate::interface::SensorReading;
 use crate::model::{VecJ, NJ};
 use crate::outcome::Outcome;
 use crate::plant::Plant;
@@ -106,7 +106,6 @@ pub struct Summary {
     /// Scenario name.
     pub scenario: String,
     pub config: String,
-    #[serde(serialize_with = "variant_name")]
     pub variant: Variant,
     pub box_present: bool,
     pub direction_task: bool,
@@ -130,10 +129,6 @@ pub struct Summary {
     /// Box-lift metrics (NaN where not applicable, e.g. without the box).
     #[serde(flatten)]
     pub lift: LiftMetrics,
-}
-
-fn variant_name<S: serde::Serializer>(v: &Variant, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(v.as_str())
 }
 
 /// A finished run.
@@ -164,7 +159,7 @@ struct CheckSampler {
 }
 
 impl Observer for CheckSampler {
-    fn after(&mut self, s: &SensorReading, _cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
+    fn after(&mut self, s: &SensorReading, _out: &StepOutput, ctrl: &Controller) -> Flow {
         let dist = (s.t - self.t_check).abs();
         if self.best.is_none_or(|c| dist < c.0) {
             let tm = ctrl.telemetry();

@@ -2,7 +2,7 @@
 //! controller's task quantities and its QP report). Column names: see [`crate::trace`].
 
 use super::drive::{Flow, Observer};
-use crate::control::Controller;
+use crate::control::{Controller, StepOutput};
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{ARM_NAMES, NJ};
 use crate::trace::Trace;
@@ -22,17 +22,17 @@ impl TraceRecorder {
 }
 
 impl Observer for TraceRecorder {
-    fn after(&mut self, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Controller) -> Flow {
+    fn after(&mut self, s: &SensorReading, out: &StepOutput, ctrl: &Controller) -> Flow {
         let tr = &mut self.trace;
         tr.begin_row();
         tr.put_f64(|| "t".into(), s.t);
-        tr.put_str(|| "mode".into(), ctrl.mode().as_str());
-        joints(tr, s, cmd);
+        tr.put_str(|| "mode".into(), out.mode.as_str());
+        joints(tr, s, &out.command);
         pads(tr, ctrl);
         box_state(tr, s, ctrl);
         contacts(tr, s, ctrl);
         pad_references(tr, ctrl);
-        qp(tr, ctrl);
+        qp(tr, out);
         tr.end_row();
         Flow::Continue
     }
@@ -149,8 +149,8 @@ fn pad_references(tr: &mut Trace, ctrl: &Controller) {
 }
 
 /// The QP report of the step.
-fn qp(tr: &mut Trace, ctrl: &Controller) {
-    let rep = ctrl.last_qp();
+fn qp(tr: &mut Trace, out: &StepOutput) {
+    let rep = out.qp;
     tr.put_str(|| "qp_status".into(), rep.status.as_str());
     tr.put_u32(|| "qp_iterations".into(), rep.iterations);
     tr.put_f64(|| "qp_solve_us".into(), rep.solve_us);
