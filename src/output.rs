@@ -61,27 +61,37 @@ fn temp_path(path: &Path) -> Result<std::path::PathBuf> {
     )))
 }
 
-/// Write a frame to `path` through a temporary file and a rename.
-pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<()> {
+/// Writes `path` atomically: `write` fills a temporary file next to it (`.<name>.tmp-<pid>`),
+/// which is then renamed into place; on an error `path` is untouched. Every file the bench
+/// writes goes through here.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(std::fs::File, &Path) -> Result<()>,
+) -> Result<()> {
     let tmp = temp_path(path)?;
-    {
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
+    let f =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    write(f, &tmp)?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+}
+
+/// Write a frame to `path` (uncompressed Parquet) atomically.
+pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<()> {
+    write_atomic(path, |f, tmp| {
         ParquetWriter::new(f)
             .with_compression(ParquetCompression::Uncompressed)
             .finish(df)
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", tmp.display()))?;
-    }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+        Ok(())
+    })
 }
 
 /// Write bytes to `path` atomically.
 pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temp_path(path)?;
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    write_atomic(path, |mut f, tmp| {
+        use std::io::Write;
+        f.write_all(bytes)
+            .with_context(|| format!("cannot write {}", tmp.display()))
+    })
 }

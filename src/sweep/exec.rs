@@ -7,7 +7,7 @@
 use super::progress::Progress;
 use super::table::{runs_frame, timing_frame, Row};
 use super::{Plan, RunRecord, Runner, METRICS};
-use crate::output::{write_bytes_atomic, write_frame_atomic};
+use crate::output::{write_atomic, write_bytes_atomic, write_frame_atomic};
 use anyhow::{anyhow, bail, Context, Result};
 use polars::prelude::*;
 use rayon::prelude::*;
@@ -279,20 +279,12 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
 }
 
 fn write_part(dir: &Path, table: &str, chunk: usize, mut df: DataFrame) -> Result<()> {
-    let p = part(dir, table, chunk);
-    let tmp = p.with_file_name(format!(
-        ".{table}-{chunk:06}.parquet.tmp-{}",
-        std::process::id()
-    ));
-    {
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
+    write_atomic(&part(dir, table, chunk), |f, tmp| {
         parquet_writer(f)
             .finish(&mut df)
             .map_err(|e| anyhow!("cannot write {}: {e}", tmp.display()))?;
-    }
-    std::fs::rename(&tmp, &p)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), p.display()))
+        Ok(())
+    })
 }
 
 fn parquet_writer<W: std::io::Write>(w: W) -> ParquetWriter<W> {
@@ -314,10 +306,7 @@ fn read_part(p: &Path) -> Result<DataFrame> {
 /// group per chunk, streaming (one chunk in memory at a time).
 fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
     let path = out.join(format!("{table}.parquet"));
-    let tmp = out.join(format!(".{table}.parquet.tmp-{}", std::process::id()));
-    {
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
+    write_atomic(&path, |f, tmp| {
         let mut writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>> = None;
         let mut f = Some(f);
         for (c, dir) in sources.iter().enumerate() {
@@ -337,12 +326,11 @@ fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
         match writer {
             Some(w) => {
                 w.finish().map_err(|e| anyhow!("{}: {e}", tmp.display()))?;
+                Ok(())
             }
             None => bail!("no parts to assemble into {}", path.display()),
         }
-    }
-    std::fs::rename(&tmp, &path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    })
 }
 
 fn clean_tmp(dir: &Path) {
