@@ -1,12 +1,15 @@
 //! Per-step run traces: columns filled row by row without per-step allocation, written as
 //! `<dir>/trace.parquet` (one row per control step), plus `<dir>/summary.json`. Files are
-//! written atomically (temporary file in the same directory, then a rename).
+//! written atomically ([`crate::output`]).
 //!
 //! Columns are declared by the first row: [`Trace::begin_row`] then one `put_*` call per
 //! column, in the same order every row. The name closures run only for the first row.
+//! The columns of a run's trace are documented in `docs/trace.md` (tests/trace.rs checks
+//! that page against the trace of a real run).
 
-use crate::output::{write_bytes_atomic, Table};
+use crate::output::{write_bytes_atomic, write_frame_atomic, Table};
 use anyhow::{bail, Result};
+use polars::prelude::DataFrame;
 use serde::Serialize;
 use std::path::Path;
 
@@ -128,13 +131,6 @@ impl Trace {
             .map(|i| &self.cols[i])
     }
 
-    pub fn f64_column(&self, name: &str) -> Option<&[f64]> {
-        match self.column(name) {
-            Some(ColumnData::F64(v)) => Some(v),
-            _ => None,
-        }
-    }
-
     pub fn str_column(&self, name: &str) -> Option<&[&'static str]> {
         match self.column(name) {
             Some(ColumnData::Str(v)) => Some(v),
@@ -142,8 +138,9 @@ impl Trace {
         }
     }
 
-    /// Writes `path` (Parquet) atomically.
-    pub fn write_parquet(&self, path: &Path) -> Result<()> {
+    /// The trace as a polars frame (u32 columns as i64, names in declaration order): the one
+    /// conversion `trace.parquet` and the sweep's `traces/` both use.
+    pub fn to_frame(&self) -> Result<DataFrame> {
         let mut t = Table::new();
         for (name, col) in self.names.iter().zip(&self.cols) {
             if col.len() != self.rows {
@@ -159,7 +156,12 @@ impl Trace {
                 ColumnData::Str(v) => t.str(name, v.iter().map(|s| s.to_string()).collect()),
             };
         }
-        t.write_parquet(path)
+        t.into_frame()
+    }
+
+    /// Writes `path` (Parquet) atomically.
+    pub fn write_parquet(&self, path: &Path) -> Result<()> {
+        write_frame_atomic(&mut self.to_frame()?, path)
     }
 }
 

@@ -1,6 +1,6 @@
 //! `refspread run <scenario.toml> [--config NAME] [--variant V] [--no-box]
-//! [--no-direction-task] [--t-end T] --out <dir>`: one closed-loop run, written as
-//! `<dir>/trace.parquet` and `<dir>/summary.json`.
+//! [--no-direction-task] [--t-end T] [--box-offset-y M] [--box-yaw-deg D] --out <dir>`: one
+//! closed-loop run, written as `<dir>/trace.parquet` and `<dir>/summary.json`.
 //!
 //! With the box, the run is the full lift: the ante-impact mode until the first impact, the
 //! intermediate mode of the `--variant` until full surface contact, then the post-impact mode
@@ -11,12 +11,9 @@
 //! `partial-open-loop`, `no-rs`, `rs-no-intermediate`, `feedforward`) differ from the first
 //! impact on; the variant is recorded in the summary.
 //!
-//! Trace columns: `t`, `mode`, `<arm>_q_j`, `<arm>_dq_j`, `<arm>_tau_j` (j = 0..6, arm =
-//! kuka1|kuka2); the actual task quantities `<arm>_pos_*`, `<arm>_vel_*`, `<arm>_rot_ij`
-//! (row-major world_from_pad), `<arm>_angvel_*`, `<arm>_dir_*`, `<arm>_dirvel_*`;
-//! `box_pos_*`, `box_vel_*`; the active reference `ref_<arm>_pos|vel|acc_*`, `ref_<arm>_rot_ij`,
-//! `ref_<arm>_angvel|angacc_*`, `ref_<arm>_dir|dirvel|diracc_*`; the errors `<arm>_pos_err`,
-//! `<arm>_ori_err`, `<arm>_dir_err`; `qp_status`, `qp_iterations`, `qp_solve_us`.
+//! The trace has one row per control step; its columns (joint states and torques, the task
+//! quantities and their active references, the box, contacts, errors and QP statistics) are
+//! documented in `docs/trace.md`, which tests/trace.rs checks against a real run.
 
 use crate::control::Variant;
 use crate::scenario::Scenario;

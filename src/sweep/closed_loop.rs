@@ -4,9 +4,7 @@
 
 use super::{RunRecord, RunSpec, Runner};
 use crate::control::Variant;
-use crate::output::Table;
 use crate::sim::{run_with, RunOptions, Setup};
-use crate::trace::{ColumnData, Trace};
 use anyhow::{anyhow, Result};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -89,24 +87,11 @@ impl Runner for ClosedLoopRunner {
             qp_solve_us_median: s.qp_solve_us_median,
             qp_solve_us_max: s.qp_solve_us_max,
             trace: if want_trace {
-                Some(frame(&r.trace)?)
+                Some(r.trace.to_frame()?)
             } else {
                 None
             },
             ..RunRecord::default()
         })
     }
-}
-
-fn frame(tr: &Trace) -> Result<polars::prelude::DataFrame> {
-    let mut t = Table::new();
-    for name in tr.names() {
-        match tr.column(name) {
-            Some(ColumnData::F64(v)) => t.f64(name, v.clone()),
-            Some(ColumnData::U32(v)) => t.i64(name, v.iter().map(|&x| i64::from(x)).collect()),
-            Some(ColumnData::Str(v)) => t.str(name, v.iter().map(|s| s.to_string()).collect()),
-            None => continue,
-        };
-    }
-    t.into_frame()
 }
