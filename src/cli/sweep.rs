@@ -269,8 +269,12 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         )
     };
     eprintln!(
-        "sweep `{}`: {} runs ({} run now, {} skipped, {} failed); {what}",
-        plan.name, s.runs, s.ran, s.skipped, s.failed
+        "sweep `{}`: {} runs ({} run now: {}; {} skipped); {what}",
+        plan.name,
+        s.runs,
+        s.ran,
+        s.outcomes.describe(),
+        s.skipped
     );
     Ok(())
 }

@@ -4,9 +4,10 @@
 //! boundaries never depend on the thread count, so the tables are byte-identical for any
 //! thread count, after a resume, and after a shard merge.
 
-use super::progress::Progress;
+use super::progress::{OutcomeCounts, Progress};
 use super::table::{runs_frame, timing_frame, Row};
 use super::{Plan, RunRecord, Runner, METRICS};
+use crate::outcome::Outcome;
 use crate::output::{write_atomic, write_bytes_atomic, write_frame_atomic};
 use anyhow::{anyhow, bail, Context, Result};
 use polars::prelude::*;
@@ -68,8 +69,8 @@ pub struct SweepSummary {
     pub ran: usize,
     /// Runs skipped (finished by an earlier invocation).
     pub skipped: usize,
-    /// Runs executed now whose outcome is not `ok`.
-    pub failed: usize,
+    /// Runs executed now, by outcome.
+    pub outcomes: OutcomeCounts,
     /// Whether runs.parquet and timing.parquet were written (false for a shard or an
     /// interrupted invocation).
     pub tables_written: bool,
@@ -450,7 +451,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
     // that tail small; an interruption loses at most the window in progress (it resumes).
     let window = (64 * threads).div_ceil(CHUNK).max(1);
     let mut ran = 0;
-    let mut failed = 0;
+    let mut outcomes = OutcomeCounts::default();
     let mut written = 0;
     let mut interrupted = false;
     'outer: for w in todo.chunks(window) {
@@ -459,7 +460,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
             idx.par_iter()
                 .map(|&i| {
                     let r = execute(plan, runner, i, traces.as_deref());
-                    progress.tick(is_failure(&r.outcome));
+                    progress.tick(Outcome::parse(&r.outcome).unwrap_or(Outcome::Error));
                     r
                 })
                 .collect()
@@ -470,7 +471,9 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
             let rs = &rows[off..off + n];
             off += n;
             ran += n;
-            failed += rs.iter().filter(|r| is_failure(&r.outcome)).count();
+            for r in rs {
+                outcomes.add(Outcome::parse(&r.outcome).unwrap_or(Outcome::Error));
+            }
             write_part(out, "timing", c, timing_frame(plan, rs)?)?;
             write_part(out, "runs", c, runs_frame(plan, rs)?)?;
             written += 1;
@@ -501,7 +504,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         runs: total,
         ran,
         skipped,
-        failed,
+        outcomes,
         tables_written,
     })
 }
@@ -588,10 +591,4 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     m["threads"] = Value::Null;
     m["end_time"] = now_utc().into();
     write_manifest(out, &m)
-}
-
-/// Outcomes that mean the run itself failed (as opposed to a physical outcome such as
-/// `dropped`): counted as failures by the progress report.
-pub fn is_failure(outcome: &str) -> bool {
-    matches!(outcome, "qp_failed" | "diverged" | "panicked" | "error")
 }

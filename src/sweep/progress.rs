@@ -1,5 +1,9 @@
-//! Progress: an indicatif bar on a terminal, plain periodic lines otherwise.
+//! Progress: an indicatif bar on a terminal, plain periodic lines otherwise. Runs are counted
+//! by [`OutcomeClass`]: successes by name (`471 lifted`), task failures as scientific "other
+//! outcomes", software failures (`error`, `panicked`) as "errors" — e.g.
+//! `684/684 runs (100%), 471 lifted, 213 other outcomes, 0 errors`.
 
+use crate::outcome::{Outcome, OutcomeClass};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -9,13 +13,68 @@ use std::time::{Duration, Instant};
 /// Seconds between plain progress lines.
 pub const PLAIN_INTERVAL_S: u64 = 10;
 
+const N_OUTCOMES: usize = Outcome::ALL.len();
+
+/// Runs counted by outcome.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct OutcomeCounts {
+    /// Indexed by `Outcome as usize`.
+    by_outcome: [usize; N_OUTCOMES],
+}
+
+impl OutcomeCounts {
+    pub fn add(&mut self, o: Outcome) {
+        self.by_outcome[o as usize] += 1;
+    }
+
+    pub fn get(&self, o: Outcome) -> usize {
+        self.by_outcome[o as usize]
+    }
+
+    /// Runs of one class.
+    pub fn of_class(&self, class: OutcomeClass) -> usize {
+        Outcome::ALL
+            .iter()
+            .filter(|o| o.class() == class)
+            .map(|&o| self.get(o))
+            .sum()
+    }
+
+    pub fn total(&self) -> usize {
+        self.by_outcome.iter().sum()
+    }
+
+    /// `471 lifted, 213 other outcomes, 0 errors`: each success outcome that occurred (or
+    /// `0 succeeded`), then the task failures, then the software failures.
+    pub fn describe(&self) -> String {
+        let mut parts: Vec<String> = Outcome::ALL
+            .iter()
+            .filter(|o| o.is_success() && self.get(**o) > 0)
+            .map(|&o| format!("{} {o}", self.get(o)))
+            .collect();
+        if parts.is_empty() {
+            parts.push("0 succeeded".into());
+        }
+        let plural =
+            |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+        let other = self.of_class(OutcomeClass::TaskFailure);
+        let errors = self.of_class(OutcomeClass::SoftwareFailure);
+        parts.push(plural(other, "other outcome", "other outcomes"));
+        parts.push(plural(errors, "error", "errors"));
+        parts.join(", ")
+    }
+}
+
 pub struct Progress {
     bar: Option<ProgressBar>,
     plain: bool,
     label: String,
     total: usize,
+    /// Runs finished before this invocation (resume).
+    already: usize,
     done: AtomicUsize,
-    failed: AtomicUsize,
+    /// Runs of this invocation, indexed by `Outcome as usize`.
+    counts: [AtomicUsize; N_OUTCOMES],
     start: Instant,
     last: Mutex<Instant>,
 }
@@ -41,38 +100,50 @@ impl Progress {
             plain: enabled && !tty,
             label: label.to_string(),
             total,
+            already,
             done: AtomicUsize::new(already),
-            failed: AtomicUsize::new(0),
+            counts: std::array::from_fn(|_| AtomicUsize::new(0)),
             start: Instant::now(),
             last: Mutex::new(Instant::now()),
         }
     }
 
-    /// One run finished.
-    pub fn tick(&self, failed: bool) {
+    /// One run finished with this outcome.
+    pub fn tick(&self, outcome: Outcome) {
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        let nf = self.failed.fetch_add(failed as usize, Ordering::Relaxed) + failed as usize;
+        self.counts[outcome as usize].fetch_add(1, Ordering::Relaxed);
         if let Some(b) = &self.bar {
             b.inc(1);
-            if failed {
-                b.set_message(format!("{nf} failed"));
-            }
+            b.set_message(self.counts().describe());
         } else if self.plain {
             let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
             if last.elapsed() >= Duration::from_secs(PLAIN_INTERVAL_S) {
                 *last = Instant::now();
-                self.line(done, nf);
+                self.line(done);
             }
         }
     }
 
-    fn line(&self, done: usize, failed: usize) {
+    /// The runs of this invocation so far, by outcome.
+    pub fn counts(&self) -> OutcomeCounts {
+        OutcomeCounts {
+            by_outcome: std::array::from_fn(|i| self.counts[i].load(Ordering::Relaxed)),
+        }
+    }
+
+    fn line(&self, done: usize) {
         let el = self.start.elapsed().as_secs();
+        let before = if self.already > 0 {
+            format!(" ({} finished before)", self.already)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{}: {done}/{} runs ({:.0}%), {failed} failed, {}m{:02}s elapsed",
+            "{}: {done}/{} runs ({:.0}%){before}, {}, {}m{:02}s elapsed",
             self.label,
             self.total,
             100.0 * done as f64 / self.total.max(1) as f64,
+            self.counts().describe(),
             el / 60,
             el % 60
         );
@@ -82,10 +153,31 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.finish();
         } else if self.plain {
-            self.line(
-                self.done.load(Ordering::Relaxed),
-                self.failed.load(Ordering::Relaxed),
-            );
+            self.line(self.done.load(Ordering::Relaxed));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_separate_successes_task_failures_and_software_failures() {
+        let mut c = OutcomeCounts::default();
+        assert_eq!(c.describe(), "0 succeeded, 0 other outcomes, 0 errors");
+        for o in [
+            Outcome::Lifted,
+            Outcome::Lifted,
+            Outcome::Slipped,
+            Outcome::QpFailed,
+        ] {
+            c.add(o);
+        }
+        assert_eq!(c.describe(), "2 lifted, 2 other outcomes, 0 errors");
+        c.add(Outcome::Ok);
+        c.add(Outcome::Panicked);
+        assert_eq!(c.describe(), "2 lifted, 1 ok, 2 other outcomes, 1 error");
+        assert_eq!(c.total(), 6);
     }
 }
