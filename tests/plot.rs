@@ -3,7 +3,9 @@
 //! switches, which the closed loop does not produce yet), and each file is a valid, non-blank
 //! image. A second test plots a short real closed-loop run.
 
+use refspread::outcome::Outcome;
 use refspread::output::Table;
+use refspread::plot::figure::outcome_color;
 use refspread::plot::{plot_dir_report, Format, FIGURES};
 use std::path::{Path, PathBuf};
 
@@ -125,6 +127,16 @@ fn synthetic_trace(c: f64, t1: f64, variant: &str, tau: f64) -> Table {
     tb
 }
 
+/// Outcome of run `i` of the small sweep: mostly lifted, some task failures, one error.
+fn small_sweep_outcome(i: i64) -> &'static str {
+    match i {
+        7 => "slipped",
+        8 | 9 => "off_target",
+        10 => "error",
+        _ => "lifted",
+    }
+}
+
 /// A small sweep folder: runs.parquet (the schema of src/sweep/table.rs), traces/, a
 /// manifest with τ, the real reference.parquet, and a run folder without the direction task.
 fn small_sweep(dir: &Path) {
@@ -150,7 +162,7 @@ fn small_sweep(dir: &Path) {
                 conf.push(config.to_string());
                 var.push(variant.to_string());
                 mass.push(Some(m));
-                out.push(if i == 7 { "qp_failures" } else { "ok" }.to_string());
+                out.push(small_sweep_outcome(i).to_string());
                 for (k, name) in refspread::sweep::METRICS.iter().enumerate() {
                     let x = (i as f64 + 1.0) * (k as f64 + 1.0) * 1e-3 * (1.0 + v as f64);
                     cols[k].push(Some(match *name {
@@ -260,9 +272,9 @@ fn every_figure_renders_from_a_small_sweep() {
     let r = plot_dir_report(&dir, &out, Format::Both).unwrap();
     assert!(r.skipped.is_empty(), "skipped: {:?}", r.skipped);
     assert!(r.notes.is_empty(), "notes: {:?}", r.notes);
-    for name in FIGURES {
+    for f in &FIGURES {
         for ext in ["png", "svg"] {
-            let p = out.join(format!("{name}.{ext}"));
+            let p = out.join(format!("{}.{ext}", f.name));
             assert!(r.files.contains(&p), "{} not written", p.display());
         }
     }
@@ -285,6 +297,7 @@ fn every_figure_renders_from_a_small_sweep() {
         svg.files.iter().all(|f| f.extension().unwrap() == "svg")
             && svg.files.len() == FIGURES.len()
     );
+    check_outcome_colours(&out.join("sweep_outcomes.png"));
     eprintln!("plot test: {:.1} s", t0.elapsed().as_secs_f64());
     // REFSPREAD_PLOT_KEEP=1 keeps the folder to look at the figures
     if std::env::var_os("REFSPREAD_PLOT_KEEP").is_some() {
@@ -292,6 +305,70 @@ fn every_figure_renders_from_a_small_sweep() {
     } else {
         let _ = std::fs::remove_dir_all(&dir);
     }
+}
+
+/// The outcome bars use the fixed outcome colours: `lifted` green and the largest;
+/// the other outcomes of the table present; outcomes not in it absent.
+fn check_outcome_colours(p: &Path) {
+    let img = image::open(p).unwrap().to_rgb8();
+    // bars are drawn at 80 % opacity over white
+    let count = |o: Outcome| {
+        let c = outcome_color(o);
+        let want = [c.0, c.1, c.2].map(|x| 0.8 * x as f64 + 0.2 * 255.0);
+        img.pixels()
+            .filter(|px| (0..3).all(|k| (px.0[k] as f64 - want[k]).abs() <= 3.0))
+            .count()
+    };
+    let lifted = count(Outcome::Lifted);
+    for o in [Outcome::Slipped, Outcome::OffTarget, Outcome::Error] {
+        assert!(count(o) > 100, "{}: no {o} bars", p.display());
+        assert!(lifted > count(o), "{}: lifted {lifted} px", p.display());
+    }
+    for o in [
+        Outcome::Ok,
+        Outcome::Dropped,
+        Outcome::NoFullContact,
+        Outcome::Diverged,
+    ] {
+        assert!(count(o) < 50, "{}: {o} drawn but absent", p.display());
+    }
+}
+
+/// An outcome name that is not an [`Outcome`] skips the outcome figure, naming row and value.
+#[test]
+fn an_unknown_outcome_skips_the_outcome_figure() {
+    let dir = scratch("unknown-outcome");
+    let mut t = Table::new();
+    t.str("variant", vec!["open-loop".into(), "no-rs".into()])
+        .str("outcome", vec!["lifted".into(), "levitated".into()])
+        .f64("peak_tau_jump", vec![1.0, 2.0]);
+    t.write_parquet(&dir.join("runs.parquet")).unwrap();
+    let r = plot_dir_report(&dir, &dir.join("f"), Format::Png).unwrap();
+    let why = &r
+        .skipped
+        .iter()
+        .find(|(n, _)| n == "sweep_outcomes")
+        .unwrap()
+        .1;
+    assert!(
+        why.contains("row 1") && why.contains("`levitated`") && why.contains("lifted"),
+        "{why}"
+    );
+    assert!(r.files.contains(&dir.join("f/sweep_peak_tau_jump.png")));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// docs/figures.md holds the table of `refspread::plot::FIGURES` (file, thesis figure, caption).
+#[test]
+fn docs_list_every_figure() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures.md");
+    let doc = std::fs::read_to_string(&path).unwrap();
+    let table = refspread::plot::catalog::markdown_table();
+    assert!(
+        doc.contains(&table),
+        "{}: expected this table (from src/plot/catalog.rs):\n{table}",
+        path.display()
+    );
 }
 
 #[test]

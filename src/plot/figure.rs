@@ -3,6 +3,7 @@
 //! figure-wide legend strip and an optional mode bar, rendered to PNG (bundled font) and SVG.
 
 use super::Format;
+use crate::outcome::Outcome;
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -51,6 +52,25 @@ pub fn mode_color(mode: &str) -> RGBColor {
         "intermediate" => RGBColor(255, 165, 0),
         "post" => RGBColor(44, 160, 44),
         _ => RGBColor(150, 150, 150),
+    }
+}
+
+/// The colour of an outcome, the same in every figure (README "Outcomes and metrics"):
+/// successes ([`OutcomeClass::Success`]) in greens, task failures in warm and other hues,
+/// software failures grey and black (checked by the test below).
+pub fn outcome_color(o: Outcome) -> RGBColor {
+    match o {
+        Outcome::Lifted => RGBColor(44, 160, 44),
+        Outcome::Ok => RGBColor(152, 223, 138),
+        Outcome::OffTarget => RGBColor(255, 187, 120),
+        Outcome::Slipped => RGBColor(255, 127, 14),
+        Outcome::Dropped => RGBColor(214, 39, 40),
+        Outcome::NoFullContact => RGBColor(148, 103, 189),
+        Outcome::QpFailures => RGBColor(205, 165, 0),
+        Outcome::QpFailed => RGBColor(140, 86, 75),
+        Outcome::Diverged => RGBColor(227, 119, 194),
+        Outcome::Error => RGBColor(127, 127, 127),
+        Outcome::Panicked => RGBColor(0, 0, 0),
     }
 }
 
@@ -330,6 +350,15 @@ impl Figure {
             legend: Vec::new(),
             mode_bar: None,
         }
+    }
+
+    /// A figure of a catalogued kind, named and titled from [`super::catalog::FIGURES`].
+    pub fn of(
+        kind: super::catalog::FigureKind,
+        panels: Vec<Panel>,
+        grid: (usize, usize),
+    ) -> Figure {
+        Figure::new(kind.name(), &kind.title(), panels, grid)
     }
 
     pub fn legend(mut self, legend: Vec<LegendEntry>) -> Figure {
@@ -873,4 +902,32 @@ fn draw_box<DB: DrawingBackend>(
         )
         .map_err(pe)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::outcome_color;
+    use crate::outcome::{Outcome, OutcomeClass};
+
+    /// Success: green is the largest channel; software failure: grey (r = g = b); task
+    /// failure: not green-dominant and not grey; every outcome its own colour.
+    #[test]
+    fn outcome_colours_follow_the_class() {
+        for o in Outcome::ALL {
+            let c = outcome_color(o);
+            let (r, g, b) = (c.0, c.1, c.2);
+            let green = g > r && g > b;
+            let grey = r == g && g == b;
+            match o.class() {
+                OutcomeClass::Success => assert!(green, "{o}"),
+                OutcomeClass::SoftwareFailure => assert!(grey, "{o}"),
+                OutcomeClass::TaskFailure => assert!(!green && !grey, "{o}"),
+            }
+            let same = Outcome::ALL
+                .iter()
+                .filter(|p| outcome_color(**p) == c)
+                .count();
+            assert_eq!(same, 1, "{o} shares its colour");
+        }
+    }
 }

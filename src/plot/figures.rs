@@ -1,11 +1,14 @@
 //! One builder per figure kind. Each returns the figures it can draw from the inputs, or the
 //! reason it cannot (printed as a note; a missing input never fails the whole command).
 
+use super::catalog::FigureKind;
 use super::data::{pick, Frame, Inputs, RunData};
 use super::figure::{
-    mode_color, palette, Band, Content, Figure, LegendEntry, ModeBar, Panel, Series, BLACK_, GREY,
-    XYZ_COLORS,
+    mode_color, outcome_color, palette, Band, Content, Figure, LegendEntry, ModeBar, Panel, Series,
+    BLACK_, GREY, XYZ_COLORS,
 };
+use crate::control::Variant;
+use crate::outcome::Outcome;
 use plotters::style::RGBColor;
 
 /// A figure, or why it was skipped.
@@ -17,6 +20,56 @@ const T_LABEL: &str = "t (s)";
 const DARK_BLUE: RGBColor = RGBColor(0, 0, 139);
 const DARK_ORANGE: RGBColor = RGBColor(166, 86, 0);
 const RED: RGBColor = RGBColor(214, 39, 40);
+
+/// Draws one figure kind from the inputs (or says why it cannot).
+pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
+    use FigureKind as K;
+    const BOX: [(&str, &str); 1] = [("box", "box")];
+    const DIR_LABEL: &str = "direction component (-)";
+    const BOX_REF: &str = "post-impact reference (box)";
+    match kind {
+        K::RefAntePosition => {
+            reference_figure(inp, kind, "ante", &ARMS, "pos", "position (m)", "p")
+        }
+        K::RefAnteDirection => reference_figure(inp, kind, "ante", &ARMS, "dir", DIR_LABEL, "u"),
+        K::RefPostBoxPosition => {
+            reference_figure(inp, kind, "post", &BOX, "pos", "position (m)", "p")
+        }
+        K::RefPostBoxOrientation => box_rpy_figure(inp),
+        K::RefPostDirection => reference_figure(inp, kind, "post", &ARMS, "dir", DIR_LABEL, "u"),
+        K::TrackingPosition => tracking_xyz(inp, kind, "pos", "m", "p"),
+        K::TrackingOrientation => tracking_error(inp, kind, "ori_err", "orientation error (rad)"),
+        K::TrackingDirection => tracking_xyz(inp, kind, "dir", "-", "u"),
+        K::Joints => joints_figure(inp, true),
+        K::JointsNoDirection => joints_figure(inp, false),
+        K::ImpactLinearVelocity => {
+            let refs = [("box_vel", RED, BOX_REF)];
+            impact_velocity(inp, kind, ("vel", Some("vel")), &refs, "m/s", "v")
+        }
+        K::ImpactAngularVelocity => {
+            let refs = [("box_angvel", RED, BOX_REF)];
+            impact_velocity(inp, kind, ("angvel", Some("angvel")), &refs, "rad/s", "ω")
+        }
+        K::ImpactDirectionVelocity => {
+            let refs = [
+                ("kuka1_dirvel", DARK_BLUE, "post-impact reference KUKA 1"),
+                ("kuka2_dirvel", DARK_ORANGE, "post-impact reference KUKA 2"),
+            ];
+            impact_velocity(inp, kind, ("dirvel", None), &refs, "1/s", "du/dt")
+        }
+        K::ErrorPeaking => error_peaking(inp),
+        K::ModeBar => mode_bar(inp),
+        K::SweepOutcomes => sweep_outcomes(inp),
+        K::SweepPeakPosErr => sweep_peak_pos_err(inp),
+        K::SweepIntermediateDuration => {
+            let y_label = "intermediate duration (ms)";
+            sweep_metric(inp, kind, "intermediate_duration", y_label, 1e3)
+        }
+        K::SweepPeakTauJump => {
+            sweep_metric(inp, kind, "peak_tau_jump", "peak torque jump (N·m)", 1.0)
+        }
+    }
+}
 
 fn tau_line(p: Panel, tau: f64) -> Panel {
     p.vline(tau, " τ", GREY)
@@ -73,14 +126,12 @@ fn xyz_legend(symbol: &str) -> Vec<LegendEntry> {
 }
 
 /// Panels of x/y/z components of `<prefix>_<quantity>_*` of one reference branch.
-#[allow(clippy::too_many_arguments)]
 fn reference_figure(
     inp: &Inputs,
+    kind: FigureKind,
     branch: &str,
     prefixes: &[(&str, &str)],
     quantity: &str,
-    name: &str,
-    title: &str,
     y_label: &str,
     symbol: &str,
 ) -> Built {
@@ -133,66 +184,7 @@ fn reference_figure(
             RGBColor(150, 0, 150),
         ));
     }
-    Ok(vec![Figure::new(name, title, panels, (1, n)).legend(legend)])
-}
-
-pub fn reference_figures(inp: &Inputs) -> Vec<(&'static str, Built)> {
-    let arms: Vec<(&str, &str)> = ARMS.to_vec();
-    vec![
-        (
-            "ref_ante_position",
-            reference_figure(
-                inp,
-                "ante",
-                &arms,
-                "pos",
-                "ref_ante_position",
-                "Extended ante-impact reference: end-effector position (Fig 4.3)",
-                "position (m)",
-                "p",
-            ),
-        ),
-        (
-            "ref_ante_direction",
-            reference_figure(
-                inp,
-                "ante",
-                &arms,
-                "dir",
-                "ref_ante_direction",
-                "Extended ante-impact reference: link-4 direction (Fig 4.5)",
-                "direction component (-)",
-                "u",
-            ),
-        ),
-        (
-            "ref_post_box_position",
-            reference_figure(
-                inp,
-                "post",
-                &[("box", "box")],
-                "pos",
-                "ref_post_box_position",
-                "Extended post-impact reference: box position (Fig 4.15)",
-                "position (m)",
-                "p",
-            ),
-        ),
-        ("ref_post_box_orientation", box_rpy_figure(inp)),
-        (
-            "ref_post_direction",
-            reference_figure(
-                inp,
-                "post",
-                &arms,
-                "dir",
-                "ref_post_direction",
-                "Extended post-impact reference: link-4 direction (Fig 4.19)",
-                "direction component (-)",
-                "u",
-            ),
-        ),
-    ]
+    Ok(vec![Figure::of(kind, panels, (1, n)).legend(legend)])
 }
 
 /// Roll, pitch, yaw (rad) of a row-major rotation matrix, R = Rz(yaw) Ry(pitch) Rx(roll).
@@ -239,9 +231,8 @@ fn box_rpy_figure(inp: &Inputs) -> Built {
             RGBColor(150, 0, 150),
         ),
     ];
-    Ok(vec![Figure::new(
-        "ref_post_box_orientation",
-        "Extended post-impact reference: box orientation (Fig 4.17)",
+    Ok(vec![Figure::of(
+        FigureKind::RefPostBoxOrientation,
         vec![p],
         (1, 1),
     )
@@ -293,14 +284,7 @@ fn config_legend(runs: &[&RunData], reference: bool) -> Vec<LegendEntry> {
 }
 
 /// Per-configuration tracking of x/y/z components of `<arm>_<quantity>_*` (Figs 4.6, 4.8).
-fn tracking_xyz(
-    inp: &Inputs,
-    quantity: &str,
-    name: &str,
-    title: &str,
-    unit: &str,
-    symbol: &str,
-) -> Built {
+fn tracking_xyz(inp: &Inputs, kind: FigureKind, quantity: &str, unit: &str, symbol: &str) -> Built {
     let runs = one_per_config(inp, true);
     if runs.is_empty() {
         return Err("no run traces".into());
@@ -339,12 +323,12 @@ fn tracking_xyz(
         return Err(format!("traces have no `<arm>_{quantity}_*` columns"));
     }
     Ok(vec![
-        Figure::new(name, title, panels, (3, 2)).legend(config_legend(&runs, true))
+        Figure::of(kind, panels, (3, 2)).legend(config_legend(&runs, true))
     ])
 }
 
 /// Per-configuration error norms `<arm>_<err>` (Fig 4.7 shows orientation tracking).
-fn tracking_error(inp: &Inputs, err: &str, name: &str, title: &str, y_label: &str) -> Built {
+fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) -> Built {
     let runs = one_per_config(inp, true);
     if runs.is_empty() {
         return Err("no run traces".into());
@@ -369,47 +353,8 @@ fn tracking_error(inp: &Inputs, err: &str, name: &str, title: &str, y_label: &st
     }
     let n = panels.len();
     Ok(vec![
-        Figure::new(name, title, panels, (1, n)).legend(config_legend(&runs, false))
+        Figure::of(kind, panels, (1, n)).legend(config_legend(&runs, false))
     ])
-}
-
-pub fn tracking_figures(inp: &Inputs) -> Vec<(&'static str, Built)> {
-    vec![
-        (
-            "tracking_position",
-            tracking_xyz(
-                inp,
-                "pos",
-                "tracking_position",
-                "Position tracking from the initial configurations (Fig 4.6)",
-                "m",
-                "p",
-            ),
-        ),
-        (
-            "tracking_orientation",
-            tracking_error(
-                inp,
-                "ori_err",
-                "tracking_orientation",
-                "Orientation tracking error from the initial configurations (Fig 4.7)",
-                "orientation error (rad)",
-            ),
-        ),
-        (
-            "tracking_direction",
-            tracking_xyz(
-                inp,
-                "dir",
-                "tracking_direction",
-                "Direction tracking from the initial configurations (Fig 4.8)",
-                "-",
-                "u",
-            ),
-        ),
-        ("joints", joints_figure(inp, true)),
-        ("joints_no_direction", joints_figure(inp, false)),
-    ]
 }
 
 /// Joint positions of KUKA 1, one line per configuration (Fig D.1; D.2 without the direction
@@ -453,19 +398,13 @@ fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
             inp.tau,
         ));
     }
-    let (name, title) = if direction_task {
-        (
-            "joints",
-            "KUKA 1 joint positions from the initial configurations (Fig D.1)",
-        )
+    let kind = if direction_task {
+        FigureKind::Joints
     } else {
-        (
-            "joints_no_direction",
-            "KUKA 1 joint positions without the direction task (Fig D.2)",
-        )
+        FigureKind::JointsNoDirection
     };
     Ok(vec![
-        Figure::new(name, title, panels, (2, 4)).legend(config_legend(&runs, false))
+        Figure::of(kind, panels, (2, 4)).legend(config_legend(&runs, false))
     ])
 }
 
@@ -498,20 +437,9 @@ fn post_reference(inp: &Inputs, col: &str) -> Option<(Vec<f64>, Vec<f64>)> {
     y.iter().any(|v| v.is_finite()).then_some((t, y))
 }
 
-/// Velocities around the impact with the post-impact reference overlaid.
-#[allow(clippy::too_many_arguments)]
-fn impact_velocity(
-    inp: &Inputs,
-    quantity: &str,
-    box_quantity: Option<&str>,
-    ref_columns: &[(String, RGBColor, String)],
-    name: &str,
-    title: &str,
-    unit: &str,
-    symbol: &str,
-) -> Built {
-    let run = impact_run(inp).ok_or("no run traces")?;
-    let t = run.t().ok_or("trace without `t`")?;
+/// The time window of the impact figures: 50 ms before to 100 ms after the first impact (τ if
+/// none), within the trace.
+fn impact_window(inp: &Inputs, run: &RunData, t: &[f64]) -> Result<(f64, f64), String> {
     let (t_min, t_max) = (
         t.first().copied().unwrap_or(0.0),
         t.last().copied().unwrap_or(0.0),
@@ -524,11 +452,23 @@ fn impact_velocity(
             run.config
         ));
     }
+    Ok((a, b))
+}
+
+/// Velocities `<arm>_<quantity>_*` (and `box_<box quantity>_*`) around the impact with the
+/// post-impact reference columns `(column prefix, colour, legend)` overlaid.
+fn impact_velocity(
+    inp: &Inputs,
+    kind: FigureKind,
+    (quantity, box_quantity): (&str, Option<&str>),
+    ref_columns: &[(&str, RGBColor, &str)],
+    unit: &str,
+    symbol: &str,
+) -> Built {
+    let run = impact_run(inp).ok_or("no run traces")?;
+    let t = run.t().ok_or("trace without `t`")?;
+    let (a, b) = impact_window(inp, run, &t)?;
     let mut panels = Vec::new();
-    let mut legend = vec![
-        LegendEntry::line("KUKA 1", palette(0)),
-        LegendEntry::line("KUKA 2", palette(1)),
-    ];
     let mut have_box = false;
     let mut have_ref = vec![false; ref_columns.len()];
     for (k, c) in XYZ.iter().enumerate() {
@@ -575,6 +515,10 @@ fn impact_velocity(
     if panels.is_empty() {
         return Err(format!("traces have no `<arm>_{quantity}_*` columns"));
     }
+    let mut legend = vec![
+        LegendEntry::line("KUKA 1", palette(0)),
+        LegendEntry::line("KUKA 2", palette(1)),
+    ];
     if have_box {
         legend.push(LegendEntry::line("box", BLACK_));
     }
@@ -588,69 +532,10 @@ fn impact_velocity(
         RGBColor(150, 0, 150),
     ));
     let n = panels.len();
-    let title = format!("{title} — {} / {}", run.config, run.variant);
+    let title = format!("{} — {} / {}", kind.title(), run.config, run.variant);
     Ok(vec![
-        Figure::new(name, &title, panels, (n, 1)).legend(legend)
+        Figure::new(kind.name(), &title, panels, (n, 1)).legend(legend)
     ])
-}
-
-pub fn impact_figures(inp: &Inputs) -> Vec<(&'static str, Built)> {
-    vec![
-        (
-            "impact_linear_velocity",
-            impact_velocity(
-                inp,
-                "vel",
-                Some("vel"),
-                &[("box_vel".into(), RED, "post-impact reference (box)".into())],
-                "impact_linear_velocity",
-                "Linear velocity around the impact (Figs 4.11, 4.16)",
-                "m/s",
-                "v",
-            ),
-        ),
-        (
-            "impact_angular_velocity",
-            impact_velocity(
-                inp,
-                "angvel",
-                Some("angvel"),
-                &[(
-                    "box_angvel".into(),
-                    RED,
-                    "post-impact reference (box)".into(),
-                )],
-                "impact_angular_velocity",
-                "Angular velocity around the impact (Figs 4.12, 4.18)",
-                "rad/s",
-                "ω",
-            ),
-        ),
-        (
-            "impact_direction_velocity",
-            impact_velocity(
-                inp,
-                "dirvel",
-                None,
-                &[
-                    (
-                        "kuka1_dirvel".into(),
-                        DARK_BLUE,
-                        "post-impact reference KUKA 1".into(),
-                    ),
-                    (
-                        "kuka2_dirvel".into(),
-                        DARK_ORANGE,
-                        "post-impact reference KUKA 2".into(),
-                    ),
-                ],
-                "impact_direction_velocity",
-                "Direction-vector velocity around the impact (Figs 4.13, 4.20)",
-                "1/s",
-                "du/dt",
-            ),
-        ),
-    ]
 }
 
 /// Variant colour: `no-rs` red, the others from the palette (skipping red).
@@ -671,7 +556,7 @@ fn variant_color(variants: &[String], v: &str) -> RGBColor {
 fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs.sort();
     vs.dedup();
-    let known = crate::scenario::VARIANTS;
+    let known = Variant::ALL.map(|v| v.as_str());
     vs.sort_by_key(|v| known.iter().position(|k| k == v).unwrap_or(known.len()));
     vs
 }
@@ -696,16 +581,11 @@ fn task_error_norm(r: &RunData) -> Option<Vec<f64>> {
     )
 }
 
-/// Task-error norm for `no-rs` against the reference-spreading variants, on the run groups with
-/// the earliest and the latest first impact (Figs 2.3 / 2.4).
-pub fn error_peaking(inp: &Inputs) -> Built {
-    let runs: Vec<&RunData> = inp.runs.iter().filter(|r| r.direction_task).collect();
-    if runs.is_empty() {
-        return Err("no run traces".into());
-    }
-    // groups of runs differing only in the variant, with their impact time
+/// The run groups (runs differing only in the variant) with the earliest and the latest first
+/// impact: `(what, group, t₁)`, one group if the impacts are within 0.5 ms.
+fn early_and_late_groups(runs: &[&RunData]) -> Vec<(String, String, Option<f64>)> {
     let mut groups: Vec<(String, Option<f64>)> = Vec::new();
-    for r in &runs {
+    for r in runs {
         match groups.iter_mut().find(|g| g.0 == r.group) {
             Some(g) => {
                 if let Some(t) = r.t_first_impact {
@@ -715,27 +595,31 @@ pub fn error_peaking(inp: &Inputs) -> Built {
             None => groups.push((r.group.clone(), r.t_first_impact)),
         }
     }
-    let timed: Vec<&(String, Option<f64>)> = groups.iter().filter(|g| g.1.is_some()).collect();
-    let chosen: Vec<(String, String, Option<f64>)> = if timed.is_empty() {
-        vec![("no impact detected".into(), groups[0].0.clone(), None)]
-    } else {
-        let early = timed
-            .iter()
-            .min_by(|a, b| a.1.unwrap().total_cmp(&b.1.unwrap()))
-            .unwrap();
-        let late = timed
-            .iter()
-            .max_by(|a, b| a.1.unwrap().total_cmp(&b.1.unwrap()))
-            .unwrap();
-        if late.0 == early.0 || late.1.unwrap() - early.1.unwrap() < 5e-4 {
-            vec![("impact".to_string(), early.0.clone(), early.1)]
-        } else {
-            vec![
-                ("early impact".to_string(), early.0.clone(), early.1),
-                ("late impact".to_string(), late.0.clone(), late.1),
-            ]
-        }
+    let timed: Vec<(&String, f64)> = groups.iter().filter_map(|g| Some((&g.0, g.1?))).collect();
+    let (Some(early), Some(late)) = (
+        timed.iter().min_by(|a, b| a.1.total_cmp(&b.1)),
+        timed.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
+    ) else {
+        return vec![("no impact detected".into(), groups[0].0.clone(), None)];
     };
+    if late.0 == early.0 || late.1 - early.1 < 5e-4 {
+        vec![("impact".to_string(), early.0.clone(), Some(early.1))]
+    } else {
+        vec![
+            ("early impact".to_string(), early.0.clone(), Some(early.1)),
+            ("late impact".to_string(), late.0.clone(), Some(late.1)),
+        ]
+    }
+}
+
+/// Task-error norm for `no-rs` against the reference-spreading variants, on the run groups with
+/// the earliest and the latest first impact (Figs 2.3 / 2.4).
+pub fn error_peaking(inp: &Inputs) -> Built {
+    let runs: Vec<&RunData> = inp.runs.iter().filter(|r| r.direction_task).collect();
+    if runs.is_empty() {
+        return Err("no run traces".into());
+    }
+    let chosen = early_and_late_groups(&runs);
     let variants = order_variants(runs.iter().map(|r| r.variant.clone()).collect());
     let mut panels = Vec::new();
     let mut drawn = 0;
@@ -785,13 +669,9 @@ pub fn error_peaking(inp: &Inputs) -> Built {
         .map(|v| LegendEntry::line(v, variant_color(&variants, v)))
         .collect();
     let n = panels.len();
-    Ok(vec![Figure::new(
-        "error_peaking",
-        "Error peaking: position-error norm, no-rs vs reference spreading (Figs 2.3, 2.4)",
-        panels,
-        (1, n),
-    )
-    .legend(legend)])
+    Ok(vec![
+        Figure::of(FigureKind::ErrorPeaking, panels, (1, n)).legend(legend)
+    ])
 }
 
 /// Mode segments from a trace.
@@ -864,172 +744,154 @@ pub fn mode_bar(inp: &Inputs) -> Built {
     for m in ["ante", "intermediate", "post"] {
         legend.push(LegendEntry::filled(m, mode_color(m)));
     }
-    let mut fig = Figure::new(
-        "mode_bar",
-        &format!(
-            "Controller modes over a task trajectory (Fig 3.14) — {} / {}",
-            run.config, run.variant
-        ),
-        vec![p],
-        (1, 1),
-    )
-    .legend(legend);
+    let kind = FigureKind::ModeBar;
+    let title = format!("{} — {} / {}", kind.title(), run.config, run.variant);
+    let mut fig = Figure::new(kind.name(), &title, vec![p], (1, 1)).legend(legend);
     fig.mode_bar = Some(ModeBar { segments });
     Ok(vec![fig])
 }
 
-/// Sweep outcome counts and metric distributions per variant.
-pub fn sweep_figures(inp: &Inputs) -> Vec<(&'static str, Built)> {
-    let Some(table) = inp.table.as_ref() else {
-        let e: Built = Err("no runs.parquet".into());
-        return [
-            "sweep_outcomes",
-            "sweep_peak_pos_err",
-            "sweep_intermediate_duration",
-            "sweep_peak_tau_jump",
-        ]
-        .into_iter()
-        .map(|n| (n, e.clone()))
-        .collect();
-    };
-    let variants_col = table.str("variant");
-    let variants = order_variants(variants_col.clone().unwrap_or_default());
-    let per_variant = |metric: &str, scale: f64| -> Option<Vec<Vec<f64>>> {
-        let v = variants_col.as_ref()?;
-        let m = table.f64(metric)?;
-        let out: Vec<Vec<f64>> = variants
+/// The sweep table by variant (thesis order), for the sweep figures.
+struct ByVariant<'a> {
+    table: &'a Frame,
+    /// The `variant` column.
+    column: Vec<String>,
+    variants: Vec<String>,
+    colors: Vec<RGBColor>,
+}
+
+impl<'a> ByVariant<'a> {
+    fn new(inp: &'a Inputs) -> Result<ByVariant<'a>, String> {
+        let table = inp.table.as_ref().ok_or("no runs.parquet")?;
+        let column = table
+            .str("variant")
+            .ok_or("runs.parquet has no `variant` column")?;
+        let variants = order_variants(column.clone());
+        let colors = variants
+            .iter()
+            .map(|v| variant_color(&variants, v))
+            .collect();
+        Ok(ByVariant {
+            table,
+            column,
+            variants,
+            colors,
+        })
+    }
+
+    /// The finite values of a metric (times `scale`) per variant; `None` if there are none.
+    fn metric(&self, metric: &str, scale: f64) -> Option<Vec<Vec<f64>>> {
+        let m = self.table.f64(metric)?;
+        let out: Vec<Vec<f64>> = self
+            .variants
             .iter()
             .map(|var| {
                 (0..m.len())
-                    .filter(|&i| &v[i] == var && m[i].is_finite())
+                    .filter(|&i| &self.column[i] == var && m[i].is_finite())
                     .map(|i| m[i] * scale)
                     .collect()
             })
             .collect();
         out.iter().any(|s| !s.is_empty()).then_some(out)
-    };
-    let colors: Vec<RGBColor> = variants
-        .iter()
-        .map(|v| variant_color(&variants, v))
-        .collect();
-    let boxes = |caption: &str, y_label: &str, samples: Vec<Vec<f64>>| {
-        Panel::with_content(
-            caption,
-            "variant",
-            y_label,
-            Content::Boxes {
-                categories: variants.clone(),
-                samples,
-                colors: colors.clone(),
-            },
-        )
-    };
-    let n_runs = table.height();
-    let mut out = Vec::new();
-    // outcomes
-    let outcomes = (|| -> Built {
-        let v = variants_col
-            .as_ref()
-            .ok_or("runs.parquet has no `variant` column")?;
-        let o = table
-            .str("outcome")
-            .ok_or("runs.parquet has no `outcome` column")?;
-        let mut kinds: Vec<String> = o.clone();
-        kinds.sort();
-        kinds.dedup();
-        kinds.sort_by_key(|k| k != "ok");
-        let layers: Vec<(RGBColor, Vec<f64>)> = kinds
-            .iter()
-            .enumerate()
-            .map(|(k, kind)| {
-                let color = if kind == "ok" {
-                    RGBColor(44, 160, 44)
-                } else {
-                    palette([3, 1, 4, 5, 7, 6][(k + 5) % 6])
-                };
-                let counts = variants
-                    .iter()
-                    .map(|var| {
-                        (0..o.len())
-                            .filter(|&i| &v[i] == var && &o[i] == kind)
-                            .count() as f64
-                    })
-                    .collect();
-                (color, counts)
-            })
-            .collect();
-        let legend = kinds
-            .iter()
-            .zip(&layers)
-            .map(|(k, l)| LegendEntry::filled(k, l.0))
-            .collect();
-        let p = Panel::with_content(
-            "",
-            "variant",
-            "runs",
-            Content::Bars {
-                categories: variants.clone(),
-                layers,
-            },
-        );
-        Ok(vec![Figure::new(
-            "sweep_outcomes",
-            &format!("Sweep outcomes per variant ({n_runs} runs)"),
-            vec![p],
-            (1, 1),
-        )
-        .legend(legend)])
-    })();
-    out.push(("sweep_outcomes", outcomes));
-    // peak position error, ante and post
-    let peak = (|| -> Built {
-        let mut panels = Vec::new();
-        for (m, caption) in [
-            ("peak_pos_err_ante", "ante-impact"),
-            ("peak_pos_err_post", "post-impact"),
-        ] {
-            if let Some(s) = per_variant(m, 1e3) {
-                panels.push(boxes(caption, "peak position error (mm)", s));
-            }
-        }
-        if panels.is_empty() {
-            return Err("runs.parquet has no values of peak_pos_err_ante/post".into());
-        }
-        let n = panels.len();
-        Ok(vec![Figure::new(
-            "sweep_peak_pos_err",
-            "Peak position-task error per variant",
-            panels,
-            (1, n),
-        )])
-    })();
-    out.push(("sweep_peak_pos_err", peak));
-    for (name, metric, title, y_label, scale) in [
-        (
-            "sweep_intermediate_duration",
-            "intermediate_duration",
-            "Duration of the intermediate mode per variant",
-            "intermediate duration (ms)",
-            1e3,
-        ),
-        (
-            "sweep_peak_tau_jump",
-            "peak_tau_jump",
-            "Peak joint-torque jump per variant",
-            "peak torque jump (N·m)",
-            1.0,
-        ),
-    ] {
-        let b: Built = match per_variant(metric, scale) {
-            Some(s) => Ok(vec![Figure::new(
-                name,
-                title,
-                vec![boxes("", y_label, s)],
-                (1, 1),
-            )]),
-            None => Err(format!("runs.parquet has no values of `{metric}`")),
-        };
-        out.push((name, b));
     }
-    out
+
+    /// A box-plot panel of per-variant samples.
+    fn boxes(&self, caption: &str, y_label: &str, samples: Vec<Vec<f64>>) -> Panel {
+        let content = Content::Boxes {
+            categories: self.variants.clone(),
+            samples,
+            colors: self.colors.clone(),
+        };
+        Panel::with_content(caption, "variant", y_label, content)
+    }
+}
+
+/// The `outcome` column of runs.parquet, typed; an unknown name skips the figure with the row.
+fn parse_outcomes(raw: &[String]) -> Result<Vec<Outcome>, String> {
+    raw.iter()
+        .enumerate()
+        .map(|(i, s)| {
+            s.parse::<Outcome>()
+                .map_err(|e| format!("runs.parquet row {i}, column `outcome`: {e}"))
+        })
+        .collect()
+}
+
+/// Stacked outcome counts per variant: one fixed colour per outcome ([`outcome_color`]), the
+/// layers and legend in [`Outcome::ALL`] order (successes at the bottom).
+fn sweep_outcomes(inp: &Inputs) -> Built {
+    let bv = ByVariant::new(inp)?;
+    let raw = bv
+        .table
+        .str("outcome")
+        .ok_or("runs.parquet has no `outcome` column")?;
+    let outcomes = parse_outcomes(&raw)?;
+    let present: Vec<Outcome> = Outcome::ALL
+        .into_iter()
+        .filter(|o| outcomes.contains(o))
+        .collect();
+    let count = |var: &String, o: Outcome| {
+        (0..outcomes.len())
+            .filter(|&i| &bv.column[i] == var && outcomes[i] == o)
+            .count() as f64
+    };
+    let layers: Vec<(RGBColor, Vec<f64>)> = present
+        .iter()
+        .map(|&o| {
+            (
+                outcome_color(o),
+                bv.variants.iter().map(|v| count(v, o)).collect(),
+            )
+        })
+        .collect();
+    let legend = present
+        .iter()
+        .map(|&o| LegendEntry::filled(o.as_str(), outcome_color(o)))
+        .collect();
+    let content = Content::Bars {
+        categories: bv.variants.clone(),
+        layers,
+    };
+    let p = Panel::with_content("", "variant", "runs", content);
+    let kind = FigureKind::SweepOutcomes;
+    let title = format!("{} ({} runs)", kind.title(), bv.table.height());
+    Ok(vec![
+        Figure::new(kind.name(), &title, vec![p], (1, 1)).legend(legend)
+    ])
+}
+
+/// Peak position error per variant, ante- and post-impact.
+fn sweep_peak_pos_err(inp: &Inputs) -> Built {
+    let bv = ByVariant::new(inp)?;
+    let mut panels = Vec::new();
+    for (m, caption) in [
+        ("peak_pos_err_ante", "ante-impact"),
+        ("peak_pos_err_post", "post-impact"),
+    ] {
+        if let Some(s) = bv.metric(m, 1e3) {
+            panels.push(bv.boxes(caption, "peak position error (mm)", s));
+        }
+    }
+    if panels.is_empty() {
+        return Err("runs.parquet has no values of peak_pos_err_ante/post".into());
+    }
+    let n = panels.len();
+    Ok(vec![Figure::of(
+        FigureKind::SweepPeakPosErr,
+        panels,
+        (1, n),
+    )])
+}
+
+/// One metric (times `scale`) per variant as box plots.
+fn sweep_metric(inp: &Inputs, kind: FigureKind, metric: &str, y_label: &str, scale: f64) -> Built {
+    let bv = ByVariant::new(inp)?;
+    let s = bv
+        .metric(metric, scale)
+        .ok_or(format!("runs.parquet has no values of `{metric}`"))?;
+    Ok(vec![Figure::of(
+        kind,
+        vec![bv.boxes("", y_label, s)],
+        (1, 1),
+    )])
 }

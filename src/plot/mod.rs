@@ -6,15 +6,19 @@
 //!   folders of run folders, and sweep folders (`runs.parquet`, `traces/`, `manifest.json`);
 //! - [`figure`]: a small figure description (panels of solid/dashed series, τ markers, shaded
 //!   mode bands, a mode bar, stacked bars, box plots, a legend strip) rendered to PNG and SVG;
+//! - [`catalog`]: the figure kinds (file stem, thesis figure, caption) in one table;
 //! - [`figures`]: one builder per figure kind.
 //!
 //! Text in PNGs uses DejaVu Sans, compiled into the binary from `assets/fonts/` (see
 //! `assets/fonts/LICENSE-DejaVu.txt`), so no system font is needed. SVGs name the
 //! `sans-serif` family and leave the font to the viewer.
 
+pub mod catalog;
 pub mod data;
 pub mod figure;
 pub mod figures;
+
+pub use catalog::{FigureKind, FIGURES};
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -103,49 +107,19 @@ pub fn plot_dir_report(input: &Path, out: &Path, format: Format) -> Result<Repor
         );
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut built = Vec::new();
-    built.extend(figures::reference_figures(&inp));
-    built.extend(figures::tracking_figures(&inp));
-    built.extend(figures::impact_figures(&inp));
-    built.push(("error_peaking", figures::error_peaking(&inp)));
-    built.push(("mode_bar", figures::mode_bar(&inp)));
-    built.extend(figures::sweep_figures(&inp));
     let mut report = Report {
         notes: inp.notes.clone(),
         ..Report::default()
     };
-    for (name, b) in built {
-        match b {
+    for spec in &FIGURES {
+        match figures::build(spec.kind, &inp) {
             Ok(figs) => {
                 for f in figs {
                     report.files.extend(f.render(out, format)?);
                 }
             }
-            Err(why) => report.skipped.push((name.to_string(), why)),
+            Err(why) => report.skipped.push((spec.name.to_string(), why)),
         }
     }
     Ok(report)
 }
-
-/// Names of all figure kinds (file stems), in drawing order.
-pub const FIGURES: [&str; 19] = [
-    "ref_ante_position",
-    "ref_ante_direction",
-    "ref_post_box_position",
-    "ref_post_box_orientation",
-    "ref_post_direction",
-    "tracking_position",
-    "tracking_orientation",
-    "tracking_direction",
-    "joints",
-    "joints_no_direction",
-    "impact_linear_velocity",
-    "impact_angular_velocity",
-    "impact_direction_velocity",
-    "error_peaking",
-    "mode_bar",
-    "sweep_outcomes",
-    "sweep_peak_pos_err",
-    "sweep_intermediate_duration",
-    "sweep_peak_tau_jump",
-];
