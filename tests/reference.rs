@@ -125,10 +125,15 @@ fn post_boundary_conditions_hold() {
     }
 }
 
-/// Report (and bound) how far the derived directions are from table 4.2/4.6, and how well
-/// the interpolated ante direction stays on the self-motion between the knots.
+/// How far the derived directions are from table 4.2/4.6, and how well the interpolated ante
+/// direction stays on the self-motion between the knots. At a knot (τ) the reference pose and
+/// direction are met by one joint state exactly (< 1e-9); between the knots the De Casteljau
+/// curve on S² leaves the set of directions the pose allows by at most 0.029 (measured at
+/// t = 0.5 s, both arms), so 0.05 holds it with margin, far below the 0.195 gap of the
+/// thesis's u(τ) (which no joint state meets). The closed loop's free-motion direction error
+/// (README: 2.6e-3 at t = 0.9 s) is this inconsistency (3.3e-3 there).
 #[test]
-fn report_direction_gaps_and_mid_path_consistency() {
+fn direction_gaps_and_mid_path_consistency_are_bounded() {
     let (model, ante, _, r) = refs();
     for a in 0..2 {
         println!(
@@ -139,6 +144,7 @@ fn report_direction_gaps_and_mid_path_consistency() {
         assert!(r.knot_dir_gap[a][0] > 0.15 && r.knot_dir_gap[a][0] < 0.5);
         let mut seed = ante.q0[a];
         let mut worst: f64 = 0.0;
+        let mut met_tau = false;
         for k in 1..=13 {
             let t = k as f64 * 0.1;
             let s = r.ante_at(a, t);
@@ -149,8 +155,20 @@ fn report_direction_gaps_and_mid_path_consistency() {
             seed = pt.q;
             worst = worst.max(overall);
             println!("  t = {t:.1}: min |u(q) - u_ref| over the self-motion = {overall:.2e}");
+            if (t - ante.tau).abs() < 1e-9 {
+                assert!(
+                    overall < 1e-9,
+                    "arm {a}: the knot at tau is not met ({overall:.2e})"
+                );
+                met_tau = true;
+            }
         }
+        assert!(met_tau, "the samples must include tau = {}", ante.tau);
         println!("arm {a}: worst mid-path inconsistency {worst:.3e}");
+        assert!(
+            worst > 1e-3 && worst < 0.05,
+            "arm {a}: mid-path inconsistency {worst:.3e}, expected about 0.029"
+        );
     }
 }
 

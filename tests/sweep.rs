@@ -409,7 +409,10 @@ fn cli_kill_and_resume_then_python_reads_the_columns() {
         .map(|s| s.success())
         .unwrap_or(false)
     {
-        println!("NOTICE: python3 with pyarrow not available: skipping the Python check");
+        eprintln!(
+            "SKIPPED: the Python check of runs.parquet and timing.parquet, because python3 \
+             with pyarrow is not available (`python3 -c 'import pyarrow'` failed)"
+        );
         return;
     }
     let script = format!(

@@ -35,12 +35,14 @@ pub enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
-    /// One closed-loop run (the full lift with the box; free motion with --no-box): <out>/trace.parquet and <out>/summary.json.
+    /// One closed-loop run (the full lift with the box; free motion with --no-box): <out>/trace.parquet (columns: docs/trace.md) and <out>/summary.json.
     Run(run::RunArgs),
-    /// Check scenario files (syntax, fields, ranges, every sweep point) without running.
+    /// Check scenario files or folders of them (syntax, fields, ranges, every sweep point)
+    /// without running.
     Validate(sweep::ValidateArgs),
-    /// Run scenario files' run lists (axis points × configurations × seeds × variants) in
-    /// parallel: <out>/runs.parquet, timing.parquet, manifest.json.
+    /// Run scenario files' (or folders') run lists (axis points × configurations × seeds ×
+    /// variants) in parallel: <out>/runs.parquet, timing.parquet, manifest.json (and
+    /// traces/ with --traces).
     Sweep(sweep::SweepArgs),
     /// Combine shard folders (`sweep --shard K/N`) into the tables of a single sweep.
     Merge(sweep::MergeArgs),
@@ -72,7 +74,7 @@ pub enum InspectWhat {
     },
 }
 
-/// Run the CLI; returns the process exit code.
+/// Runs one command; an error is printed by the binary, which then exits with code 2.
 pub fn main_with(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Inspect { what } => match what {

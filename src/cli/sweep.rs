@@ -1,4 +1,4 @@
-//! `refspread validate`, `refspread sweep`, `refspread merge`.
+//! `refspread validate`, `refspread sweep`, `refspread merge`, `refspread check`.
 
 use crate::scenario::ScenarioFile;
 use crate::sweep::{self, synthetic::SyntheticRunner, Plan, Runner, SweepOptions};
@@ -29,7 +29,8 @@ pub struct SweepArgs {
     /// Output folder (default: results/<sweep name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Sweep name (default: the scenario names joined by `+`).
+    /// Sweep name (default: the folder's name for one folder argument, else the scenario
+    /// names joined by `+`).
     #[arg(long)]
     pub name: Option<String>,
     /// Worker threads (default: all cores); each run is single-threaded.
@@ -67,7 +68,8 @@ pub struct CheckArgs {
     /// Output folder of the fresh sweep (default: results/check/<sweep name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Sweep name (default: the scenario names joined by `+`).
+    /// Sweep name (default: the folder's name for one folder argument, else the scenario
+    /// names joined by `+`).
     #[arg(long)]
     pub name: Option<String>,
     /// Worker threads (default: all cores).
@@ -110,7 +112,6 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((k, n))
 }
 
-/// Load every file; report every invalid one; fail if any is.
 /// Scenario paths with every directory replaced by the `*.toml` files in it (sorted by name),
 /// so that `refspread sweep scenarios/` runs the whole folder.
 pub fn expand_paths(paths: &[PathBuf]) -> Vec<PathBuf> {
@@ -148,10 +149,12 @@ fn folder_name(paths: &[PathBuf]) -> Option<String> {
     }
 }
 
+/// Load every file; report every invalid one; fail if any is.
 fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
     let mut files = Vec::new();
     let mut bad = 0;
-    for p in &expand_paths(paths) {
+    let all = expand_paths(paths);
+    for p in &all {
         match ScenarioFile::load(p) {
             Ok(f) => files.push(f),
             Err(e) => {
@@ -163,7 +166,7 @@ fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
     if bad > 0 {
         bail!(
             "{bad} of {} scenario files are invalid; nothing was run or written",
-            paths.len()
+            all.len()
         );
     }
     Ok(files)
@@ -171,7 +174,8 @@ fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
 
 pub fn validate(args: &ValidateArgs) -> Result<()> {
     let mut bad = 0;
-    for p in &expand_paths(&args.scenarios) {
+    let all = expand_paths(&args.scenarios);
+    for p in &all {
         let f = match ScenarioFile::load(p) {
             Ok(f) => f,
             Err(e) => {
@@ -200,10 +204,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         );
     }
     if bad > 0 {
-        bail!(
-            "{bad} of {} scenario files are invalid",
-            args.scenarios.len()
-        );
+        bail!("{bad} of {} scenario files are invalid", all.len());
     }
     Ok(())
 }
