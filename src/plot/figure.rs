@@ -600,6 +600,42 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
     if let Some(r) = p.y_range {
         yr = r;
     }
+    let mut chart = draw_axes(area, p, xr, yr)?;
+    for b in &p.bands {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(b.x0.max(xr.0), yr.0), (b.x1.min(xr.1), yr.1)],
+                b.color.mix(0.15).filled(),
+            )))
+            .map_err(pe)?;
+    }
+    match &p.content {
+        Content::Lines(series) => draw_lines(&mut chart, series, xr, yr)?,
+        Content::Bars { categories, layers } => draw_bars(&mut chart, categories.len(), layers)?,
+        Content::Boxes {
+            samples, colors, ..
+        } => {
+            for (i, s) in samples.iter().enumerate() {
+                draw_box(
+                    &mut chart,
+                    i as f64,
+                    s,
+                    colors.get(i).copied().unwrap_or(PALETTE[0]),
+                )?;
+            }
+        }
+    }
+    draw_vlines(&mut chart, &p.vlines, xr, yr)
+}
+
+/// The panel's chart: caption, axes, tick labels (category names on a categorical x axis) and
+/// the grid.
+fn draw_axes<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    p: &Panel,
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> Result<Chart<'a, DB>> {
     let categorical = !matches!(p.content, Content::Lines(_));
     // about one tick label per 90 px of plot width
     let n_x_labels = ((area.dim_in_pixel().0 as f64 - 125.0) / 90.0).clamp(3.0, 10.0) as usize;
@@ -653,85 +689,86 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         mesh.disable_x_mesh();
     }
     mesh.draw().map_err(pe)?;
-    for b in &p.bands {
+    Ok(chart)
+}
+
+/// Line series (solid or dashed), clipped to the x range and decimated to about 2 px; a
+/// single-point segment is drawn as a dot.
+fn draw_lines<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    series: &[Series],
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> Result<()> {
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let dx = 2.0 * (xr.1 - xr.0) / pw.max(1) as f64;
+    let dy = 2.0 * (yr.1 - yr.0) / ph.max(1) as f64;
+    for s in series {
+        let style = s.color.stroke_width(s.width);
+        for seg in s.segments() {
+            let seg: Vec<(f64, f64)> = decimate(clip_x(&seg, xr), dx, dy);
+            if seg.len() < 2 {
+                if let Some(&pt) = seg.first() {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(pt, 3, s.color.filled())))
+                        .map_err(pe)?;
+                }
+                continue;
+            }
+            if s.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(seg, 9, 6, style))
+                    .map_err(pe)?;
+            } else {
+                chart.draw_series(LineSeries::new(seg, style)).map_err(pe)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Stacked bars, one per category (layers bottom up), with the total above each.
+fn draw_bars<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    n_categories: usize,
+    layers: &[(RGBColor, Vec<f64>)],
+) -> Result<()> {
+    for i in 0..n_categories {
+        let mut base = 0.0;
+        for (color, counts) in layers {
+            let c = counts.get(i).copied().unwrap_or(0.0);
+            if c > 0.0 {
+                let r = [(i as f64 - 0.32, base), (i as f64 + 0.32, base + c)];
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(r, color.mix(0.8).filled())))
+                    .map_err(pe)?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(r, BLACK.stroke_width(1))))
+                    .map_err(pe)?;
+            }
+            base += c;
+        }
+        let font = (FONT, LABEL_SIZE).into_font().color(&BLACK);
         chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(b.x0.max(xr.0), yr.0), (b.x1.min(xr.1), yr.1)],
-                b.color.mix(0.15).filled(),
+            .draw_series(std::iter::once(Text::new(
+                fmt_tick(base),
+                (i as f64, base),
+                font.pos(Pos::new(HPos::Center, VPos::Bottom)),
             )))
             .map_err(pe)?;
     }
-    match &p.content {
-        Content::Lines(series) => {
-            let (pw, ph) = chart.plotting_area().dim_in_pixel();
-            let dx = 2.0 * (xr.1 - xr.0) / pw.max(1) as f64;
-            let dy = 2.0 * (yr.1 - yr.0) / ph.max(1) as f64;
-            for s in series {
-                let style = s.color.stroke_width(s.width);
-                for seg in s.segments() {
-                    let seg: Vec<(f64, f64)> = decimate(clip_x(&seg, xr), dx, dy);
-                    if seg.len() < 2 {
-                        if let Some(&pt) = seg.first() {
-                            chart
-                                .draw_series(std::iter::once(Circle::new(pt, 3, s.color.filled())))
-                                .map_err(pe)?;
-                        }
-                        continue;
-                    }
-                    if s.dashed {
-                        chart
-                            .draw_series(DashedLineSeries::new(seg, 9, 6, style))
-                            .map_err(pe)?;
-                    } else {
-                        chart.draw_series(LineSeries::new(seg, style)).map_err(pe)?;
-                    }
-                }
-            }
-        }
-        Content::Bars { categories, layers } => {
-            for i in 0..categories.len() {
-                let mut base = 0.0;
-                for (color, counts) in layers {
-                    let c = counts.get(i).copied().unwrap_or(0.0);
-                    if c > 0.0 {
-                        let r = [(i as f64 - 0.32, base), (i as f64 + 0.32, base + c)];
-                        chart
-                            .draw_series(std::iter::once(Rectangle::new(
-                                r,
-                                color.mix(0.8).filled(),
-                            )))
-                            .map_err(pe)?;
-                        chart
-                            .draw_series(std::iter::once(Rectangle::new(r, BLACK.stroke_width(1))))
-                            .map_err(pe)?;
-                    }
-                    base += c;
-                }
-                let font = (FONT, LABEL_SIZE).into_font().color(&BLACK);
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        fmt_tick(base),
-                        (i as f64, base),
-                        font.pos(Pos::new(HPos::Center, VPos::Bottom)),
-                    )))
-                    .map_err(pe)?;
-            }
-        }
-        Content::Boxes {
-            samples, colors, ..
-        } => {
-            for (i, s) in samples.iter().enumerate() {
-                draw_box(
-                    &mut chart,
-                    i as f64,
-                    s,
-                    colors.get(i).copied().unwrap_or(PALETTE[0]),
-                )?;
-            }
-        }
-    }
+    Ok(())
+}
+
+/// Dashed vertical markers inside the x range, labels stacked one line apart.
+fn draw_vlines<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    vlines: &[VLine],
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> Result<()> {
     let mut labelled = 0;
-    for v in &p.vlines {
+    for v in vlines {
         if v.x < xr.0 || v.x > xr.1 {
             continue;
         }
@@ -836,19 +873,7 @@ fn draw_box<DB: DrawingBackend>(
         return Ok(());
     }
     v.sort_by(|a, b| a.total_cmp(b));
-    let (q1, med, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
-    let iqr = q3 - q1;
-    let lo = v
-        .iter()
-        .copied()
-        .find(|&x| x >= q1 - 1.5 * iqr)
-        .unwrap_or(q1);
-    let hi = v
-        .iter()
-        .rev()
-        .copied()
-        .find(|&x| x <= q3 + 1.5 * iqr)
-        .unwrap_or(q3);
+    let [q1, med, q3, lo, hi] = box_stats(&v);
     let w = 0.28;
     chart
         .draw_series(std::iter::once(Rectangle::new(
@@ -874,8 +899,39 @@ fn draw_box<DB: DrawingBackend>(
             line((x - w / 2.0, lo), (x + w / 2.0, lo), 2),
         ])
         .map_err(pe)?;
-    // samples, deterministically jittered
-    let n = v.len();
+    draw_samples(chart, x, w, s, color, (lo, hi))
+}
+
+/// Quartiles and whisker ends (the most extreme samples within 1.5 IQR of the box) of sorted
+/// samples: `[q1, median, q3, lo, hi]`.
+fn box_stats(v: &[f64]) -> [f64; 5] {
+    let (q1, med, q3) = (quantile(v, 0.25), quantile(v, 0.5), quantile(v, 0.75));
+    let iqr = q3 - q1;
+    let lo = v
+        .iter()
+        .copied()
+        .find(|&x| x >= q1 - 1.5 * iqr)
+        .unwrap_or(q1);
+    let hi = v
+        .iter()
+        .rev()
+        .copied()
+        .find(|&x| x <= q3 + 1.5 * iqr)
+        .unwrap_or(q3);
+    [q1, med, q3, lo, hi]
+}
+
+/// The finite samples as dots, deterministically jittered across the box width `w`; those
+/// beyond the whiskers `(lo, hi)` larger and black.
+fn draw_samples<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x: f64,
+    w: f64,
+    s: &[f64],
+    color: RGBColor,
+    (lo, hi): (f64, f64),
+) -> Result<()> {
+    let n = s.iter().filter(|y| y.is_finite()).count();
     chart
         .draw_series(
             s.iter()

@@ -26,7 +26,6 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
     use FigureKind as K;
     const BOX: [(&str, &str); 1] = [("box", "box")];
     const DIR_LABEL: &str = "direction component (-)";
-    const BOX_REF: &str = "post-impact reference (box)";
     match kind {
         K::RefAntePosition => {
             reference_figure(inp, kind, "ante", &ARMS, "pos", "position (m)", "p")
@@ -42,21 +41,9 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
         K::TrackingDirection => tracking_xyz(inp, kind, "dir", "-", "u"),
         K::Joints => joints_figure(inp, true),
         K::JointsNoDirection => joints_figure(inp, false),
-        K::ImpactLinearVelocity => {
-            let refs = [("box_vel", RED, BOX_REF)];
-            impact_velocity(inp, kind, ("vel", Some("vel")), &refs, "m/s", "v")
-        }
-        K::ImpactAngularVelocity => {
-            let refs = [("box_angvel", RED, BOX_REF)];
-            impact_velocity(inp, kind, ("angvel", Some("angvel")), &refs, "rad/s", "ω")
-        }
-        K::ImpactDirectionVelocity => {
-            let refs = [
-                ("kuka1_dirvel", DARK_BLUE, "post-impact reference KUKA 1"),
-                ("kuka2_dirvel", DARK_ORANGE, "post-impact reference KUKA 2"),
-            ];
-            impact_velocity(inp, kind, ("dirvel", None), &refs, "1/s", "du/dt")
-        }
+        K::ImpactLinearVelocity => impact_velocity(inp, kind, &IMPACT_LINEAR),
+        K::ImpactAngularVelocity => impact_velocity(inp, kind, &IMPACT_ANGULAR),
+        K::ImpactDirectionVelocity => impact_velocity(inp, kind, &IMPACT_DIRECTION),
         K::ErrorPeaking => error_peaking(inp),
         K::ModeBar => mode_bar(inp),
         K::SweepOutcomes => sweep_outcomes(inp),
@@ -455,75 +442,75 @@ fn impact_window(inp: &Inputs, run: &RunData, t: &[f64]) -> Result<(f64, f64), S
     Ok((a, b))
 }
 
-/// Velocities `<arm>_<quantity>_*` (and `box_<box quantity>_*`) around the impact with the
-/// post-impact reference columns `(column prefix, colour, legend)` overlaid.
-fn impact_velocity(
-    inp: &Inputs,
-    kind: FigureKind,
-    (quantity, box_quantity): (&str, Option<&str>),
-    ref_columns: &[(&str, RGBColor, &str)],
-    unit: &str,
-    symbol: &str,
-) -> Built {
+/// What an impact-velocity figure draws: `<arm>_<quantity>_*`, `box_<box quantity>_*`, and the
+/// post-impact reference columns `(column prefix, colour, legend)` from reference.parquet.
+struct ImpactSpec<'a> {
+    quantity: &'a str,
+    box_quantity: Option<&'a str>,
+    refs: &'a [(&'a str, RGBColor, &'a str)],
+    unit: &'a str,
+    symbol: &'a str,
+}
+
+/// Which optional series an impact figure drew (for its legend).
+struct Drawn {
+    box_: bool,
+    refs: Vec<bool>,
+}
+
+const BOX_REF: &str = "post-impact reference (box)";
+const IMPACT_LINEAR: ImpactSpec = ImpactSpec {
+    quantity: "vel",
+    box_quantity: Some("vel"),
+    refs: &[("box_vel", RED, BOX_REF)],
+    unit: "m/s",
+    symbol: "v",
+};
+const IMPACT_ANGULAR: ImpactSpec = ImpactSpec {
+    quantity: "angvel",
+    box_quantity: Some("angvel"),
+    refs: &[("box_angvel", RED, BOX_REF)],
+    unit: "rad/s",
+    symbol: "ω",
+};
+const IMPACT_DIRECTION: ImpactSpec = ImpactSpec {
+    quantity: "dirvel",
+    box_quantity: None,
+    refs: &[
+        ("kuka1_dirvel", DARK_BLUE, "post-impact reference KUKA 1"),
+        ("kuka2_dirvel", DARK_ORANGE, "post-impact reference KUKA 2"),
+    ],
+    unit: "1/s",
+    symbol: "du/dt",
+};
+
+/// Velocities around the impact with the post-impact reference overlaid.
+fn impact_velocity(inp: &Inputs, kind: FigureKind, spec: &ImpactSpec) -> Built {
     let run = impact_run(inp).ok_or("no run traces")?;
     let t = run.t().ok_or("trace without `t`")?;
-    let (a, b) = impact_window(inp, run, &t)?;
-    let mut panels = Vec::new();
-    let mut have_box = false;
-    let mut have_ref = vec![false; ref_columns.len()];
-    for (k, c) in XYZ.iter().enumerate() {
-        let mut series = Vec::new();
-        for (i, (arm, _)) in ARMS.iter().enumerate() {
-            if let Some(y) = run.trace().f64(&format!("{arm}_{quantity}_{c}")) {
-                series.push(Series::new(t.clone(), y, palette(i)));
-            }
-        }
-        if let Some(bq) = box_quantity {
-            if let Some(y) = run
-                .trace()
-                .f64(&format!("box_{bq}_{c}"))
-                .filter(|y| y.iter().any(|v| v.is_finite()))
-            {
-                series.push(Series::new(t.clone(), y, BLACK_));
-                have_box = true;
-            }
-        }
-        for (n, (col, color, _)) in ref_columns.iter().enumerate() {
-            if let Some((tr, yr)) = post_reference(inp, &format!("{col}_{c}")) {
-                series.push(Series::new(tr, yr, *color).dashed().width(3));
-                have_ref[n] = true;
-            }
-        }
-        if series.is_empty() {
-            continue;
-        }
-        let x_label = if k == 2 { T_LABEL } else { "" };
-        let p = Panel::lines(
-            &format!("{symbol}_{}", XYZ[k]),
-            x_label,
-            &format!("{symbol}_{} ({unit})", XYZ[k]),
-            series,
-        )
-        .x_range(a, b);
-        let p = tau_line(p, inp.tau).vline(inp.t_post_state, "", RGBColor(150, 0, 150));
-        let p = match run.t_first_impact {
-            Some(t1) if (t1 - inp.tau).abs() > 1e-4 => p.vline(t1, " t₁", RED),
-            _ => p,
-        };
-        panels.push(p);
-    }
+    let window = impact_window(inp, run, &t)?;
+    let mut drawn = Drawn {
+        box_: false,
+        refs: vec![false; spec.refs.len()],
+    };
+    let panels: Vec<Panel> = (0..3)
+        .filter_map(|k| impact_panel(inp, run, &t, k, spec, window, &mut drawn))
+        .collect();
     if panels.is_empty() {
-        return Err(format!("traces have no `<arm>_{quantity}_*` columns"));
+        return Err(format!(
+            "traces have no `<arm>_{}_*` columns",
+            spec.quantity
+        ));
     }
     let mut legend = vec![
         LegendEntry::line("KUKA 1", palette(0)),
         LegendEntry::line("KUKA 2", palette(1)),
     ];
-    if have_box {
+    if drawn.box_ {
         legend.push(LegendEntry::line("box", BLACK_));
     }
-    for (n, (_, color, label)) in ref_columns.iter().enumerate() {
-        if have_ref[n] {
+    for (n, (_, color, label)) in spec.refs.iter().enumerate() {
+        if drawn.refs[n] {
             legend.push(LegendEntry::dashed(label, *color));
         }
     }
@@ -536,6 +523,58 @@ fn impact_velocity(
     Ok(vec![
         Figure::new(kind.name(), &title, panels, (n, 1)).legend(legend)
     ])
+}
+
+/// The panel of axis `k` (x, y, z) of an impact figure, if it has any series.
+fn impact_panel(
+    inp: &Inputs,
+    run: &RunData,
+    t: &[f64],
+    k: usize,
+    spec: &ImpactSpec,
+    (a, b): (f64, f64),
+    drawn: &mut Drawn,
+) -> Option<Panel> {
+    let c = XYZ[k];
+    let mut series = Vec::new();
+    for (i, (arm, _)) in ARMS.iter().enumerate() {
+        if let Some(y) = run.trace().f64(&format!("{arm}_{}_{c}", spec.quantity)) {
+            series.push(Series::new(t.to_vec(), y, palette(i)));
+        }
+    }
+    if let Some(bq) = spec.box_quantity {
+        if let Some(y) = run
+            .trace()
+            .f64(&format!("box_{bq}_{c}"))
+            .filter(|y| y.iter().any(|v| v.is_finite()))
+        {
+            series.push(Series::new(t.to_vec(), y, BLACK_));
+            drawn.box_ = true;
+        }
+    }
+    for (n, (col, color, _)) in spec.refs.iter().enumerate() {
+        if let Some((tr, yr)) = post_reference(inp, &format!("{col}_{c}")) {
+            series.push(Series::new(tr, yr, *color).dashed().width(3));
+            drawn.refs[n] = true;
+        }
+    }
+    if series.is_empty() {
+        return None;
+    }
+    let x_label = if k == 2 { T_LABEL } else { "" };
+    let (symbol, unit) = (spec.symbol, spec.unit);
+    let p = Panel::lines(
+        &format!("{symbol}_{c}"),
+        x_label,
+        &format!("{symbol}_{c} ({unit})"),
+        series,
+    )
+    .x_range(a, b);
+    let p = tau_line(p, inp.tau).vline(inp.t_post_state, "", RGBColor(150, 0, 150));
+    Some(match run.t_first_impact {
+        Some(t1) if (t1 - inp.tau).abs() > 1e-4 => p.vline(t1, " t₁", RED),
+        _ => p,
+    })
 }
 
 /// Variant colour: `no-rs` red, the others from the palette (skipping red).
