@@ -215,25 +215,34 @@ fn is_axis_column(name: &str) -> bool {
         || ["outcome", "error", "qp_failures", "qp_max_iterations"].contains(&name))
 }
 
+/// The `run-<index>.parquet` files of a traces folder, by index (none if it is unreadable).
+fn sweep_trace_files(dir: &Path) -> Vec<(u64, PathBuf)> {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut files: Vec<(u64, PathBuf)> = rd
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let p = e.path();
+            let name = p.file_name()?.to_str()?.to_string();
+            let idx = name
+                .strip_prefix("run-")?
+                .strip_suffix(".parquet")?
+                .parse()
+                .ok()?;
+            Some((idx, p))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
 /// Traces of a sweep folder, labelled from `runs.parquet` (`traces/run-<index>.parquet`).
 fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
-    let mut files: Vec<(u64, PathBuf)> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd
-            .filter_map(|e| e.ok())
-            .filter_map(|e| {
-                let p = e.path();
-                let name = p.file_name()?.to_str()?.to_string();
-                let idx = name
-                    .strip_prefix("run-")?
-                    .strip_suffix(".parquet")?
-                    .parse()
-                    .ok()?;
-                Some((idx, p))
-            })
-            .collect(),
-        Err(_) => return Vec::new(),
-    };
-    files.sort();
+    let files = sweep_trace_files(dir);
+    if files.is_empty() {
+        return Vec::new();
+    }
     let idx_col = table.and_then(|t| t.f64("run_index"));
     let get_s = |name: &str| table.and_then(|t| t.str(name));
     let (configs, variants, scenarios) = (get_s("config"), get_s("variant"), get_s("scenario"));
