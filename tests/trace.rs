@@ -78,11 +78,10 @@ fn docs_trace_md_lists_every_trace_column_in_order() {
     )
     .unwrap();
     let opts = refspread::sim::RunOptions {
-        box_present: false,
         t_end: Some(0.01),
         ..refspread::sim::RunOptions::default()
     };
-    let r = refspread::sim::run(&sc, &opts).unwrap();
+    let r = refspread::sim::run(&sc, refspread::sim::BoxPlacement::Absent, &opts).unwrap();
     let actual: Vec<(String, String)> = r
         .trace
         .names()

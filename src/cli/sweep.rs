@@ -270,12 +270,8 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         )
     };
     eprintln!(
-        "sweep `{}`: {} runs ({} run now: {}; {} skipped); {what}",
-        plan.name,
-        s.runs,
-        s.ran,
-        s.outcomes.describe(),
-        s.skipped
+        "sweep `{}`: {}/{} runs run now ({} skipped): {}; {what}",
+        plan.name, s.ran, s.runs, s.skipped, s.outcomes
     );
     Ok(())
 }

@@ -1,9 +1,9 @@
 //! Progress: an indicatif bar on a terminal, plain periodic lines otherwise. Runs are counted
-//! by [`OutcomeClass`]: successes by name (`471 lifted`), task failures as scientific "other
+//! by [`crate::outcome::OutcomeClass`] ([`OutcomeCounts`]): successes by name (`471 lifted`), task failures as scientific "other
 //! outcomes", software failures (`error`, `panicked`) as "errors" — e.g.
 //! `684/684 runs (100%), 471 lifted, 213 other outcomes, 0 errors`.
 
-use crate::outcome::{Outcome, OutcomeClass};
+use crate::outcome::{Outcome, OutcomeCounts};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -14,56 +14,6 @@ use std::time::{Duration, Instant};
 pub const PLAIN_INTERVAL_S: u64 = 10;
 
 const N_OUTCOMES: usize = Outcome::ALL.len();
-
-/// Runs counted by outcome.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct OutcomeCounts {
-    /// Indexed by `Outcome as usize`.
-    by_outcome: [usize; N_OUTCOMES],
-}
-
-impl OutcomeCounts {
-    pub fn add(&mut self, o: Outcome) {
-        self.by_outcome[o as usize] += 1;
-    }
-
-    pub fn get(&self, o: Outcome) -> usize {
-        self.by_outcome[o as usize]
-    }
-
-    /// Runs of one class.
-    pub fn of_class(&self, class: OutcomeClass) -> usize {
-        Outcome::ALL
-            .iter()
-            .filter(|o| o.class() == class)
-            .map(|&o| self.get(o))
-            .sum()
-    }
-
-    pub fn total(&self) -> usize {
-        self.by_outcome.iter().sum()
-    }
-
-    /// `471 lifted, 213 other outcomes, 0 errors`: each success outcome that occurred (or
-    /// `0 succeeded`), then the task failures, then the software failures.
-    pub fn describe(&self) -> String {
-        let mut parts: Vec<String> = Outcome::ALL
-            .iter()
-            .filter(|o| o.is_success() && self.get(**o) > 0)
-            .map(|&o| format!("{} {o}", self.get(o)))
-            .collect();
-        if parts.is_empty() {
-            parts.push("0 succeeded".into());
-        }
-        let plural =
-            |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
-        let other = self.of_class(OutcomeClass::TaskFailure);
-        let errors = self.of_class(OutcomeClass::SoftwareFailure);
-        parts.push(plural(other, "other outcome", "other outcomes"));
-        parts.push(plural(errors, "error", "errors"));
-        parts.join(", ")
-    }
-}
 
 pub struct Progress {
     bar: Option<ProgressBar>,
@@ -114,7 +64,7 @@ impl Progress {
         self.counts[outcome as usize].fetch_add(1, Ordering::Relaxed);
         if let Some(b) = &self.bar {
             b.inc(1);
-            b.set_message(self.counts().describe());
+            b.set_message(self.counts().to_string());
         } else if self.plain {
             let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
             if last.elapsed() >= Duration::from_secs(PLAIN_INTERVAL_S) {
@@ -126,9 +76,13 @@ impl Progress {
 
     /// The runs of this invocation so far, by outcome.
     pub fn counts(&self) -> OutcomeCounts {
-        OutcomeCounts {
-            by_outcome: std::array::from_fn(|i| self.counts[i].load(Ordering::Relaxed)),
+        let mut c = OutcomeCounts::default();
+        for o in Outcome::ALL {
+            for _ in 0..self.counts[o as usize].load(Ordering::Relaxed) {
+                c.add(o);
+            }
         }
+        c
     }
 
     fn line(&self, done: usize) {
@@ -143,7 +97,7 @@ impl Progress {
             self.label,
             self.total,
             100.0 * done as f64 / self.total.max(1) as f64,
-            self.counts().describe(),
+            self.counts(),
             el / 60,
             el % 60
         );
@@ -155,29 +109,5 @@ impl Progress {
         } else if self.plain {
             self.line(self.done.load(Ordering::Relaxed));
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn counts_separate_successes_task_failures_and_software_failures() {
-        let mut c = OutcomeCounts::default();
-        assert_eq!(c.describe(), "0 succeeded, 0 other outcomes, 0 errors");
-        for o in [
-            Outcome::Lifted,
-            Outcome::Lifted,
-            Outcome::Slipped,
-            Outcome::QpFailed,
-        ] {
-            c.add(o);
-        }
-        assert_eq!(c.describe(), "2 lifted, 2 other outcomes, 0 errors");
-        c.add(Outcome::Ok);
-        c.add(Outcome::Panicked);
-        assert_eq!(c.describe(), "2 lifted, 1 ok, 2 other outcomes, 1 error");
-        assert_eq!(c.total(), 6);
     }
 }
