@@ -8,7 +8,7 @@ use super::progress::Progress;
 use super::table::{runs_frame, timing_frame, Row};
 use super::{Plan, RunRecord, Runner, METRICS};
 use crate::outcome::{Outcome, OutcomeCounts};
-use crate::output::{write_bytes_atomic, write_frame_atomic};
+use crate::output::{write_atomic, write_bytes_atomic, write_frame_atomic};
 use anyhow::{anyhow, bail, Context, Result};
 use polars::prelude::*;
 use rayon::prelude::*;
@@ -327,20 +327,12 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
 }
 
 fn write_part(dir: &Path, table: &str, chunk: usize, mut df: DataFrame) -> Result<()> {
-    let p = part(dir, table, chunk);
-    let tmp = p.with_file_name(format!(
-        ".{table}-{chunk:06}.parquet.tmp-{}",
-        std::process::id()
-    ));
-    {
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
+    write_atomic(&part(dir, table, chunk), |f, tmp| {
         parquet_writer(f)
             .finish(&mut df)
             .map_err(|e| anyhow!("cannot write {}: {e}", tmp.display()))?;
-    }
-    std::fs::rename(&tmp, &p)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), p.display()))
+        Ok(())
+    })
 }
 
 fn parquet_writer<W: std::io::Write>(w: W) -> ParquetWriter<W> {
@@ -362,10 +354,7 @@ fn read_part(p: &Path) -> Result<DataFrame> {
 /// group per chunk, streaming (one chunk in memory at a time).
 fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
     let path = out.join(format!("{table}.parquet"));
-    let tmp = out.join(format!(".{table}.parquet.tmp-{}", std::process::id()));
-    {
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
+    write_atomic(&path, |f, tmp| {
         let mut writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>> = None;
         let mut f = Some(f);
         for (c, dir) in sources.iter().enumerate() {
@@ -385,12 +374,11 @@ fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
         match writer {
             Some(w) => {
                 w.finish().map_err(|e| anyhow!("{}: {e}", tmp.display()))?;
+                Ok(())
             }
             None => bail!("no parts to assemble into {}", path.display()),
         }
-    }
-    std::fs::rename(&tmp, &path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    })
 }
 
 /// Removes an earlier sweep's parts, traces and tables from a folder (a fresh start).
@@ -529,7 +517,7 @@ fn execute_chunks(
             idx.par_iter()
                 .map(|&i| {
                     let r = execute(plan, runner, i, traces.as_deref());
-                    progress.tick(is_failure(r.outcome));
+                    progress.tick(r.outcome);
                     r
                 })
                 .collect()
@@ -709,13 +697,4 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     m.threads = None;
     m.end_time = Some(now_utc());
     write_manifest(out, &m)
-}
-
-/// Outcomes that mean the run itself failed (as opposed to a physical outcome such as
-/// `dropped`): counted as failures by the progress report.
-pub fn is_failure(outcome: Outcome) -> bool {
-    matches!(
-        outcome,
-        Outcome::QpFailed | Outcome::Diverged | Outcome::Panicked | Outcome::Error
-    )
 }

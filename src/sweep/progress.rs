@@ -1,5 +1,9 @@
-//! Progress: an indicatif bar on a terminal, plain periodic lines otherwise.
+//! Progress: an indicatif bar on a terminal, plain periodic lines otherwise. Runs are counted
+//! by [`crate::outcome::OutcomeClass`] ([`OutcomeCounts`]): successes by name (`471 lifted`), task failures as scientific "other
+//! outcomes", software failures (`error`, `panicked`) as "errors" — e.g.
+//! `684/684 runs (100%), 471 lifted, 213 other outcomes, 0 errors`.
 
+use crate::outcome::{Outcome, OutcomeCounts};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -9,13 +13,18 @@ use std::time::{Duration, Instant};
 /// Seconds between plain progress lines.
 pub const PLAIN_INTERVAL_S: u64 = 10;
 
+const N_OUTCOMES: usize = Outcome::ALL.len();
+
 pub struct Progress {
     bar: Option<ProgressBar>,
     plain: bool,
     label: String,
     total: usize,
+    /// Runs finished before this invocation (resume).
+    already: usize,
     done: AtomicUsize,
-    failed: AtomicUsize,
+    /// Runs of this invocation, indexed by `Outcome as usize`.
+    counts: [AtomicUsize; N_OUTCOMES],
     start: Instant,
     last: Mutex<Instant>,
 }
@@ -41,38 +50,54 @@ impl Progress {
             plain: enabled && !tty,
             label: label.to_string(),
             total,
+            already,
             done: AtomicUsize::new(already),
-            failed: AtomicUsize::new(0),
+            counts: std::array::from_fn(|_| AtomicUsize::new(0)),
             start: Instant::now(),
             last: Mutex::new(Instant::now()),
         }
     }
 
-    /// One run finished.
-    pub fn tick(&self, failed: bool) {
+    /// One run finished with this outcome.
+    pub fn tick(&self, outcome: Outcome) {
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        let nf = self.failed.fetch_add(failed as usize, Ordering::Relaxed) + failed as usize;
+        self.counts[outcome as usize].fetch_add(1, Ordering::Relaxed);
         if let Some(b) = &self.bar {
             b.inc(1);
-            if failed {
-                b.set_message(format!("{nf} failed"));
-            }
+            b.set_message(self.counts().to_string());
         } else if self.plain {
             let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
             if last.elapsed() >= Duration::from_secs(PLAIN_INTERVAL_S) {
                 *last = Instant::now();
-                self.line(done, nf);
+                self.line(done);
             }
         }
     }
 
-    fn line(&self, done: usize, failed: usize) {
+    /// The runs of this invocation so far, by outcome.
+    pub fn counts(&self) -> OutcomeCounts {
+        let mut c = OutcomeCounts::default();
+        for o in Outcome::ALL {
+            for _ in 0..self.counts[o as usize].load(Ordering::Relaxed) {
+                c.add(o);
+            }
+        }
+        c
+    }
+
+    fn line(&self, done: usize) {
         let el = self.start.elapsed().as_secs();
+        let before = if self.already > 0 {
+            format!(" ({} finished before)", self.already)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{}: {done}/{} runs ({:.0}%), {failed} failed, {}m{:02}s elapsed",
+            "{}: {done}/{} runs ({:.0}%){before}, {}, {}m{:02}s elapsed",
             self.label,
             self.total,
             100.0 * done as f64 / self.total.max(1) as f64,
+            self.counts(),
             el / 60,
             el % 60
         );
@@ -82,10 +107,7 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.finish();
         } else if self.plain {
-            self.line(
-                self.done.load(Ordering::Relaxed),
-                self.failed.load(Ordering::Relaxed),
-            );
+            self.line(self.done.load(Ordering::Relaxed));
         }
     }
 }
