@@ -41,11 +41,13 @@ pub struct SceneConfig {
     /// (within [`crate::plant::CONTACT_MARGIN`] of it, AABB test) — the contact phase.
     pub solver_iterations: usize,
     /// Substeps per control step while neither pad is near the box (free flight of the
-    /// arms; the box rests on its platform). Equal to `solver_iterations`: uniform substeps.
+    /// arms; the box rests on its platform). Default 1, fewer than `solver_iterations` (the
+    /// convergence study in bench/README.md: no outcome rate or metric distribution changes);
+    /// set all three counts equal for uniform substeps.
     pub free_solver_iterations: usize,
     /// Substeps once both pads have been in contact with the box without a break for
-    /// `hold_after` seconds (the held grasp, after the impact transients). Equal to
-    /// `solver_iterations`: no distinction (uniform substeps need all three counts equal).
+    /// `hold_after` seconds (the held grasp, after the impact transients). Default 2, between
+    /// the free-flight and the contact-phase counts (same study).
     pub hold_solver_iterations: usize,
     /// Uninterrupted two-pad contact (s) after which `hold_solver_iterations` apply.
     pub hold_after: f64,

@@ -62,9 +62,10 @@ use nalgebra::{Matrix3, Vector3};
 use rapier3d_f64::math::{Pose as RPose, Rotation, Vector as RVec};
 use rapier3d_f64::parry::bounding_volume::BoundingVolume;
 use rapier3d_f64::prelude::{
-    CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, GenericJoint,
-    GenericJointBuilder, IntegrationParameters, JointAxesMask, MassProperties, MultibodyJoint,
-    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
+    CoefficientCombineRule, ColliderBuilder, ColliderHandle, ContactPair, FrictionModel,
+    GenericJoint, GenericJointBuilder, IntegrationParameters, JointAxesMask, MassProperties,
+    MultibodyJoint, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    SpringCoefficients,
 };
 use rapier3d_f64::utils::OrthonormalBasis;
 use thiserror::Error;
@@ -210,70 +211,80 @@ fn mass_props(i: &Inertia) -> MassProperties {
     MassProperties::with_inertia_matrix(to_rvec(&i.com), i.mass, to_rmat(&i.inertia))
 }
 
-fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantError> {
-    let bad = |s: &str| Err(PlantError::Scene(s.to_string()));
-    if !(scene.dt.is_finite() && scene.dt > 0.0) {
-        return bad("dt must be finite and > 0");
-    }
-    if scene.solver_iterations == 0 {
-        return bad("solver_iterations must be >= 1");
-    }
-    if scene.free_solver_iterations == 0 {
-        return bad("free_solver_iterations must be >= 1");
-    }
-    if scene.pgs_iterations == 0 {
-        return bad("pgs_iterations must be >= 1");
-    }
-    if scene.hold_solver_iterations == 0 {
-        return bad("hold_solver_iterations must be >= 1");
-    }
-    if !(scene.hold_after.is_finite() && scene.hold_after >= 0.0) {
-        return bad("hold_after must be finite and >= 0");
-    }
-    if !(scene.contact_natural_frequency.is_finite() && scene.contact_natural_frequency > 0.0) {
-        return bad("contact_natural_frequency must be finite and > 0");
-    }
-    if !(scene.contact_damping_ratio.is_finite() && scene.contact_damping_ratio >= 0.0) {
-        return bad("contact_damping_ratio must be finite and >= 0");
-    }
-    if !(scene.friction.is_finite() && scene.friction >= 0.0) {
-        return bad("friction must be finite and >= 0");
-    }
-    if !(scene.restitution.is_finite() && (0.0..=1.0).contains(&scene.restitution)) {
-        return bad("restitution must be in [0, 1]");
-    }
-    if !(scene.contact_skin.is_finite() && scene.contact_skin >= 0.0) {
-        return bad("contact_skin must be finite and >= 0");
-    }
-    if !scene.gravity_z.is_finite() {
-        return bad("gravity must be finite");
-    }
+/// Physical preconditions of a sound rapier world, for any [`SceneConfig`] (also one built in
+/// code, and with the box pose after the random perturbation draws).
+///
+/// The user-facing bounds of the scene fields live in one place, the scenario field table
+/// ([`crate::scenario::SECTIONS`]), which `refspread validate` applies with file, line and
+/// field path. This check does not repeat those study ranges: it only refuses values with
+/// which rapier cannot build or step the world (non-finite values, dt ≤ 0, zero iterations,
+/// non-positive sizes or mass, negative friction or skin, restitution outside [0, 1], a
+/// platform top below the ground) — every scene that passes the table passes it.
+fn check_physics(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantError> {
+    let pos = |x: f64| x.is_finite() && x > 0.0;
+    let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+    let mut rules = vec![
+        ("dt must be finite and > 0", pos(scene.dt)),
+        (
+            "solver_iterations must be >= 1",
+            scene.solver_iterations >= 1,
+        ),
+        (
+            "free_solver_iterations must be >= 1",
+            scene.free_solver_iterations >= 1,
+        ),
+        ("pgs_iterations must be >= 1", scene.pgs_iterations >= 1),
+        (
+            "hold_solver_iterations must be >= 1",
+            scene.hold_solver_iterations >= 1,
+        ),
+        (
+            "hold_after must be finite and >= 0",
+            nonneg(scene.hold_after),
+        ),
+        (
+            "contact_natural_frequency must be finite and > 0",
+            pos(scene.contact_natural_frequency),
+        ),
+        (
+            "contact_damping_ratio must be finite and >= 0",
+            nonneg(scene.contact_damping_ratio),
+        ),
+        ("friction must be finite and >= 0", nonneg(scene.friction)),
+        (
+            "restitution must be in [0, 1]",
+            (0.0..=1.0).contains(&scene.restitution),
+        ),
+        (
+            "contact_skin must be finite and >= 0",
+            nonneg(scene.contact_skin),
+        ),
+        ("gravity must be finite", scene.gravity_z.is_finite()),
+    ];
     if scene.box_present {
-        if !(scene.box_mass.is_finite() && scene.box_mass > 0.0) {
-            return bad("box_mass must be finite and > 0");
-        }
-        if !scene.box_size.iter().all(|s| s.is_finite() && *s > 0.0) {
-            return bad("box_size must be finite and > 0");
-        }
-        if !scene
-            .platform_size_xy
-            .iter()
-            .all(|s| s.is_finite() && *s > 0.0)
-        {
-            return bad("platform_size_xy must be finite and > 0");
-        }
-        if scene.platform_top().is_nan() || scene.platform_top() <= 0.0 {
-            return bad("the platform top (box bottom) must be above z = 0");
-        }
-        if !(scene
-            .box_center
-            .iter()
-            .chain(scene.box_offset.iter())
-            .all(|v| v.is_finite())
-            && scene.box_yaw.is_finite())
-        {
-            return bad("box pose must be finite");
-        }
+        let mut pose = scene.box_center.iter().chain(scene.box_offset.iter());
+        rules.extend([
+            ("box_mass must be finite and > 0", pos(scene.box_mass)),
+            (
+                "box_size must be finite and > 0",
+                scene.box_size.iter().all(|s| pos(*s)),
+            ),
+            (
+                "platform_size_xy must be finite and > 0",
+                scene.platform_size_xy.iter().all(|s| pos(*s)),
+            ),
+            (
+                "the platform top (box bottom) must be above z = 0",
+                scene.platform_top() > 0.0,
+            ),
+            (
+                "box pose must be finite",
+                pose.all(|v| v.is_finite()) && scene.box_yaw.is_finite(),
+            ),
+        ]);
+    }
+    if let Some((rule, _)) = rules.iter().find(|(_, ok)| !ok) {
+        return Err(PlantError::Scene(rule.to_string()));
     }
     if desc.joints.len() != NJ {
         return Err(PlantError::Description(format!(
@@ -288,6 +299,54 @@ fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantEr
         ));
     }
     Ok(())
+}
+
+/// The force read-out of one solver contact of a pair (see "Sensing" in the module doc), as
+/// acting on the body of one collider of the pair (`me`).
+struct ContactForce {
+    /// Normal impulse over the step (N s; > 0: the contact pushes).
+    impulse: f64,
+    /// Normal force magnitude (N).
+    normal: f64,
+    /// Tangential force on `me` (world, N).
+    tangential: RVec,
+    /// Total force on `me` (world, N).
+    total: RVec,
+    /// The manifold point on `me`, in `me`'s collider frame.
+    local: RVec,
+}
+
+/// Visits the solver contacts of `pair` (totals of the step's substeps divided by `dt`): the
+/// impulse on collider 1's body is `λₙ d + λ₁ t₁ + λ₂ t₂` with `d = −normal`,
+/// `t₁ = d.orthonormal_vector()`, `t₂ = d × t₁`, sign-flipped when `me` is collider 2.
+fn for_each_contact_force(
+    pair: &ContactPair,
+    me: ColliderHandle,
+    inv_dt: f64,
+    mut f: impl FnMut(ContactForce),
+) {
+    let me_is_1 = pair.collider1 == me;
+    let sign = if me_is_1 { 1.0 } else { -1.0 };
+    for m in pair.solver_manifolds() {
+        let dir1 = -m.data.normal;
+        let t1 = dir1.orthonormal_vector();
+        let t2 = dir1.cross(t1);
+        for sc in &m.data.solver_contacts {
+            let id = sc.contact_indices()[0] as usize;
+            let Some(pt) = m.points.get(id) else { continue };
+            let d = &pt.data;
+            let tangential =
+                (t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1]) * (sign * inv_dt);
+            let normal = d.impulse * inv_dt;
+            f(ContactForce {
+                impulse: d.impulse,
+                normal,
+                tangential,
+                total: dir1 * (sign * normal) + tangential,
+                local: if me_is_1 { pt.local_p1 } else { pt.local_p2 },
+            });
+        }
+    }
 }
 
 fn integration_parameters(scene: &SceneConfig) -> IntegrationParameters {
@@ -461,7 +520,7 @@ impl Plant {
         scene: &SceneConfig,
         bases: [Pose; 2],
     ) -> Result<Plant, PlantError> {
-        check_scene(desc, scene)?;
+        check_physics(desc, scene)?;
         let world = build_world(desc, scene, &bases)?;
         let mut axes = [Vector3::zeros(); NJ];
         for (a, j) in axes.iter_mut().zip(desc.joints.iter()) {
@@ -641,37 +700,22 @@ impl Plant {
         let Some(pair) = w.narrow_phase.contact_pair(pc, bc) else {
             return out;
         };
-        // Sign: impulses act on collider1's body along −normal; flip if the pad is collider2.
-        let pad_is_1 = pair.collider1 == pc;
-        let sign = if pad_is_1 { 1.0 } else { -1.0 };
-        let inv_dt = 1.0 / self.scene.dt;
         let mut total = RVec::ZERO;
         let mut tangential = RVec::ZERO;
-        for m in pair.solver_manifolds() {
-            let dir1 = -m.data.normal;
-            let t1 = dir1.orthonormal_vector();
-            let t2 = dir1.cross(t1);
-            for sc in &m.data.solver_contacts {
-                let id = sc.contact_indices()[0] as usize;
-                let Some(pt) = m.points.get(id) else { continue };
-                let d = &pt.data;
-                let tan = (t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1]) * (sign * inv_dt);
-                let normal = d.impulse * inv_dt;
-                total += dir1 * (sign * normal) + tan;
-                tangential += tan;
-                if d.impulse > 0.0 {
-                    out.normal_force += normal;
-                    if out.n_points < MAX_CONTACT_POINTS {
-                        // Contact point on the pad, collider frame → pad frame.
-                        let local = if pad_is_1 { pt.local_p1 } else { pt.local_p2 };
-                        out.points[out.n_points] =
-                            self.pad_from_collider.transform_point(&from_rvec(local));
-                        out.point_normal_forces[out.n_points] = normal;
-                    }
-                    out.n_points += 1;
+        for_each_contact_force(pair, pc, 1.0 / self.scene.dt, |c| {
+            total += c.total;
+            tangential += c.tangential;
+            if c.impulse > 0.0 {
+                out.normal_force += c.normal;
+                if out.n_points < MAX_CONTACT_POINTS {
+                    // Contact point on the pad, collider frame → pad frame.
+                    out.points[out.n_points] =
+                        self.pad_from_collider.transform_point(&from_rvec(c.local));
+                    out.point_normal_forces[out.n_points] = c.normal;
                 }
+                out.n_points += 1;
             }
-        }
+        });
         out.force_world = from_rvec(total);
         out.tangential_force = tangential.length();
         out
@@ -765,21 +809,8 @@ impl Plant {
         let Some(pair) = self.world.w.narrow_phase.contact_pair(bc, pc) else {
             return Vector3::zeros();
         };
-        let sign = if pair.collider1 == bc { 1.0 } else { -1.0 };
-        let inv_dt = 1.0 / self.scene.dt;
         let mut total = RVec::ZERO;
-        for m in pair.solver_manifolds() {
-            let dir1 = -m.data.normal;
-            let t1 = dir1.orthonormal_vector();
-            let t2 = dir1.cross(t1);
-            for sc in &m.data.solver_contacts {
-                let id = sc.contact_indices()[0] as usize;
-                let Some(pt) = m.points.get(id) else { continue };
-                let d = &pt.data;
-                total += (dir1 * d.impulse + t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1])
-                    * (sign * inv_dt);
-            }
-        }
+        for_each_contact_force(pair, bc, 1.0 / self.scene.dt, |c| total += c.total);
         from_rvec(total)
     }
 
