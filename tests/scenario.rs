@@ -1,5 +1,6 @@
 //! Scenario files: validation messages (file, field path, expectation), expansion order, seeds.
 
+use refspread::scenario::fields::{self, DefaultValue, FieldSpec, Value};
 use refspread::scenario::{Scenario, ScenarioFile};
 use refspread::sweep::{rng, Plan};
 use std::path::{Path, PathBuf};
@@ -550,4 +551,225 @@ fn seeds_are_stable_functions_of_scenario_seed_and_index() {
     assert_eq!(a.q0[0][0], 0.14203377716387156);
     let q = a.q0[0][0];
     println!("seed(0) = {s0:#x}, run_seed(0) = {r0:#x}, q0[0][0] = {q:?}");
+}
+
+// --- item 9: values that used to pass validation and fail later -------------------------------
+
+#[test]
+fn non_orthonormal_pad_orientation() {
+    let line = thesis()
+        .lines()
+        .position(|l| l.starts_with("kuka1 = [[1.0"))
+        .unwrap()
+        + 1;
+    let e = err(
+        "bad.toml",
+        &edit(
+            "kuka1 = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]",
+            "kuka1 = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.5]]",
+        ),
+    );
+    expect(
+        &e,
+        &[
+            &format!("bad.toml:{line}:1:"),
+            "field `ante.orientation.kuka1`: expected a rotation matrix by rows (‖RᵀR − I‖ ≤ 0.000001 and det > 0)",
+            "0.5",
+        ],
+    );
+    // orthonormal but a reflection
+    let e = err(
+        "bad.toml",
+        &edit(
+            "kuka1 = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]",
+            "kuka1 = [[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]",
+        ),
+    );
+    expect(&e, &["field `ante.orientation.kuka1`", "det = -1"]);
+}
+
+#[test]
+fn non_orthonormal_box_orientation() {
+    let e = err(
+        "bad.toml",
+        &edit(
+            "R_all = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]",
+            "R_all = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.001]]",
+        ),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `post.box_orientation.R_all`",
+            "rotation matrix",
+        ],
+    );
+}
+
+#[test]
+fn zero_direction_vectors() {
+    let e = err(
+        "bad.toml",
+        &edit(
+            "u = { t0 = [-0.49, 0.79, 0.37]",
+            "u = { t0 = [0.0, 0.0, 0.0]",
+        ),
+    );
+    expect(
+        &e,
+        &[
+            "bad.toml:",
+            "field `ante.direction.kuka1.u.t0`: expected a non-zero direction vector",
+            "got [0.0, 0.0, 0.0]",
+        ],
+    );
+    let e = err(
+        "bad.toml",
+        &edit(
+            "t_state = [0.34, 0.93, -0.15], tf = [0.34, 0.93, -0.15] }",
+            "t_state = [0.34, 0.93, -0.15], tf = [0.0, 0.0, 0.0] }",
+        ),
+    );
+    expect(
+        &e,
+        &[
+            "field `post.direction.kuka2.u.tf`",
+            "non-zero direction vector",
+        ],
+    );
+}
+
+#[test]
+fn non_finite_values_anywhere() {
+    for (from, to, field) in [
+        (
+            "ddp = { tau = [0.0, 0.0, 0.0] }",
+            "ddp = { tau = [0.0, nan, 0.0] }",
+            "ante.position.kuka1.ddp.tau",
+        ),
+        ("tau = 1.00 ", "tau = inf ", "timing.tau"),
+        (
+            "post_state_time = 1.01",
+            "post_state_time = nan",
+            "timing.post_state_time",
+        ),
+        ("box_mass = 1.5", "box_mass = nan", "setup.box_mass"),
+        ("box_mass = 1.5", "box_mass = [1.5, -inf]", "setup.box_mass"),
+        ("weight = 200.0", "weight = inf", "gains.direction.weight"),
+        (
+            "w = { t0 = [0.0, 0.0, 0.0]",
+            "w = { t0 = [0.0, 0.0, -inf]",
+            "post.box_orientation.w.t0",
+        ),
+        (
+            "u = { t0 = [-0.49, 0.79, 0.37]",
+            "u = { t0 = [-0.49, nan, 0.37]",
+            "ante.direction.kuka1.u.t0",
+        ),
+        (
+            "R_all = [[1.0,",
+            "R_all = [[nan,",
+            "post.box_orientation.R_all",
+        ),
+        (
+            "nominal = [6.68,",
+            "nominal = [nan,",
+            "initial_configurations.kuka1.nominal[0]",
+        ),
+    ] {
+        let e = err("bad.toml", &edit(from, to));
+        expect(&e, &["bad.toml:", &format!("field `{field}`: expected")]);
+    }
+}
+
+#[test]
+fn a_bad_matrix_is_rejected_by_validate_and_sweep_runs_nothing() {
+    let d = tmpdir("item9");
+    let bad = d.join("bad.toml");
+    let text = thesis().replace("R_all = [[1.0, 0.0, 0.0]", "R_all = [[1.0, 0.1, 0.0]");
+    std::fs::write(&bad, text).unwrap();
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let o = std::process::Command::new(bin)
+        .arg("validate")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "validate accepted it: {stderr}");
+    expect(
+        &stderr,
+        &[
+            &bad.display().to_string(),
+            "field `post.box_orientation.R_all`",
+        ],
+    );
+    let out = d.join("out");
+    let o = std::process::Command::new(bin)
+        .args([
+            "sweep",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(!out.join("runs.parquet").exists());
+}
+
+// --- the field table ---------------------------------------------------------------------------
+
+const BEGIN: &str = "<!-- fields:begin";
+const END: &str = "<!-- fields:end -->";
+
+/// `scenarios/README.md`'s field reference of the numeric sections is the table's markdown.
+/// Regenerate it with `REFSPREAD_UPDATE_README=1 cargo test --release --test scenario readme`.
+#[test]
+fn readme_field_reference_matches_the_table() {
+    let path = root().join("scenarios/README.md");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let b = text.find(BEGIN).expect("README has a fields:begin marker");
+    let b = b + text[b..].find('\n').unwrap() + 1;
+    let e = text.find(END).expect("README has a fields:end marker");
+    let generated = format!("\n{}", fields::markdown());
+    if std::env::var_os("REFSPREAD_UPDATE_README").is_some() {
+        std::fs::write(&path, format!("{}{generated}{}", &text[..b], &text[e..])).unwrap();
+        return;
+    }
+    assert!(
+        text[b..e] == generated,
+        "scenarios/README.md's field reference differs from the field table \
+         (src/scenario/sections.rs); regenerate it with \
+         REFSPREAD_UPDATE_README=1 cargo test --release --test scenario readme"
+    );
+}
+
+/// The serde defaults of the numeric sections are the table's defaults.
+#[test]
+fn omitted_fields_take_the_table_defaults() {
+    let s = Scenario::parse(&edit("control_period = 0.001\n", ""), "t.toml").unwrap();
+    let sections: [(&str, Vec<(&FieldSpec, Value)>); 2] = [
+        ("timing", s.timing.values().collect()),
+        ("perturbations", s.perturbations.values().collect()),
+    ];
+    let mut checked = 0;
+    for (sec, values) in sections {
+        for (spec, v) in values {
+            match (spec.default, v) {
+                (DefaultValue::Value(x), Value::Num(y)) => assert_eq!(x, y, "{sec}.{}", spec.key),
+                (DefaultValue::Value(x), Value::Vec3(y)) => {
+                    assert_eq!([x; 3], y, "{sec}.{}", spec.key)
+                }
+                (DefaultValue::Derived(_), Value::Absent) | (DefaultValue::Required, _) => continue,
+                other => panic!("{sec}.{}: {other:?}", spec.key),
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 9); // control_period and the perturbations but the truncation bound
+                            // every [setup] field is linked to the scene (its default)
+    assert!(refspread::scenario::Setup::<f64>::FIELDS
+        .iter()
+        .all(|f| f.scene.is_some() && f.default == DefaultValue::Scene));
 }

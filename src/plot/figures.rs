@@ -671,7 +671,7 @@ fn variant_color(variants: &[String], v: &str) -> RGBColor {
 fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs.sort();
     vs.dedup();
-    let known = crate::scenario::VARIANTS;
+    let known = crate::control::Variant::ALL.map(crate::control::Variant::as_str);
     vs.sort_by_key(|v| known.iter().position(|k| k == v).unwrap_or(known.len()));
     vs
 }

@@ -24,16 +24,6 @@ impl From<f64> for Num {
     }
 }
 
-impl Num {
-    /// The values this field takes (one for a scalar).
-    pub fn values(&self) -> Vec<f64> {
-        match self {
-            Num::One(x) => vec![*x],
-            Num::List(v) => v.clone(),
-        }
-    }
-}
-
 struct NumVisitor;
 
 impl<'de> Visitor<'de> for NumVisitor {

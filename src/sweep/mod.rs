@@ -73,7 +73,7 @@ pub struct RunSpec {
     pub seed: u64,
     /// Per-run seed `mix(mix(scenario seed, RUN_DOMAIN), run index)` for any other randomness.
     pub run_seed: u64,
-    /// Controller variant (one of [`crate::scenario::VARIANTS`]).
+    /// Controller variant (the name of one of [`crate::control::Variant::ALL`]).
     pub variant: String,
     /// The resolved scenario of this point.
     pub resolved: Arc<Scenario>,

@@ -26,9 +26,9 @@ impl Runner for SyntheticRunner {
         let s = &spec.resolved;
         let nominal = s.initial_q("nominal")?;
         let dq: f64 = (0..2).map(|a| (spec.q0[a] - nominal[a]).norm()).sum();
-        let v = super::super::scenario::VARIANTS
+        let v = crate::control::Variant::ALL
             .iter()
-            .position(|x| *x == spec.variant)
+            .position(|x| x.as_str() == spec.variant)
             .unwrap_or(0) as f64;
         let mut rng = super::rng::Rng::new(spec.run_seed);
         let noise = 1e-3 * rng.uniform();

@@ -1,0 +1,303 @@
+//! The numeric sections of a scenario file and their field tables (one [`section!`] list
+//! each): `[timing]`, `[gains]` (table 4.3), `[setup]` (sec 4.1–4.2) and `[perturbations]`.
+
+use super::fields::{
+    closed, open, section, Allowed, DefaultValue, FieldSpec, Kind, SceneLink, Section, Value,
+};
+use super::source::join;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+type V3 = [f64; 3];
+
+/// Default control period (s).
+pub const CONTROL_PERIOD: f64 = 1e-3;
+
+fn d_period<N: From<f64>>() -> N {
+    N::from(CONTROL_PERIOD)
+}
+
+const fn num(unit: &'static str, default: DefaultValue, allowed: Allowed) -> FieldSpec {
+    FieldSpec::new(Kind::Num, unit, default, allowed)
+}
+
+const fn time(doc: &'static str) -> FieldSpec {
+    num("s", DefaultValue::Required, closed(0.0, 60.0, "a time (s)")).doc(doc)
+}
+
+section! {
+    /// Timing (s). Generic over the number type: `Timing<Num>` in a file, `Timing<f64>` resolved.
+    pub struct Timing {
+        tau: N => num, num("s", DefaultValue::Required,
+            Allowed::Rule("`ante_t0 < tau < ante_tf`, and `tau ≤ post_state_time`"))
+            .doc("nominal impact time τ");
+        ante_t0: N => num, time("start of the ante-impact reference");
+        ante_tf: N => num, time("end of the extended ante-impact reference");
+        post_t0: N => num, time("start of the backward-extended post-impact reference");
+        post_state_time: N => num, num("s", DefaultValue::Required,
+            Allowed::Rule("`post_t0 < post_state_time < post_tf`"))
+            .doc("time of the post-impact state (thesis: τ + 10 ms)");
+        post_tf: N => num, time("end of the post-impact reference (and of a closed-loop run)");
+        #[serde(default = "d_period")]
+        control_period: N => num, num("s", DefaultValue::Value(CONTROL_PERIOD),
+            open(0.0, 0.01, "a control period (s)")).doc("control period = plant step");
+    }
+}
+
+section! {
+    /// One task's PD gains and weight (table 4.3).
+    #[derive(Copy)]
+    pub struct TaskGains {
+        kp: N => num, num("1/s²", DefaultValue::Required, closed(0.0, 1e6, "a stiffness (1/s²)"))
+            .doc("stiffness of the task's PD law");
+        kd: N => num, num("1/s", DefaultValue::Required, closed(0.0, 1e4, "a damping (1/s)"))
+            .doc("damping of the task's PD law (thesis: 2√kp)");
+        weight: N => num, num("–", DefaultValue::Required, closed(0.0, 1e9, "a task weight"))
+            .doc("task weight in the QP objective");
+    }
+}
+
+/// The gains of the three ante-impact tasks (the post-impact box tasks reuse them).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
+pub struct Gains<N = f64> {
+    pub position: TaskGains<N>,
+    pub orientation: TaskGains<N>,
+    pub direction: TaskGains<N>,
+}
+
+impl<N> Gains<N> {
+    pub(super) fn map<M>(&self, p: &str, f: super::F<N, M>) -> Gains<M> {
+        Gains {
+            position: self.position.map(&join(p, "position"), f),
+            orientation: self.orientation.map(&join(p, "orientation"), f),
+            direction: self.direction.map(&join(p, "direction"), f),
+        }
+    }
+}
+
+impl Gains<f64> {
+    /// The tasks with their names (the `<task>` of `gains.<task>.kp`).
+    pub fn tasks(&self) -> [(&'static str, &TaskGains); 3] {
+        [
+            ("position", &self.position),
+            ("orientation", &self.orientation),
+            ("direction", &self.direction),
+        ]
+    }
+}
+
+/// A `[setup]` field linked to its [`crate::scene::SceneConfig`] field (`num`: f64, `int`:
+/// usize, `vec3`: Vector3, `flag`: bool, `platform i`: `platform_size_xy[i]`).
+macro_rules! setup {
+    (num $f:ident) => {
+        SceneLink {
+            get: |c| Value::Num(c.$f),
+            set: |c, v| {
+                if let Value::Num(x) = v {
+                    c.$f = x
+                }
+            },
+        }
+    };
+    (int $f:ident) => {
+        SceneLink {
+            get: |c| Value::Num(c.$f as f64),
+            set: |c, v| {
+                if let Value::Num(x) = v {
+                    c.$f = x as usize
+                }
+            },
+        }
+    };
+    (vec3 $f:ident) => {
+        SceneLink {
+            get: |c| Value::Vec3([c.$f.x, c.$f.y, c.$f.z]),
+            set: |c, v| {
+                if let Value::Vec3(a) = v {
+                    c.$f = Vector3::new(a[0], a[1], a[2])
+                }
+            },
+        }
+    };
+    (flag $f:ident) => {
+        SceneLink {
+            get: |c| Value::Bool(c.$f),
+            set: |c, v| {
+                if let Value::Bool(b) = v {
+                    c.$f = b
+                }
+            },
+        }
+    };
+    (platform $i:literal) => {
+        SceneLink {
+            get: |c| Value::Num(c.platform_size_xy[$i]),
+            set: |c, v| {
+                if let Value::Num(x) = v {
+                    c.platform_size_xy[$i] = x
+                }
+            },
+        }
+    };
+}
+
+const fn scene(kind: Kind, unit: &'static str, allowed: Allowed, link: SceneLink) -> FieldSpec {
+    FieldSpec::new(kind, unit, DefaultValue::Scene, allowed).scene(link)
+}
+
+const ITERATIONS: Allowed = Allowed::Int { lo: 1.0, hi: 100.0 };
+
+section! {
+    /// Physical setup; every field optional (defaults: [`crate::scene::SceneConfig::default`]).
+    #[derive(Default)]
+    pub struct Setup {
+        box_mass: Option<N> => opt, scene(Kind::Num, "kg",
+            open(0.0, 100.0, "a positive mass (kg)"), setup!(num box_mass))
+            .doc("box mass (uniform density)");
+        box_size: Option<V3> => copy, scene(Kind::Vec3, "m",
+            open(0.0, 5.0, "an edge length (m)"), setup!(vec3 box_size))
+            .doc("box edges x (depth), y (between the contact faces), z");
+        box_center: Option<V3> => copy, scene(Kind::Vec3, "m",
+            closed(-5.0, 5.0, "a coordinate (m)"), setup!(vec3 box_center))
+            .doc("nominal box centre");
+        box_present: Option<bool> => copy, scene(Kind::Bool, "–", Allowed::Any,
+            setup!(flag box_present))
+            .doc("whether box and platform exist (false: free motion)");
+        platform_size_x: Option<N> => opt, scene(Kind::Num, "m",
+            open(0.0, 2.0, "a platform edge (m)"), setup!(platform 0))
+            .doc("x edge of the fixed pillar under the box");
+        platform_size_y: Option<N> => opt, scene(Kind::Num, "m",
+            open(0.0, 2.0, "a platform edge (m)"), setup!(platform 1))
+            .doc("y edge of the fixed pillar under the box");
+        pad_side: Option<N> => opt, scene(Kind::Num, "m",
+            open(0.02, 0.6, "a pad side (m)"), setup!(num pad_side))
+            .doc("side of the square pads (mass and inertia rescale)");
+        friction: Option<N> => opt, scene(Kind::Num, "–",
+            closed(0.0, 10.0, "a non-negative friction coefficient"), setup!(num friction))
+            .doc("Coulomb friction pad–box and box–platform");
+        restitution: Option<N> => opt, scene(Kind::Num, "–",
+            closed(0.0, 1.0, "a restitution coefficient"), setup!(num restitution))
+            .doc("restitution coefficient (0 = inelastic)");
+        contact_skin: Option<N> => opt, scene(Kind::Num, "m",
+            closed(0.0, 0.05, "a contact skin thickness (m)"), setup!(num contact_skin))
+            .doc("rapier contact skin of pads and box (\"skin thickness\")");
+        contact_natural_frequency: Option<N> => opt, scene(Kind::Num, "Hz",
+            open(0.0, 1e4, "a contact natural frequency (Hz)"),
+            setup!(num contact_natural_frequency))
+            .doc("contact softness: natural frequency");
+        contact_damping_ratio: Option<N> => opt, scene(Kind::Num, "–",
+            closed(0.0, 1e3, "a contact damping ratio"), setup!(num contact_damping_ratio))
+            .doc("contact softness: damping ratio");
+        solver_iterations: Option<N> => opt, scene(Kind::Int, "–", ITERATIONS,
+            setup!(int solver_iterations))
+            .doc("rapier solver iterations (= substeps) per step while a pad is within 1 cm of \
+                  the box (contact phase)");
+        free_solver_iterations: Option<N> => opt, scene(Kind::Int, "–", ITERATIONS,
+            setup!(int free_solver_iterations))
+            .doc("substeps per step while both pads are farther than 1 cm from the box (free \
+                  flight); set it (and `hold_solver_iterations`) equal to `solver_iterations` \
+                  for uniform substeps");
+        hold_solver_iterations: Option<N> => opt, scene(Kind::Int, "–", ITERATIONS,
+            setup!(int hold_solver_iterations))
+            .doc("substeps per step once both pads have been in contact with the box without a \
+                  break for `hold_after` (the held grasp)");
+        hold_after: Option<N> => opt, scene(Kind::Num, "s",
+            closed(0.0, 10.0, "a duration (s)"), setup!(num hold_after))
+            .doc("uninterrupted two-pad contact after which `hold_solver_iterations` apply");
+        pgs_iterations: Option<N> => opt, scene(Kind::Int, "–", ITERATIONS,
+            setup!(int pgs_iterations))
+            .doc("rapier's internal PGS iterations per substep");
+        gravity_z: Option<N> => opt, scene(Kind::Num, "m/s²",
+            closed(-100.0, 100.0, "a gravity (m/s²)"), setup!(num gravity_z))
+            .doc("gravity along world z");
+    }
+}
+
+const fn pert(unit: &'static str, allowed: Allowed, doc: &'static str) -> FieldSpec {
+    num(unit, DefaultValue::Value(0.0), allowed).doc(doc)
+}
+
+const OFFSET: Allowed = closed(-0.2, 0.2, "a box offset (m)");
+
+section! {
+    /// Perturbations: deterministic box pose offsets (sweepable, the same for every seed) and
+    /// random draws per seed index (added to the offsets and to the named configuration).
+    #[derive(Default)]
+    pub struct Perturbations {
+        #[serde(default)]
+        box_offset_x: N => num, pert("m", OFFSET, "box position offset added to `box_center`, x");
+        #[serde(default)]
+        box_offset_y: N => num, pert("m", OFFSET, "box position offset added to `box_center`, y");
+        #[serde(default)]
+        box_offset_z: N => num, pert("m", OFFSET, "box position offset added to `box_center`, z");
+        #[serde(default)]
+        box_yaw_deg: N => num, pert("deg", closed(-45.0, 45.0, "a box yaw offset (degrees)"),
+            "box yaw offset about world z");
+        #[serde(default)]
+        joint_uniform_deg: N => num, pert("deg",
+            closed(0.0, 30.0, "a joint perturbation bound (degrees)"),
+            "random: every joint of both arms uniform in ±bound");
+        #[serde(default)]
+        joint_normal_sigma_deg: N => num, pert("deg",
+            closed(0.0, 10.0, "a joint perturbation standard deviation (degrees)"),
+            "random: every joint normal with this standard deviation (instead of uniform)")
+            .note("not together with `joint_uniform_deg`");
+        #[serde(default)]
+        joint_normal_bound_deg: Option<N> => opt, num("deg", DefaultValue::Derived("3 σ"),
+            open(0.0, 30.0, "a truncation bound (degrees)"))
+            .doc("truncation of the normal draws (resampled beyond ±bound)")
+            .note("needs `joint_normal_sigma_deg > 0`");
+        #[serde(default)]
+        box_offset_uniform: V3 => copy, FieldSpec::new(Kind::Vec3, "m", DefaultValue::Value(0.0),
+            closed(0.0, 0.2, "a box offset bound (m)"))
+            .doc("random: box position uniform in ±[dx, dy, dz]");
+        #[serde(default)]
+        box_yaw_uniform_deg: N => num, pert("deg", closed(0.0, 45.0, "a box yaw bound (degrees)"),
+            "random: box yaw uniform in ±bound");
+    }
+}
+
+impl Perturbations<f64> {
+    /// Whether any random draw is configured.
+    pub fn is_random(&self) -> bool {
+        self.joint_uniform_deg > 0.0
+            || self.joint_normal_sigma_deg > 0.0
+            || self.box_offset_uniform.iter().any(|b| *b > 0.0)
+            || self.box_yaw_uniform_deg > 0.0
+    }
+}
+
+/// The numeric sections in file and axis order, with their README headings.
+pub const SECTIONS: &[Section] = &[
+    Section {
+        path: "timing",
+        title: "`[timing]` (s)",
+        intro: "",
+        fields: Timing::<f64>::FIELDS,
+    },
+    Section {
+        path: "setup",
+        title: "`[setup]` (every field optional; defaults = the thesis setup, \
+                `SceneConfig::default`)",
+        intro: "",
+        fields: Setup::<f64>::FIELDS,
+    },
+    Section {
+        path: "gains.<task>",
+        title: "`[gains]` (table 4.3)",
+        intro: "`position`, `orientation`, `direction`, each an inline table \
+                `{ kp, kd, weight }`, all required:",
+        fields: TaskGains::<f64>::FIELDS,
+    },
+    Section {
+        path: "perturbations",
+        title: "`[perturbations]` (every field optional; default: none)",
+        intro: "Deterministic offsets (sweepable, the same for every seed) and random draws \
+                (one per seed index, added to the offsets and to the named configuration):",
+        fields: Perturbations::<f64>::FIELDS,
+    },
+];
