@@ -53,6 +53,11 @@
 //! constraints build from the normal (`compute_tangent_contact_directions`); the sign is
 //! flipped when the pad is collider 2. The listed points are the manifold points on the pad
 //! (without the contact skin), in the pad frame.
+//!
+//! # Layout
+//! `world.rs` builds the rapier world (and checks the physical preconditions of a scene),
+//! `contact.rs` reads the contact forces of a pair (the pad reports and the platform support
+//! force), `convert.rs` converts math types at the rapier boundary; this file steps and senses.
 
 mod contact;
 mod convert;

@@ -85,28 +85,34 @@ fn scene_rules(scene: &SceneConfig) -> Vec<(&'static str, bool)> {
         ("gravity must be finite", scene.gravity_z.is_finite()),
     ];
     if scene.box_present {
-        let mut pose = scene.box_center.iter().chain(scene.box_offset.iter());
-        rules.extend([
-            ("box_mass must be finite and > 0", pos(scene.box_mass)),
-            (
-                "box_size must be finite and > 0",
-                scene.box_size.iter().all(|s| pos(*s)),
-            ),
-            (
-                "platform_size_xy must be finite and > 0",
-                scene.platform_size_xy.iter().all(|s| pos(*s)),
-            ),
-            (
-                "the platform top (box bottom) must be above z = 0",
-                scene.platform_top() > 0.0,
-            ),
-            (
-                "box pose must be finite",
-                pose.all(|v| v.is_finite()) && scene.box_yaw.is_finite(),
-            ),
-        ]);
+        rules.extend(box_rules(scene));
     }
     rules
+}
+
+/// The physical preconditions of the box and the platform (when the scene has a box).
+fn box_rules(scene: &SceneConfig) -> Vec<(&'static str, bool)> {
+    let pos = |x: f64| x.is_finite() && x > 0.0;
+    let mut pose = scene.box_center.iter().chain(scene.box_offset.iter());
+    vec![
+        ("box_mass must be finite and > 0", pos(scene.box_mass)),
+        (
+            "box_size must be finite and > 0",
+            scene.box_size.iter().all(|s| pos(*s)),
+        ),
+        (
+            "platform_size_xy must be finite and > 0",
+            scene.platform_size_xy.iter().all(|s| pos(*s)),
+        ),
+        (
+            "the platform top (box bottom) must be above z = 0",
+            scene.platform_top() > 0.0,
+        ),
+        (
+            "box pose must be finite",
+            pose.all(|v| v.is_finite()) && scene.box_yaw.is_finite(),
+        ),
+    ]
 }
 
 /// Physical preconditions of a sound rapier world, for any [`SceneConfig`] (also one built in

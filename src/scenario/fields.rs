@@ -1,7 +1,7 @@
 //! The scenario field table: one [`FieldSpec`] (type, unit, default, allowed range, doc line)
 //! per field of the numeric sections `[timing]`, `[setup]`, `[gains]` and `[perturbations]`.
 //!
-//! The [`section!`] macro declares a section's struct and its table from one list, so the
+//! The `section!` macro declares a section's struct and its table from one list, so the
 //! serde schema, the axis list ([`ScenarioT::map`](super::ScenarioT::map) visits the fields in
 //! table order), the range checks ([`FieldSpec::check`]), the `[setup]` → [`SceneConfig`]
 //! mapping ([`SceneLink`]) and the field reference of `scenarios/README.md` ([`markdown`]) all
@@ -106,7 +106,7 @@ pub struct SceneLink {
 /// One field of a section.
 #[derive(Clone, Copy, Debug)]
 pub struct FieldSpec {
-    /// Field name inside its section (`box_mass`); set by [`section!`].
+    /// Field name inside its section (`box_mass`); set by `section!`.
     pub key: &'static str,
     pub kind: Kind,
     /// Unit for the README (`–`: dimensionless).
@@ -122,7 +122,7 @@ pub struct FieldSpec {
 }
 
 impl FieldSpec {
-    /// A spec; `key` is filled in by [`section!`].
+    /// A spec; `key` is filled in by `section!`.
     pub const fn new(
         kind: Kind,
         unit: &'static str,

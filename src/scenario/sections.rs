@@ -1,4 +1,4 @@
-//! The numeric sections of a scenario file and their field tables (one [`section!`] list
+//! The numeric sections of a scenario file and their field tables (one `section!` list
 //! each): `[timing]`, `[gains]` (table 4.3), `[setup]` (sec 4.1–4.2) and `[perturbations]`.
 
 use super::fields::{
