@@ -573,7 +573,7 @@ fn non_orthonormal_pad_orientation() {
         &e,
         &[
             &format!("bad.toml:{line}:1:"),
-            "field `ante.orientation.kuka1`: expected a rotation matrix by rows (‖RᵀR − I‖ ≤ 0.000001 and det > 0)",
+            "field `ante.orientation.kuka1`: expected a rotation matrix by rows (‖RᵀR − I‖ ≤ 1e-6 and det > 0)",
             "0.5",
         ],
     );

@@ -168,7 +168,7 @@ fn direction(path: &str, v: &V3) -> Result<(), FieldError> {
         Err(fe(
             path,
             format!(
-                "expected a non-zero direction vector (it is normalised: |u| > {MIN_DIRECTION_NORM}), got {v:?}"
+                "expected a non-zero direction vector (it is normalised: |u| > {MIN_DIRECTION_NORM:e}), got {v:?}"
             ),
         ))
     }
@@ -185,7 +185,7 @@ fn rotation(path: &str, rows: &M3) -> Result<(), FieldError> {
         Err(fe(
             path,
             format!(
-                "expected a rotation matrix by rows (‖RᵀR − I‖ ≤ {ORTHONORMAL_TOL} and det > 0), got {rows:?} (‖RᵀR − I‖ = {err:.3e}, det = {det})"
+                "expected a rotation matrix by rows (‖RᵀR − I‖ ≤ {ORTHONORMAL_TOL:e} and det > 0), got {rows:?} (‖RᵀR − I‖ = {err:.3e}, det = {det})"
             ),
         ))
     }
