@@ -53,20 +53,28 @@
 //! constraints build from the normal (`compute_tangent_contact_directions`); the sign is
 //! flipped when the pad is collider 2. The listed points are the manifold points on the pad
 //! (without the contact skin), in the pad frame.
+//!
+//! # Layout
+//! `world.rs` builds the rapier world (and checks the physical preconditions of a scene),
+//! `contact.rs` reads the contact forces of a pair (the pad reports and the platform support
+//! force), `convert.rs` converts math types at the rapier boundary; this file steps and senses.
+
+mod contact;
+mod convert;
+mod world;
+
+use contact::for_each_contact_force;
+use convert::{from_rpose, from_rvec, to_rvec};
+use world::{build_world, check_physics, World};
 
 use crate::interface::{PadContact, SensorReading, TorqueCommand, MAX_CONTACT_POINTS};
-use crate::model::description::{ArmDescription, Inertia, NJ};
+use crate::model::description::{ArmDescription, NJ};
 use crate::model::{Pose, VecJ};
 use crate::scene::SceneConfig;
-use nalgebra::{Matrix3, Vector3};
-use rapier3d_f64::math::{Pose as RPose, Rotation, Vector as RVec};
+use nalgebra::Vector3;
+use rapier3d_f64::math::{Pose as RPose, Vector as RVec};
 use rapier3d_f64::parry::bounding_volume::BoundingVolume;
-use rapier3d_f64::prelude::{
-    CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, GenericJoint,
-    GenericJointBuilder, IntegrationParameters, JointAxesMask, MassProperties, MultibodyJoint,
-    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
-};
-use rapier3d_f64::utils::OrthonormalBasis;
+use rapier3d_f64::prelude::{ColliderHandle, MultibodyJoint};
 use thiserror::Error;
 
 /// Distance (m) by which the pad and box AABBs are enlarged for the free-flight test of
@@ -100,34 +108,6 @@ pub enum PlantError {
     /// rapier refused a multibody joint (should not happen for a serial chain).
     #[error("rapier refused the multibody joint {joint} of arm {arm}")]
     Joint { arm: usize, joint: usize },
-}
-
-/// Handles of one arm.
-#[derive(Clone, Debug)]
-struct ArmHandles {
-    /// Fixed base body.
-    base: RigidBodyHandle,
-    /// Link bodies 1..7.
-    links: [RigidBodyHandle; NJ],
-    /// Multibody joint of each link (handle of the joint whose child is link i).
-    joints: [MultibodyJointHandle; NJ],
-    /// The joint generalized-velocity index (assembly id) of each joint.
-    dof: [usize; NJ],
-    /// Link index inside the multibody of each link.
-    link_id: [usize; NJ],
-    /// The joint descriptions (to reset the joint coordinates exactly).
-    joint_data: [GenericJoint; NJ],
-    pad: ColliderHandle,
-}
-
-/// The rapier world and the handles into it (rebuilt by [`Plant::set_state`]).
-struct World {
-    w: PhysicsWorld,
-    arms: [ArmHandles; 2],
-    /// Box body and collider.
-    box_body: Option<(RigidBodyHandle, ColliderHandle)>,
-    /// Platform collider.
-    platform: Option<ColliderHandle>,
 }
 
 /// The simulated scene (`Send`: plants can run on worker threads, one per run).
@@ -169,290 +149,6 @@ impl std::fmt::Debug for Plant {
     }
 }
 
-// ---------------------------------------------------------------------------------------------
-// Conversions at the rapier boundary (glam-based math types).
-// ---------------------------------------------------------------------------------------------
-
-#[inline]
-fn to_rvec(v: &Vector3<f64>) -> RVec {
-    RVec::new(v.x, v.y, v.z)
-}
-
-#[inline]
-fn from_rvec(v: RVec) -> Vector3<f64> {
-    Vector3::new(v.x, v.y, v.z)
-}
-
-fn to_rmat(m: &Matrix3<f64>) -> rapier3d_f64::math::Matrix {
-    let s = m.as_slice(); // column-major, as glam
-    rapier3d_f64::math::Matrix::from_cols_array(&[
-        s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8],
-    ])
-}
-
-fn to_rrot(m: &Matrix3<f64>) -> Rotation {
-    Rotation::from_mat3(&to_rmat(m)).normalize()
-}
-
-fn to_rpose(p: &Pose) -> RPose {
-    RPose::from_parts(to_rvec(&p.p), to_rrot(&p.r))
-}
-
-fn from_rpose(p: &RPose) -> Pose {
-    let m = rapier3d_f64::math::Matrix::from_quat(p.rotation);
-    Pose::new(
-        Matrix3::from_column_slice(&m.to_cols_array()),
-        from_rvec(p.translation),
-    )
-}
-
-fn mass_props(i: &Inertia) -> MassProperties {
-    MassProperties::with_inertia_matrix(to_rvec(&i.com), i.mass, to_rmat(&i.inertia))
-}
-
-fn check_scene(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantError> {
-    let bad = |s: &str| Err(PlantError::Scene(s.to_string()));
-    if !(scene.dt.is_finite() && scene.dt > 0.0) {
-        return bad("dt must be finite and > 0");
-    }
-    if scene.solver_iterations == 0 {
-        return bad("solver_iterations must be >= 1");
-    }
-    if scene.free_solver_iterations == 0 {
-        return bad("free_solver_iterations must be >= 1");
-    }
-    if scene.pgs_iterations == 0 {
-        return bad("pgs_iterations must be >= 1");
-    }
-    if scene.hold_solver_iterations == 0 {
-        return bad("hold_solver_iterations must be >= 1");
-    }
-    if !(scene.hold_after.is_finite() && scene.hold_after >= 0.0) {
-        return bad("hold_after must be finite and >= 0");
-    }
-    if !(scene.contact_natural_frequency.is_finite() && scene.contact_natural_frequency > 0.0) {
-        return bad("contact_natural_frequency must be finite and > 0");
-    }
-    if !(scene.contact_damping_ratio.is_finite() && scene.contact_damping_ratio >= 0.0) {
-        return bad("contact_damping_ratio must be finite and >= 0");
-    }
-    if !(scene.friction.is_finite() && scene.friction >= 0.0) {
-        return bad("friction must be finite and >= 0");
-    }
-    if !(scene.restitution.is_finite() && (0.0..=1.0).contains(&scene.restitution)) {
-        return bad("restitution must be in [0, 1]");
-    }
-    if !(scene.contact_skin.is_finite() && scene.contact_skin >= 0.0) {
-        return bad("contact_skin must be finite and >= 0");
-    }
-    if !scene.gravity_z.is_finite() {
-        return bad("gravity must be finite");
-    }
-    if scene.box_present {
-        if !(scene.box_mass.is_finite() && scene.box_mass > 0.0) {
-            return bad("box_mass must be finite and > 0");
-        }
-        if !scene.box_size.iter().all(|s| s.is_finite() && *s > 0.0) {
-            return bad("box_size must be finite and > 0");
-        }
-        if !scene
-            .platform_size_xy
-            .iter()
-            .all(|s| s.is_finite() && *s > 0.0)
-        {
-            return bad("platform_size_xy must be finite and > 0");
-        }
-        if scene.platform_top().is_nan() || scene.platform_top() <= 0.0 {
-            return bad("the platform top (box bottom) must be above z = 0");
-        }
-        if !(scene
-            .box_center
-            .iter()
-            .chain(scene.box_offset.iter())
-            .all(|v| v.is_finite())
-            && scene.box_yaw.is_finite())
-        {
-            return bad("box pose must be finite");
-        }
-    }
-    if desc.joints.len() != NJ {
-        return Err(PlantError::Description(format!(
-            "expected {NJ} joints, found {}",
-            desc.joints.len()
-        )));
-    }
-    let p = &desc.pad;
-    if !(p.side > 0.0 && p.thickness > 0.0) {
-        return Err(PlantError::Description(
-            "pad side and thickness must be > 0".into(),
-        ));
-    }
-    Ok(())
-}
-
-fn integration_parameters(scene: &SceneConfig) -> IntegrationParameters {
-    let softness =
-        SpringCoefficients::new(scene.contact_natural_frequency, scene.contact_damping_ratio);
-    IntegrationParameters {
-        dt: scene.dt,
-        num_solver_iterations: scene.solver_iterations,
-        num_internal_pgs_iterations: scene.pgs_iterations,
-        contact_softness: softness,
-        static_contact_softness: softness,
-        friction_model: FrictionModel::Coulomb,
-        contact_recycling: false,
-        ..IntegrationParameters::default()
-    }
-}
-
-/// Builds the rapier world (arms at q = 0, at rest; box at its initial pose).
-fn build_world(
-    desc: &ArmDescription,
-    scene: &SceneConfig,
-    bases: &[Pose; 2],
-) -> Result<World, PlantError> {
-    let mut w = PhysicsWorld::new();
-    w.gravity = to_rvec(&scene.gravity());
-    w.integration_parameters = integration_parameters(scene);
-
-    let pad = &desc.pad;
-    let link7_from_collider = pad.mount.compose(&Pose::from_translation(pad.plate_center));
-    let material = |b: ColliderBuilder| {
-        b.friction(scene.friction)
-            .friction_combine_rule(CoefficientCombineRule::Average)
-            .restitution(scene.restitution)
-            .restitution_combine_rule(CoefficientCombineRule::Min)
-    };
-
-    let mut arms = Vec::with_capacity(2);
-    for (a, base_pose) in bases.iter().enumerate() {
-        let base = w.insert_body(RigidBodyBuilder::fixed().pose(to_rpose(base_pose)));
-        let mut links = [RigidBodyHandle::invalid(); NJ];
-        let mut joints = [MultibodyJointHandle::invalid(); NJ];
-        let mut joint_data = [GenericJoint::default(); NJ];
-        let mut parent = base;
-        let mut parent_pose = *base_pose;
-        for (i, j) in desc.joints.iter().enumerate() {
-            let inertia = if i == NJ - 1 {
-                desc.link7_with_pad()
-            } else {
-                j.link
-            };
-            let pose = parent_pose.compose(&j.origin);
-            let body = RigidBodyBuilder::dynamic()
-                .pose(to_rpose(&pose))
-                .additional_mass_properties(mass_props(&inertia))
-                .can_sleep(false);
-            let h = w.insert_body(body);
-            // Joint frame on the parent: origin_i with its x axis along the joint axis; on the
-            // child: the same rotation at the link origin. Then
-            // body_to_parent = origin_i · R_a · Rx(q) · R_aᵀ = origin_i · Rot(axis_i, q).
-            let ra = GenericJoint::complete_ang_frame(to_rvec(&j.axis));
-            let frame1 = to_rpose(&j.origin) * RPose::from_rotation(ra);
-            let frame2 = RPose::from_rotation(ra);
-            let data: GenericJoint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                .local_frame1(frame1)
-                .local_frame2(frame2)
-                .contacts_enabled(false)
-                .build();
-            let jh = w
-                .multibody_joints
-                .insert(parent, h, data, true)
-                .ok_or(PlantError::Joint { arm: a, joint: i })?;
-            links[i] = h;
-            joints[i] = jh;
-            joint_data[i] = data;
-            parent = h;
-            parent_pose = pose;
-        }
-        let pad_collider = material(
-            ColliderBuilder::cuboid(0.5 * pad.side, 0.5 * pad.side, 0.5 * pad.thickness)
-                .position(to_rpose(&link7_from_collider))
-                .density(0.0)
-                .contact_skin(scene.contact_skin),
-        )
-        .build();
-        let pad_h = w
-            .colliders
-            .insert_with_parent(pad_collider, links[NJ - 1], &mut w.bodies);
-
-        // Resolve the fixed root (first forward kinematics), zero the default joint damping.
-        let (mb, _) = w
-            .multibody_joints
-            .get_mut(joints[0])
-            .ok_or(PlantError::Joint { arm: a, joint: 0 })?;
-        mb.forward_kinematics(&w.bodies, true);
-        if mb.ndofs() != NJ {
-            return Err(PlantError::Description(format!(
-                "arm {a}: multibody has {} dofs, expected {NJ}",
-                mb.ndofs()
-            )));
-        }
-        mb.damping_mut().fill(0.0);
-        mb.armature_mut().fill(0.0);
-        mb.frictions_mut().fill(0.0);
-        mb.update_rigid_bodies(&mut w.bodies, true);
-
-        let mut dof = [0; NJ];
-        let mut link_id = [0; NJ];
-        for i in 0..NJ {
-            let (mb, id) = w
-                .multibody_joints
-                .get(joints[i])
-                .ok_or(PlantError::Joint { arm: a, joint: i })?;
-            let link = mb.link(id).ok_or(PlantError::Joint { arm: a, joint: i })?;
-            dof[i] = link.assembly_id();
-            link_id[i] = id;
-        }
-        arms.push(ArmHandles {
-            base,
-            links,
-            joints,
-            dof,
-            link_id,
-            joint_data,
-            pad: pad_h,
-        });
-    }
-
-    let (box_body, platform) = if scene.box_present {
-        let s = scene.box_size;
-        let body = RigidBodyBuilder::dynamic()
-            .pose(to_rpose(&scene.box_pose()))
-            .can_sleep(false);
-        let bh = w.insert_body(body);
-        let col = material(
-            ColliderBuilder::cuboid(0.5 * s.x, 0.5 * s.y, 0.5 * s.z)
-                .mass(scene.box_mass)
-                .contact_skin(scene.contact_skin),
-        )
-        .build();
-        let ch = w.colliders.insert_with_parent(col, bh, &mut w.bodies);
-
-        let top = scene.platform_top();
-        let [px, py] = scene.platform_size_xy;
-        let centre = Vector3::new(scene.box_center.x, scene.box_center.y, 0.5 * top);
-        let platform = w
-            .insert_body(RigidBodyBuilder::fixed().pose(to_rpose(&Pose::from_translation(centre))));
-        let col = material(ColliderBuilder::cuboid(0.5 * px, 0.5 * py, 0.5 * top)).build();
-        let plat = w.colliders.insert_with_parent(col, platform, &mut w.bodies);
-        (Some((bh, ch)), Some(plat))
-    } else {
-        (None, None)
-    };
-
-    let arms: [ArmHandles; 2] = match arms.try_into() {
-        Ok(a) => a,
-        Err(_) => unreachable!("two arms were built"),
-    };
-    Ok(World {
-        w,
-        arms,
-        box_body,
-        platform,
-    })
-}
-
 impl Plant {
     /// Builds the scene (see the module documentation). The arms start at q = 0, at rest:
     /// call [`Plant::set_state`] to place them.
@@ -461,7 +157,7 @@ impl Plant {
         scene: &SceneConfig,
         bases: [Pose; 2],
     ) -> Result<Plant, PlantError> {
-        check_scene(desc, scene)?;
+        check_physics(desc, scene)?;
         let world = build_world(desc, scene, &bases)?;
         let mut axes = [Vector3::zeros(); NJ];
         for (a, j) in axes.iter_mut().zip(desc.joints.iter()) {
@@ -641,37 +337,22 @@ impl Plant {
         let Some(pair) = w.narrow_phase.contact_pair(pc, bc) else {
             return out;
         };
-        // Sign: impulses act on collider1's body along −normal; flip if the pad is collider2.
-        let pad_is_1 = pair.collider1 == pc;
-        let sign = if pad_is_1 { 1.0 } else { -1.0 };
-        let inv_dt = 1.0 / self.scene.dt;
         let mut total = RVec::ZERO;
         let mut tangential = RVec::ZERO;
-        for m in pair.solver_manifolds() {
-            let dir1 = -m.data.normal;
-            let t1 = dir1.orthonormal_vector();
-            let t2 = dir1.cross(t1);
-            for sc in &m.data.solver_contacts {
-                let id = sc.contact_indices()[0] as usize;
-                let Some(pt) = m.points.get(id) else { continue };
-                let d = &pt.data;
-                let tan = (t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1]) * (sign * inv_dt);
-                let normal = d.impulse * inv_dt;
-                total += dir1 * (sign * normal) + tan;
-                tangential += tan;
-                if d.impulse > 0.0 {
-                    out.normal_force += normal;
-                    if out.n_points < MAX_CONTACT_POINTS {
-                        // Contact point on the pad, collider frame → pad frame.
-                        let local = if pad_is_1 { pt.local_p1 } else { pt.local_p2 };
-                        out.points[out.n_points] =
-                            self.pad_from_collider.transform_point(&from_rvec(local));
-                        out.point_normal_forces[out.n_points] = normal;
-                    }
-                    out.n_points += 1;
+        for_each_contact_force(pair, pc, 1.0 / self.scene.dt, |c| {
+            total += c.total;
+            tangential += c.tangential;
+            if c.impulse > 0.0 {
+                out.normal_force += c.normal;
+                if out.n_points < MAX_CONTACT_POINTS {
+                    // Contact point on the pad, collider frame → pad frame.
+                    out.points[out.n_points] =
+                        self.pad_from_collider.transform_point(&from_rvec(c.local));
+                    out.point_normal_forces[out.n_points] = c.normal;
                 }
+                out.n_points += 1;
             }
-        }
+        });
         out.force_world = from_rvec(total);
         out.tangential_force = tangential.length();
         out
@@ -765,21 +446,8 @@ impl Plant {
         let Some(pair) = self.world.w.narrow_phase.contact_pair(bc, pc) else {
             return Vector3::zeros();
         };
-        let sign = if pair.collider1 == bc { 1.0 } else { -1.0 };
-        let inv_dt = 1.0 / self.scene.dt;
         let mut total = RVec::ZERO;
-        for m in pair.solver_manifolds() {
-            let dir1 = -m.data.normal;
-            let t1 = dir1.orthonormal_vector();
-            let t2 = dir1.cross(t1);
-            for sc in &m.data.solver_contacts {
-                let id = sc.contact_indices()[0] as usize;
-                let Some(pt) = m.points.get(id) else { continue };
-                let d = &pt.data;
-                total += (dir1 * d.impulse + t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1])
-                    * (sign * inv_dt);
-            }
-        }
+        for_each_contact_force(pair, bc, 1.0 / self.scene.dt, |c| total += c.total);
         from_rvec(total)
     }
 
