@@ -30,10 +30,9 @@ pub struct RunArgs {
     /// Named initial configuration (`nominal`, `p1`, …).
     #[arg(long, default_value = "nominal")]
     pub config: String,
-    /// Reference-spreading variant: open-loop, partial-open-loop, no-rs, rs-no-intermediate,
-    /// feedforward (they differ in how the impact is handled).
-    #[arg(long, default_value = "open-loop")]
-    pub variant: String,
+    /// Controller variant (they differ in how the impact is handled).
+    #[arg(long, value_enum, default_value_t = Variant::OpenLoop)]
+    pub variant: Variant,
     /// Remove the box and its platform (free motion).
     #[arg(long)]
     pub no_box: bool,
@@ -57,13 +56,7 @@ pub struct RunArgs {
 
 pub fn main(args: &RunArgs) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
-    let Some(variant) = Variant::parse(&args.variant) else {
-        let names: Vec<_> = Variant::ALL.iter().map(|v| v.as_str()).collect();
-        bail!(
-            "unknown variant `{}`: expected one of {names:?}",
-            args.variant
-        );
-    };
+    let variant = args.variant;
     // validate the configuration name before the (slower) setup
     scenario.initial_q(&args.config)?;
     if let Some(t) = args.t_end {
