@@ -13,7 +13,7 @@ def tab(path, keys, label):
       t_first=pl.col('t_first_impact').mean()*1000,
       final_mm=pl.col('final_box_pos_err').median()*1000,
       peak_post_mm=pl.col('peak_pos_err_post').median()*1000,
-      map_box=pl.col('impact_map_box_vel_err').median(),
+      map_energy=pl.col('impact_map_energy_err').median(),
       slip=pl.col('max_pad_slip').median()*1000,
       fmax=pl.col('peak_contact_force').median(),
     ).sort(keys, descending=[k=='timing.control_period' for k in keys])
@@ -22,7 +22,7 @@ def tab(path, keys, label):
     print("|"+"---|"*(len(keys)+7))
     for r in g.iter_rows(named=True):
         ks=" | ".join(("%g"%r[k]) for k in keys)
-        print(f"| {ks} | {r['lifted']}/{r['n']} | {r['t_first']:.2f} | {r['final_mm']:.2f} | {r['peak_post_mm']:.2f} | {r['map_box']:.3f} | {r['slip']:.3f} | {r['fmax']:.0f} |")
+        print(f"| {ks} | {r['lifted']}/{r['n']} | {r['t_first']:.2f} | {r['final_mm']:.2f} | {r['peak_post_mm']:.2f} | {r['map_energy']:.3f} | {r['slip']:.3f} | {r['fmax']:.0f} |")
 def paired(path):
     a=pl.read_parquet(path)
     def sel(s,f):
@@ -34,7 +34,7 @@ def paired(path):
         same=(x['outcome']==y['outcome']).sum()
         both=(x['outcome']=='lifted')&(y['outcome']=='lifted')
         d=lambda c: ((x[c]-y[c]).abs().filter(both)).median()
-        print(f"| {p[0]}/{p[1]} vs {q[0]}/{q[1]} | {same}/{len(x)} | {d('final_box_pos_err')*1e3:.3f} | {d('peak_pos_err_post')*1e3:.3f} | {d('impact_map_box_vel_err'):.3f} |")
+        print(f"| {p[0]}/{p[1]} vs {q[0]}/{q[1]} | {same}/{len(x)} | {d('final_box_pos_err')*1e3:.3f} | {d('peak_pos_err_post')*1e3:.3f} | {d('impact_map_energy_err'):.3f} |")
 which=sys.argv[1]
 if which=='det': tab(sys.argv[2], ['timing.control_period','setup.solver_iterations','setup.free_solver_iterations'], 'impact-timing perturbations')
 if which=='rand': tab(sys.argv[2], ['setup.solver_iterations','setup.free_solver_iterations'], 'random'); paired(sys.argv[2])

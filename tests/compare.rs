@@ -164,8 +164,8 @@ fn compare_end_to_end() {
     assert!((pos.4.unwrap() - 0.03).abs() < 1e-12);
     let (lo, hi) = (pos.5.unwrap(), pos.6.unwrap());
     assert!((0.02 - 1e-12..=0.04 + 1e-12).contains(&lo) && lo <= hi && hi <= 0.04 + 1e-12);
-    // impact_map_vel_err only exists for open-loop: nothing to pair
-    let r = row(&df, "no-rs", "impact_map_vel_err");
+    // impact_map_energy_err only exists for open-loop: nothing to pair
+    let r = row(&df, "no-rs", "impact_map_energy_err");
     assert_eq!((r.0, r.1, r.3, r.4), (0, None, Some(0), None));
 
     // deterministic: byte-identical on a second run

@@ -78,14 +78,36 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
         .collect();
     for s in &out {
         println!(
-            "{} {}: {} final box error {:.2e} m / {:.2e} rad, impact {:.3} s, full contact {:.3} s, impact-map velocity error {:.3}",
+            "{} {}: {} final box error {:.2e} m / {:.2e} rad, impact {:.3} s, full contact {:.3} s, impact-map energy error {:.4}",
             s.config, s.variant, s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
-            s.lift.t_first_impact, s.lift.t_full_contact, s.lift.impact_map_vel_err
+            s.lift.t_first_impact, s.lift.t_full_contact, s.lift.impact_map_energy_err
         );
         assert_eq!(s.outcome, Outcome::Lifted, "{} {}", s.config, s.variant);
         assert_eq!(s.qp_failures, 0);
         assert!(s.max_torque_ratio <= 1.0 + 1e-6);
+        // the torque metrics agree with the summary's own ratio and with each other
+        let m = &s.lift;
+        assert_eq!(m.peak_tau_ratio, s.max_torque_ratio);
+        assert!(m.peak_tau_jump_post_entry <= m.peak_tau_jump);
+        assert!((m.peak_tau_rate - m.peak_tau_jump / sc.timing.control_period).abs() < 1e-9);
+        assert_eq!(m.joint_perturbation_max_deg, 0.0);
     }
+    // the nominal configuration hits both pads at once, at τ, and its (single-event) impact
+    // matches the torque-compensated rigid map within 3 % in the kinetic-energy norm (the
+    // literature's simulation-vs-experiment figure is 3.1 %, van Steen et al. 2024)
+    let nominal = out
+        .iter()
+        .find(|s| s.config == "nominal" && s.variant == Variant::OpenLoop)
+        .unwrap();
+    let m = &nominal.lift;
+    assert!(m.impact_spread.abs() < 1e-9, "spread {}", m.impact_spread);
+    assert!(m.impact_time_mismatch.abs() < 1e-9);
+    assert!(
+        m.impact_map_energy_err < 0.03,
+        "{}",
+        m.impact_map_energy_err
+    );
+    assert_eq!(m.impact_map_first_event_err, m.impact_map_energy_err);
 }
 
 #[test]

@@ -279,3 +279,47 @@ fn box_body_dynamics() {
     let jd = b.point_jdot_nu(&pose, &w, &p);
     assert!((Vector3::new(jd[0], jd[1], jd[2]) - w.cross(&w.cross(&(p - pose.p)))).norm() < 1e-15);
 }
+
+/// The torque-compensated impact map: the projection is the M-orthogonal projection onto the
+/// sticking-contact velocities (J P v = 0, P² = P, energy does not grow), and the free step
+/// with τ = h leaves ν unchanged.
+#[test]
+fn impact_map_projection_and_free_step() {
+    use refspread::model::impact::{generalized_velocity, ImpactSystem, VecV};
+    let m = model();
+    let mut rng = Rng(7);
+    let q0 = [
+        VecJ::from_column_slice(&[0.1166, -0.9095, 0.0021, -1.3013, -0.0019, -0.9313, 0.6383]),
+        VecJ::from_column_slice(&[-0.1166, 0.9095, -0.0021, 1.3013, 0.0019, 0.9313, -0.6383]),
+    ];
+    let q = [q0[0] + rng.vec(0.05), q0[1] + rng.vec(0.05)];
+    let dq = [rng.vec(0.5), rng.vec(0.5)];
+    let box_pose = Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 0.8));
+    let (v, w) = (Vector3::new(0.1, -0.05, 0.2), Vector3::new(0.2, 0.1, -0.3));
+    let sys = ImpactSystem::at(&m, &q, &dq, &box_pose, &w);
+    let nu = generalized_velocity(&dq, &v, &w);
+    for contact in [[true, true], [true, false], [false, true]] {
+        let p = sys.project(&nu, contact).unwrap();
+        for a in 0..2 {
+            let rel = sys.j.fixed_rows::<6>(6 * a) * p;
+            if contact[a] {
+                assert!(rel.norm() < 1e-9, "pad {a} relative twist {rel}");
+            }
+        }
+        let pp = sys.project(&p, contact).unwrap();
+        assert!((pp - p).norm() < 1e-9 * (1.0 + p.norm()));
+        assert!(sys.energy_norm(&p) <= sys.energy_norm(&nu) * (1.0 + 1e-12));
+        // M-orthogonal: the removed part is M-orthogonal to what is kept
+        let removed: VecV = nu - p;
+        assert!((removed.dot(&(sys.m * p))).abs() < 1e-9 * (1.0 + sys.energy_norm(&nu).powi(2)));
+    }
+    assert_eq!(sys.project(&nu, [false, false]).unwrap(), nu);
+    // τ = the arms' bias and an unactuated box: the box falls freely, the arms keep ν
+    let tau = [0, 1].map(|a| VecJ::from_fn(|i, _| sys.h[7 * a + i]));
+    let dt = 1e-3;
+    let next = sys.free_step(&nu, &tau, dt).unwrap();
+    for i in 0..14 {
+        assert!((next[i] - nu[i]).abs() < 1e-9, "joint {i}");
+    }
+    assert!((next[16] - (nu[16] - 9.81 * dt)).abs() < 1e-9);
+}

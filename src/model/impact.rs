@@ -1,7 +1,7 @@
-//! The rigid inelastic impact map of the combined arms + box system (controller model):
-//! all pad–box contacts sticking after the impact,
-//! ν⁺ = (I − M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹ J) ν⁻, with ν = [q̇₁; q̇₂; ν_box] and J the relative
-//! 6D twist of each pad frame with respect to the box-fixed frame at the same place.
+//! The rigid inelastic impact map of the combined arms + box system (controller model),
+//! torque-compensated and stepped: the pad–box contacts in contact stick,
+//! ν⁺ = (I − M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹ J)(ν⁻ + M⁻¹(τ − h)Δt), with ν = [q̇₁; q̇₂; ν_box] and J the
+//! relative 6D twist of each pad frame with respect to the box-fixed frame at the same place.
 
 use super::arm::{ArmData, Jac, VecJ, PAD_LINK};
 use super::spatial::Pose;
@@ -12,39 +12,103 @@ use nalgebra::{SMatrix, SVector, Vector3};
 pub const NV: usize = 20;
 pub type VecV = SVector<f64, NV>;
 
-/// Post-impact generalised velocity predicted by the rigid impact map.
-pub fn impact_map(
-    model: &Model,
-    q: &[VecJ; 2],
+/// The torque-compensated map of a step (van Steen et al., IEEE T-RO 2024; the discrete
+/// constrained dynamics): ν_{k+1} = P_{k+1}(ν_k + M_k⁻¹(τ_k − h_k)Δt) is
+/// `now.project(&before.free_step(ν_k, τ_k, Δt), contact_{k+1})`.
+///
+/// The combined system at a state: mass matrix M, bias h (arms: C q̇ + g; box:
+/// [−m g; ω × ᵂI ω]) and the 12 × 20 pad–box relative-twist Jacobian J (rows 6a..6a+6: pad
+/// `a`), all from the controller model.
+pub struct ImpactSystem {
+    pub m: SMatrix<f64, NV, NV>,
+    pub h: VecV,
+    pub j: SMatrix<f64, 12, NV>,
+}
+
+impl ImpactSystem {
+    /// The system at joint angles `q` (with joint velocities `dq` for the arms' bias) and the
+    /// box pose and angular velocity.
+    pub fn at(
+        model: &Model,
+        q: &[VecJ; 2],
+        dq: &[VecJ; 2],
+        box_pose: &Pose,
+        box_angvel: &Vector3<f64>,
+    ) -> ImpactSystem {
+        let mut s = ImpactSystem {
+            m: SMatrix::zeros(),
+            h: VecV::zeros(),
+            j: SMatrix::zeros(),
+        };
+        let mut d = ArmData::default();
+        let mut jp = Jac::zeros();
+        for a in 0..2 {
+            let arm = &model.arms[a];
+            arm.forward_kinematics(&mut d, &q[a]);
+            let mut m = super::MatJ::zeros();
+            arm.crba(&d, &mut m);
+            s.m.fixed_view_mut::<7, 7>(7 * a, 7 * a).copy_from(&m);
+            s.h.fixed_rows_mut::<7>(7 * a)
+                .copy_from(&arm.rnea(&d, &dq[a], &VecJ::zeros(), true));
+            let pad = arm.pad_pose(&d);
+            arm.point_jacobian(&d, PAD_LINK, &pad.p, &mut jp);
+            s.j.fixed_view_mut::<6, 7>(6 * a, 7 * a).copy_from(&jp);
+            let jb = model.box_body.point_jacobian(box_pose, &pad.p);
+            s.j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
+        }
+        s.m.fixed_view_mut::<6, 6>(14, 14)
+            .copy_from(&model.box_body.mass_matrix(box_pose));
+        s.h.fixed_rows_mut::<6>(14)
+            .copy_from(&model.box_body.bias(box_pose, box_angvel));
+        s
+    }
+
+    /// The unconstrained velocity one step later, ν + M⁻¹(τ − h) Δt (`tau`: the arms' joint
+    /// torques; the box is unactuated). `None` if M is singular.
+    pub fn free_step(&self, nu: &VecV, tau: &[VecJ; 2], dt: f64) -> Option<VecV> {
+        let mut f = -self.h;
+        for a in 0..2 {
+            let mut rows = f.fixed_rows_mut::<7>(7 * a);
+            rows += tau[a];
+        }
+        Some(nu + self.m.cholesky()?.solve(&f) * dt)
+    }
+
+    /// The rigid inelastic projection P v, P = I − M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹J, over the rows of the
+    /// pads in `contact` (sticking: the pad's twist equals the box's at the pad). `None` if
+    /// M or J M⁻¹ Jᵀ is singular.
+    pub fn project(&self, v: &VecV, contact: [bool; 2]) -> Option<VecV> {
+        let rows: Vec<usize> = (0..2)
+            .filter(|&a| contact[a])
+            .flat_map(|a| 6 * a..6 * a + 6)
+            .collect();
+        if rows.is_empty() {
+            return Some(*v);
+        }
+        let minv = self.m.cholesky()?.inverse();
+        let j = self.j.select_rows(rows.iter());
+        let jmj = &j * minv * j.transpose();
+        let lam = jmj.cholesky()?.solve(&(&j * v));
+        Some(v - minv * j.transpose() * lam)
+    }
+
+    /// The kinetic-energy norm ‖v‖_M = √(vᵀ M v) (J^½ for a velocity difference).
+    pub fn energy_norm(&self, v: &VecV) -> f64 {
+        v.dot(&(self.m * v)).max(0.0).sqrt()
+    }
+}
+
+/// The generalised velocity ν = [q̇₁; q̇₂; v_box; ω_box].
+pub fn generalized_velocity(
     dq: &[VecJ; 2],
-    box_pose: &Pose,
     box_linvel: &Vector3<f64>,
     box_angvel: &Vector3<f64>,
-) -> Option<VecV> {
-    let mut mm = SMatrix::<f64, NV, NV>::zeros();
-    let mut j = SMatrix::<f64, 12, NV>::zeros();
+) -> VecV {
     let mut nu = VecV::zeros();
-    let mut d = ArmData::default();
-    let mut jp = Jac::zeros();
     for a in 0..2 {
-        let arm = &model.arms[a];
-        arm.forward_kinematics(&mut d, &q[a]);
-        let mut m = super::MatJ::zeros();
-        arm.crba(&d, &mut m);
-        mm.fixed_view_mut::<7, 7>(7 * a, 7 * a).copy_from(&m);
-        let pad = arm.pad_pose(&d);
-        arm.point_jacobian(&d, PAD_LINK, &pad.p, &mut jp);
-        j.fixed_view_mut::<6, 7>(6 * a, 7 * a).copy_from(&jp);
-        let jb = model.box_body.point_jacobian(box_pose, &pad.p);
-        j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
         nu.fixed_rows_mut::<7>(7 * a).copy_from(&dq[a]);
     }
-    mm.fixed_view_mut::<6, 6>(14, 14)
-        .copy_from(&model.box_body.mass_matrix(box_pose));
     nu.fixed_rows_mut::<3>(14).copy_from(box_linvel);
     nu.fixed_rows_mut::<3>(17).copy_from(box_angvel);
-    let minv = mm.cholesky()?.inverse();
-    let jmj = j * minv * j.transpose();
-    let lam = jmj.cholesky()?.solve(&(j * nu));
-    Some(nu - minv * j.transpose() * lam)
+    nu
 }

@@ -10,8 +10,8 @@ use super::drive::{Flow, Observer};
 use crate::control::detect::ContactCriteria;
 use crate::control::{Controller, StepOutput};
 use crate::interface::{SensorReading, TorqueCommand};
-use crate::model::impact::{impact_map, VecV};
-use crate::model::VecJ;
+use crate::model::impact::{generalized_velocity, ImpactSystem, VecV};
+use crate::model::{VecJ, NJ};
 use crate::trajectory::reference::References;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -99,25 +99,52 @@ metric_table! {
     peak_dir_err_post: "1",
     /// Peak commanded joint torque, max over steps, arms and joints of |τ| (N m).
     peak_tau: "N m",
-    /// Peak torque change between consecutive control steps, max over joints (N m).
+    /// Peak torque relative to the joint's limit: max over steps, arms and joints of
+    /// |τ|/τ_max (1 = at the limit).
+    peak_tau_ratio: "1",
+    /// Control steps in which any joint's torque is ≥ 0.99 of its limit (saturated).
+    saturated_steps: "1",
+    /// Peak torque change between consecutive control steps, max over joints,
+    /// max_k ‖τ_k − τ_{k−1}‖_∞ (N m).
     peak_tau_jump: "N m",
+    /// The same within 20 ms after entering the post-impact mode (from the entry step's
+    /// jump on; N m).
+    peak_tau_jump_post_entry: "N m",
+    /// Peak torque rate, peak_tau_jump / Δt (N m/s).
+    peak_tau_rate: "N m/s",
     /// Peak total normal contact force of a pad (N).
     peak_contact_force: "N",
     /// Box position error against the post-impact reference at t_f (m).
     final_box_pos_err: "m",
     /// Box orientation error ‖log(Rᵀ R_ref)‖ against the post-impact reference at t_f (rad).
     final_box_ori_err: "rad",
-    /// Relative distance of the simulated generalised velocity, when the impact is complete,
-    /// from the model's rigid inelastic impact map ν⁺ = (I − M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹J)ν⁻.
-    impact_map_vel_err: "1",
-    /// The same for the box's linear velocity only.
-    impact_map_box_vel_err: "1",
+    /// Relative error of the torque-compensated rigid impact map of the last impact event
+    /// against the simulation at the instant the impact is complete, in the kinetic-energy
+    /// norm: ‖ν_sim − ν_map‖_M / ‖ν_sim‖_M, with ν_map propagated from the state before the
+    /// event by ν_{k+1} = P_{k+1}(ν_k + M⁻¹(τ_k − h_k)Δt), P = I − M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹J over
+    /// the pads in contact (van Steen et al., IEEE T-RO 2024).
+    impact_map_energy_err: "1",
+    /// The same for the first impact event: its map against the simulation just before the
+    /// next event starts (or at completion for a single event).
+    impact_map_first_event_err: "1",
+    /// Impact-time mismatch t_first_impact − τ (s; < 0: early).
+    impact_time_mismatch: "s",
+    /// Time between the first contacts of the two pads (s; 0: simultaneous).
+    impact_spread: "s",
     /// Largest slide of a pad along the box face after full contact (m).
     max_pad_slip: "m",
     /// Time the controller left the ante-impact mode (s).
     t_leave_ante: "s",
     /// Time the controller entered the post-impact mode (s).
     t_enter_post: "s",
+    /// The run's box position offset from the nominal pose along x (m).
+    box_offset_x: "m",
+    /// The run's box position offset along y, the face normal (m).
+    box_offset_y: "m",
+    /// The run's box yaw from the nominal pose (deg).
+    box_yaw_deg: "deg",
+    /// The run's largest initial joint-angle offset from its named configuration (deg).
+    joint_perturbation_max_deg: "deg",
 }
 
 /// Number of metrics.
@@ -151,97 +178,156 @@ pub(crate) fn fmax(a: f64, b: f64) -> f64 {
     }
 }
 
+/// What the lift tracker needs to know of the run besides the readings.
+#[derive(Clone, Copy, Debug)]
+pub struct TrackerSettings {
+    pub crit: ContactCriteria,
+    pub pad_side: f64,
+    /// Joint torque limits per arm (N m).
+    pub max_tau: [[f64; NJ]; 2],
+    /// Control period Δt (s).
+    pub dt: f64,
+    /// Nominal impact time τ (s).
+    pub tau: f64,
+}
+
+/// Torques at or above this fraction of the limit count as saturated.
+pub const SATURATION: f64 = 0.99;
+/// Window after entering the post-impact mode for `peak_tau_jump_post_entry` (s).
+pub const POST_ENTRY_WINDOW: f64 = 0.02;
+
+/// The torque-compensated impact maps in progress: of the current (last) impact event and
+/// of the first one, both propagated to the previous reading.
+#[derive(Default)]
+struct ImpactMaps {
+    last: Option<VecV>,
+    first: Option<VecV>,
+    /// The impact is complete: no more propagation.
+    done: bool,
+}
+
 /// Running computation of the lift metrics from the sensor readings and the controller's
 /// telemetry (the simulator's internals are not needed).
 pub struct LiftTracker {
     pub m: LiftMetrics,
-    crit: ContactCriteria,
-    pad_side: f64,
+    set: TrackerSettings,
     in_contact: [bool; 2],
     episode_max_points: [usize; 2],
     events: [u32; 2],
+    first_contact: [Option<f64>; 2],
     prev_tau: Option<[VecJ; 2]>,
     prev_state: Option<SensorReading>,
-    impact_pred: Option<VecV>,
+    maps: ImpactMaps,
     slip_ref: Option<[Vector3<f64>; 2]>,
 }
 
 impl LiftTracker {
-    pub fn new(crit: ContactCriteria, pad_side: f64) -> Self {
+    pub fn new(set: TrackerSettings) -> Self {
+        let mut m = LiftMetrics::nan();
+        m.saturated_steps = 0.0;
         LiftTracker {
-            m: LiftMetrics::nan(),
-            crit,
-            pad_side,
+            m,
+            set,
             in_contact: [false; 2],
             episode_max_points: [0; 2],
             events: [0; 2],
+            first_contact: [None; 2],
             prev_tau: None,
             prev_state: None,
-            impact_pred: None,
+            maps: ImpactMaps::default(),
             slip_ref: None,
         }
     }
 
     /// Contact onsets and new contact points (point → line → surface: separate impacts).
-    fn count_events(&mut self, s: &SensorReading) {
+    /// Returns whether an impact event starts at this reading.
+    fn count_events(&mut self, s: &SensorReading) -> bool {
+        let crit = self.set.crit;
+        let mut event = false;
         for a in 0..2 {
             let c = &s.pads[a];
-            let now = self.crit.in_contact(c);
+            let now = crit.in_contact(c);
             let counted = (0..c.n_points.min(c.points.len()))
-                .filter(|&i| c.point_normal_forces[i] > self.crit.point_force_min)
+                .filter(|&i| c.point_normal_forces[i] > crit.point_force_min)
                 .count();
             if now && (!self.in_contact[a] || counted > self.episode_max_points[a]) {
                 self.events[a] += 1;
                 self.episode_max_points[a] = counted;
+                event = true;
+            }
+            if now && self.first_contact[a].is_none() {
+                self.first_contact[a] = Some(s.t);
             }
             self.in_contact[a] = now;
             self.m.peak_contact_force = fmax(self.m.peak_contact_force, c.normal_force);
         }
         self.m.impact_events_kuka1 = self.events[0] as f64;
         self.m.impact_events_kuka2 = self.events[1] as f64;
+        if let [Some(a), Some(b)] = self.first_contact {
+            self.m.impact_spread = (a - b).abs();
+        }
+        event
     }
 
-    /// First impact and full contact times; the rigid impact map from the state just before
-    /// the first impact.
-    fn impact_times(&mut self, s: &SensorReading, ctrl: &Controller) -> bool {
+    /// First impact and full contact times. Returns whether both pads are in full surface
+    /// contact.
+    fn impact_times(&mut self, s: &SensorReading) -> bool {
         let any = self.in_contact[0] || self.in_contact[1];
         if any && self.m.t_first_impact.is_nan() {
             self.m.t_first_impact = s.t;
-            if let Some(p) = &self.prev_state {
-                self.impact_pred = impact_map(
-                    ctrl.model(),
-                    &p.q,
-                    &p.dq,
-                    &p.box_pose,
-                    &p.box_linvel,
-                    &p.box_angvel,
-                );
-            }
+            self.m.impact_time_mismatch = s.t - self.set.tau;
         }
-        let full = (0..2).all(|a| self.crit.full_contact(&s.pads[a], self.pad_side));
+        let crit = &self.set.crit;
+        let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.set.pad_side));
         if full && self.m.t_full_contact.is_nan() && !self.m.t_first_impact.is_nan() {
             self.m.t_full_contact = s.t;
         }
         full
     }
 
-    /// When the impact is complete (same criterion as the calibration): the simulated
-    /// velocity against the rigid map.
-    fn impact_map_error(&mut self, s: &SensorReading, full: bool) {
-        let (Some(pred), Some(p)) = (self.impact_pred, &self.prev_state) else {
+    /// The impact maps: restarted from the previous reading at each event (the first one
+    /// kept apart), propagated one step, compared with the simulation when the first event
+    /// ends and when the impact is complete (full surface contact, box velocity settled: the
+    /// calibration's criterion).
+    fn impact_maps(&mut self, s: &SensorReading, ctrl: &Controller, event: bool, full: bool) {
+        let (Some(p), Some(tau)) = (self.prev_state, self.prev_tau) else {
             return;
         };
-        let settled = (s.box_linvel - p.box_linvel).norm() < IMPACT_SETTLED_DV;
-        if full && settled && self.m.impact_map_vel_err.is_nan() {
-            let mut sim = VecV::zeros();
-            for a in 0..2 {
-                sim.fixed_rows_mut::<7>(7 * a).copy_from(&s.dq[a]);
+        if self.maps.done || !(event || self.maps.last.is_some()) {
+            return;
+        }
+        let model = ctrl.model();
+        let sys_p = ImpactSystem::at(model, &p.q, &p.dq, &p.box_pose, &p.box_angvel);
+        let nu_p = generalized_velocity(&p.dq, &p.box_linvel, &p.box_angvel);
+        if event {
+            if let (Some(f), true) = (self.maps.first, self.m.impact_map_first_event_err.is_nan()) {
+                // the first event ended at the previous reading
+                self.m.impact_map_first_event_err = relative_energy_err(&sys_p, &nu_p, &f);
             }
-            sim.fixed_rows_mut::<3>(14).copy_from(&s.box_linvel);
-            sim.fixed_rows_mut::<3>(17).copy_from(&s.box_angvel);
-            self.m.impact_map_vel_err = (sim - pred).norm() / pred.norm().max(1e-9);
-            let bp = Vector3::new(pred[14], pred[15], pred[16]);
-            self.m.impact_map_box_vel_err = (s.box_linvel - bp).norm() / bp.norm().max(1e-9);
+            self.maps.last = Some(nu_p);
+            if self.maps.first.is_none() {
+                self.maps.first = Some(nu_p);
+            }
+        }
+        let sys_s = ImpactSystem::at(model, &s.q, &s.dq, &s.box_pose, &s.box_angvel);
+        let (contact, dt) = (self.in_contact, self.set.dt);
+        let step = |nu: &VecV| {
+            sys_p
+                .free_step(nu, &tau, dt)
+                .and_then(|v| sys_s.project(&v, contact))
+        };
+        self.maps.last = self.maps.last.as_ref().and_then(step);
+        self.maps.first = self.maps.first.as_ref().and_then(step);
+        let settled = (s.box_linvel - p.box_linvel).norm() < IMPACT_SETTLED_DV;
+        if full && settled {
+            let nu_s = generalized_velocity(&s.dq, &s.box_linvel, &s.box_angvel);
+            if let Some(l) = self.maps.last {
+                self.m.impact_map_energy_err = relative_energy_err(&sys_s, &nu_s, &l);
+            }
+            if let (Some(f), true) = (self.maps.first, self.m.impact_map_first_event_err.is_nan()) {
+                self.m.impact_map_first_event_err = relative_energy_err(&sys_s, &nu_s, &f);
+            }
+            self.maps.done = self.maps.last.is_some();
         }
     }
 
@@ -303,14 +389,29 @@ impl LiftTracker {
         *d = fmax(*d, de);
     }
 
-    /// Peak torque and torque jump of the command.
-    fn torques(&mut self, cmd: &TorqueCommand) {
+    /// Peak torque, its ratio to the limit, saturation, and the torque jumps (overall and
+    /// after entering the post-impact mode).
+    fn torques(&mut self, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Controller) {
+        let post_entry = ctrl.events().t_enter_post;
+        let in_window = post_entry.is_some_and(|t0| s.t >= t0 && s.t < t0 + POST_ENTRY_WINDOW);
+        let mut saturated = false;
         for a in 0..2 {
             self.m.peak_tau = fmax(self.m.peak_tau, cmd.tau[a].amax());
+            for (t, l) in cmd.tau[a].iter().zip(&self.set.max_tau[a]) {
+                let r = t.abs() / l;
+                self.m.peak_tau_ratio = fmax(self.m.peak_tau_ratio, r);
+                saturated |= r >= SATURATION;
+            }
             if let Some(p) = &self.prev_tau {
-                self.m.peak_tau_jump = fmax(self.m.peak_tau_jump, (cmd.tau[a] - p[a]).amax());
+                let jump = (cmd.tau[a] - p[a]).amax();
+                self.m.peak_tau_jump = fmax(self.m.peak_tau_jump, jump);
+                if in_window {
+                    self.m.peak_tau_jump_post_entry = fmax(self.m.peak_tau_jump_post_entry, jump);
+                }
             }
         }
+        self.m.saturated_steps += saturated as u8 as f64;
+        self.m.peak_tau_rate = self.m.peak_tau_jump / self.set.dt;
         self.prev_tau = Some(cmd.tau);
     }
 
@@ -325,22 +426,50 @@ impl LiftTracker {
 
     /// Whether both pads are in full surface contact / in contact in a reading.
     pub fn contact_state(&self, s: &SensorReading) -> (bool, bool) {
-        let full = (0..2).all(|a| self.crit.full_contact(&s.pads[a], self.pad_side));
-        let held = (0..2).all(|a| self.crit.in_contact(&s.pads[a]));
+        let crit = &self.set.crit;
+        let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.set.pad_side));
+        let held = (0..2).all(|a| crit.in_contact(&s.pads[a]));
         (full, held)
     }
+}
+
+/// ‖ν_sim − ν_map‖_M / ‖ν_sim‖_M.
+fn relative_energy_err(sys: &ImpactSystem, nu_sim: &VecV, nu_map: &VecV) -> f64 {
+    sys.energy_norm(&(nu_sim - nu_map)) / sys.energy_norm(nu_sim).max(1e-12)
 }
 
 impl Observer for LiftTracker {
     fn after(&mut self, s: &SensorReading, out: &StepOutput, ctrl: &Controller) -> Flow {
         let cmd = &out.command;
-        self.count_events(s);
-        let full = self.impact_times(s, ctrl);
-        self.impact_map_error(s, full);
+        let event = self.count_events(s);
+        let full = self.impact_times(s);
+        self.impact_maps(s, ctrl, event, full);
         self.pad_slip(s, ctrl);
         self.task_errors(ctrl);
-        self.torques(cmd);
+        self.torques(s, cmd, ctrl);
         self.prev_state = Some(*s);
         Flow::Continue
     }
+}
+
+/// The metric table as Markdown (docs/metrics.md; a test keeps the page equal to it).
+pub fn metrics_markdown() -> String {
+    let mut s = String::from(
+        "# Run metrics\n\n\
+         Columns of `runs.parquet` (after the keys and `outcome`, `error`) and keys of a run's\n\
+         `summary.json`, in this order; null (NaN in JSON) where a metric does not apply. Generated\n\
+         from `METRIC_TABLE` in `src/sim/metrics.rs` (regenerate with\n\
+         `REFSPREAD_UPDATE_DOCS=1 cargo test --release --test metrics`).\n\n\
+         | metric | unit | definition |\n|---|---|---|\n",
+    );
+    for m in METRIC_TABLE {
+        let doc = m.doc.split_whitespace().collect::<Vec<_>>().join(" ");
+        s.push_str(&format!(
+            "| `{}` | {} | {} |\n",
+            m.name,
+            m.unit,
+            doc.replace('|', "\\|")
+        ));
+    }
+    s
 }

@@ -33,7 +33,7 @@ use anyhow::Result;
 use drive::{
     drive, DivergenceGuard, Flow, LastReading, Observer, QpStats, StopWhenGaveUp, TorqueRatio,
 };
-use metrics::LiftTracker;
+use metrics::{LiftTracker, TrackerSettings};
 use record::TraceRecorder;
 use serde::Serialize;
 use std::time::Instant;
@@ -212,7 +212,15 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
             t_check: opts.t_check,
             best: None,
         },
-        lift: box_run.then(|| LiftTracker::new(settings.contact, setup.scene.pad_side)),
+        lift: box_run.then(|| {
+            LiftTracker::new(TrackerSettings {
+                crit: settings.contact,
+                pad_side: setup.scene.pad_side,
+                max_tau: [0, 1].map(|a| setup.model.arms[a].max_torque),
+                dt,
+                tau: scenario.timing.tau,
+            })
+        }),
         recorder: TraceRecorder::with_capacity(n_steps),
         last: LastReading::default(),
     };
@@ -240,7 +248,30 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         drive(&mut plant, &mut ctrl, n_steps, &mut list);
     }
     let wall = start.elapsed().as_secs_f64();
-    Ok(summarize(scenario, opts, &ctrl, o, t_end, wall))
+    let mut r = summarize(scenario, opts, &ctrl, o, t_end, wall);
+    if box_run {
+        record_perturbation(&mut r.summary.lift, scenario, setup, opts, &q0);
+    }
+    Ok(r)
+}
+
+/// The perturbation the run got: the box pose offset from the nominal pose and the largest
+/// initial joint offset from the named configuration (0 when it has no name).
+fn record_perturbation(
+    m: &mut LiftMetrics,
+    scenario: &Scenario,
+    setup: &Setup,
+    opts: &RunOptions,
+    q0: &[VecJ; 2],
+) {
+    m.box_offset_x = setup.scene.box_offset.x;
+    m.box_offset_y = setup.scene.box_offset.y;
+    m.box_yaw_deg = setup.scene.box_yaw.to_degrees();
+    m.joint_perturbation_max_deg = scenario.initial_q(&opts.config).map_or(f64::NAN, |q| {
+        (0..2)
+            .map(|a| (q0[a] - q[a]).amax().to_degrees())
+            .fold(0.0, f64::max)
+    });
 }
 
 /// The summary of a finished run: metrics, outcome, statistics.

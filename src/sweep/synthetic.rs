@@ -50,7 +50,7 @@ impl Runner for SyntheticRunner {
         m.peak_contact_force = 30.0 * sc.box_mass * (1.0 + gap);
         m.final_box_pos_err = 0.001 * (1.0 + v) + dq * 1e-2;
         if s.variants.len() > 1 && spec.variant == Variant::OpenLoop {
-            m.impact_map_vel_err = 0.05 + dq;
+            m.impact_map_energy_err = 0.05 + dq;
         }
         let outcome = if spec.config == "nan" {
             m = LiftMetrics::nan();
