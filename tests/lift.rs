@@ -110,10 +110,17 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
     assert_eq!(m.impact_map_first_event_err, m.impact_map_energy_err);
 }
 
+/// Early, late and non-simultaneous impacts (box shifted ±1 cm along y, yawed ±2°): the RS
+/// variants lift the box with a real intermediate mode. With the bench's contact law
+/// (T_v = 20 ms) they stay off the torque limits and their torque jumps are below no-rs's; with
+/// the thesis's (T_v = Δt) no-rs shows the error peaking of Figs 2.3/2.4 when the impact comes
+/// early or late.
 #[test]
 fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks() {
-    let sc = scenario();
-    let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let default = scenario();
+    let mut thesis = default.clone();
+    thesis.timing.contact_velocity_tc = thesis.timing.control_period;
+    let (setup, _) = Setup::calibrated(&default, &default.scene().unwrap()).unwrap();
     let perturbations = [
         (0.01, 0.0, "box +1 cm y"),
         (-0.01, 0.0, "box -1 cm y"),
@@ -121,50 +128,59 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
         (0.0, -2.0, "box yaw -2°"),
     ];
     let variants = [Variant::OpenLoop, Variant::PartialOpenLoop, Variant::NoRs];
-    let jobs: Vec<(usize, Variant)> = (0..4).flat_map(|p| variants.map(|v| (p, v))).collect();
-    let out: Vec<(usize, Variant, Summary)> = jobs
+    let jobs: Vec<(usize, usize, Variant)> = (0..2)
+        .flat_map(|k| (0..4).flat_map(move |p| variants.map(|v| (k, p, v))))
+        .collect();
+    let out: Vec<(usize, usize, Variant, Summary)> = jobs
         .par_iter()
-        .map(|&(p, v)| {
-            (
-                p,
-                v,
-                run(
-                    &sc,
-                    &setup,
-                    "nominal",
-                    v,
-                    perturbations[p].0,
-                    perturbations[p].1,
-                ),
-            )
+        .map(|&(k, p, v)| {
+            let sc = if k == 0 { &default } else { &thesis };
+            let (dy, yaw, _) = perturbations[p];
+            (k, p, v, run(sc, &setup, "nominal", v, dy, yaw))
         })
         .collect();
-    let get = |p: usize, v: Variant| &out.iter().find(|o| o.0 == p && o.1 == v).unwrap().2;
+    let get = |k: usize, p: usize, v: Variant| {
+        &out.iter()
+            .find(|o| o.0 == k && o.1 == p && o.2 == v)
+            .unwrap()
+            .3
+    };
     let mut ratios = Vec::new();
     for (p, (_, _, name)) in perturbations.iter().enumerate() {
         for v in [Variant::OpenLoop, Variant::PartialOpenLoop] {
-            let s = get(p, v);
+            let s = get(0, p, v);
             let m = &s.lift;
             println!(
-                "{name} {}: {} intermediate {:.1} ms, impact events {}/{}, peak post errors {:.2e} m / {:.2e} rad, peak torque jump {:.1} N m",
+                "{name} {}: {} intermediate {:.1} ms, impact events {}/{}, peak post errors {:.2e} m / {:.2e} rad, peak torque jump {:.1} N m, peak |tau|/limit {:.2}",
                 s.variant, s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
-                m.peak_pos_err_post, m.peak_ori_err_post, m.peak_tau_jump
+                m.peak_pos_err_post, m.peak_ori_err_post, m.peak_tau_jump, m.peak_tau_ratio
             );
             assert_eq!(s.outcome, Outcome::Lifted, "{name} {}", s.variant);
             // the intermediate mode actually happens: non-zero duration, several impacts
             assert!(m.intermediate_duration > 0.0);
             assert!(m.impact_events_kuka1 + m.impact_events_kuka2 >= 3.0);
+            // no input peaks: off the torque limits, jumps below no-rs's
+            assert!(m.peak_tau_ratio <= 0.95, "{name} {}", s.variant);
+            let n = get(0, p, Variant::NoRs);
+            assert!(
+                m.peak_tau_jump < n.lift.peak_tau_jump,
+                "{name} {}: {} vs no-rs {}",
+                s.variant,
+                m.peak_tau_jump,
+                n.lift.peak_tau_jump
+            );
         }
-        let n = get(p, Variant::NoRs);
-        let rs = get(p, Variant::OpenLoop);
+        let n = get(1, p, Variant::NoRs);
+        let rs = get(1, p, Variant::OpenLoop);
         let ratio = n.lift.peak_pos_err_post / rs.lift.peak_pos_err_post;
         println!(
-            "{name} no-rs: {} peak post error {:.2e} m ({ratio:.2}x open-loop), peak torque jump {:.1} N m (open-loop {:.1})",
+            "{name}, thesis contact law: no-rs {} peak post error {:.2e} m ({ratio:.2}x open-loop), peak torque jump {:.1} N m (open-loop {:.1})",
             n.outcome, n.lift.peak_pos_err_post, n.lift.peak_tau_jump, rs.lift.peak_tau_jump
         );
         ratios.push(ratio);
     }
-    // error peaking of the classical tracking when the impact comes early or late (box shifted)
+    // error peaking of the classical tracking when the impact comes early or late (box
+    // shifted), with the thesis's formulation
     assert!(ratios[0] > 1.2 && ratios[1] > 1.2, "{ratios:?}");
 }
 
@@ -190,8 +206,12 @@ fn shadow_run(
     };
     let st = controller_settings(&sc, &setup.scene, &opts, ModeScope::AllModes);
     let mut slow_st = st.clone();
+    // Clarabel at a tolerance well below the default's 1e-8, so that the comparison measures
+    // the fast path and not Clarabel's stopping point
     slow_st.qp = QpConfig {
         fast_path: false,
+        tol: 1e-10,
+        max_iter: 200,
         ..st.qp.clone()
     };
     let mut fast = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, st);
@@ -207,6 +227,7 @@ fn shadow_run(
     plant.set_state(&q0, &[refspread::model::VecJ::zeros(); 2]);
     let (mut steps, mut exact, mut active) = ([0usize; 3], [0usize; 3], [0usize; 3]);
     let mut worst = [0.0f64; 3];
+    let mut unsettled = 0;
     for _ in 0..1500 {
         let s = plant.sense();
         let a = fast.step(&s);
@@ -217,8 +238,14 @@ fn shadow_run(
             Mode::Intermediate => 1,
             Mode::Post => 2,
         };
-        assert!(a.qp.status.is_ok() && b.qp.status.is_ok());
+        assert!(a.qp.status.is_ok());
         assert_ne!(b.qp.status, QpStatus::SolvedExact);
+        if !b.qp.status.is_ok() {
+            // Clarabel did not reach the tight tolerance: no reference for this step
+            unsettled += 1;
+            plant.step(&a.command);
+            continue;
+        }
         steps[m] += 1;
         if a.qp.status == QpStatus::SolvedExact {
             exact[m] += 1;
@@ -239,8 +266,13 @@ fn shadow_run(
     println!(
         "{} (joints ±{joint_offset_deg}°, box {box_offset_y} m): steps per mode {steps:?}, \
          exact {exact:?}, exact with active inequalities {active:?}, worst relative torque \
-         difference {worst:?}",
+         difference {worst:?}; {unsettled} steps where the reference Clarabel did not settle",
         variant.as_str()
+    );
+    // (no-rs with the torque limits active at the start: about 6 % of its ante steps)
+    assert!(
+        unsettled * 10 < steps.iter().sum::<usize>(),
+        "{unsettled} unsettled steps"
     );
     (steps, exact, active, worst)
 }

@@ -767,8 +767,9 @@ fn omitted_fields_take_the_table_defaults() {
             checked += 1;
         }
     }
-    assert_eq!(checked, 9); // control_period and the perturbations but the truncation bound
-                            // every [setup] field is linked to the scene (its default)
+    // control_period, contact_velocity_tc and the perturbations but the truncation bound
+    assert_eq!(checked, 10);
+    // every [setup] field is linked to the scene (its default)
     assert!(refspread::scenario::Setup::<f64>::FIELDS
         .iter()
         .all(|f| f.scene.is_some() && f.default == DefaultValue::Scene));

@@ -161,6 +161,11 @@ pub struct PostSettings {
     /// `None` is the thesis's per-step law (it changes with the control period); `Some(T)`
     /// keeps the same physical law at any period (equal to the thesis's at Δt = T).
     pub contact_time_constant: Option<f64>,
+    /// Time constant T_v in which the contact constraint drives the pad–box relative twist to
+    /// its target (s). The thesis (eq 2.52) does it in one step: T_v = the stabilisation time
+    /// constant above (1 ms). Longer keeps the QP from commanding the impulse that cancels the
+    /// impact's residual sliding in one step (the torque peaks at the switch into post).
+    pub contact_velocity_time_constant: f64,
     /// Box position / orientation task gains and weights.
     pub box_position: TaskGains,
     pub box_orientation: TaskGains,
@@ -179,6 +184,7 @@ impl Default for PostSettings {
             force_weight: 10.0,
             contact_err_gain: 0.002,
             contact_time_constant: Some(1e-3),
+            contact_velocity_time_constant: 1e-3,
             box_position: g,
             box_orientation: g,
         }
@@ -420,14 +426,17 @@ impl Constraint for BoxDynamics<'_> {
 }
 
 /// Pad–box contact constraint of one arm (eq 2.52): the relative twist of the pad frame with
-/// respect to the box-fixed frame at the same point, v_rel = J q̇ − J_b ν, is driven in one
-/// step to `k_err · Err / Δt`:
-/// (J q̈ + J̇q̇ − J_b ν̇ − J̇_b ν) Δt + v_rel − k_err Err/Δt = 0.
+/// respect to the box-fixed frame at the same point, v_rel = J q̇ − J_b ν, is driven to
+/// `k_err · Err / Δt` with the time constant T_v:
+/// (J q̈ + J̇q̇ − J_b ν̇ − J̇_b ν) T_v + v_rel − k_err Err/Δt = 0
+/// (the thesis: T_v = Δt, i.e. in one step).
 pub struct ContactConstraint<'f> {
     pub arm: usize,
     pub frame: &'f PostFrame,
     pub dt: f64,
     pub err_gain: f64,
+    /// T_v (s).
+    pub vel_tc: f64,
 }
 
 impl Constraint for ContactConstraint<'_> {
@@ -449,7 +458,7 @@ impl Constraint for ContactConstraint<'_> {
         let pf = &self.frame.pads[self.arm];
         let col = ctx.layout.arm_ddq[self.arm];
         let v_rel = pf.twist - pf.box_twist;
-        let rhs = (pf.err * (self.err_gain / self.dt) - v_rel) / self.dt - pf.jdqd + pf.jbdnu;
+        let rhs = (pf.err * (self.err_gain / self.dt) - v_rel) / self.vel_tc - pf.jdqd + pf.jbdnu;
         for r in 0..6 {
             for c in 0..NJ {
                 a[(r, col + c)] = pf.jac[(r, c)];

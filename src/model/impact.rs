@@ -67,9 +67,9 @@ impl ImpactSystem {
     /// torques; the box is unactuated). `None` if M is singular.
     pub fn free_step(&self, nu: &VecV, tau: &[VecJ; 2], dt: f64) -> Option<VecV> {
         let mut f = -self.h;
-        for a in 0..2 {
+        for (a, t) in tau.iter().enumerate() {
             let mut rows = f.fixed_rows_mut::<7>(7 * a);
-            rows += tau[a];
+            rows += t;
         }
         Some(nu + self.m.cholesky()?.solve(&f) * dt)
     }
@@ -105,8 +105,8 @@ pub fn generalized_velocity(
     box_angvel: &Vector3<f64>,
 ) -> VecV {
     let mut nu = VecV::zeros();
-    for a in 0..2 {
-        nu.fixed_rows_mut::<7>(7 * a).copy_from(&dq[a]);
+    for (a, d) in dq.iter().enumerate() {
+        nu.fixed_rows_mut::<7>(7 * a).copy_from(d);
     }
     nu.fixed_rows_mut::<3>(14).copy_from(box_linvel);
     nu.fixed_rows_mut::<3>(17).copy_from(box_angvel);

@@ -17,6 +17,15 @@ fn d_period<N: From<f64>>() -> N {
     N::from(CONTROL_PERIOD)
 }
 
+/// Default time constant T_v of the contact constraint's relative-velocity law (s): chosen by
+/// the A/B study in bench/README.md ("Reference spreading without input peaks"); the thesis's
+/// formulation (the velocity cancelled in one step) is `CONTROL_PERIOD`.
+pub const CONTACT_VELOCITY_TC: f64 = 0.02;
+
+fn d_contact_tc<N: From<f64>>() -> N {
+    N::from(CONTACT_VELOCITY_TC)
+}
+
 const fn num(unit: &'static str, default: DefaultValue, allowed: Allowed) -> FieldSpec {
     FieldSpec::new(Kind::Num, unit, default, allowed)
 }
@@ -41,6 +50,10 @@ section! {
         #[serde(default = "d_period")]
         control_period: N => num, num("s", DefaultValue::Value(CONTROL_PERIOD),
             open(0.0, 0.01, "a control period (s)")).doc("control period = plant step");
+        #[serde(default = "d_contact_tc")]
+        contact_velocity_tc: N => num, num("s", DefaultValue::Value(CONTACT_VELOCITY_TC),
+            closed(1e-4, 1.0, "a time constant (s)"))
+            .doc("T_v of the post-impact contact constraint: the pad–box relative twist is driven to its target with this time constant (eq 2.52 cancels it in one step: 0.001 is the thesis's formulation)");
     }
 }
 

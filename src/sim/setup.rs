@@ -240,6 +240,7 @@ pub fn controller_settings(
         friction: scene.friction,
         box_position: scenario.gains.position,
         box_orientation: scenario.gains.orientation,
+        contact_velocity_time_constant: t.contact_velocity_tc,
         ..Default::default()
     };
     ControllerSettings {

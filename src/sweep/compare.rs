@@ -289,8 +289,11 @@ fn pair_rows(
     Ok((key_columns, partner))
 }
 
+/// Per metric column, its values (null where missing or not finite).
+type MetricValues = Vec<Vec<Option<f64>>>;
+
 /// The metric columns present, with their finite values (others null).
-fn metric_columns(df: &DataFrame) -> Result<(Vec<&'static str>, Vec<Vec<Option<f64>>>)> {
+fn metric_columns(df: &DataFrame) -> Result<(Vec<&'static str>, MetricValues)> {
     let names: Vec<&'static str> = METRICS
         .iter()
         .copied()

@@ -50,6 +50,7 @@ impl<'f> PostConstraints<'f> {
                 frame,
                 dt,
                 err_gain,
+                vel_tc: settings.post.contact_velocity_time_constant,
             }),
             torque: [0, 1].map(|arm| PostTorqueLimits { arm, frame, scale }),
         }
