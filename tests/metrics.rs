@@ -27,9 +27,8 @@ fn the_struct_the_names_and_the_columns_follow_the_table() {
         assert!(!d.doc.is_empty() && !d.unit.is_empty(), "{}", d.name);
         *m.get_mut(d.name).unwrap() = k as f64;
     }
-    let v = m.values();
-    for k in 0..METRIC_COUNT {
-        assert_eq!(v[k], k as f64);
+    for (k, v) in m.values().iter().enumerate() {
+        assert_eq!(*v, k as f64);
     }
     assert!(m.get("no_such_metric").is_none());
 }

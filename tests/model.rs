@@ -300,9 +300,9 @@ fn impact_map_projection_and_free_step() {
     let nu = generalized_velocity(&dq, &v, &w);
     for contact in [[true, true], [true, false], [false, true]] {
         let p = sys.project(&nu, contact).unwrap();
-        for a in 0..2 {
+        for (a, &touching) in contact.iter().enumerate() {
             let rel = sys.j.fixed_rows::<6>(6 * a) * p;
-            if contact[a] {
+            if touching {
                 assert!(rel.norm() < 1e-9, "pad {a} relative twist {rel}");
             }
         }
