@@ -140,98 +140,9 @@ impl ArmDescription {
     pub fn from_urdf_str(s: &str) -> Result<ArmDescription, DescriptionError> {
         let robot =
             urdf_rs::read_from_string(s).map_err(|e| DescriptionError::Parse(e.to_string()))?;
-        let find_link = |name: &str| {
-            robot
-                .links
-                .iter()
-                .find(|l| l.name == name)
-                .ok_or_else(|| DescriptionError::Structure(format!("missing link `{name}`")))
-        };
-        let inertia_of = |l: &urdf_rs::Link| {
-            let o = &l.inertial.origin;
-            let i = &l.inertial.inertia;
-            let tensor = Matrix3::new(
-                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-            );
-            let frame = Pose::from_xyz_rpy(o.xyz.0, o.rpy.0);
-            Inertia {
-                mass: l.inertial.mass.value,
-                com: frame.p,
-                inertia: frame.r * tensor * frame.r.transpose(),
-            }
-        };
-        // Walk the chain from base_link following revolute joints.
-        let mut joints = Vec::with_capacity(NJ);
-        let mut current = "base_link".to_string();
-        find_link(&current)?;
-        loop {
-            let next = robot
-                .joints
-                .iter()
-                .find(|j| j.parent.link == current && j.joint_type == urdf_rs::JointType::Revolute);
-            let Some(j) = next else { break };
-            let axis = Vector3::from(j.axis.xyz.0);
-            let n = axis.norm();
-            if n.is_nan() || n <= 0.0 {
-                return Err(DescriptionError::Structure(format!(
-                    "joint `{}` has a zero axis",
-                    j.name
-                )));
-            }
-            let child = find_link(&j.child.link)?;
-            joints.push(JointDesc {
-                name: j.name.clone(),
-                origin: Pose::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
-                axis: axis / n,
-                lower: j.limit.lower,
-                upper: j.limit.upper,
-                max_velocity: j.limit.velocity,
-                max_torque: j.limit.effort,
-                link: inertia_of(child),
-            });
-            current = j.child.link.clone();
-        }
-        if joints.len() != NJ {
-            return Err(DescriptionError::Structure(format!(
-                "expected a chain of {NJ} revolute joints from base_link, found {}",
-                joints.len()
-            )));
-        }
-        let mount_joint = robot
-            .joints
-            .iter()
-            .find(|j| j.parent.link == current && j.joint_type == urdf_rs::JointType::Fixed)
-            .ok_or_else(|| {
-                DescriptionError::Structure("no fixed pad joint on the last link".into())
-            })?;
-        let pad_link = find_link(&mount_joint.child.link)?;
-        let col = pad_link
-            .collision
-            .first()
-            .ok_or_else(|| DescriptionError::Structure("pad link has no collision box".into()))?;
-        let urdf_rs::Geometry::Box { size } = &col.geometry else {
-            return Err(DescriptionError::Structure(
-                "pad collision must be a box".into(),
-            ));
-        };
-        let (sx, sy, th) = (size.0[0], size.0[1], size.0[2]);
-        if (sx - sy).abs() > 1e-12 {
-            return Err(DescriptionError::Structure("pad must be square".into()));
-        }
-        let inertia = inertia_of(pad_link);
-        let density = inertia.mass / (sx * sy * th);
-        let plate_center = Vector3::from(col.origin.xyz.0);
-        Ok(ArmDescription {
-            joints,
-            pad: PadDesc {
-                side: sx,
-                thickness: th,
-                density,
-                mount: Pose::from_xyz_rpy(mount_joint.origin.xyz.0, mount_joint.origin.rpy.0),
-                inertia,
-                plate_center,
-            },
-        })
+        let (joints, last) = revolute_chain(&robot)?;
+        let pad = pad_of(&robot, &last)?;
+        Ok(ArmDescription { joints, pad })
     }
 
     /// The same arm with a pad of another side (mass and inertia rescaled).
@@ -247,4 +158,104 @@ impl ArmDescription {
             .link
             .combined(&self.pad.inertia.transformed(&self.pad.mount))
     }
+}
+
+fn find_link<'r>(
+    robot: &'r urdf_rs::Robot,
+    name: &str,
+) -> Result<&'r urdf_rs::Link, DescriptionError> {
+    robot
+        .links
+        .iter()
+        .find(|l| l.name == name)
+        .ok_or_else(|| DescriptionError::Structure(format!("missing link `{name}`")))
+}
+
+/// A link's inertia in its own frame (the URDF's inertial origin applied).
+fn inertia_of(l: &urdf_rs::Link) -> Inertia {
+    let o = &l.inertial.origin;
+    let i = &l.inertial.inertia;
+    let tensor = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    let frame = Pose::from_xyz_rpy(o.xyz.0, o.rpy.0);
+    Inertia {
+        mass: l.inertial.mass.value,
+        com: frame.p,
+        inertia: frame.r * tensor * frame.r.transpose(),
+    }
+}
+
+/// The chain of revolute joints from `base_link` (exactly [`NJ`]), and the name of its last
+/// link.
+fn revolute_chain(robot: &urdf_rs::Robot) -> Result<(Vec<JointDesc>, String), DescriptionError> {
+    let mut joints = Vec::with_capacity(NJ);
+    let mut current = "base_link".to_string();
+    find_link(robot, &current)?;
+    while let Some(j) = robot
+        .joints
+        .iter()
+        .find(|j| j.parent.link == current && j.joint_type == urdf_rs::JointType::Revolute)
+    {
+        let axis = Vector3::from(j.axis.xyz.0);
+        let n = axis.norm();
+        if n.is_nan() || n <= 0.0 {
+            return Err(DescriptionError::Structure(format!(
+                "joint `{}` has a zero axis",
+                j.name
+            )));
+        }
+        let child = find_link(robot, &j.child.link)?;
+        joints.push(JointDesc {
+            name: j.name.clone(),
+            origin: Pose::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
+            axis: axis / n,
+            lower: j.limit.lower,
+            upper: j.limit.upper,
+            max_velocity: j.limit.velocity,
+            max_torque: j.limit.effort,
+            link: inertia_of(child),
+        });
+        current = j.child.link.clone();
+    }
+    if joints.len() != NJ {
+        return Err(DescriptionError::Structure(format!(
+            "expected a chain of {NJ} revolute joints from base_link, found {}",
+            joints.len()
+        )));
+    }
+    Ok((joints, current))
+}
+
+/// The square pad plate fixed to the last link: its size, density, mount and inertia.
+fn pad_of(robot: &urdf_rs::Robot, last: &str) -> Result<PadDesc, DescriptionError> {
+    let mount_joint = robot
+        .joints
+        .iter()
+        .find(|j| j.parent.link == last && j.joint_type == urdf_rs::JointType::Fixed)
+        .ok_or_else(|| DescriptionError::Structure("no fixed pad joint on the last link".into()))?;
+    let pad_link = find_link(robot, &mount_joint.child.link)?;
+    let col = pad_link
+        .collision
+        .first()
+        .ok_or_else(|| DescriptionError::Structure("pad link has no collision box".into()))?;
+    let urdf_rs::Geometry::Box { size } = &col.geometry else {
+        return Err(DescriptionError::Structure(
+            "pad collision must be a box".into(),
+        ));
+    };
+    let (sx, sy, th) = (size.0[0], size.0[1], size.0[2]);
+    if (sx - sy).abs() > 1e-12 {
+        return Err(DescriptionError::Structure("pad must be square".into()));
+    }
+    let inertia = inertia_of(pad_link);
+    let density = inertia.mass / (sx * sy * th);
+    Ok(PadDesc {
+        side: sx,
+        thickness: th,
+        density,
+        mount: Pose::from_xyz_rpy(mount_joint.origin.xyz.0, mount_joint.origin.rpy.0),
+        inertia,
+        plate_center: Vector3::from(col.origin.xyz.0),
+    })
 }

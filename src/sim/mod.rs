@@ -274,6 +274,33 @@ fn record_perturbation(
     });
 }
 
+/// The lift metrics of a run and how it ended (`None`: free motion; `Some(None)`: no step
+/// recorded). The final box error is taken for runs that neither diverged nor failed the QP.
+fn lift_result(
+    tracker: Option<LiftTracker>,
+    last: Option<SensorReading>,
+    ctrl: &Controller,
+    t_end: f64,
+    failed: bool,
+) -> (LiftMetrics, Option<Option<LiftEnd>>) {
+    let Some(mut tr) = tracker else {
+        return (LiftMetrics::nan(), None);
+    };
+    if failed {
+        return (tr.m, None);
+    }
+    let end = last.map(|s| {
+        tr.finish(&s, ctrl.references(), t_end);
+        let (full_contact, held) = tr.contact_state(&s);
+        LiftEnd {
+            gave_up: ctrl.gave_up(),
+            full_contact,
+            held,
+        }
+    });
+    (tr.m, Some(end))
+}
+
 /// The summary of a finished run: metrics, outcome, statistics.
 fn summarize(
     scenario: &Scenario,
@@ -285,31 +312,11 @@ fn summarize(
 ) -> RunResult {
     let box_run = o.lift.is_some();
     let (diverged, qp_failed) = (o.guard.diverged, o.qp.failed());
-    let mut lift_end = None;
-    let mut lift = match o.lift {
-        // the final box error is taken for runs that neither diverged nor failed the QP
-        Some(tr) if diverged || qp_failed => tr.m,
-        Some(mut tr) => {
-            lift_end = Some(o.last.0.map(|s| {
-                tr.finish(&s, ctrl.references(), t_end);
-                let (full_contact, held) = tr.contact_state(&s);
-                LiftEnd {
-                    gave_up: ctrl.gave_up(),
-                    full_contact,
-                    held,
-                }
-            }));
-            tr.m
-        }
-        None => LiftMetrics::nan(),
-    };
+    let (mut lift, lift_end) = lift_result(o.lift, o.last.0, ctrl, t_end, diverged || qp_failed);
     let ev = ctrl.events();
     lift.t_leave_ante = ev.t_leave_ante.unwrap_or(f64::NAN);
     lift.t_enter_post = ev.t_enter_post.unwrap_or(f64::NAN);
-    if !matches!(
-        ctrl.settings().variant,
-        Variant::NoRs | Variant::RsNoIntermediate
-    ) {
+    if ctrl.settings().variant.has_intermediate_mode() {
         lift.intermediate_duration = lift.t_enter_post - lift.t_leave_ante;
     }
     let end = RunEnd {
