@@ -30,5 +30,5 @@ fn the_struct_the_names_and_the_columns_follow_the_table() {
     for (k, v) in m.values().iter().enumerate() {
         assert_eq!(*v, k as f64);
     }
-    assert!(m.get("no_such_metric").is_none());
+    assert!(m.get_mut("no_such_metric").is_none());
 }

@@ -162,8 +162,8 @@ pub struct PostSettings {
     /// keeps the same physical law at any period (equal to the thesis's at Δt = T).
     pub contact_time_constant: Option<f64>,
     /// Time constant T_v in which the contact constraint drives the pad–box relative twist to
-    /// its target (s). The thesis (eq 2.52) does it in one step: T_v = the stabilisation time
-    /// constant above (1 ms). Longer keeps the QP from commanding the impulse that cancels the
+    /// its target (s; scenario field `timing.contact_velocity_tc`, same default). The thesis
+    /// (eq 2.52) does it in one step: T_v = the stabilisation time constant above (1 ms). Longer keeps the QP from commanding the impulse that cancels the
     /// impact's residual sliding in one step (the torque peaks at the switch into post).
     pub contact_velocity_time_constant: f64,
     /// Box position / orientation task gains and weights.
@@ -184,7 +184,7 @@ impl Default for PostSettings {
             force_weight: 10.0,
             contact_err_gain: 0.002,
             contact_time_constant: Some(1e-3),
-            contact_velocity_time_constant: 1e-3,
+            contact_velocity_time_constant: crate::scenario::CONTACT_VELOCITY_TC,
             box_position: g,
             box_orientation: g,
         }

@@ -78,17 +78,21 @@ impl ImpactSystem {
     /// pads in `contact` (sticking: the pad's twist equals the box's at the pad). `None` if
     /// M or J M⁻¹ Jᵀ is singular.
     pub fn project(&self, v: &VecV, contact: [bool; 2]) -> Option<VecV> {
-        let rows: Vec<usize> = (0..2)
-            .filter(|&a| contact[a])
-            .flat_map(|a| 6 * a..6 * a + 6)
-            .collect();
-        if rows.is_empty() {
-            return Some(*v);
+        match contact {
+            [false, false] => Some(*v),
+            [true, true] => self.project_rows(&self.j, v),
+            [a0, _] => {
+                let a = if a0 { 0 } else { 1 };
+                self.project_rows(&self.j.fixed_rows::<6>(6 * a).into_owned(), v)
+            }
         }
+    }
+
+    /// P v for the constraint rows `j` (fixed size: no allocation).
+    fn project_rows<const R: usize>(&self, j: &SMatrix<f64, R, NV>, v: &VecV) -> Option<VecV> {
         let minv = self.m.cholesky()?.inverse();
-        let j = self.j.select_rows(rows.iter());
-        let jmj = &j * minv * j.transpose();
-        let lam = jmj.cholesky()?.solve(&(&j * v));
+        let jmj = j * minv * j.transpose();
+        let lam = jmj.cholesky()?.solve(&(j * v));
         Some(v - minv * j.transpose() * lam)
     }
 

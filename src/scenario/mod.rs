@@ -27,7 +27,7 @@ pub use conditions::{
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
 pub use num::Num;
-pub use sections::{Gains, Perturbations, Setup, TaskGains, Timing, SECTIONS};
+pub use sections::{Gains, Perturbations, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC, SECTIONS};
 
 use crate::control::Variant;
 use crate::model::mounting::MountingSpec;

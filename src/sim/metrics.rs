@@ -52,14 +52,6 @@ macro_rules! metric_table {
                 [ $( self.$name, )* ]
             }
 
-            /// The value of a metric by name.
-            pub fn get(&self, name: &str) -> Option<f64> {
-                match name {
-                    $( stringify!($name) => Some(self.$name), )*
-                    _ => None,
-                }
-            }
-
             /// Mutable access to a metric by name.
             pub fn get_mut(&mut self, name: &str) -> Option<&mut f64> {
                 match name {
@@ -161,13 +153,19 @@ pub const METRIC_NAMES: [&str; METRIC_COUNT] = {
     names
 };
 
-/// The definition of a metric by name.
-pub fn metric_def(name: &str) -> Option<&'static MetricDef> {
-    METRIC_TABLE.iter().find(|m| m.name == name)
-}
-
 /// Box velocity change per control step below which the impact counts as complete (m/s).
 pub const IMPACT_SETTLED_DV: f64 = 2e-3;
+
+/// The impact is complete (sec 4.2): both pads in full surface contact and the box velocity
+/// changed by less than [`IMPACT_SETTLED_DV`] since the previous reading. The calibration and
+/// the impact-map metrics use this one criterion.
+pub fn impact_complete(
+    full: bool,
+    prev_box_vel: Option<&Vector3<f64>>,
+    box_vel: &Vector3<f64>,
+) -> bool {
+    full && prev_box_vel.is_some_and(|v| (box_vel - v).norm() < IMPACT_SETTLED_DV)
+}
 
 /// max that ignores a NaN first argument (a metric not yet set).
 pub(crate) fn fmax(a: f64, b: f64) -> f64 {
@@ -196,12 +194,16 @@ pub const SATURATION: f64 = 0.99;
 /// Window after entering the post-impact mode for `peak_tau_jump_post_entry` (s).
 pub const POST_ENTRY_WINDOW: f64 = 0.02;
 
-/// The torque-compensated impact maps in progress: of the current (last) impact event and
-/// of the first one, both propagated to the previous reading.
+/// The torque-compensated impact map in progress: of the current (last) impact event,
+/// propagated to the previous reading, with the model evaluated there.
 #[derive(Default)]
 struct ImpactMaps {
     last: Option<VecV>,
-    first: Option<VecV>,
+    /// The system at the previous reading (each reading's is computed once).
+    prev_sys: Option<ImpactSystem>,
+    /// The map still runs from the first event (no second event yet): the first event's
+    /// map is `last`.
+    first_open: bool,
     /// The impact is complete: no more propagation.
     done: bool,
 }
@@ -293,42 +295,47 @@ impl LiftTracker {
         let (Some(p), Some(tau)) = (self.prev_state, self.prev_tau) else {
             return;
         };
-        if self.maps.done || !(event || self.maps.last.is_some()) {
+        let maps = &mut self.maps;
+        if maps.done || !(event || maps.last.is_some()) {
+            maps.prev_sys = None;
             return;
         }
         let model = ctrl.model();
-        let sys_p = ImpactSystem::at(model, &p.q, &p.dq, &p.box_pose, &p.box_angvel);
-        let nu_p = generalized_velocity(&p.dq, &p.box_linvel, &p.box_angvel);
+        let sys_p = maps
+            .prev_sys
+            .take()
+            .unwrap_or_else(|| ImpactSystem::at(model, &p.q, &p.dq, &p.box_pose, &p.box_angvel));
         if event {
-            if let (Some(f), true) = (self.maps.first, self.m.impact_map_first_event_err.is_nan()) {
-                // the first event ended at the previous reading
-                self.m.impact_map_first_event_err = relative_energy_err(&sys_p, &nu_p, &f);
+            let nu_p = generalized_velocity(&p.dq, &p.box_linvel, &p.box_angvel);
+            match maps.last {
+                // a second event ends the first one at the previous reading
+                Some(f) if maps.first_open => {
+                    self.m.impact_map_first_event_err = relative_energy_err(&sys_p, &nu_p, &f);
+                    maps.first_open = false;
+                }
+                None => maps.first_open = self.m.impact_map_first_event_err.is_nan(),
+                Some(_) => {}
             }
-            self.maps.last = Some(nu_p);
-            if self.maps.first.is_none() {
-                self.maps.first = Some(nu_p);
-            }
+            maps.last = Some(nu_p);
         }
         let sys_s = ImpactSystem::at(model, &s.q, &s.dq, &s.box_pose, &s.box_angvel);
         let (contact, dt) = (self.in_contact, self.set.dt);
-        let step = |nu: &VecV| {
+        maps.last = maps.last.and_then(|nu| {
             sys_p
-                .free_step(nu, &tau, dt)
+                .free_step(&nu, &tau, dt)
                 .and_then(|v| sys_s.project(&v, contact))
-        };
-        self.maps.last = self.maps.last.as_ref().and_then(step);
-        self.maps.first = self.maps.first.as_ref().and_then(step);
-        let settled = (s.box_linvel - p.box_linvel).norm() < IMPACT_SETTLED_DV;
-        if full && settled {
-            let nu_s = generalized_velocity(&s.dq, &s.box_linvel, &s.box_angvel);
-            if let Some(l) = self.maps.last {
+        });
+        if impact_complete(full, Some(&p.box_linvel), &s.box_linvel) {
+            if let Some(l) = maps.last {
+                let nu_s = generalized_velocity(&s.dq, &s.box_linvel, &s.box_angvel);
                 self.m.impact_map_energy_err = relative_energy_err(&sys_s, &nu_s, &l);
+                if maps.first_open {
+                    self.m.impact_map_first_event_err = self.m.impact_map_energy_err;
+                }
+                maps.done = true;
             }
-            if let (Some(f), true) = (self.maps.first, self.m.impact_map_first_event_err.is_nan()) {
-                self.m.impact_map_first_event_err = relative_energy_err(&sys_s, &nu_s, &f);
-            }
-            self.maps.done = self.maps.last.is_some();
         }
+        maps.prev_sys = Some(sys_s);
     }
 
     /// Pad positions in the box frame: slip along the face after full contact.

@@ -81,14 +81,6 @@ pub enum BoxPlacement {
     Present { offset: [f64; 3], yaw: f64 },
 }
 
-impl BoxPlacement {
-    /// The box at the scenario's pose.
-    pub const NOMINAL: BoxPlacement = BoxPlacement::Present {
-        offset: [0.0; 3],
-        yaw: 0.0,
-    };
-}
-
 /// Tracking errors of one arm.
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
 pub struct ArmErrors {

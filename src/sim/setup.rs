@@ -3,7 +3,7 @@
 //! scenario to the controller's settings.
 
 use super::drive::{drive, Flow, Observer};
-use super::metrics::IMPACT_SETTLED_DV;
+use super::metrics::impact_complete;
 use super::RunOptions;
 use crate::control::detect::ContactCriteria;
 use crate::control::{Controller, ControllerSettings};
@@ -34,7 +34,7 @@ pub struct Setup {
 pub struct ImpactCalibration {
     pub t_first_contact: f64,
     /// First step after which both pads are in full surface contact and the box velocity
-    /// changes by less than [`IMPACT_SETTLED_DV`] per step.
+    /// changes by less than [`super::IMPACT_SETTLED_DV`] per step.
     pub t_complete: f64,
     pub box_pos: [f64; 3],
     pub box_vel: [f64; 3],
@@ -149,10 +149,7 @@ impl Observer for ImpactCompletion {
         }
         if self.first.is_some() {
             let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.pad_side));
-            let settled = self
-                .prev_v
-                .is_some_and(|v| (s.box_linvel - v).norm() < IMPACT_SETTLED_DV);
-            if full && settled {
+            if impact_complete(full, self.prev_v.as_ref(), &s.box_linvel) {
                 self.found = Some(*s);
                 return Flow::Stop;
             }

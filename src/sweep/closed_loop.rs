@@ -23,11 +23,8 @@ pub struct SetupKey {
 
 impl SetupKey {
     pub fn new(sc: &Scenario, scene: &SceneConfig) -> Self {
-        let mut nominal = scene.clone();
-        nominal.box_offset = nalgebra::Vector3::zeros();
-        nominal.box_yaw = 0.0;
         SetupKey {
-            nominal,
+            nominal: crate::sim::setup::nominal_scene(scene),
             timing: sc.timing.clone(),
             gains: sc.gains.clone(),
             ante: sc.ante.clone(),
