@@ -83,6 +83,11 @@ impl Outcome {
         }
     }
 
+    /// Position in [`Outcome::ALL`].
+    pub fn index(self) -> usize {
+        Outcome::ALL.iter().position(|o| *o == self).unwrap_or(0)
+    }
+
     pub fn parse(s: &str) -> Option<Outcome> {
         Outcome::ALL.into_iter().find(|o| o.as_str() == s)
     }
@@ -108,7 +113,7 @@ impl fmt::Display for Outcome {
 
 /// An outcome name that is not one of [`Outcome::ALL`].
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown outcome `{0}`: expected one of lifted, slipped, dropped, off_target, no_full_contact, qp_failed, diverged, ok, qp_failures, error, panicked")]
+#[error("unknown outcome `{0}`: expected one of {names}", names = Outcome::ALL.map(Outcome::as_str).join(", "))]
 pub struct UnknownOutcome(pub String);
 
 impl FromStr for Outcome {
@@ -120,18 +125,15 @@ impl FromStr for Outcome {
 
 /// How many runs ended in each outcome.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct OutcomeCounts([usize; Outcome::ALL.len()]);
+pub struct OutcomeCounts(pub [usize; Outcome::ALL.len()]);
 
 impl OutcomeCounts {
     pub fn add(&mut self, o: Outcome) {
-        self.0[Outcome::ALL.iter().position(|x| *x == o).unwrap_or(0)] += 1;
+        self.0[o.index()] += 1;
     }
 
     pub fn get(&self, o: Outcome) -> usize {
-        Outcome::ALL
-            .iter()
-            .position(|x| *x == o)
-            .map_or(0, |i| self.0[i])
+        self.0[o.index()]
     }
 
     /// Runs counted in a class.

@@ -162,7 +162,6 @@ pub struct Controller {
     /// The previous sensor reading's joint state (the state before a detected impact).
     prev: ([VecJ; 2], [VecJ; 2]),
     events: ModeEvents,
-    last: StepOutput,
     telemetry: Telemetry,
 }
 
@@ -191,7 +190,6 @@ impl Controller {
             post,
             prev: ([VecJ::zeros(); 2], [VecJ::zeros(); 2]),
             events: ModeEvents::default(),
-            last: StepOutput::default(),
             telemetry: Telemetry::default(),
         }
     }
@@ -270,13 +268,12 @@ impl Controller {
             }
         };
         self.prev = (s.q, s.dq);
-        self.last = StepOutput {
+        StepOutput {
             command,
             mode: self.mode,
             qp,
             timing,
-        };
-        self.last
+        }
     }
 
     /// The ante-impact QP on the measured state (eq 3.79, or eq 3.80 without feedback).
@@ -378,16 +375,6 @@ impl Controller {
 
     pub fn settings(&self) -> &ControllerSettings {
         &self.settings
-    }
-
-    /// What the last step produced (its torques, mode, QP report and timing).
-    pub fn last_step(&self) -> &StepOutput {
-        &self.last
-    }
-
-    /// Report of the last QP solve.
-    pub fn last_qp(&self) -> QpReport {
-        self.last.qp
     }
 
     /// Task quantities of the last step, per arm.

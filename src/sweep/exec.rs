@@ -447,7 +447,13 @@ fn prepare_folder(opts: &SweepOptions, fp: &str) -> Result<Option<Manifest>> {
 
 impl Manifest {
     /// The manifest of a sweep that starts now (or resumes, keeping its start time).
-    fn start(plan: &Plan, opts: &SweepOptions, threads: usize, previous: Option<Manifest>) -> Self {
+    fn start(
+        plan: &Plan,
+        opts: &SweepOptions,
+        threads: usize,
+        fingerprint: String,
+        previous: Option<Manifest>,
+    ) -> Self {
         let start_time = previous
             .filter(|_| opts.resume)
             .map(|m| m.start_time)
@@ -462,7 +468,7 @@ impl Manifest {
             start_time,
             end_time: None,
             command_line: opts.command_line.clone(),
-            fingerprint: fingerprint(plan),
+            fingerprint,
             runs: plan.len(),
             chunk_size: CHUNK,
             chunks: chunk_count(plan.len()),
@@ -553,8 +559,9 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
                 .unwrap_or(1)
         })
         .max(1);
-    let previous = prepare_folder(opts, &fingerprint(plan))?;
-    let mut manifest = Manifest::start(plan, opts, threads, previous);
+    let fp = fingerprint(plan);
+    let previous = prepare_folder(opts, &fp)?;
+    let mut manifest = Manifest::start(plan, opts, threads, fp, previous);
     write_manifest(out, &manifest)?;
 
     let todo: Vec<usize> = mine

@@ -61,7 +61,7 @@ impl Progress {
     /// One run finished with this outcome.
     pub fn tick(&self, outcome: Outcome) {
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        self.counts[outcome as usize].fetch_add(1, Ordering::Relaxed);
+        self.counts[outcome.index()].fetch_add(1, Ordering::Relaxed);
         if let Some(b) = &self.bar {
             b.inc(1);
             b.set_message(self.counts().to_string());
@@ -76,13 +76,9 @@ impl Progress {
 
     /// The runs of this invocation so far, by outcome.
     pub fn counts(&self) -> OutcomeCounts {
-        let mut c = OutcomeCounts::default();
-        for o in Outcome::ALL {
-            for _ in 0..self.counts[o as usize].load(Ordering::Relaxed) {
-                c.add(o);
-            }
-        }
-        c
+        OutcomeCounts(std::array::from_fn(|i| {
+            self.counts[i].load(Ordering::Relaxed)
+        }))
     }
 
     fn line(&self, done: usize) {
