@@ -774,3 +774,17 @@ fn omitted_fields_take_the_table_defaults() {
         .iter()
         .all(|f| f.scene.is_some() && f.default == DefaultValue::Scene));
 }
+
+/// A box whose bottom (the platform top) is below the ground passes the field ranges but not
+/// `validate`: the error names the field, before any run.
+#[test]
+fn box_below_the_ground_is_rejected() {
+    let e = err(
+        "bad.toml",
+        &edit("[setup]", "[setup]\nbox_center = [0.0, 0.0, 0.1]"),
+    );
+    expect(
+        &e,
+        &["bad.toml", "field `setup.box_center`", "above the ground"],
+    );
+}

@@ -123,7 +123,8 @@ fn box_rules(scene: &SceneConfig) -> Vec<(&'static str, bool)> {
 /// field path. This check does not repeat those study ranges: it only refuses values with
 /// which rapier cannot build or step the world (non-finite values, dt ≤ 0, zero iterations,
 /// non-positive sizes or mass, negative friction or skin, restitution outside [0, 1], a
-/// platform top below the ground) — every scene that passes the table passes it.
+/// platform top below the ground, which `validate` also rejects) — a scene from a validated
+/// file can still fail here only through the random box-offset draws.
 pub(super) fn check_physics(desc: &ArmDescription, scene: &SceneConfig) -> Result<(), PlantError> {
     let rules = scene_rules(scene);
     if let Some((rule, _)) = rules.iter().find(|(_, ok)| !ok) {

@@ -56,7 +56,7 @@ pub fn mode_color(mode: &str) -> RGBColor {
 }
 
 /// The colour of an outcome, the same in every figure (README "Outcomes and metrics"):
-/// successes ([`OutcomeClass::Success`]) in greens, task failures in warm and other hues,
+/// successes ([`crate::outcome::OutcomeClass::Success`]) in greens, task failures in warm and other hues,
 /// software failures grey and black (checked by the test below).
 pub fn outcome_color(o: Outcome) -> RGBColor {
     match o {

@@ -65,6 +65,7 @@ impl Scenario {
         }
         check_section("perturbations", self.perturbations.values())?;
         self.check_timing_rules()?;
+        self.check_setup_rules()?;
         self.check_perturbation_rules()?;
         self.ante.check()?;
         self.post.check()?;
@@ -126,6 +127,18 @@ impl Scenario {
     }
 
     /// One joint distribution; a truncation bound only with the normal one.
+    /// The box rests on the platform, whose top must be above the ground (the plant's
+    /// precondition, checked here so that `validate` names the field).
+    fn check_setup_rules(&self) -> Result<(), FieldError> {
+        let d = crate::scene::SceneConfig::default();
+        let cz = self.setup.box_center.map_or(d.box_center.z, |c| c[2]);
+        let sz = self.setup.box_size.map_or(d.box_size.z, |s| s[2]);
+        if cz - 0.5 * sz <= 0.0 {
+            return Err(fe("setup.box_center", format!("expected the box bottom (platform top) box_center.z − box_size.z/2 above the ground z = 0, got {cz} − {sz}/2")));
+        }
+        Ok(())
+    }
+
     fn check_perturbation_rules(&self) -> Result<(), FieldError> {
         let p = &self.perturbations;
         if p.joint_normal_bound_deg.is_some() && p.joint_normal_sigma_deg == 0.0 {

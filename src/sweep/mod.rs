@@ -105,7 +105,7 @@ pub trait Runner: Sync {
     fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord>;
 }
 
-/// The runner `refspread sweep` uses: the closed loop of `src/sim.rs`
+/// The runner `refspread sweep` uses: the closed loop of `src/sim/`
 /// ([`closed_loop::ClosedLoopRunner`]: the full closed-loop box lift).
 pub fn default_runner() -> Result<Box<dyn Runner>> {
     Ok(Box::new(closed_loop::ClosedLoopRunner::default()))
