@@ -184,6 +184,71 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
     assert!(ratios[0] > 1.2 && ratios[1] > 1.2, "{ratios:?}");
 }
 
+/// rs-no-intermediate enters the post-impact mode at the first impact, when only one pad
+/// touches (box shifted ±1 cm along y): the contact set I_C holds that pad only, so the QP
+/// plans no force on the other pad until it touches (eq 2.54 sums over the closed contacts), and
+/// the run lifts the box off the torque limits. Before the contact set the QP held the absent
+/// pad against the box and diverged (87 of 100 perturbed runs, issue "Reference spreading
+/// without input peaks").
+#[test]
+fn rs_no_intermediate_models_only_the_pads_in_contact_and_lifts() {
+    use refspread::trace::ColumnData;
+    let sc = scenario();
+    let (base, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let out: Vec<(f64, refspread::sim::RunResult)> = [0.01, -0.01]
+        .par_iter()
+        .map(|&dy| {
+            let mut setup = base.clone();
+            setup.scene.box_offset = Vector3::new(0.0, dy, 0.0);
+            let opts = RunOptions {
+                variant: Variant::RsNoIntermediate,
+                ..RunOptions::default()
+            };
+            (dy, run_with(&sc, &setup, &opts).unwrap())
+        })
+        .collect();
+    for (dy, r) in &out {
+        let s = &r.summary;
+        let m = &s.lift;
+        let col = |name: &str| match r.trace.column(name) {
+            Some(ColumnData::F64(v)) => v.clone(),
+            other => panic!("{name}: {other:?}"),
+        };
+        let t = col("t");
+        let k = t
+            .iter()
+            .position(|&x| (x - m.t_enter_post).abs() < 1e-9)
+            .expect("post entry step");
+        // at the switch exactly one pad touches; the QP plans no force on the other one
+        let sensed = [
+            col("kuka1_contact_normal_force"),
+            col("kuka2_contact_normal_force"),
+        ];
+        let planned = [col("kuka1_qp_normal_force"), col("kuka2_qp_normal_force")];
+        let touching: Vec<usize> = (0..2).filter(|&a| sensed[a][k] > 0.0).collect();
+        println!(
+            "box {dy:+} m: {} post at {:.3} s, sensed {:.0}/{:.0} N, planned {:.1}/{:.1} N, spread {:.1} ms, peak |tau|/limit {:.2}, jump {:.1} N m",
+            s.outcome, m.t_enter_post, sensed[0][k], sensed[1][k], planned[0][k], planned[1][k],
+            m.impact_spread * 1e3, m.peak_tau_ratio, m.peak_tau_jump
+        );
+        assert_eq!(
+            touching.len(),
+            1,
+            "box {dy}: both or neither pad at the switch"
+        );
+        let other = 1 - touching[0];
+        assert!(
+            planned[other][k].abs() < 1e-6,
+            "planned {}",
+            planned[other][k]
+        );
+        assert!(planned[touching[0]][k] > 0.0);
+        assert!((m.t_enter_post - m.t_first_impact).abs() < 1e-9);
+        assert_eq!(s.outcome, Outcome::Lifted, "box {dy}");
+        assert!(m.peak_tau_ratio <= 0.95, "box {dy}: {}", m.peak_tau_ratio);
+    }
+}
+
 /// Runs a lift with a shadow controller whose QP has the fast path off (Clarabel every step),
 /// fed the same sensor readings as the fast-path controller that drives the plant. Returns, per
 /// mode, the steps, the exact solves, the exact solves with active inequalities, and the worst

@@ -244,7 +244,7 @@ impl Controller {
     fn enter_post(&mut self, s: &SensorReading) {
         self.mode = Mode::Post;
         self.events.t_enter_post = Some(s.t);
-        self.post.enter(&self.model, s);
+        self.post.enter(&self.model, s, &self.settings);
     }
 
     /// The model workspace at the measured joint state (timed).
@@ -324,13 +324,14 @@ impl Controller {
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
         let r = self.refs.post_at(s.t);
+        let ante = [self.refs.ante_at(0, s.t), self.refs.ante_at(1, s.t)];
         let st = &self.settings;
-        self.post.update(&self.model, &self.data, s, &r, st);
+        self.post.update(&self.model, &self.data, s, &r, &ante, st);
         let bt = &mut self.telemetry.boxt;
         let out = self.post.solve(&self.model, &self.data, st, timing, bt);
         self.measure_arms();
-        for a in 0..2 {
-            let (pos, ori) = self.post.pad_reference(a, &r);
+        for (a, ante) in ante.iter().enumerate() {
+            let (pos, ori) = self.post.pad_reference(a, &r, ante);
             self.telemetry.arms[a].set_reference(pos, ori, r.dir[a]);
         }
         let bt = &mut self.telemetry.boxt;

@@ -9,7 +9,9 @@
 //! - arms: τ = M q̈ + h + Σ_c J_cᵀ f_c (the box pushes back with −f_c; eq 2.42);
 //! - box:  M_b ν̇ + h_b = Σ_c J_b,cᵀ f_c (equality rows);
 //! - contact (eq 2.52, per pad, 6 rows): (J ȧ-terms) with the Err/Δt stabilisation, see
-//!   [`ContactConstraint`];
+//!   [`ContactConstraint`], for the pads in the sensed contact set I_C (eq 2.54); a pad outside
+//!   it has λ = 0 ([`LambdaZero`]) and keeps its ante-impact pad tasks
+//!   ([`crate::control::modes::post`]);
 //! - tasks: direction tasks of both arms, box position and orientation tasks, force task;
 //! - torque limits and λ ≥ 0.
 
@@ -505,6 +507,38 @@ impl Constraint for PostTorqueLimits<'_> {
                     a[(NJ + r, lc)] = -g[r];
                 }
             }
+        }
+    }
+}
+
+/// λ = 0 for the cone weights of a pad outside the contact set I_C (eq 2.54 sums the contact
+/// forces over the closed contacts only): the QP may not plan a force on a pad that does not
+/// touch the box.
+pub struct LambdaZero {
+    pub arm: usize,
+}
+
+impl Constraint for LambdaZero {
+    fn kind(&self) -> ConstraintKind {
+        ConstraintKind::Equality
+    }
+    fn dim(&self) -> usize {
+        N_CORNERS * N_EDGES
+    }
+    fn columns(&self, _l: &VarLayout) -> Range<usize> {
+        let first = lambda_col(self.arm, 0, 0);
+        first..first + N_CORNERS * N_EDGES
+    }
+    fn fill(
+        &self,
+        _ctx: &TaskContext,
+        a: &mut DMatrixViewMut<'_, f64>,
+        b: &mut DVectorViewMut<'_, f64>,
+    ) {
+        let first = lambda_col(self.arm, 0, 0);
+        for k in 0..N_CORNERS * N_EDGES {
+            a[(k, first + k)] = 1.0;
+            b[k] = 0.0;
         }
     }
 }

@@ -5,30 +5,44 @@
 use super::StepTiming;
 use crate::control::post::{
     post_layout, BoxDynamics, BoxOrientationTask, BoxPositionTask, ContactConstraint, ForceTask,
-    LambdaNonNegative, PostFrame, PostTorqueLimits, BOX_COL, LAMBDA_COL, N_CORNERS, N_EDGES,
-    N_LAMBDA, N_POST,
+    LambdaNonNegative, LambdaZero, PostFrame, PostTorqueLimits, BOX_COL, LAMBDA_COL, N_CORNERS,
+    N_EDGES, N_LAMBDA, N_POST,
 };
-use crate::control::qp::{Qp, QpDims, QpReport};
-use crate::control::tasks::{Constraint, DirectionTask, Task, TaskContext};
+use crate::control::qp::{Qp, QpConfig, QpDims, QpReport};
+use crate::control::tasks::{
+    Constraint, DirectionTask, OrientationTask, PositionTask, Task, TaskContext,
+};
 use crate::control::telemetry::BoxTelemetry;
 use crate::control::ControllerSettings;
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{ArmData, Data, Model, Pose, VecJ, NJ};
 use crate::scenario::Gains;
-use crate::trajectory::reference::{PostSample, References};
+use crate::trajectory::reference::{AnteSample, PostSample, References};
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{Matrix3, Vector3};
 
-/// The post-impact QP: tasks, per-step contact frame, held pad poses and solver.
+/// The post-impact QP: tasks, per-step contact frame, the sensed contact set, held pad poses
+/// and solvers.
 pub struct PostMode {
     dir: [DirectionTask; 2],
     box_pos: BoxPositionTask,
     box_ori: BoxOrientationTask,
     force: ForceTask,
+    /// Position and orientation tasks on the extended ante-impact references of the pads not
+    /// yet in the contact set (they keep approaching the box as in the ante-impact mode).
+    pad_pos: [PositionTask; 2],
+    pad_ori: [OrientationTask; 2],
     frame: PostFrame,
-    /// Pad poses in the box frame held by the contact constraints.
+    /// The contact set I_C (eq 2.54 sums the contact terms over the closed contacts): a pad
+    /// joins at its first sensed contact (at or after the switch) and stays.
+    in_set: [bool; 2],
+    /// Pad poses in the box frame held by the contact constraints (captured when the pad
+    /// joined I_C).
     rel_ref: [Pose; 2],
-    qp: Qp,
+    /// One QP per contact set (index `in_set[0] + 2 in_set[1]`; built on first use): a pad in
+    /// I_C has its 6 contact rows, a pad outside has λ = 0.
+    qps: [Option<Qp>; 4],
+    qp_config: QpConfig,
 }
 
 /// The constraints of one step (they read the step's [`PostFrame`]).
@@ -36,6 +50,7 @@ struct PostConstraints<'f> {
     dynamics: BoxDynamics<'f>,
     contact: [ContactConstraint<'f>; 2],
     torque: [PostTorqueLimits<'f>; 2],
+    zero: [LambdaZero; 2],
 }
 
 impl<'f> PostConstraints<'f> {
@@ -53,14 +68,22 @@ impl<'f> PostConstraints<'f> {
                 vel_tc: settings.post.contact_velocity_time_constant,
             }),
             torque: [0, 1].map(|arm| PostTorqueLimits { arm, frame, scale }),
+            zero: [0, 1].map(|arm| LambdaZero { arm }),
         }
     }
 
-    /// Equalities (box dynamics, contacts), then inequalities (torque limits, λ ≥ 0).
-    fn list(&self) -> [&dyn Constraint; 6] {
-        let [c0, c1] = &self.contact;
+    /// Equalities (box dynamics; per pad its contact rows if it is in I_C, else λ = 0), then
+    /// inequalities (torque limits, λ ≥ 0).
+    fn list(&self, in_set: [bool; 2]) -> [&dyn Constraint; 6] {
+        let pad = |a: usize| -> &dyn Constraint {
+            if in_set[a] {
+                &self.contact[a]
+            } else {
+                &self.zero[a]
+            }
+        };
         let [l0, l1] = &self.torque;
-        [&self.dynamics, c0, c1, l0, l1, &LambdaNonNegative]
+        [&self.dynamics, pad(0), pad(1), l0, l1, &LambdaNonNegative]
     }
 }
 
@@ -92,41 +115,71 @@ impl PostMode {
             normals: [Vector3::zeros(); 2],
             edges: [[[Vector3::zeros(); N_EDGES]; N_CORNERS]; 2],
         };
-        let frame = PostFrame::default();
-        let dims = QpDims::of(
-            &[&dir[0], &dir[1], &box_pos, &box_ori, &force],
-            &PostConstraints::new(&frame, settings).list(),
-        );
+        let ante = [refs.ante_at(0, 0.0), refs.ante_at(1, 0.0)];
+        let pad_pos = [0, 1].map(|a| PositionTask {
+            arm: a,
+            gains: gains.position,
+            reference: ante[a].pos,
+        });
+        let pad_ori = [0, 1].map(|a| OrientationTask {
+            arm: a,
+            gains: gains.orientation,
+            reference: ante[a].ori,
+        });
         PostMode {
             dir,
             box_pos,
             box_ori,
             force,
-            frame,
+            pad_pos,
+            pad_ori,
+            frame: PostFrame::default(),
+            in_set: [false; 2],
             rel_ref: [Pose::IDENTITY; 2],
-            qp: Qp::new(post_layout(), dims, settings.qp.clone()),
+            qps: [None, None, None, None],
+            qp_config: settings.qp.clone(),
         }
     }
 
-    /// Captures the pad poses in the box frame that the contact constraints hold.
-    pub fn enter(&mut self, model: &Model, s: &SensorReading) {
+    /// Starts the contact set I_C with the pads in sensed contact and captures the pad poses
+    /// in the box frame that the contact constraints hold.
+    pub fn enter(&mut self, model: &Model, s: &SensorReading, settings: &ControllerSettings) {
         let inv = s.box_pose.inverse();
         for a in 0..2 {
             let mut d = ArmData::default();
             model.arms[a].forward_kinematics(&mut d, &s.q[a]);
             self.rel_ref[a] = inv.compose(&model.arms[a].pad_pose(&d));
+            self.in_set[a] = settings.contact.in_contact(&s.pads[a]);
         }
     }
 
-    /// The step's contact frame and the tasks' per-step state and references.
+    /// The contact set I_C (see [`PostMode::enter`]).
+    pub fn contact_set(&self) -> [bool; 2] {
+        self.in_set
+    }
+
+    /// The step's contact set and frame, and the tasks' per-step state and references (`ante`:
+    /// the extended ante-impact references at the step, for the pads outside I_C).
     pub fn update(
         &mut self,
         model: &Model,
         data: &Data,
         s: &SensorReading,
         r: &PostSample,
+        ante: &[AnteSample; 2],
         settings: &ControllerSettings,
     ) {
+        for a in 0..2 {
+            if !self.in_set[a] && settings.contact.in_contact(&s.pads[a]) {
+                self.in_set[a] = true;
+                let pad = model.arms[a].pad_pose(&data.arms[a]);
+                self.rel_ref[a] = s.box_pose.inverse().compose(&pad);
+            }
+        }
+        for ((p, o), r) in self.pad_pos.iter_mut().zip(&mut self.pad_ori).zip(ante) {
+            p.reference = r.pos;
+            o.reference = r.ori;
+        }
         let layout = post_layout();
         let ctx = TaskContext {
             model,
@@ -171,27 +224,42 @@ impl PostMode {
             data,
             layout: &layout,
         };
-        let tasks: [&dyn Task; 5] = [
-            &self.dir[0],
-            &self.dir[1],
-            &self.box_pos,
-            &self.box_ori,
-            &self.force,
-        ];
-        let tasks = if settings.use_direction_task {
-            &tasks[..]
-        } else {
-            &tasks[2..]
-        };
+        // the direction tasks (optional), box tasks, force task, then the pad tasks of the pads
+        // outside I_C
+        let mut tasks: [&dyn Task; 9] = [&self.force; 9];
+        let mut n = 0;
+        if settings.use_direction_task {
+            tasks[0] = &self.dir[0];
+            tasks[1] = &self.dir[1];
+            n = 2;
+        }
+        tasks[n] = &self.box_pos;
+        tasks[n + 1] = &self.box_ori;
+        tasks[n + 2] = &self.force;
+        n += 3;
+        for a in 0..2 {
+            if !self.in_set[a] {
+                tasks[n] = &self.pad_pos[a];
+                tasks[n + 1] = &self.pad_ori[a];
+                n += 2;
+            }
+        }
+        let tasks = &tasks[..n];
         let cons = PostConstraints::new(&self.frame, settings);
-        self.qp.assemble(&ctx, tasks, &cons.list());
-        timing.assemble_us += self.qp.last_assemble_us();
-        let report = self.qp.solve();
+        let cons = cons.list(self.in_set);
+        let config = &self.qp_config;
+        let idx = self.in_set[0] as usize + 2 * self.in_set[1] as usize;
+        let qp = self.qps[idx].get_or_insert_with(|| {
+            Qp::new(post_layout(), QpDims::of(tasks, &cons), config.clone())
+        });
+        qp.assemble(&ctx, tasks, &cons);
+        timing.assemble_us += qp.last_assemble_us();
+        let report = qp.solve();
         let mut ddq = [VecJ::zeros(); 2];
         let mut lambda = [0.0; N_LAMBDA];
         let ok = report.status.is_ok();
         if ok {
-            let x = self.qp.solution();
+            let x = qp.solution();
             lambda.copy_from_slice(&x.as_slice()[LAMBDA_COL..N_POST]);
             for k in 0..6 {
                 bt.qp_box_acc[k] = x[BOX_COL + k];
@@ -215,9 +283,18 @@ impl PostMode {
         (cmd, report)
     }
 
-    /// Arm a's pad reference in the post-impact mode: the pose the box reference implies
-    /// through the held contact (pad pose in the box frame captured at the switch).
-    pub fn pad_reference(&self, a: usize, r: &PostSample) -> (R3Sample, So3Sample) {
+    /// Arm a's pad reference in the post-impact mode: for a pad in I_C the pose the box
+    /// reference implies through the held contact (pad pose in the box frame captured when it
+    /// joined), else its extended ante-impact reference (`ante`).
+    pub fn pad_reference(
+        &self,
+        a: usize,
+        r: &PostSample,
+        ante: &AnteSample,
+    ) -> (R3Sample, So3Sample) {
+        if !self.in_set[a] {
+            return (ante.pos, ante.ori);
+        }
         let rel = &self.rel_ref[a];
         let (rb, wb, dwb) = (r.box_ori.rot, r.box_ori.angvel, r.box_ori.angacc);
         let off = rb * rel.p;
