@@ -345,6 +345,33 @@ fn bad_perturbation_bounds() {
 }
 
 #[test]
+fn bad_fault_fields() {
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[sensors]\ndelay_steps = 1.5\n", thesis()),
+    );
+    expect(&e, &["bad.toml:", "field `sensors.delay_steps`", "1.5"]);
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[sensors]\ncontact_dropout = 2.0\n", thesis()),
+    );
+    expect(
+        &e,
+        &["field `sensors.contact_dropout`: expected a probability in [0, 1], got 2"],
+    );
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[actuators]\ntorque_noise = -0.1\n", thesis()),
+    );
+    expect(&e, &["field `actuators.torque_noise`", "got -0.1"]);
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[actuators]\ntorque_nois = 0.1\n", thesis()),
+    );
+    expect(&e, &["bad.toml:", "torque_nois"]);
+}
+
+#[test]
 fn pad_side_friction_restitution_iterations_out_of_range() {
     let e = err("bad.toml", &edit("pad_side = 0.20", "pad_side = 2.0"));
     expect(
@@ -749,9 +776,11 @@ fn readme_field_reference_matches_the_table() {
 #[test]
 fn omitted_fields_take_the_table_defaults() {
     let s = Scenario::parse(&edit("control_period = 0.001\n", ""), "t.toml").unwrap();
-    let sections: [(&str, Vec<(&FieldSpec, Value)>); 2] = [
+    let sections: [(&str, Vec<(&FieldSpec, Value)>); 4] = [
         ("timing", s.timing.values().collect()),
         ("perturbations", s.perturbations.values().collect()),
+        ("sensors", s.sensors.values().collect()),
+        ("actuators", s.actuators.values().collect()),
     ];
     let mut checked = 0;
     for (sec, values) in sections {
@@ -767,8 +796,9 @@ fn omitted_fields_take_the_table_defaults() {
             checked += 1;
         }
     }
-    // control_period, contact_velocity_tc and the perturbations but the truncation bound
-    assert_eq!(checked, 10);
+    // control_period, contact_velocity_tc, the perturbations but the truncation bound, and
+    // the 8 sensor and 4 actuator faults
+    assert_eq!(checked, 22);
     // every [setup] field is linked to the scene (its default)
     assert!(refspread::scenario::Setup::<f64>::FIELDS
         .iter()

@@ -525,3 +525,54 @@ fn cli_check_against_a_baseline() {
         "{err}"
     );
 }
+
+/// `[sensors]`/`[actuators]` faults (the "mild" levels): deterministic for any thread
+/// count, they change the runs (the controller sees other readings), and the RS variants still
+/// lift the perturbed box in ≥ 80 % of the runs.
+#[test]
+fn faults_are_deterministic_change_the_run_and_rs_survives_mild_noise() {
+    let d = tmpdir("faults");
+    let write = |name: &str, faults: &str| {
+        let p = d.join(format!("{name}.toml"));
+        let text = format!(
+            "base = {:?}\nname = \"{name}\"\nseed = 11\nseeds = 5\nvariants = [\"partial-open-loop\", \"open-loop\"]\n{faults}",
+            root().join("scenarios/perturbations.toml").display().to_string()
+        );
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let mild = "[sensors]\njoint_position_noise_deg = 0.02\njoint_velocity_noise = 0.005\ndelay_steps = 1\ncontact_force_noise = 0.5\nbox_position_noise = 0.0005\n[actuators]\ntorque_noise = 0.2\n";
+    let noisy = write("mild", mild);
+    let clean = write("clean", "");
+    let runner = sweep::default_runner().unwrap();
+    let mut outs = Vec::new();
+    for t in [1, 2] {
+        let plan = Plan::new(None, vec![ScenarioFile::load(&noisy).unwrap()]).unwrap();
+        let out = d.join(format!("t{t}"));
+        sweep::run_sweep(&plan, runner.as_ref(), &opts(&out, t)).unwrap();
+        outs.push(bytes(&out.join("runs.parquet")));
+    }
+    assert!(
+        outs[0] == outs[1],
+        "runs.parquet with faults differs between 1 and 2 threads"
+    );
+    let plan = Plan::new(None, vec![ScenarioFile::load(&clean).unwrap()]).unwrap();
+    sweep::run_sweep(&plan, runner.as_ref(), &opts(&d.join("clean"), 2)).unwrap();
+    let (f, c) = (
+        read(&d.join("t1/runs.parquet")),
+        read(&d.join("clean/runs.parquet")),
+    );
+    let col = |df: &DataFrame, name: &str| -> Vec<Option<f64>> {
+        let c = df.column(name).unwrap().f64().unwrap().clone();
+        (0..c.len()).map(|i| c.get(i)).collect()
+    };
+    assert_ne!(col(&f, "peak_tau_jump"), col(&c, "peak_tau_jump"));
+    // the perturbation draws are the same with and without faults (separate streams)
+    assert_eq!(col(&f, "box_offset_y"), col(&c, "box_offset_y"));
+    let oc = f.column("outcome").unwrap().str().unwrap().clone();
+    let lifted = (0..oc.len())
+        .filter(|&i| oc.get(i) == Some("lifted"))
+        .count();
+    println!("mild faults: {lifted}/{} lifted", oc.len());
+    assert!(lifted * 10 >= oc.len() * 8, "{lifted}/{}", oc.len());
+}

@@ -49,6 +49,9 @@ pub struct RunArgs {
     /// Yaw the box about world z (degrees) — edge contact first.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub box_yaw_deg: f64,
+    /// Seed of the scenario's `[sensors]`/`[actuators]` fault noise.
+    #[arg(long, default_value_t = 0)]
+    pub fault_seed: u64,
     /// Output directory.
     #[arg(long)]
     pub out: std::path::PathBuf,
@@ -69,6 +72,7 @@ pub fn main(args: &RunArgs) -> Result<()> {
         variant,
         use_direction_task: !args.no_direction_task,
         t_end: args.t_end,
+        fault_seed: args.fault_seed,
         ..RunOptions::default()
     };
     let placement = if args.no_box {

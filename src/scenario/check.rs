@@ -64,6 +64,8 @@ impl Scenario {
             check_section(&join("gains", task), g.values())?;
         }
         check_section("perturbations", self.perturbations.values())?;
+        check_section("sensors", self.sensors.values())?;
+        check_section("actuators", self.actuators.values())?;
         self.check_timing_rules()?;
         self.check_setup_rules()?;
         self.check_perturbation_rules()?;

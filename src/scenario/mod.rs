@@ -27,7 +27,10 @@ pub use conditions::{
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
 pub use num::Num;
-pub use sections::{Gains, Perturbations, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC, SECTIONS};
+pub use sections::{
+    Actuators, Gains, Perturbations, Sensors, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC,
+    SECTIONS,
+};
 
 use crate::control::Variant;
 use crate::model::mounting::MountingSpec;
@@ -80,6 +83,10 @@ pub struct ScenarioT<N = f64> {
     pub gains: Gains<N>,
     #[serde(default)]
     pub perturbations: Perturbations<N>,
+    #[serde(default)]
+    pub sensors: Sensors<N>,
+    #[serde(default)]
+    pub actuators: Actuators<N>,
     pub ante: Ante,
     pub post: Post,
     /// Named initial configurations per arm (degrees); `nominal` is required (it defines the
@@ -109,6 +116,8 @@ impl<N> ScenarioT<N> {
             setup: self.setup.map("setup", f),
             gains: self.gains.map("gains", f),
             perturbations: self.perturbations.map("perturbations", f),
+            sensors: self.sensors.map("sensors", f),
+            actuators: self.actuators.map("actuators", f),
             ante: self.ante.clone(),
             post: self.post.clone(),
             initial_configurations: self.initial_configurations.clone(),

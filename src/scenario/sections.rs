@@ -284,6 +284,83 @@ impl Perturbations<f64> {
     }
 }
 
+const fn sigma(unit: &'static str, hi: f64, what: &'static str, doc: &'static str) -> FieldSpec {
+    num(unit, DefaultValue::Value(0.0), closed(0.0, hi, what)).doc(doc)
+}
+
+const fn steps(doc: &'static str) -> FieldSpec {
+    FieldSpec::new(
+        Kind::Int,
+        "steps",
+        DefaultValue::Value(0.0),
+        Allowed::Int { lo: 0.0, hi: 100.0 },
+    )
+    .doc(doc)
+}
+
+section! {
+    /// Sensor faults on the plant → controller path (sweepable; 0 = none). Noise is Gaussian,
+    /// drawn per step from the run's fault seed, one stream per fault.
+    #[derive(Default)]
+    pub struct Sensors {
+        #[serde(default)]
+        joint_position_noise_deg: N => num, sigma("deg", 5.0, "a standard deviation (degrees)",
+            "encoder noise: σ per joint per step");
+        #[serde(default)]
+        joint_velocity_noise: N => num, sigma("rad/s", 5.0, "a standard deviation (rad/s)",
+            "joint velocity noise: σ per joint per step");
+        #[serde(default)]
+        joint_resolution_deg: N => num, sigma("deg", 5.0, "an encoder resolution (degrees)",
+            "encoder quantisation: the reported angle is a multiple of this (0: exact)");
+        #[serde(default)]
+        delay_steps: N => num, steps("the controller sees readings this many control steps old (its clock is not delayed)");
+        #[serde(default)]
+        contact_force_noise: N => num, sigma("N", 1000.0, "a standard deviation (N)",
+            "noise on each pad's reported normal, tangential and world forces (σ per step; the points' forces scale with the normal force)");
+        #[serde(default)]
+        contact_dropout: N => num, sigma("–", 1.0, "a probability",
+            "probability per step that a pad's contact report is lost (reported as no contact)");
+        #[serde(default)]
+        box_position_noise: N => num, sigma("m", 0.1, "a standard deviation (m)",
+            "motion capture: σ per axis per step on the box position (the reported box velocities stay exact)");
+        #[serde(default)]
+        box_orientation_noise_deg: N => num, sigma("deg", 30.0, "a standard deviation (degrees)",
+            "motion capture: σ per axis per step of a small rotation applied to the box orientation");
+    }
+}
+
+section! {
+    /// Actuator faults on the controller → plant path (sweepable; 0 = none).
+    #[derive(Default)]
+    pub struct Actuators {
+        #[serde(default)]
+        torque_noise: N => num, sigma("N m", 100.0, "a standard deviation (N m)",
+            "torque noise: σ per joint per step on what the plant receives");
+        #[serde(default)]
+        torque_bias_fraction: N => num, sigma("–", 0.5, "a fraction of the torque limit",
+            "a constant bias per joint, drawn once per run uniform in ±fraction × the joint's torque limit");
+        #[serde(default)]
+        torque_rate_limit: N => num, sigma("N m/s", 1e7, "a torque rate (N m/s)",
+            "the applied torque changes by at most this rate (0: unlimited)");
+        #[serde(default)]
+        torque_delay_steps: N => num, steps("the plant receives the command of this many control steps ago");
+    }
+}
+
+impl Sensors<f64> {
+    /// Whether any sensor fault is set.
+    pub fn any(&self) -> bool {
+        self.values().any(|(_, v)| v != Value::Num(0.0))
+    }
+}
+
+impl Actuators<f64> {
+    /// Whether any actuator fault is set.
+    pub fn any(&self) -> bool {
+        self.values().any(|(_, v)| v != Value::Num(0.0))
+    }
+}
+
 /// The numeric sections in file and axis order, with their README headings.
 pub const SECTIONS: &[Section] = &[
     Section {
@@ -312,5 +389,21 @@ pub const SECTIONS: &[Section] = &[
         intro: "Deterministic offsets (sweepable, the same for every seed) and random draws \
                 (one per seed index, added to the offsets and to the named configuration):",
         fields: Perturbations::<f64>::FIELDS,
+    },
+    Section {
+        path: "sensors",
+        title: "`[sensors]` (every field optional; default: a perfect sensor)",
+        intro: "Faults on the plant → controller path only (the plant and the controller's model \
+                stay exact); noise drawn per step from the run's perturbation seed, one stream per \
+                fault, so the variants of a seed see the same noise and enabling one fault never \
+                changes another's draws:",
+        fields: Sensors::<f64>::FIELDS,
+    },
+    Section {
+        path: "actuators",
+        title: "`[actuators]` (every field optional; default: a perfect actuator)",
+        intro: "Faults on the controller → plant path (applied in this order: delay, bias, noise, \
+                rate limit, then the joint torque limit as motor saturation):",
+        fields: Actuators::<f64>::FIELDS,
     },
 ];

@@ -2,14 +2,16 @@
 //! that watch it (in the manner of Drake's `Simulator` with monitors and loggers).
 //!
 //! Every control period: `s = plant.sense()`; every observer's [`Observer::before`];
-//! `out = controller.step(&s)`; every observer's [`Observer::after`]; `plant.step(&out.command)`. A
-//! [`Flow::Stop`] from any observer ends the run at that point (the remaining observers of
-//! that phase still see the step). The controller only ever sees the [`SensorReading`].
+//! `out = controller.step(&faults.sense(&s))`; every observer's [`Observer::after`];
+//! `plant.step(&faults.actuate(&out.command))`. A [`Flow::Stop`] from any observer ends the run
+//! at that point (the remaining observers of that phase still see the step). The controller only
+//! ever sees the [`SensorReading`] as the [`Faults`] deliver it; the observers see the true one.
 
 use crate::control::{Controller, StepOutput};
 use crate::interface::SensorReading;
 use crate::model::{Model, NJ};
 use crate::plant::Plant;
+use crate::sim::faults::Faults;
 
 /// Whether the loop goes on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,11 +33,13 @@ pub trait Observer {
     }
 }
 
-/// Runs the closed loop for at most `n_steps` control periods.
+/// Runs the closed loop for at most `n_steps` control periods, through the fault channel
+/// `faults` ([`Faults::none`]: a perfect boundary).
 pub fn drive(
     plant: &mut Plant,
     ctrl: &mut Controller,
     n_steps: usize,
+    faults: &mut Faults,
     observers: &mut [&mut dyn Observer],
 ) {
     for _ in 0..n_steps {
@@ -43,11 +47,11 @@ pub fn drive(
         if any_stop(observers.iter_mut().map(|o| o.before(&s))) {
             return;
         }
-        let out = ctrl.step(&s);
+        let out = ctrl.step(&faults.sense(&s));
         if any_stop(observers.iter_mut().map(|o| o.after(&s, &out, ctrl))) {
             return;
         }
-        plant.step(&out.command);
+        plant.step(&faults.actuate(&out.command));
     }
 }
 

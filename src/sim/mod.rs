@@ -13,6 +13,7 @@
 
 pub mod classify;
 pub mod drive;
+pub mod faults;
 pub mod metrics;
 pub mod record;
 pub mod setup;
@@ -33,6 +34,7 @@ use anyhow::Result;
 use drive::{
     drive, DivergenceGuard, Flow, LastReading, Observer, QpStats, StopWhenGaveUp, TorqueRatio,
 };
+use faults::Faults;
 use metrics::{LiftTracker, TrackerSettings};
 use record::TraceRecorder;
 use serde::Serialize;
@@ -54,6 +56,9 @@ pub struct RunOptions {
     /// Explicit initial joint angles (rad), e.g. a sweep's randomly perturbed configuration;
     /// `None`: the scenario's configuration named `config`. `config` labels the run either way.
     pub q0: Option<[VecJ; 2]>,
+    /// Seed of the `[sensors]`/`[actuators]` fault streams ([`faults`]); a sweep passes the
+    /// run's perturbation seed.
+    pub fault_seed: u64,
 }
 
 impl Default for RunOptions {
@@ -66,6 +71,7 @@ impl Default for RunOptions {
             t_check: 0.9,
             qp: QpConfig::default(),
             q0: None,
+            fault_seed: 0,
         }
     }
 }
@@ -237,7 +243,14 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         }
         let mut give_up = StopWhenGaveUp;
         list.push(&mut give_up);
-        drive(&mut plant, &mut ctrl, n_steps, &mut list);
+        let mut faults = Faults::new(
+            &scenario.sensors,
+            &scenario.actuators,
+            [0, 1].map(|a| setup.model.arms[a].max_torque),
+            dt,
+            opts.fault_seed,
+        );
+        drive(&mut plant, &mut ctrl, n_steps, &mut faults, &mut list);
     }
     let wall = start.elapsed().as_secs_f64();
     let mut r = summarize(scenario, opts, &ctrl, o, t_end, wall);

@@ -3,6 +3,7 @@
 //! scenario to the controller's settings.
 
 use super::drive::{drive, Flow, Observer};
+use super::faults::Faults;
 use super::metrics::impact_complete;
 use super::RunOptions;
 use crate::control::detect::ContactCriteria;
@@ -185,7 +186,14 @@ fn simulate_nominal_impact(
     };
     let mut ctrl = Controller::new(model.clone(), refs.clone(), &scenario.gains, settings);
     let n = (scenario.timing.ante_tf / scenario.timing.control_period).round() as usize;
-    drive(&mut plant, &mut ctrl, n, &mut [&mut watch]);
+    // the nominal run that calibrates the post-impact reference: a perfect boundary
+    drive(
+        &mut plant,
+        &mut ctrl,
+        n,
+        &mut Faults::none(),
+        &mut [&mut watch],
+    );
     match (watch.first, watch.found) {
         (Some(t1), Some(s)) => Ok((t1, s)),
         _ => anyhow::bail!(

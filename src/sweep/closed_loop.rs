@@ -94,6 +94,7 @@ impl Runner for ClosedLoopRunner {
             q0: Some(spec.q0),
             variant: spec.variant,
             t_end: Some(sc.timing.post_tf),
+            fault_seed: spec.seed,
             ..RunOptions::default()
         };
         let r = run_with(sc, &setup, &opts)?;
