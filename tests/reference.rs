@@ -247,3 +247,27 @@ fn sample_table_is_an_exact_cache() {
         );
     }
 }
+
+/// `ante.impact_speed_scale` scales the pads' reference velocities at τ and t_f (and nothing
+/// at t0 or in the positions): the reference built from the scenario meets the scaled
+/// conditions to 1e-9.
+#[test]
+fn impact_speed_scale_scales_the_ante_velocities_at_tau_and_tf() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/thesis.toml");
+    let mut sc = refspread::scenario::Scenario::load(std::path::Path::new(path)).unwrap();
+    let base = sc.ante_spec().unwrap();
+    sc.ante.impact_speed_scale = 1.5;
+    let scaled = sc.ante_spec().unwrap();
+    let cfg = sc.scene().unwrap();
+    let model = cfg.model().unwrap();
+    let post = sc.post_spec(&cfg);
+    let r = build(&model, &scaled, &post).unwrap();
+    for a in 0..2 {
+        assert_eq!(scaled.vel[a].t0, base.vel[a].t0);
+        assert_eq!(scaled.pos[a].tau, base.pos[a].tau);
+        for (t, v) in [(scaled.tau, base.vel[a].tau), (scaled.tf, base.vel[a].tf)] {
+            let s = r.ante_at(a, t);
+            assert!((s.pos.vel - 1.5 * v).norm() < 1e-9, "arm {a} t {t}");
+        }
+    }
+}

@@ -369,6 +369,17 @@ fn bad_fault_fields() {
         &format!("{}\n[actuators]\ntorque_nois = 0.1\n", thesis()),
     );
     expect(&e, &["bad.toml:", "torque_nois"]);
+    let e = err(
+        "bad.toml",
+        &edit(
+            "[ante.position.kuka1]",
+            "[ante]\nimpact_speed_scale = 0.0\n[ante.position.kuka1]",
+        ),
+    );
+    expect(
+        &e,
+        &["field `ante.impact_speed_scale`: expected an impact speed scale in [0.1, 3], got 0"],
+    );
 }
 
 #[test]

@@ -66,6 +66,7 @@ impl Scenario {
         check_section("perturbations", self.perturbations.values())?;
         check_section("sensors", self.sensors.values())?;
         check_section("actuators", self.actuators.values())?;
+        check_section("ante", self.ante.values())?;
         self.check_timing_rules()?;
         self.check_setup_rules()?;
         self.check_perturbation_rules()?;

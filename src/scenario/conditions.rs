@@ -1,8 +1,10 @@
 //! `[ante]` and `[post]`: the reference conditions (tables 4.1, 4.2, 4.4–4.6; eqs 4.1, 4.2),
-//! not sweepable, and their checks: every vector finite, every direction vector non-zero (it is
+//! not sweepable (but for the numeric `ante.impact_speed_scale`, [`ANTE_FIELDS`]), and their checks: every vector finite, every direction vector non-zero (it is
 //! normalised), every rotation matrix orthonormal with det > 0 (within [`ORTHONORMAL_TOL`]).
 
 use super::check::{fe, FieldError};
+use super::fields::{closed, DefaultValue, FieldSpec, Kind, Value};
+use super::source::join;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -60,12 +62,53 @@ impl<T> PerArm<T> {
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct Ante {
+#[serde(
+    deny_unknown_fields,
+    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+)]
+pub struct Ante<N = f64> {
     pub position: PerArm<AntePosition>,
     /// Constant pad orientation, rows of world_from_pad (eqs 4.1/4.2).
     pub orientation: PerArm<M3>,
     pub direction: PerArm<Direction>,
+    /// Scale of the pad velocities at τ and at t_f (1: table 4.1; sweepable).
+    #[serde(default = "d_one")]
+    pub impact_speed_scale: N,
+}
+
+fn d_one<N: From<f64>>() -> N {
+    N::from(1.0)
+}
+
+/// The numeric fields of `[ante]` (sweepable).
+pub const ANTE_FIELDS: &[FieldSpec] = &[FieldSpec::new(
+    Kind::Num,
+    "–",
+    DefaultValue::Value(1.0),
+    closed(0.1, 3.0, "an impact speed scale"),
+)
+.doc("scales the pads' reference velocities at τ and at t_f of the extended ante-impact reference (1: table 4.1), so the impact speed becomes a sweep axis; the post-impact reference is calibrated on the scaled nominal setup")
+.key("impact_speed_scale")];
+
+impl<N> Ante<N> {
+    /// Map the numeric fields (paths under `p`) to another number type.
+    pub(super) fn map<M>(&self, p: &str, f: super::F<N, M>) -> Ante<M> {
+        Ante {
+            position: self.position.clone(),
+            orientation: self.orientation.clone(),
+            direction: self.direction.clone(),
+            impact_speed_scale: f(&join(p, "impact_speed_scale"), &self.impact_speed_scale),
+        }
+    }
+}
+
+impl Ante<f64> {
+    /// The numeric fields' specs and values ([`ANTE_FIELDS`] order).
+    pub fn values(&self) -> impl Iterator<Item = (&'static FieldSpec, Value)> {
+        ANTE_FIELDS
+            .iter()
+            .zip([Value::Num(self.impact_speed_scale)])
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
@@ -191,7 +234,7 @@ fn rotation(path: &str, rows: &M3) -> Result<(), FieldError> {
     }
 }
 
-impl Ante {
+impl Ante<f64> {
     /// Finite positions, velocities and accelerations, rotation matrices, non-zero directions.
     pub(super) fn check(&self) -> Result<(), FieldError> {
         for (arm, p) in self.position.arms() {

@@ -87,7 +87,7 @@ pub struct ScenarioT<N = f64> {
     pub sensors: Sensors<N>,
     #[serde(default)]
     pub actuators: Actuators<N>,
-    pub ante: Ante,
+    pub ante: Ante<N>,
     pub post: Post,
     /// Named initial configurations per arm (degrees); `nominal` is required (it defines the
     /// mounting of the arms).
@@ -118,7 +118,7 @@ impl<N> ScenarioT<N> {
             perturbations: self.perturbations.map("perturbations", f),
             sensors: self.sensors.map("sensors", f),
             actuators: self.actuators.map("actuators", f),
-            ante: self.ante.clone(),
+            ante: self.ante.map("ante", f),
             post: self.post.clone(),
             initial_configurations: self.initial_configurations.clone(),
         }
@@ -235,7 +235,15 @@ impl Scenario {
             tau: t.tau,
             tf: t.ante_tf,
             pos: [knots(&p.kuka1.p), knots(&p.kuka2.p)],
-            vel: [knots(&p.kuka1.dp), knots(&p.kuka2.dp)],
+            vel: [&p.kuka1.dp, &p.kuka2.dp].map(|dp| {
+                let k = knots(dp);
+                let s = self.ante.impact_speed_scale;
+                Knots {
+                    t0: k.t0,
+                    tau: s * k.tau,
+                    tf: s * k.tf,
+                }
+            }),
             acc_tau: [v3(&p.kuka1.ddp.tau), v3(&p.kuka2.ddp.tau)],
             rot: [
                 m3(&self.ante.orientation.kuka1),

@@ -391,6 +391,12 @@ pub const SECTIONS: &[Section] = &[
         fields: Perturbations::<f64>::FIELDS,
     },
     Section {
+        path: "ante",
+        title: "`[ante]` numeric fields (the knots of tables 4.1/4.2 are not sweepable)",
+        intro: "",
+        fields: super::conditions::ANTE_FIELDS,
+    },
+    Section {
         path: "sensors",
         title: "`[sensors]` (every field optional; default: a perfect sensor)",
         intro: "Faults on the plant → controller path only (the plant and the controller's model \
