@@ -760,3 +760,21 @@ fn variant_names_and_axes() {
         "{err}"
     );
 }
+
+/// The faults of `[sensors]`/`[actuators]` live on the plant/controller boundary
+/// (`src/sim/faults.rs`, applied in `sim::drive`): neither the plant, the controller nor the
+/// model knows of them.
+#[test]
+fn faults_live_only_on_the_boundary() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    for sub in ["control", "model", "plant"] {
+        let mut files = Vec::new();
+        rust_files(&root.join(sub), &mut files);
+        for f in files {
+            let text = std::fs::read_to_string(&f).unwrap();
+            for word in ["sim::faults", "Faults", "Sensors", "Actuators"] {
+                assert!(!text.contains(word), "{} mentions `{word}`", f.display());
+            }
+        }
+    }
+}

@@ -52,6 +52,24 @@ fn shipped_scenarios_validate() {
             ("ci", 2, 4)
         ]
     );
+    let map = ScenarioFile::load(&root().join("scenarios/robustness-map.toml")).unwrap();
+    assert_eq!((map.points.len(), map.run_count()), (420, 10080));
+    let dir = root().join("scenarios/faults");
+    let mut faults: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    faults.sort();
+    assert_eq!(faults.len(), 12);
+    for f in faults {
+        let sf = ScenarioFile::load(&f).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(
+            (sf.points.len(), sf.run_count()),
+            (4, 256),
+            "{}",
+            f.display()
+        );
+    }
     let s = Scenario::load(&root().join("scenarios/thesis.toml")).unwrap();
     assert_eq!(s.name, "thesis");
     assert_eq!(s.timing.tau, 1.0);

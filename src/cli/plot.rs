@@ -17,6 +17,16 @@ pub struct PlotArgs {
     /// Image format: png, svg or both.
     #[arg(long, default_value = "both")]
     pub format: String,
+    /// x axis of the robustness map (a sweep axis column, e.g. `perturbations.box_offset_y`;
+    /// default: the sweep's first axis).
+    #[arg(long)]
+    pub map_x: Option<String>,
+    /// y axis of the robustness map (default: the sweep's second axis).
+    #[arg(long)]
+    pub map_y: Option<String>,
+    /// Variant the robustness map's difference panels subtract.
+    #[arg(long, default_value = "no-rs")]
+    pub map_baseline: String,
 }
 
 pub fn main(args: &PlotArgs) -> Result<()> {
@@ -25,7 +35,16 @@ pub fn main(args: &PlotArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| args.input.join("figures"));
-    let files = plot_dir(&args.input, &out, format)?;
+    let mut files = plot_dir(&args.input, &out, format)?;
+    let map = crate::plot::robustness::plot_sweep(
+        &args.input,
+        &out,
+        format,
+        args.map_x.as_deref(),
+        args.map_y.as_deref(),
+        &args.map_baseline,
+    )?;
+    files.extend(map.unwrap_or_default());
     for f in &files {
         println!("{}", f.display());
     }

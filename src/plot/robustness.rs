@@ -1,0 +1,493 @@
+//! `robustness_map`: where each variant stops lifting. From a sweep's `runs.parquet` with two
+//! chosen axis columns: per variant, the lifted rate in each (x, y) cell (every other axis and
+//! the seeds marginalised), with the 95 %-success boundary drawn between cells, and the
+//! difference map of each variant against a baseline variant (default `no-rs`).
+
+use super::data::Frame;
+use super::Format;
+use crate::outcome::Outcome;
+use anyhow::{anyhow, bail, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::{Path, PathBuf};
+
+/// Lifted rate at which the success boundary is drawn.
+pub const SUCCESS_LEVEL: f64 = 0.95;
+
+const FONT: &str = "sans-serif";
+
+/// The lifted counts of one variant on the (x, y) grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RateGrid {
+    pub variant: String,
+    /// `lifted[iy][ix]`, `runs[iy][ix]`.
+    pub lifted: Vec<Vec<usize>>,
+    pub runs: Vec<Vec<usize>>,
+}
+
+impl RateGrid {
+    /// Lifted rate of a cell (NaN without runs).
+    pub fn rate(&self, ix: usize, iy: usize) -> f64 {
+        let n = self.runs[iy][ix];
+        if n == 0 {
+            f64::NAN
+        } else {
+            self.lifted[iy][ix] as f64 / n as f64
+        }
+    }
+}
+
+/// The map's data: axis values and one grid per variant (in the sweep's variant order).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapData {
+    pub x_axis: String,
+    pub y_axis: String,
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    pub grids: Vec<RateGrid>,
+}
+
+/// The columns of `runs.parquet` that are sweep axes (`section.field` names).
+pub fn axis_columns(runs: &Frame) -> Vec<String> {
+    runs.names()
+        .into_iter()
+        .filter(|n| n.contains('.') && runs.f64(n).is_some())
+        .collect()
+}
+
+fn distinct(v: &[f64]) -> Vec<f64> {
+    let mut d: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    d.sort_by(|a, b| a.total_cmp(b));
+    d.dedup();
+    d
+}
+
+/// Counts lifted runs per variant and (x, y) cell.
+pub fn map_data(runs: &Frame, x_axis: &str, y_axis: &str) -> Result<MapData> {
+    let axes = axis_columns(runs);
+    for a in [x_axis, y_axis] {
+        if !axes.iter().any(|c| c == a) {
+            bail!(
+                "robustness_map: `{a}` is not an axis of this sweep (its axes: {})",
+                if axes.is_empty() {
+                    "none".to_string()
+                } else {
+                    axes.join(", ")
+                }
+            );
+        }
+    }
+    if x_axis == y_axis {
+        bail!("robustness_map: the two axes must differ (both `{x_axis}`)");
+    }
+    let x = runs
+        .f64(x_axis)
+        .ok_or_else(|| anyhow!("no column {x_axis}"))?;
+    let y = runs
+        .f64(y_axis)
+        .ok_or_else(|| anyhow!("no column {y_axis}"))?;
+    let variant = runs
+        .str("variant")
+        .ok_or_else(|| anyhow!("runs.parquet has no `variant` column"))?;
+    let outcome = runs
+        .str("outcome")
+        .ok_or_else(|| anyhow!("runs.parquet has no `outcome` column"))?;
+    let (xs, ys) = (distinct(&x), distinct(&y));
+    let mut order: Vec<String> = Vec::new();
+    for v in &variant {
+        if !order.contains(v) {
+            order.push(v.clone());
+        }
+    }
+    let empty = || vec![vec![0usize; xs.len()]; ys.len()];
+    let mut grids: Vec<RateGrid> = order
+        .iter()
+        .map(|v| RateGrid {
+            variant: v.clone(),
+            lifted: empty(),
+            runs: empty(),
+        })
+        .collect();
+    for i in 0..runs.height() {
+        let (Some(ix), Some(iy)) = (
+            xs.iter().position(|v| *v == x[i]),
+            ys.iter().position(|v| *v == y[i]),
+        ) else {
+            continue;
+        };
+        let g = order.iter().position(|v| *v == variant[i]).unwrap();
+        grids[g].runs[iy][ix] += 1;
+        if outcome[i].parse::<Outcome>().ok() == Some(Outcome::Lifted) {
+            grids[g].lifted[iy][ix] += 1;
+        }
+    }
+    Ok(MapData {
+        x_axis: x_axis.to_string(),
+        y_axis: y_axis.to_string(),
+        xs,
+        ys,
+        grids,
+    })
+}
+
+/// Colour of a lifted rate: white (0) → green (1).
+fn rate_color(r: f64) -> RGBColor {
+    if !r.is_finite() {
+        return RGBColor(220, 220, 220);
+    }
+    let mix = |a: f64, b: f64| (a + (b - a) * r.clamp(0.0, 1.0)).round() as u8;
+    RGBColor(mix(247.0, 0.0), mix(252.0, 109.0), mix(245.0, 44.0))
+}
+
+/// Colour of a rate difference in [−1, 1]: red (worse) → white → blue (better).
+fn diff_color(d: f64) -> RGBColor {
+    if !d.is_finite() {
+        return RGBColor(220, 220, 220);
+    }
+    let t = d.clamp(-1.0, 1.0).abs();
+    let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+    if d >= 0.0 {
+        RGBColor(mix(255.0, 33.0), mix(255.0, 102.0), mix(255.0, 172.0))
+    } else {
+        RGBColor(mix(255.0, 178.0), mix(255.0, 24.0), mix(255.0, 43.0))
+    }
+}
+
+fn short(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+/// One heat-map panel: cells coloured by `value(ix, iy)`, labelled with `label(ix, iy)`, and the
+/// segments between cells where `inside` changes (the success boundary), if given.
+#[allow(clippy::too_many_arguments)]
+fn heat_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    m: &MapData,
+    color: &dyn Fn(usize, usize) -> RGBColor,
+    label: &dyn Fn(usize, usize) -> String,
+    inside: Option<&dyn Fn(usize, usize) -> bool>,
+) -> Result<()> {
+    let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
+    let (nx, ny) = (m.xs.len(), m.ys.len());
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)
+        .map_err(pe)?;
+    let xs = m.xs.clone();
+    let ys = m.ys.clone();
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(nx)
+        .y_labels(ny)
+        .x_label_formatter(&|v| {
+            let i = (v - 0.5).round();
+            if (v - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < xs.len() {
+                short(xs[i as usize])
+            } else {
+                String::new()
+            }
+        })
+        .y_label_formatter(&|v| {
+            let i = (v - 0.5).round();
+            if (v - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < ys.len() {
+                short(ys[i as usize])
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(m.x_axis.as_str())
+        .y_desc(m.y_axis.as_str())
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 16))
+        .draw()
+        .map_err(pe)?;
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let (x0, y0) = (ix as f64, iy as f64);
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x0, y0), (x0 + 1.0, y0 + 1.0)],
+                    color(ix, iy).filled(),
+                )))
+                .map_err(pe)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    label(ix, iy),
+                    (x0 + 0.5, y0 + 0.5),
+                    (FONT, 14)
+                        .into_font()
+                        .color(&BLACK)
+                        .pos(Pos::new(HPos::Center, VPos::Center)),
+                )))
+                .map_err(pe)?;
+        }
+    }
+    if let Some(inside) = inside {
+        let edge = |a: (f64, f64), b: (f64, f64)| {
+            PathElement::new(vec![a, b], ShapeStyle::from(&BLACK).stroke_width(4))
+        };
+        let mut segs = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let here = inside(ix, iy);
+                if ix + 1 < nx && here != inside(ix + 1, iy) {
+                    let x = (ix + 1) as f64;
+                    segs.push(edge((x, iy as f64), (x, iy as f64 + 1.0)));
+                }
+                if iy + 1 < ny && here != inside(ix, iy + 1) {
+                    let y = (iy + 1) as f64;
+                    segs.push(edge((ix as f64, y), (ix as f64 + 1.0, y)));
+                }
+            }
+        }
+        chart.draw_series(segs).map_err(pe)?;
+    }
+    Ok(())
+}
+
+/// Draws the map on any backend: one rate panel per variant (top row), one difference panel
+/// per variant against `baseline` (bottom row).
+pub fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    m: &MapData,
+    baseline: &str,
+    caption: &str,
+) -> Result<()> {
+    let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
+    root.fill(&WHITE).map_err(pe)?;
+    let root = root
+        .titled(
+            &format!("Robustness map: lifted rate per cell, {caption}"),
+            (FONT, 24),
+        )
+        .map_err(pe)?;
+    let base = m.grids.iter().find(|g| g.variant == baseline);
+    let others: Vec<&RateGrid> = m.grids.iter().filter(|g| g.variant != baseline).collect();
+    let cols = m.grids.len().max(1);
+    let rows = if base.is_some() && !others.is_empty() {
+        2
+    } else {
+        1
+    };
+    let (top, bottom) = if rows == 2 {
+        let (_, h) = root.dim_in_pixel();
+        root.split_vertically(h / 2)
+    } else {
+        let (w, h) = root.dim_in_pixel();
+        (root.clone(), root.clone().shrink((0, 0), (w, h)))
+    };
+    let top_cells = top.split_evenly((1, cols));
+    for (g, area) in m.grids.iter().zip(&top_cells) {
+        let n: usize = g.runs.iter().flatten().sum();
+        let l: usize = g.lifted.iter().flatten().sum();
+        let title = format!(
+            "{} ({l}/{n} lifted; black: {:.0} % boundary)",
+            g.variant,
+            100.0 * SUCCESS_LEVEL
+        );
+        let inside = |ix: usize, iy: usize| g.rate(ix, iy) >= SUCCESS_LEVEL;
+        heat_panel(
+            area,
+            &title,
+            m,
+            &|ix, iy| rate_color(g.rate(ix, iy)),
+            &|ix, iy| {
+                let r = g.rate(ix, iy);
+                if r.is_finite() {
+                    format!("{:.0}", 100.0 * r)
+                } else {
+                    "–".into()
+                }
+            },
+            Some(&inside),
+        )?;
+    }
+    if let (2, Some(b)) = (rows, base) {
+        let cells = bottom.split_evenly((1, cols));
+        for (g, area) in others.iter().zip(&cells) {
+            let d = |ix: usize, iy: usize| g.rate(ix, iy) - b.rate(ix, iy);
+            heat_panel(
+                area,
+                &format!("{} − {} (percentage points)", g.variant, b.variant),
+                m,
+                &|ix, iy| diff_color(d(ix, iy)),
+                &|ix, iy| {
+                    let v = d(ix, iy);
+                    if v.is_finite() {
+                        format!("{:+.0}", 100.0 * v)
+                    } else {
+                        "–".into()
+                    }
+                },
+                None,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `<dir>/robustness_map.png` and/or `.svg`.
+pub fn render(
+    m: &MapData,
+    baseline: &str,
+    caption: &str,
+    dir: &Path,
+    format: Format,
+) -> Result<Vec<PathBuf>> {
+    super::register_fonts();
+    let size = (
+        (520 * m.grids.len().max(1)) as u32,
+        if m.grids.len() > 1 { 1000 } else { 560 },
+    );
+    let mut out = Vec::new();
+    if format.png() {
+        let p = dir.join("robustness_map.png");
+        {
+            let root = BitMapBackend::new(&p, size).into_drawing_area();
+            draw(&root, m, baseline, caption)?;
+            root.present()
+                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        }
+        out.push(p);
+    }
+    if format.svg() {
+        let p = dir.join("robustness_map.svg");
+        {
+            let root = SVGBackend::new(&p, size).into_drawing_area();
+            draw(&root, m, baseline, caption)?;
+            root.present()
+                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// The map of a sweep folder (its `runs.parquet`) over the axes `x`/`y` (default: the first two
+/// axis columns), or `None` when the folder has no runs table or fewer than two axes and none
+/// were asked for.
+pub fn plot_sweep(
+    input: &Path,
+    out: &Path,
+    format: Format,
+    x: Option<&str>,
+    y: Option<&str>,
+    baseline: &str,
+) -> Result<Option<Vec<PathBuf>>> {
+    let path = input.join("runs.parquet");
+    if !path.exists() {
+        if x.is_some() || y.is_some() {
+            bail!(
+                "robustness_map: {} not found (a sweep folder is needed)",
+                path.display()
+            );
+        }
+        return Ok(None);
+    }
+    let runs = Frame::read(&path)?;
+    let axes = axis_columns(&runs);
+    let (x, y) = match (x, y) {
+        (Some(x), Some(y)) => (x.to_string(), y.to_string()),
+        (None, None) if axes.len() >= 2 => (axes[0].clone(), axes[1].clone()),
+        (None, None) => return Ok(None),
+        _ => bail!("robustness_map: give both --map-x and --map-y"),
+    };
+    let m = map_data(&runs, &x, &y)?;
+    let rest: Vec<&String> = axes.iter().filter(|a| **a != x && **a != y).collect();
+    let caption = if rest.is_empty() {
+        "over the seeds".to_string()
+    } else {
+        format!(
+            "marginalised over the seeds and {}",
+            rest.iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    std::fs::create_dir_all(out)?;
+    render(&m, baseline, &caption, out, format).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use polars::prelude::*;
+
+    /// 2 × 2 cells × 2 variants × 4 seeds with known outcomes.
+    fn runs() -> Frame {
+        let mut x = Vec::new();
+        let mut y = Vec::new();
+        let mut v = Vec::new();
+        let mut o = Vec::new();
+        for (xi, yi) in [(0.0, 1.0), (0.01, 1.0), (0.0, 2.0), (0.01, 2.0)] {
+            for var in ["open-loop", "no-rs"] {
+                for seed in 0..4 {
+                    x.push(xi);
+                    y.push(yi);
+                    v.push(var);
+                    // open-loop lifts everywhere but 1 seed at (0.01, 2); no-rs fails at y = 2
+                    let lifted = match var {
+                        "open-loop" => !(xi > 0.0 && yi > 1.5 && seed == 0),
+                        _ => yi < 1.5,
+                    };
+                    o.push(if lifted { "lifted" } else { "off_target" });
+                }
+            }
+        }
+        let df = DataFrame::new_infer_height(vec![
+            Column::new("perturbations.box_offset_y".into(), x),
+            Column::new("ante.impact_speed_scale".into(), y),
+            Column::new("variant".into(), v),
+            Column::new("outcome".into(), o),
+        ])
+        .unwrap();
+        Frame::from_frame(df)
+    }
+
+    #[test]
+    fn counts_per_cell_and_variant_and_renders_a_non_blank_png() {
+        let r = runs();
+        assert_eq!(
+            axis_columns(&r),
+            ["perturbations.box_offset_y", "ante.impact_speed_scale"]
+        );
+        let m = map_data(&r, "perturbations.box_offset_y", "ante.impact_speed_scale").unwrap();
+        assert_eq!(
+            (m.xs.clone(), m.ys.clone()),
+            (vec![0.0, 0.01], vec![1.0, 2.0])
+        );
+        let ol = &m.grids[0];
+        assert_eq!(ol.variant, "open-loop");
+        assert_eq!(ol.rate(1, 1), 0.75);
+        assert_eq!(ol.rate(0, 1), 1.0);
+        assert_eq!(m.grids[1].rate(0, 1), 0.0);
+        assert_eq!(m.grids[1].rate(1, 0), 1.0);
+        let e = map_data(&r, "setup.box_mass", "ante.impact_speed_scale").unwrap_err();
+        assert!(e.to_string().contains("not an axis"), "{e}");
+        let dir = std::env::temp_dir().join(format!("refspread-map-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files = render(&m, "no-rs", "test", &dir, Format::Both).unwrap();
+        assert_eq!(files.len(), 2);
+        let img = image::open(&files[0]).unwrap().to_rgb8();
+        let distinct: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+        assert!(
+            distinct.len() > 20,
+            "a blank image: {} colours",
+            distinct.len()
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
