@@ -121,6 +121,44 @@ fn synthetic_trace(c: f64, t1: f64, variant: &str, tau: f64) -> Table {
             t.iter().map(|&s| if s < t1 { 0.0 } else { 0.1 }).collect(),
         );
     }
+    // contacts: kuka1 touches at t1 (one point, then a line), kuka2 5 ms later, both in surface
+    // contact from t3; the QP's normal force in post
+    for (a, arm) in ARMS.iter().enumerate() {
+        let on = t1 + 0.005 * a as f64;
+        let points: Vec<i64> = t
+            .iter()
+            .map(|&s| {
+                if s < on {
+                    0
+                } else if s < t3 {
+                    1 + ((s - on) / 0.008) as i64 % 2
+                } else {
+                    4
+                }
+            })
+            .collect();
+        let normal: Vec<f64> = t
+            .iter()
+            .map(|&s| {
+                if s < on {
+                    0.0
+                } else if s < t3 {
+                    400.0 * (-(s - on) / 0.004).exp() + 5.0
+                } else {
+                    30.0
+                }
+            })
+            .collect();
+        let tangential = normal.iter().map(|f| 0.2 * f).collect();
+        let planned = t
+            .iter()
+            .map(|&s| if s < t3 { f64::NAN } else { 30.0 })
+            .collect();
+        tb.f64(&format!("{arm}_contact_normal_force"), normal)
+            .f64(&format!("{arm}_contact_tangential_force"), tangential)
+            .i64(&format!("{arm}_contact_points"), points)
+            .f64(&format!("{arm}_qp_normal_force"), planned);
+    }
     tb.i64("qp_status", vec![0; n])
         .i64("qp_iterations", vec![9; n])
         .f64("qp_solve_us", vec![150.0; n]);
@@ -169,6 +207,9 @@ fn small_sweep(dir: &Path) {
                         "t_first_impact" => t1,
                         "intermediate_duration" => 0.02 + 0.001 * (i % 5) as f64,
                         "peak_tau_jump" => 5.0 + 3.0 * v as f64 + (i % 4) as f64,
+                        "impact_time_mismatch" => t1 - tau,
+                        "impact_spread" => 0.005,
+                        "t_full_contact" | "t_enter_post" => t1 + 0.02,
                         _ => x,
                     }));
                 }

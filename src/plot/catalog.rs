@@ -23,6 +23,10 @@ pub enum FigureKind {
     SweepPeakPosErr,
     SweepIntermediateDuration,
     SweepPeakTauJump,
+    TorqueImpact,
+    ContactForces,
+    PairedDifference,
+    OutcomeVsMismatch,
 }
 
 /// A row of [`FIGURES`].
@@ -53,7 +57,7 @@ const fn spec(
 
 /// Every figure kind, in drawing order (the row of a kind is `kind as usize`).
 #[rustfmt::skip]
-pub const FIGURES: [FigureSpec; 19] = {
+pub const FIGURES: [FigureSpec; 23] = {
     use FigureKind::*;
     [
         spec(RefAntePosition, "ref_ante_position", "Fig 4.3", "Extended ante-impact reference: end-effector position"),
@@ -75,6 +79,10 @@ pub const FIGURES: [FigureSpec; 19] = {
         spec(SweepPeakPosErr, "sweep_peak_pos_err", "", "Peak position-task error per variant"),
         spec(SweepIntermediateDuration, "sweep_intermediate_duration", "", "Duration of the intermediate mode per variant"),
         spec(SweepPeakTauJump, "sweep_peak_tau_jump", "", "Peak joint-torque jump per variant"),
+        spec(TorqueImpact, "torque_impact", "", "Joint torques around the impact, normalised by their limits, per variant"),
+        spec(ContactForces, "contact_forces", "", "Contact forces per pad: measured normal and tangential, force-carrying points, QP-planned normal force"),
+        spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
+        spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and peak torque jump against the impact-time mismatch and spread"),
     ]
 };
 

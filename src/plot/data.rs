@@ -24,6 +24,11 @@ impl Frame {
         Frame { df }
     }
 
+    /// The polars frame (for the statistics of `compare`).
+    pub fn df(&self) -> &DataFrame {
+        &self.df
+    }
+
     pub fn height(&self) -> usize {
         self.df.height()
     }
@@ -85,6 +90,15 @@ pub struct RunData {
     /// mode is not `ante`.
     pub t_first_impact: Option<f64>,
     pub seed_index: u64,
+    /// The scenario's name (`impact-timing`), empty if unknown.
+    pub scenario: String,
+    /// The outcome (`lifted`, …), if the table or summary gives it.
+    pub outcome: Option<String>,
+    /// The sweep axis values of the run (short names: `box_offset_y`), in table order.
+    pub axes: Vec<(String, f64)>,
+    /// The numeric values of the run's row of runs.parquet (or of its summary.json): metrics,
+    /// keys and axes by column name.
+    pub numbers: std::collections::BTreeMap<String, f64>,
     /// The trace, read on first use (a sweep may hold many).
     trace: std::cell::OnceCell<Frame>,
 }
@@ -105,6 +119,42 @@ impl RunData {
         self.trace().f64("t")
     }
 
+    /// A finite numeric value of the run's table row or summary (a metric such as
+    /// `t_full_contact`, or a key such as `seed_index`).
+    pub fn number(&self, name: &str) -> Option<f64> {
+        self.numbers.get(name).copied().filter(|x| x.is_finite())
+    }
+
+    /// The run's identity apart from its variant: scenario, configuration, seed index and axis
+    /// values (`impact-timing · nominal · seed 0 · box_offset_y=0.01, box_yaw_deg=2`).
+    pub fn identity(&self) -> String {
+        let mut parts = Vec::new();
+        if !self.scenario.is_empty() {
+            parts.push(self.scenario.clone());
+        }
+        parts.push(self.config.clone());
+        if self.numbers.contains_key("seed_index") {
+            parts.push(format!("seed {}", self.seed_index));
+        }
+        if !self.direction_task {
+            parts.push("no direction task".into());
+        }
+        let axes: Vec<String> = self
+            .axes
+            .iter()
+            .map(|(n, v)| format!("{n}={}", fmt_value(*v)))
+            .collect();
+        if !axes.is_empty() {
+            parts.push(axes.join(", "));
+        }
+        parts.join(" · ")
+    }
+
+    /// [`RunData::identity`] and the variant.
+    pub fn identity_with_variant(&self) -> String {
+        format!("{} · {}", self.identity(), self.variant)
+    }
+
     /// The impact time from the trace's `mode` column (first step not in `ante`).
     pub fn mode_switch_time(&self) -> Option<f64> {
         let t = self.t()?;
@@ -112,6 +162,16 @@ impl RunData {
         m.iter()
             .position(|s| !s.is_empty() && s != "ante")
             .map(|i| t[i])
+    }
+}
+
+/// A number as short as it reads exactly enough (`0.01`, `-2`, `1.5`).
+pub fn fmt_value(v: f64) -> String {
+    if v == v.round() && v.abs() < 1e9 {
+        format!("{}", v as i64)
+    } else {
+        let s = format!("{v:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     }
 }
 
@@ -191,15 +251,39 @@ fn read_run_dir(dir: &Path) -> Result<RunData> {
             " (no direction task)"
         }
     );
+    let numbers: std::collections::BTreeMap<String, f64> = s
+        .and_then(|v| v.as_object())
+        .map(|m| {
+            m.iter()
+                .filter_map(|(k, x)| Some((k.clone(), x.as_f64()?)))
+                .collect()
+        })
+        .unwrap_or_default();
+    // the perturbations `refspread run` takes, when set, are the run's "axes"
+    let axes: Vec<(String, f64)> = ["box_offset_x", "box_offset_y", "box_yaw_deg"]
+        .iter()
+        .filter_map(|&k| Some((k.to_string(), *numbers.get(k)?)))
+        .filter(|(_, v)| *v != 0.0 && v.is_finite())
+        .collect();
+    let mut label = group.clone();
+    let mut group = group;
+    for (n, v) in &axes {
+        label.push_str(&format!(", {n}={}", fmt_value(*v)));
+        group.push_str(&format!(" {n}={v}"));
+    }
     let mut r = RunData {
         path,
-        label: group.clone(),
+        label,
         config,
         variant,
         direction_task,
         group,
         t_first_impact,
         seed_index: 0,
+        scenario: s.and_then(|v| find_str(v, "scenario")).unwrap_or_default(),
+        outcome: s.and_then(|v| find_str(v, "outcome")),
+        axes,
+        numbers,
         trace: std::cell::OnceCell::from(trace),
     };
     if r.t_first_impact.is_none() {
@@ -246,6 +330,19 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
     let idx_col = table.and_then(|t| t.f64("run_index"));
     let get_s = |name: &str| table.and_then(|t| t.str(name));
     let (configs, variants, scenarios) = (get_s("config"), get_s("variant"), get_s("scenario"));
+    let outcomes = get_s("outcome");
+    let numeric: Vec<(String, Vec<f64>)> = table
+        .map(|t| {
+            t.names()
+                .into_iter()
+                .filter_map(|n| {
+                    let v = t.f64(&n)?;
+                    // string columns cast to all-NaN: not numeric
+                    v.iter().any(|x| x.is_finite()).then_some((n, v))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     let seeds = table.and_then(|t| t.f64("seed_index"));
     let t1 = table.and_then(|t| t.f64("t_first_impact"));
     let axes: Vec<(String, Vec<f64>)> = table
@@ -273,15 +370,20 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
             at(&scenarios).unwrap_or_default()
         );
         let mut label = config.clone();
+        let mut run_axes = Vec::new();
         for (name, v) in &axes {
             if let Some(r) = row {
                 if v[r].is_finite() {
                     group.push_str(&format!(" {name}={}", v[r]));
                     let short = name.rsplit('.').next().unwrap_or(name);
-                    label.push_str(&format!(", {short}={}", v[r]));
+                    label.push_str(&format!(", {short}={}", fmt_value(v[r])));
+                    run_axes.push((short.to_string(), v[r]));
                 }
             }
         }
+        let numbers = row
+            .map(|r| numeric.iter().map(|(n, v)| (n.clone(), v[r])).collect())
+            .unwrap_or_default();
         let mut r = RunData {
             path: p,
             label,
@@ -293,6 +395,10 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
                 .and_then(|r| t1.as_ref().map(|v| v[r]))
                 .filter(|x| x.is_finite()),
             seed_index,
+            scenario: at(&scenarios).unwrap_or_default(),
+            outcome: at(&outcomes),
+            axes: run_axes,
+            numbers,
             trace: std::cell::OnceCell::new(),
         };
         if table.is_none() {

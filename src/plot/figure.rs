@@ -82,6 +82,29 @@ pub struct Series {
     pub color: RGBColor,
     pub dashed: bool,
     pub width: u32,
+    /// Draw each point as this marker, without a line.
+    pub marker: Option<Marker>,
+}
+
+/// A point marker shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    Circle,
+    Square,
+    Triangle,
+    Diamond,
+    Cross,
+}
+
+impl Marker {
+    /// One shape per index (variants).
+    pub const ALL: [Marker; 5] = [
+        Marker::Circle,
+        Marker::Square,
+        Marker::Triangle,
+        Marker::Diamond,
+        Marker::Cross,
+    ];
 }
 
 impl Series {
@@ -92,7 +115,21 @@ impl Series {
             color,
             dashed: false,
             width: 2,
+            marker: None,
         }
+    }
+
+    /// Points drawn as markers (a scatter), not joined.
+    pub fn points(x: Vec<f64>, y: Vec<f64>, color: RGBColor, marker: Marker) -> Series {
+        Series {
+            marker: Some(marker),
+            ..Series::new(x, y, color)
+        }
+    }
+
+    /// A horizontal line at `y` over `[x0, x1]`.
+    pub fn hline(x0: f64, x1: f64, y: f64, color: RGBColor) -> Series {
+        Series::new(vec![x0, x1], vec![y, y], color)
     }
 
     pub fn dashed(mut self) -> Series {
@@ -153,6 +190,20 @@ pub enum Content {
         categories: Vec<String>,
         samples: Vec<Vec<f64>>,
         colors: Vec<RGBColor>,
+        /// Per-sample dot colours (e.g. by outcome); the box colour if empty.
+        sample_colors: Vec<Vec<RGBColor>>,
+        /// A horizontal ceiling line `(y, label)` (e.g. the largest possible value).
+        ceiling: Option<(f64, String)>,
+    },
+    /// Per category: the samples as dots (coloured per sample), and a black median marker with
+    /// its interval `(median, lo, hi)`; a zero line.
+    Intervals {
+        categories: Vec<String>,
+        samples: Vec<Vec<f64>>,
+        sample_colors: Vec<Vec<RGBColor>>,
+        /// Samples drawn with a black ring (e.g. the pair's baseline run failed).
+        sample_rings: Vec<Vec<bool>>,
+        intervals: Vec<Option<(f64, f64, f64)>>,
     },
 }
 
@@ -166,6 +217,8 @@ pub struct Panel {
     pub bands: Vec<Band>,
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
+    /// Logarithmic y axis (values ≤ 0 are not drawn; `y_range` is in data units).
+    pub log_y: bool,
 }
 
 impl Panel {
@@ -179,7 +232,18 @@ impl Panel {
             bands: Vec::new(),
             x_range: None,
             y_range: None,
+            log_y: false,
         }
+    }
+
+    pub fn log_y(mut self) -> Panel {
+        self.log_y = true;
+        self
+    }
+
+    pub fn y_range(mut self, a: f64, b: f64) -> Panel {
+        self.y_range = Some((a, b));
+        self
     }
 
     pub fn with_content(caption: &str, x_label: &str, y_label: &str, content: Content) -> Panel {
@@ -244,6 +308,7 @@ impl Panel {
             Content::Boxes {
                 categories,
                 samples,
+                ceiling,
                 ..
             } => {
                 xr = (-0.5, categories.len().max(1) as f64 - 0.5);
@@ -252,8 +317,31 @@ impl Panel {
                         add(&mut yr, v);
                     }
                 }
+                if let Some((c, _)) = ceiling {
+                    add(&mut yr, *c);
+                }
                 let r = pad(yr);
                 return (xr, r);
+            }
+            Content::Intervals {
+                categories,
+                samples,
+                intervals,
+                ..
+            } => {
+                xr = (-0.5, categories.len().max(1) as f64 - 0.5);
+                for s in samples {
+                    for &v in s {
+                        add(&mut yr, v);
+                    }
+                }
+                for (m, lo, hi) in intervals.iter().flatten() {
+                    for v in [*m, *lo, *hi] {
+                        add(&mut yr, v);
+                    }
+                }
+                add(&mut yr, 0.0);
+                return (xr, pad(yr));
             }
         }
         if let Some(r) = self.x_range {
@@ -286,6 +374,55 @@ fn pad(r: (f64, f64)) -> (f64, f64) {
     (r.0 - 0.06 * w, r.1 + 0.06 * w)
 }
 
+fn log10_or_nan(v: f64) -> f64 {
+    if v > 0.0 {
+        v.log10()
+    } else {
+        f64::NAN
+    }
+}
+
+/// The panel with its y values (samples, intervals, ceiling, y range) in log10 units, for a
+/// logarithmic axis drawn on a linear chart.
+fn to_log(p: &Panel) -> Panel {
+    let mut q = p.clone();
+    let l = |v: &mut Vec<f64>| v.iter_mut().for_each(|y| *y = log10_or_nan(*y));
+    match &mut q.content {
+        Content::Lines(series) => series.iter_mut().for_each(|s| l(&mut s.y)),
+        Content::Boxes {
+            samples, ceiling, ..
+        } => {
+            samples.iter_mut().for_each(l);
+            if let Some((c, _)) = ceiling {
+                *c = log10_or_nan(*c);
+            }
+        }
+        Content::Intervals {
+            samples, intervals, ..
+        } => {
+            samples.iter_mut().for_each(l);
+            for (m, lo, hi) in intervals.iter_mut().flatten() {
+                for v in [m, lo, hi] {
+                    *v = log10_or_nan(*v);
+                }
+            }
+        }
+        Content::Bars { .. } => {}
+    }
+    q.y_range = p.y_range.map(|(a, b)| (log10_or_nan(a), log10_or_nan(b)));
+    q
+}
+
+/// The y range of a logarithmic panel (log10 units) widened to whole decades when it spans
+/// more than one, so every decade has a tick.
+fn log_range(r: (f64, f64)) -> (f64, f64) {
+    if r.1 - r.0 > 1.0 {
+        (r.0.floor(), r.1.ceil())
+    } else {
+        r
+    }
+}
+
 /// A legend entry of the figure's legend strip.
 #[derive(Clone, Debug)]
 pub struct LegendEntry {
@@ -294,6 +431,8 @@ pub struct LegendEntry {
     pub dashed: bool,
     /// A filled square instead of a line (bars, bands).
     pub filled: bool,
+    /// A point marker instead of a line (scatters).
+    pub marker: Option<Marker>,
 }
 
 impl LegendEntry {
@@ -303,6 +442,14 @@ impl LegendEntry {
             color,
             dashed: false,
             filled: false,
+            marker: None,
+        }
+    }
+
+    pub fn marker(label: &str, color: RGBColor, marker: Marker) -> LegendEntry {
+        LegendEntry {
+            marker: Some(marker),
+            ..LegendEntry::line(label, color)
         }
     }
 
@@ -338,6 +485,8 @@ pub struct Figure {
     pub grid: (usize, usize),
     pub legend: Vec<LegendEntry>,
     pub mode_bar: Option<ModeBar>,
+    /// A caption line under the title: the run identity, dropped runs.
+    pub subtitle: String,
 }
 
 impl Figure {
@@ -349,7 +498,14 @@ impl Figure {
             grid,
             legend: Vec::new(),
             mode_bar: None,
+            subtitle: String::new(),
         }
+    }
+
+    /// Sets the caption line under the title.
+    pub fn subtitle(mut self, s: &str) -> Figure {
+        self.subtitle = s.into();
+        self
     }
 
     /// A figure of a catalogued kind, named and titled from [`super::catalog::FIGURES`].
@@ -408,6 +564,27 @@ impl Figure {
         }
         let title_font = (FONT, size).into_font();
         let root_t = root.titled(&self.title, title_font).map_err(pe)?;
+        let root_t = if self.subtitle.is_empty() {
+            root_t
+        } else {
+            let mut size = LABEL_SIZE - 2;
+            while size > 14 {
+                let font: TextStyle = (FONT, size).into_font().into();
+                match root_t.estimate_text_size(&self.subtitle, &font) {
+                    Ok((tw, _)) if tw + 20 > w => size -= 1,
+                    _ => break,
+                }
+            }
+            let (line, rest) = root_t.split_vertically(size + 8);
+            let font = (FONT, size).into_font().color(&RGBColor(60, 60, 60));
+            line.draw(&Text::new(
+                self.subtitle.clone(),
+                (w as i32 / 2, 2),
+                font.pos(Pos::new(HPos::Center, VPos::Top)),
+            ))
+            .map_err(pe)?;
+            rest
+        };
         // legend strip at the bottom
         let legend_rows = self.legend_layout(&root_t, w).len();
         let legend_h = if legend_rows == 0 {
@@ -483,7 +660,9 @@ impl Figure {
             for &(x, i) in row {
                 let e = &self.legend[i];
                 let x = x + shift;
-                if e.filled {
+                if let Some(m) = e.marker {
+                    draw_marker(area, (x + 15, y), m, e.color)?;
+                } else if e.filled {
                     area.draw(&Rectangle::new(
                         [(x, y - 9), (x + 30, y + 9)],
                         e.color.mix(0.7).filled(),
@@ -596,9 +775,22 @@ fn draw_mode_bar<DB: DrawingBackend>(
 }
 
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
+    let logged;
+    let p = if p.log_y {
+        logged = to_log(p);
+        &logged
+    } else {
+        p
+    };
     let (xr, mut yr) = p.data_ranges();
-    if let Some(r) = p.y_range {
+    if let Some(r) = p
+        .y_range
+        .filter(|r| r.0.is_finite() && r.1.is_finite() && r.1 > r.0)
+    {
         yr = r;
+    }
+    if p.log_y {
+        yr = log_range(yr);
     }
     let mut chart = draw_axes(area, p, xr, yr)?;
     for b in &p.bands {
@@ -613,15 +805,44 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         Content::Lines(series) => draw_lines(&mut chart, series, xr, yr)?,
         Content::Bars { categories, layers } => draw_bars(&mut chart, categories.len(), layers)?,
         Content::Boxes {
-            samples, colors, ..
+            samples,
+            colors,
+            sample_colors,
+            ceiling,
+            ..
         } => {
+            if let Some((c, label)) = ceiling {
+                draw_hline(&mut chart, *c, label, xr, RGBColor(150, 0, 0))?;
+            }
             for (i, s) in samples.iter().enumerate() {
                 draw_box(
                     &mut chart,
                     i as f64,
                     s,
                     colors.get(i).copied().unwrap_or(PALETTE[0]),
+                    sample_colors.get(i).map(|v| v.as_slice()).unwrap_or(&[]),
                 )?;
+            }
+        }
+        Content::Intervals {
+            samples,
+            sample_colors,
+            sample_rings,
+            intervals,
+            ..
+        } => {
+            if p.log_y {
+                // no zero on a log axis
+            } else {
+                draw_hline(&mut chart, 0.0, "", xr, GREY)?;
+            }
+            for (i, s) in samples.iter().enumerate() {
+                let cols = sample_colors.get(i).map(|v| v.as_slice()).unwrap_or(&[]);
+                let rings = sample_rings.get(i).map(|v| v.as_slice()).unwrap_or(&[]);
+                draw_dots(&mut chart, i as f64, 0.3, s, cols, rings, PALETTE[0])?;
+                if let Some(Some(iv)) = intervals.get(i) {
+                    draw_interval(&mut chart, i as f64, *iv)?;
+                }
             }
         }
     }
@@ -648,13 +869,25 @@ fn draw_axes<'a, DB: DrawingBackend>(
         .x_label_area_size(if p.x_label.is_empty() { 35 } else { 60 })
         .y_label_area_size(95);
     if !p.caption.is_empty() {
-        builder.caption(&p.caption, (FONT, CAPTION_SIZE));
+        // shrunk (not below 16 px) until it fits the panel
+        let aw = area.dim_in_pixel().0;
+        let mut size = CAPTION_SIZE;
+        while size > 16 {
+            let font: TextStyle = (FONT, size).into_font().into();
+            match area.estimate_text_size(&p.caption, &font) {
+                Ok((tw, _)) if tw + 10 > aw => size -= 1,
+                _ => break,
+            }
+        }
+        builder.caption(&p.caption, (FONT, size));
     }
     let mut chart = builder
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(pe)?;
     let cats: Vec<String> = match &p.content {
-        Content::Bars { categories, .. } | Content::Boxes { categories, .. } => categories.clone(),
+        Content::Bars { categories, .. }
+        | Content::Boxes { categories, .. }
+        | Content::Intervals { categories, .. } => categories.clone(),
         Content::Lines(_) => Vec::new(),
     };
     let xfmt = |v: &f64| -> String {
@@ -669,7 +902,17 @@ fn draw_axes<'a, DB: DrawingBackend>(
             fmt_tick(*v)
         }
     };
-    let yfmt = |v: &f64| fmt_tick(*v);
+    let log_decades = p.log_y && yr.1 - yr.0 > 1.0;
+    let yfmt = |v: &f64| {
+        if !p.log_y {
+            fmt_tick(*v)
+        } else if log_decades && (v - v.round()).abs() > 1e-6 {
+            // whole decades only
+            String::new()
+        } else {
+            fmt_tick(10f64.powf(*v))
+        }
+    };
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(&p.x_label)
         .y_desc(&p.y_label)
@@ -682,7 +925,11 @@ fn draw_axes<'a, DB: DrawingBackend>(
         } else {
             n_x_labels
         })
-        .y_labels(6)
+        .y_labels(if log_decades {
+            ((yr.1 - yr.0).round() as usize * 2 + 1).max(6)
+        } else {
+            6
+        })
         .bold_line_style(RGBColor(225, 225, 225))
         .light_line_style(RGBColor(245, 245, 245));
     if categorical {
@@ -704,6 +951,21 @@ fn draw_lines<DB: DrawingBackend>(
     let dx = 2.0 * (xr.1 - xr.0) / pw.max(1) as f64;
     let dy = 2.0 * (yr.1 - yr.0) / ph.max(1) as f64;
     for s in series {
+        if let Some(m) = s.marker {
+            let area = chart.plotting_area();
+            for (&x, &y) in s.x.iter().zip(&s.y) {
+                if x.is_finite()
+                    && y.is_finite()
+                    && x >= xr.0
+                    && x <= xr.1
+                    && y >= yr.0
+                    && y <= yr.1
+                {
+                    draw_marker(area, (x, y), m, s.color)?;
+                }
+            }
+            continue;
+        }
         let style = s.color.stroke_width(s.width);
         for seg in s.segments() {
             let seg: Vec<(f64, f64)> = decimate(clip_x(&seg, xr), dx, dy);
@@ -867,6 +1129,7 @@ fn draw_box<DB: DrawingBackend>(
     x: f64,
     s: &[f64],
     color: RGBColor,
+    sample_colors: &[RGBColor],
 ) -> Result<()> {
     let mut v: Vec<f64> = s.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
@@ -899,7 +1162,7 @@ fn draw_box<DB: DrawingBackend>(
             line((x - w / 2.0, lo), (x + w / 2.0, lo), 2),
         ])
         .map_err(pe)?;
-    draw_samples(chart, x, w, s, color, (lo, hi))
+    draw_samples(chart, x, w, s, color, sample_colors, (lo, hi))
 }
 
 /// Quartiles and whisker ends (the most extreme samples within 1.5 IQR of the box) of sorted
@@ -929,34 +1192,176 @@ fn draw_samples<DB: DrawingBackend>(
     w: f64,
     s: &[f64],
     color: RGBColor,
+    sample_colors: &[RGBColor],
     (lo, hi): (f64, f64),
 ) -> Result<()> {
     let n = s.iter().filter(|y| y.is_finite()).count();
+    let by_sample = sample_colors.len() == s.len();
     chart
         .draw_series(
             s.iter()
                 .copied()
-                .filter(|y| y.is_finite())
                 .enumerate()
-                .map(|(k, y)| {
+                .filter(|(_, y)| y.is_finite())
+                .map(|(i, y)| (i, y, if by_sample { sample_colors[i] } else { color }))
+                .enumerate()
+                .map(|(k, (_, y, c))| {
                     let j = if n > 1 {
                         ((k * 7919) % 97) as f64 / 96.0 - 0.5
                     } else {
                         0.0
                     };
                     let outlier = y < lo || y > hi;
-                    Circle::new(
-                        (x + 0.4 * w * j, y),
-                        if outlier { 5 } else { 3 },
-                        if outlier {
-                            BLACK.filled()
-                        } else {
-                            color.mix(0.8).filled()
-                        },
-                    )
+                    let style = if by_sample {
+                        c.filled()
+                    } else if outlier {
+                        BLACK.filled()
+                    } else {
+                        c.mix(0.8).filled()
+                    };
+                    let r = if outlier || by_sample { 5 } else { 3 };
+                    Circle::new((x + 0.4 * w * j, y), r, style)
                 }),
         )
         .map_err(pe)?;
+    Ok(())
+}
+
+/// A marker centred on a point of the area (pixels of a plain area, data of a chart's).
+fn draw_marker<DB: DrawingBackend, CT: plotters::coord::CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    at: CT::From,
+    m: Marker,
+    color: RGBColor,
+) -> Result<()>
+where
+    CT::From: Clone,
+{
+    let fill = color.filled();
+    let edge = BLACK.mix(0.6).stroke_width(1);
+    let r = 7;
+    let e = || EmptyElement::at(at.clone());
+    match m {
+        Marker::Circle => {
+            area.draw(&(e() + Circle::new((0, 0), r, fill)))
+                .map_err(pe)?;
+            area.draw(&(e() + Circle::new((0, 0), r, edge)))
+                .map_err(pe)?;
+        }
+        Marker::Square => {
+            let rect = [(-r + 1, -r + 1), (r - 1, r - 1)];
+            area.draw(&(e() + Rectangle::new(rect, fill))).map_err(pe)?;
+            area.draw(&(e() + Rectangle::new(rect, edge))).map_err(pe)?;
+        }
+        Marker::Triangle | Marker::Diamond => {
+            let pts = if m == Marker::Triangle {
+                vec![(0, -r - 1), (r, r - 2), (-r, r - 2)]
+            } else {
+                vec![(0, -r - 1), (r, 0), (0, r + 1), (-r, 0)]
+            };
+            area.draw(&(e() + Polygon::new(pts.clone(), fill)))
+                .map_err(pe)?;
+            let mut closed = pts;
+            closed.push(closed[0]);
+            area.draw(&(e() + PathElement::new(closed, edge)))
+                .map_err(pe)?;
+        }
+        Marker::Cross => {
+            let s = color.stroke_width(4);
+            area.draw(&(e() + PathElement::new(vec![(-r, -r), (r, r)], s)))
+                .map_err(pe)?;
+            area.draw(&(e() + PathElement::new(vec![(-r, r), (r, -r)], s)))
+                .map_err(pe)?;
+        }
+    }
+    Ok(())
+}
+
+/// A dashed horizontal line across the plot, its label at the right end.
+fn draw_hline<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    y: f64,
+    label: &str,
+    xr: (f64, f64),
+    color: RGBColor,
+) -> Result<()> {
+    if !y.is_finite() {
+        return Ok(());
+    }
+    chart
+        .draw_series(DashedLineSeries::new(
+            vec![(xr.0, y), (xr.1, y)],
+            8,
+            5,
+            color.stroke_width(2),
+        ))
+        .map_err(pe)?;
+    if !label.is_empty() {
+        let font = (FONT, LABEL_SIZE - 4).into_font().color(&color);
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.to_string(),
+                (xr.1, y),
+                font.pos(Pos::new(HPos::Right, VPos::Bottom)),
+            )))
+            .map_err(pe)?;
+    }
+    Ok(())
+}
+
+/// Samples as dots jittered across ±`w` around `x`, one colour per sample (or `color`).
+fn draw_dots<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x: f64,
+    w: f64,
+    s: &[f64],
+    colors: &[RGBColor],
+    rings: &[bool],
+    color: RGBColor,
+) -> Result<()> {
+    let n = s.len();
+    let at = |k: usize, y: f64| {
+        let j = if n > 1 {
+            ((k * 7919) % 97) as f64 / 96.0 - 0.5
+        } else {
+            0.0
+        };
+        (x + 2.0 * w * j, y)
+    };
+    let finite = || s.iter().enumerate().filter(|(_, y)| y.is_finite());
+    chart
+        .draw_series(finite().map(|(k, &y)| {
+            let c = colors.get(k).copied().unwrap_or(color);
+            Circle::new(at(k, y), 5, c.mix(0.85).filled())
+        }))
+        .map_err(pe)?;
+    chart
+        .draw_series(
+            finite()
+                .filter(|(k, _)| rings.get(*k).copied().unwrap_or(false))
+                .map(|(k, &y)| Circle::new(at(k, y), 8, BLACK.stroke_width(2))),
+        )
+        .map_err(pe)?;
+    Ok(())
+}
+
+/// A median (black bar) with its interval (black line with caps) at category `x`.
+fn draw_interval<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x: f64,
+    (m, lo, hi): (f64, f64, f64),
+) -> Result<()> {
+    let w = 0.36;
+    let line = |a: (f64, f64), b: (f64, f64), width: u32| {
+        PathElement::new(vec![a, b], BLACK.stroke_width(width))
+    };
+    let mut parts = vec![line((x - w, m), (x + w, m), 5)];
+    if lo.is_finite() && hi.is_finite() {
+        parts.push(line((x + w * 0.5, lo), (x + w * 0.5, hi), 3));
+        parts.push(line((x + w * 0.3, lo), (x + w * 0.7, lo), 3));
+        parts.push(line((x + w * 0.3, hi), (x + w * 0.7, hi), 3));
+    }
+    chart.draw_series(parts).map_err(pe)?;
     Ok(())
 }
 

@@ -16,7 +16,7 @@ pub type Built = Result<Vec<Figure>, String>;
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
 const ARMS: [(&str, &str); 2] = [("kuka1", "KUKA 1"), ("kuka2", "KUKA 2")];
-const T_LABEL: &str = "t (s)";
+pub(crate) const T_LABEL: &str = "t (s)";
 const DARK_BLUE: RGBColor = RGBColor(0, 0, 139);
 const DARK_ORANGE: RGBColor = RGBColor(166, 86, 0);
 const RED: RGBColor = RGBColor(214, 39, 40);
@@ -55,6 +55,10 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
         K::SweepPeakTauJump => {
             sweep_metric(inp, kind, "peak_tau_jump", "peak torque jump (N·m)", 1.0)
         }
+        K::TorqueImpact => super::impact::torque_impact(inp),
+        K::ContactForces => super::impact::contact_forces(inp),
+        K::PairedDifference => super::impact::paired_difference(inp),
+        K::OutcomeVsMismatch => super::impact::outcome_vs_mismatch(inp),
     }
 }
 
@@ -592,7 +596,7 @@ fn variant_color(variants: &[String], v: &str) -> RGBColor {
 }
 
 /// Variants in the thesis's order, then any others.
-fn order_variants(mut vs: Vec<String>) -> Vec<String> {
+pub(crate) fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs.sort();
     vs.dedup();
     let known = Variant::ALL.map(|v| v.as_str());
@@ -840,6 +844,8 @@ impl<'a> ByVariant<'a> {
             categories: self.variants.clone(),
             samples,
             colors: self.colors.clone(),
+            sample_colors: Vec::new(),
+            ceiling: None,
         };
         Panel::with_content(caption, "variant", y_label, content)
     }

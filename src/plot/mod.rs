@@ -17,6 +17,7 @@ pub mod catalog;
 pub mod data;
 pub mod figure;
 pub mod figures;
+pub mod impact;
 
 pub use catalog::{FigureKind, FIGURES};
 

@@ -289,6 +289,14 @@ fn pair_rows(
     Ok((key_columns, partner))
 }
 
+/// For each row of a runs table, the row of the `baseline` variant it is paired with (the
+/// pairing of [`compare_frame`]; `None` where the baseline has no such run). Used by the
+/// `paired_difference` figure.
+pub fn baseline_partners(df: &DataFrame, baseline: &str) -> Result<Vec<Option<usize>>> {
+    let variant = string_column(df, "variant")?;
+    Ok(pair_rows(df, &variant, baseline)?.1)
+}
+
 /// Per metric column, its values (null where missing or not finite).
 type MetricValues = Vec<Vec<Option<f64>>>;
 
