@@ -73,7 +73,7 @@ pub const FIGURES: [FigureSpec; 23] = {
         spec(ImpactLinearVelocity, "impact_linear_velocity", "Figs 4.11, 4.16", "Linear velocity around the impact"),
         spec(ImpactAngularVelocity, "impact_angular_velocity", "Figs 4.12, 4.18", "Angular velocity around the impact"),
         spec(ImpactDirectionVelocity, "impact_direction_velocity", "Figs 4.13, 4.20", "Direction-vector velocity around the impact"),
-        spec(ErrorPeaking, "error_peaking", "Figs 2.3, 2.4", "Error peaking: position-error norm, no-rs vs reference spreading"),
+        spec(ErrorPeaking, "error_peaking", "Figs 2.3, 2.4", "Error peaking: pad errors against the active references, no-rs vs reference spreading"),
         spec(ModeBar, "mode_bar", "Fig 3.14", "Controller modes over a task trajectory"),
         spec(SweepOutcomes, "sweep_outcomes", "", "Sweep outcomes per variant"),
         spec(SweepPeakPosErr, "sweep_peak_pos_err", "", "Peak position-task error per variant"),

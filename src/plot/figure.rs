@@ -555,7 +555,7 @@ impl Figure {
         let (w, h) = root.dim_in_pixel();
         // the title's size, shrunk (not below the label size) until it fits the width
         let mut size = TITLE_SIZE;
-        while size > LABEL_SIZE {
+        while size > 20 {
             let font: TextStyle = (FONT, size).into_font().into();
             match root.estimate_text_size(&self.title, &font) {
                 Ok((tw, _)) if tw + 20 > w => size -= 1,
@@ -567,22 +567,36 @@ impl Figure {
         let root_t = if self.subtitle.is_empty() {
             root_t
         } else {
-            let mut size = LABEL_SIZE - 2;
-            while size > 14 {
-                let font: TextStyle = (FONT, size).into_font().into();
-                match root_t.estimate_text_size(&self.subtitle, &font) {
-                    Ok((tw, _)) if tw + 20 > w => size -= 1,
-                    _ => break,
+            // one line if it fits at 20 px, else wrapped at its " · " separators
+            let size = LABEL_SIZE - 4;
+            let font: TextStyle = (FONT, size).into_font().into();
+            let fits = |t: &str| {
+                root_t
+                    .estimate_text_size(t, &font)
+                    .map_or(true, |(tw, _)| tw + 20 <= w)
+            };
+            let mut lines: Vec<String> = Vec::new();
+            for part in self.subtitle.split(" · ") {
+                match lines.last_mut() {
+                    Some(l) if fits(&format!("{l} · {part}")) => {
+                        l.push_str(" · ");
+                        l.push_str(part);
+                    }
+                    _ => lines.push(part.to_string()),
                 }
             }
-            let (line, rest) = root_t.split_vertically(size + 8);
+            let line_h = size + 4;
+            let (block, rest) = root_t.split_vertically(line_h * lines.len() as u32 + 6);
             let font = (FONT, size).into_font().color(&RGBColor(60, 60, 60));
-            line.draw(&Text::new(
-                self.subtitle.clone(),
-                (w as i32 / 2, 2),
-                font.pos(Pos::new(HPos::Center, VPos::Top)),
-            ))
-            .map_err(pe)?;
+            for (k, l) in lines.iter().enumerate() {
+                block
+                    .draw(&Text::new(
+                        l.clone(),
+                        (w as i32 / 2, 2 + (line_h * k as u32) as i32),
+                        font.clone().pos(Pos::new(HPos::Center, VPos::Top)),
+                    ))
+                    .map_err(pe)?;
+            }
             rest
         };
         // legend strip at the bottom

@@ -604,30 +604,53 @@ pub(crate) fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs
 }
 
-/// Norm of the active position-task error: the driver's `task_pos_err` column (pads against
-/// the ante-impact reference before the post-impact mode, the box against the post-impact
-/// reference after), else the pads' errors of both arms.
-fn task_error_norm(r: &RunData) -> Option<Vec<f64>> {
-    if let Some(v) = r.trace().f64("task_pos_err") {
-        return Some(v);
+/// Norm over both pads of their tracking errors against the active pad references:
+/// position `<arm>_pos_err` (m), or velocity ‖v − v_ref‖ from `<arm>_vel_*` and
+/// `ref_<arm>_vel_*` (m/s); NaN in the intermediate mode, where no reference is tracked
+/// (thesis §2.2: the error is not defined there).
+fn pad_error_norm(r: &RunData, velocity: bool) -> Option<Vec<f64>> {
+    let tr = r.trace();
+    let mut sq: Option<Vec<f64>> = None;
+    for (arm, _) in ARMS {
+        let e: Vec<f64> = if velocity {
+            let mut acc: Option<Vec<f64>> = None;
+            for c in XYZ {
+                let v = tr.f64(&format!("{arm}_vel_{c}"))?;
+                let rv = tr.f64(&format!("ref_{arm}_vel_{c}"))?;
+                let d: Vec<f64> = v.iter().zip(&rv).map(|(a, b)| (a - b) * (a - b)).collect();
+                acc = Some(match acc {
+                    None => d,
+                    Some(x) => x.iter().zip(&d).map(|(a, b)| a + b).collect(),
+                });
+            }
+            acc?
+        } else {
+            tr.f64(&format!("{arm}_pos_err"))?
+                .iter()
+                .map(|x| x * x)
+                .collect()
+        };
+        sq = Some(match sq {
+            None => e,
+            Some(x) => x.iter().zip(&e).map(|(a, b)| a + b).collect(),
+        });
     }
-    let a = r.trace().f64("kuka1_pos_err")?;
-    let b = r
-        .trace()
-        .f64("kuka2_pos_err")
-        .unwrap_or_else(|| vec![0.0; a.len()]);
-    Some(
-        a.iter()
-            .zip(&b)
-            .map(|(x, y)| (x * x + y * y).sqrt())
-            .collect(),
-    )
+    let mut out: Vec<f64> = sq?.iter().map(|x| x.sqrt()).collect();
+    if let Some(mode) = tr.str("mode") {
+        for (o, m) in out.iter_mut().zip(&mode) {
+            if m == "intermediate" {
+                *o = f64::NAN;
+            }
+        }
+    }
+    Some(out)
 }
 
-/// The run groups (runs differing only in the variant) with the earliest and the latest first
-/// impact: `(what, group, t₁)`, one group if the impacts are within 0.5 ms.
-fn early_and_late_groups(runs: &[&RunData]) -> Vec<(String, String, Option<f64>)> {
-    let mut groups: Vec<(String, Option<f64>)> = Vec::new();
+/// The run groups the error-peaking figure compares: the earliest first impact, the one
+/// closest to τ and the latest, each once, labelled by the measured timing (`early impact,
+/// t₁ − τ = −41 ms`, `impact at τ`, `late impact, …`), in time order.
+fn peaking_groups(runs: &[&RunData], tau: f64) -> Vec<(String, String, Option<f64>)> {
+    let mut groups: Vec<(String, Option<f64>, String)> = Vec::new();
     for r in runs {
         match groups.iter_mut().find(|g| g.0 == r.group) {
             Some(g) => {
@@ -635,86 +658,146 @@ fn early_and_late_groups(runs: &[&RunData]) -> Vec<(String, String, Option<f64>)
                     g.1 = Some(g.1.map_or(t, |x: f64| x.min(t)));
                 }
             }
-            None => groups.push((r.group.clone(), r.t_first_impact)),
+            None => groups.push((r.group.clone(), r.t_first_impact, r.identity())),
         }
     }
-    let timed: Vec<(&String, f64)> = groups.iter().filter_map(|g| Some((&g.0, g.1?))).collect();
-    let (Some(early), Some(late)) = (
-        timed.iter().min_by(|a, b| a.1.total_cmp(&b.1)),
-        timed.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
+    let timed: Vec<&(String, Option<f64>, String)> =
+        groups.iter().filter(|g| g.1.is_some()).collect();
+    let key = |g: &&(String, Option<f64>, String)| g.1.unwrap_or(0.0);
+    let (Some(early), Some(late), Some(on)) = (
+        timed.iter().min_by(|a, b| key(a).total_cmp(&key(b))),
+        timed.iter().max_by(|a, b| key(a).total_cmp(&key(b))),
+        timed
+            .iter()
+            .min_by(|a, b| (key(a) - tau).abs().total_cmp(&(key(b) - tau).abs())),
     ) else {
         return vec![("no impact detected".into(), groups[0].0.clone(), None)];
     };
-    if late.0 == early.0 || late.1 - early.1 < 5e-4 {
-        vec![("impact".to_string(), early.0.clone(), Some(early.1))]
-    } else {
-        vec![
-            ("early impact".to_string(), early.0.clone(), Some(early.1)),
-            ("late impact".to_string(), late.0.clone(), Some(late.1)),
-        ]
+    let mut chosen: Vec<&(String, Option<f64>, String)> = Vec::new();
+    for g in [*early, *on, *late] {
+        if !chosen.iter().any(|c| c.0 == g.0) {
+            chosen.push(g);
+        }
     }
+    chosen.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    chosen
+        .iter()
+        .map(|g| {
+            let t1 = g.1.expect("timed");
+            let d = (t1 - tau) * 1e3;
+            let what = if d < -0.5 {
+                format!("early impact, t₁ − τ = {d:.0} ms")
+            } else if d > 0.5 {
+                format!("late impact, t₁ − τ = +{d:.0} ms")
+            } else {
+                "impact at τ".to_string()
+            };
+            (what, g.0.clone(), Some(t1))
+        })
+        .collect()
 }
 
-/// Task-error norm for `no-rs` against the reference-spreading variants, on the run groups with
-/// the earliest and the latest first impact (Figs 2.3 / 2.4).
+/// Pad position and velocity errors against the active references for `no-rs` (drawn last,
+/// on top) and the reference-spreading variants, on the run groups with the earliest impact,
+/// the impact closest to τ and the latest impact (Figs 2.3 / 2.4); shared log axes per row.
 pub fn error_peaking(inp: &Inputs) -> Built {
     let runs: Vec<&RunData> = inp.runs.iter().filter(|r| r.direction_task).collect();
     if runs.is_empty() {
         return Err("no run traces".into());
     }
-    let chosen = early_and_late_groups(&runs);
+    let chosen = peaking_groups(&runs, inp.tau);
     let variants = order_variants(runs.iter().map(|r| r.variant.clone()).collect());
+    // no-rs last: on top
+    let mut draw_order: Vec<&String> = variants.iter().filter(|v| *v != "no-rs").collect();
+    draw_order.extend(variants.iter().filter(|v| *v == "no-rs"));
+    let rows = [
+        (false, "‖e_p‖ pads (mm)", 1e3),
+        (true, "‖e_v‖ pads (m/s)", 1.0),
+    ];
     let mut panels = Vec::new();
     let mut drawn = 0;
-    for (what, group, t1) in &chosen {
-        let mut series = Vec::new();
-        for v in &variants {
-            if let Some(r) = runs.iter().find(|r| &r.group == group && &r.variant == v) {
-                if let (Some(t), Some(e)) = (r.t(), task_error_norm(r)) {
-                    let e: Vec<f64> = e.iter().map(|x| x * 1e3).collect();
-                    let w = if v == "no-rs" { 3 } else { 2 };
-                    series.push(Series::new(t, e, variant_color(&variants, v)).width(w));
+    let mut idents = Vec::new();
+    for (row, (velocity, y_label, scale)) in rows.iter().enumerate() {
+        let mut row_panels = Vec::new();
+        let mut y_max: f64 = 0.0;
+        let mut y_min = f64::INFINITY;
+        for (what, group, t1) in &chosen {
+            let window = t1.map(|t| ((t.min(inp.tau) - 0.05).max(0.0), t.max(inp.tau) + 0.15));
+            let mut series = Vec::new();
+            for v in &draw_order {
+                let Some(r) = runs.iter().find(|r| &r.group == group && &r.variant == *v) else {
+                    continue;
+                };
+                let (Some(t), Some(e)) = (r.t(), pad_error_norm(r, *velocity)) else {
+                    continue;
+                };
+                let e: Vec<f64> = e.iter().map(|x| x * scale).collect();
+                if let Some((a, b)) = window {
+                    for (tk, ek) in t.iter().zip(&e) {
+                        if *tk >= a && *tk <= b && ek.is_finite() && *ek > 0.0 {
+                            y_max = y_max.max(*ek);
+                            y_min = y_min.min(*ek);
+                        }
+                    }
+                }
+                let w = if v.as_str() == "no-rs" { 3 } else { 2 };
+                series.push(Series::new(t, e, variant_color(&variants, v)).width(w));
+            }
+            drawn += series.len();
+            let caption = if row == 0 {
+                what.clone()
+            } else {
+                String::new()
+            };
+            let x_label = if row == rows.len() - 1 { T_LABEL } else { "" };
+            let mut p = Panel::lines(&caption, x_label, y_label, series).log_y();
+            if let Some((a, b)) = window {
+                p = p.x_range(a, b);
+            }
+            if let Some(r) = runs.iter().find(|r| &r.group == group) {
+                p = super::impact::with_impact_markers(
+                    p,
+                    &super::impact::ImpactTimes {
+                        t1: *t1,
+                        t2: None,
+                        t3: None,
+                        post: None,
+                    },
+                    inp.tau,
+                );
+                if row == 0 {
+                    let short = what.split(',').next().unwrap_or(what);
+                    idents.push(format!("{short}: {}", r.identity().replace(" · ", ", ")));
                 }
             }
+            row_panels.push(p);
         }
-        drawn += series.len();
-        let config = runs
-            .iter()
-            .find(|r| &r.group == group)
-            .map(|r| r.label.as_str())
-            .unwrap_or("");
-        // long run labels (many sweep axes) would overlap the neighbouring panel's caption
-        let config = if chosen.len() > 1 && config.chars().count() > 24 {
-            ""
-        } else {
-            config
-        };
-        let caption = match (t1, config.is_empty()) {
-            (Some(t), false) => format!("{what}: {config}, t₁ = {t:.3} s"),
-            (Some(t), true) => format!("{what}, t₁ = {t:.3} s"),
-            (None, _) => format!("{what}: {config}"),
-        };
-        let mut p = tau_line(
-            Panel::lines(&caption, T_LABEL, "‖e_p‖ (mm)", series),
-            inp.tau,
-        );
-        if let Some(t) = t1 {
-            p = p.vline(*t, " t₁", RED);
-            p = p.x_range((t - 0.25).max(0.0), t + 0.35);
+        // one scale per row (at most four decades below the largest error)
+        if y_max > 0.0 {
+            let lo = y_min.max(y_max * 1e-4);
+            for p in &mut row_panels {
+                p.y_range = Some((lo, y_max * 1.5));
+            }
         }
-        panels.push(p);
+        panels.extend(row_panels);
     }
     if drawn == 0 {
-        return Err("traces have no `kuka1_pos_err` column".into());
+        return Err("traces have no `<arm>_pos_err` / `<arm>_vel_*` columns".into());
     }
-    let legend = variants
+    let mut legend: Vec<LegendEntry> = variants
         .iter()
         .map(|v| LegendEntry::line(v, variant_color(&variants, v)))
         .collect();
-    let n = panels.len();
-    Ok(vec![
-        Figure::of(FigureKind::ErrorPeaking, panels, (1, n)).legend(legend)
-    ])
+    legend.push(LegendEntry::dashed("t₁ first impact", RED));
+    legend.push(LegendEntry::dashed("τ", GREY));
+    let subtitle = format!(
+        "{} · pads against their active references; intermediate mode not drawn (no reference tracked)",
+        idents.join(" · ")
+    );
+    let n = chosen.len();
+    Ok(vec![Figure::of(FigureKind::ErrorPeaking, panels, (2, n))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
 
 /// Mode segments from a trace.
