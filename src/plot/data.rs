@@ -243,13 +243,15 @@ fn read_run_dir(dir: &Path) -> Result<RunData> {
         .and_then(|v| find_bool(v, "direction_task"))
         .unwrap_or(true);
     let t_first_impact = s.and_then(|v| find_number(v, "t_first_impact"));
+    let box_present = s.and_then(|v| find_bool(v, "box_present")).unwrap_or(true);
     let group = format!(
-        "{config}{}",
+        "{config}{}{}",
         if direction_task {
             ""
         } else {
             " (no direction task)"
-        }
+        },
+        if box_present { "" } else { " (no box)" }
     );
     let numbers: std::collections::BTreeMap<String, f64> = s
         .and_then(|v| v.as_object())

@@ -248,11 +248,16 @@ fn one_per_config(inp: &Inputs, direction_task: bool) -> Vec<&RunData> {
     let Some(v) = preferred_variant(&cand) else {
         return Vec::new();
     };
+    // lowest seed, then the axis point closest to the nominal one (fewest non-zero axes)
+    let key = |r: &RunData| {
+        let off = r.axes.iter().filter(|(_, x)| *x != 0.0).count();
+        (r.seed_index, off)
+    };
     let mut out: Vec<&RunData> = Vec::new();
     for r in cand.iter().filter(|r| r.variant == v) {
         match out.iter_mut().find(|o| o.config == r.config) {
             Some(o) => {
-                if r.seed_index < o.seed_index {
+                if key(r) < key(o) {
                     *o = r;
                 }
             }
@@ -260,6 +265,46 @@ fn one_per_config(inp: &Inputs, direction_task: bool) -> Vec<&RunData> {
         }
     }
     out
+}
+
+/// The caption line naming the runs a figure draws: one run's identity and variant, or what
+/// the runs share (scenario, variant, seed, axis values) and their configurations.
+pub(crate) fn runs_caption(runs: &[&RunData]) -> String {
+    match runs {
+        [] => String::new(),
+        [r] => r.identity_with_variant(),
+        _ => {
+            let mut shared: Vec<String> = Vec::new();
+            let first = runs[0];
+            let same = |f: &dyn Fn(&RunData) -> String| runs.iter().all(|r| f(r) == f(first));
+            if !first.scenario.is_empty() && same(&|r| r.scenario.clone()) {
+                shared.push(first.scenario.clone());
+            }
+            if same(&|r| r.variant.clone()) {
+                shared.push(first.variant.clone());
+            }
+            if first.numbers.contains_key("seed_index") && same(&|r| r.seed_index.to_string()) {
+                shared.push(format!("seed {}", first.seed_index));
+            }
+            let axes = |r: &RunData| {
+                r.axes
+                    .iter()
+                    .map(|(n, v)| format!("{n}={}", super::data::fmt_value(*v)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            if same(&axes) {
+                if !axes(first).is_empty() {
+                    shared.push(axes(first));
+                }
+            } else {
+                shared.push("axis values differ".into());
+            }
+            let configs: Vec<&str> = runs.iter().map(|r| r.config.as_str()).collect();
+            shared.push(format!("configurations {}", configs.join(", ")));
+            shared.join(" · ")
+        }
+    }
 }
 
 fn config_legend(runs: &[&RunData], reference: bool) -> Vec<LegendEntry> {
@@ -313,9 +358,9 @@ fn tracking_xyz(inp: &Inputs, kind: FigureKind, quantity: &str, unit: &str, symb
     if !any {
         return Err(format!("traces have no `<arm>_{quantity}_*` columns"));
     }
-    Ok(vec![
-        Figure::of(kind, panels, (3, 2)).legend(config_legend(&runs, true))
-    ])
+    Ok(vec![Figure::of(kind, panels, (3, 2))
+        .legend(config_legend(&runs, true))
+        .subtitle(&runs_caption(&runs))])
 }
 
 /// Per-configuration error norms `<arm>_<err>` (Fig 4.7 shows orientation tracking).
@@ -327,14 +372,19 @@ fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) -> B
     let mut panels = Vec::new();
     for (arm, label) in ARMS {
         let col = format!("{arm}_{err}");
+        // the first runs widest, so no line hides another; a log axis: the errors span decades
+        let n = runs.len();
         let series: Vec<Series> = runs
             .iter()
             .enumerate()
-            .filter_map(|(i, r)| Some(Series::new(r.t()?, r.trace().f64(&col)?, palette(i))))
+            .filter_map(|(i, r)| {
+                let w = (2 + n - 1 - i).min(6) as u32;
+                Some(Series::new(r.t()?, r.trace().f64(&col)?, palette(i)).width(w))
+            })
             .collect();
         if !series.is_empty() {
             panels.push(tau_line(
-                Panel::lines(label, T_LABEL, y_label, series),
+                Panel::lines(label, T_LABEL, y_label, series).log_y(),
                 inp.tau,
             ));
         }
@@ -343,9 +393,9 @@ fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) -> B
         return Err(format!("traces have no `<arm>_{err}` columns"));
     }
     let n = panels.len();
-    Ok(vec![
-        Figure::of(kind, panels, (1, n)).legend(config_legend(&runs, false))
-    ])
+    Ok(vec![Figure::of(kind, panels, (1, n))
+        .legend(config_legend(&runs, false))
+        .subtitle(&runs_caption(&runs))])
 }
 
 /// Joint positions of KUKA 1, one line per configuration (Fig D.1; D.2 without the direction
@@ -394,9 +444,9 @@ fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
     } else {
         FigureKind::JointsNoDirection
     };
-    Ok(vec![
-        Figure::of(kind, panels, (2, 4)).legend(config_legend(&runs, false))
-    ])
+    Ok(vec![Figure::of(kind, panels, (2, 4))
+        .legend(config_legend(&runs, false))
+        .subtitle(&runs_caption(&runs))])
 }
 
 /// The run the impact figures use: one with an impact if any, preferring the nominal
@@ -418,14 +468,6 @@ fn impact_run(inp: &Inputs) -> Option<&RunData> {
         .copied()
         .filter(|r| r.variant == v)
         .min_by_key(|r| (r.config != "nominal", r.seed_index))
-}
-
-/// Post-impact reference samples of a reference column (from reference.parquet).
-fn post_reference(inp: &Inputs, col: &str) -> Option<(Vec<f64>, Vec<f64>)> {
-    let r = inp.reference.as_ref()?;
-    let (idx, t) = branch_rows(r, "post")?;
-    let y = pick(&r.f64(col)?, &idx);
-    y.iter().any(|v| v.is_finite()).then_some((t, y))
 }
 
 /// The time window of the impact figures: 50 ms before to 100 ms after the first impact (τ if
@@ -462,7 +504,7 @@ struct Drawn {
     refs: Vec<bool>,
 }
 
-const BOX_REF: &str = "post-impact reference (box)";
+const BOX_REF: &str = "box reference as tracked (calibrated post-impact)";
 const IMPACT_LINEAR: ImpactSpec = ImpactSpec {
     quantity: "vel",
     box_quantity: Some("vel"),
@@ -481,8 +523,8 @@ const IMPACT_DIRECTION: ImpactSpec = ImpactSpec {
     quantity: "dirvel",
     box_quantity: None,
     refs: &[
-        ("kuka1_dirvel", DARK_BLUE, "post-impact reference KUKA 1"),
-        ("kuka2_dirvel", DARK_ORANGE, "post-impact reference KUKA 2"),
+        ("kuka1_dirvel", DARK_BLUE, "active reference KUKA 1"),
+        ("kuka2_dirvel", DARK_ORANGE, "active reference KUKA 2"),
     ],
     unit: "1/s",
     symbol: "du/dt",
@@ -518,15 +560,15 @@ fn impact_velocity(inp: &Inputs, kind: FigureKind, spec: &ImpactSpec) -> Built {
             legend.push(LegendEntry::dashed(label, *color));
         }
     }
-    legend.push(LegendEntry::dashed(
-        &format!("t = {:.2} s", inp.t_post_state),
-        RGBColor(150, 0, 150),
-    ));
+    legend.extend(super::impact::ImpactTimes::legend());
     let n = panels.len();
-    let title = format!("{} — {} / {}", kind.title(), run.config, run.variant);
-    Ok(vec![
-        Figure::new(kind.name(), &title, panels, (n, 1)).legend(legend)
-    ])
+    let mut subtitle = run.identity_with_variant();
+    if drawn.refs.iter().all(|d| !d) {
+        subtitle.push_str(" · the trace has no active-reference columns: no reference drawn");
+    }
+    Ok(vec![Figure::of(kind, panels, (n, 1))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
 
 /// The panel of axis `k` (x, y, z) of an impact figure, if it has any series.
@@ -556,9 +598,15 @@ fn impact_panel(
             drawn.box_ = true;
         }
     }
+    // the reference the controller tracked (the trace's `ref_*` columns: after the
+    // calibration, NaN where inactive), not the one planned from the scenario file
     for (n, (col, color, _)) in spec.refs.iter().enumerate() {
-        if let Some((tr, yr)) = post_reference(inp, &format!("{col}_{c}")) {
-            series.push(Series::new(tr, yr, *color).dashed().width(3));
+        if let Some(yr) = run
+            .trace()
+            .f64(&format!("ref_{col}_{c}"))
+            .filter(|y| y.iter().any(|v| v.is_finite()))
+        {
+            series.push(Series::new(t.to_vec(), yr, *color).dashed().width(3));
             drawn.refs[n] = true;
         }
     }
@@ -574,11 +622,11 @@ fn impact_panel(
         series,
     )
     .x_range(a, b);
-    let p = tau_line(p, inp.tau).vline(inp.t_post_state, "", RGBColor(150, 0, 150));
-    Some(match run.t_first_impact {
-        Some(t1) if (t1 - inp.tau).abs() > 1e-4 => p.vline(t1, " t₁", RED),
-        _ => p,
-    })
+    Some(super::impact::with_impact_markers(
+        p,
+        &super::impact::ImpactTimes::of(run),
+        inp.tau,
+    ))
 }
 
 /// Variant colour: `no-rs` red, the others from the palette (skipping red).
@@ -813,50 +861,51 @@ fn mode_segments(t: &[f64], mode: &[String]) -> Vec<(f64, f64, String)> {
     out
 }
 
-/// The mode bar of Fig 3.14 over a task trajectory and its reference.
+/// The run the mode bar shows: the longest intermediate mode (`intermediate_duration`, else
+/// from the trace's `mode`), preferring a successful run; else the first run.
+fn mode_bar_run<'a>(cand: &[&'a RunData]) -> &'a RunData {
+    let dur = |r: &RunData| {
+        r.number("intermediate_duration").or_else(|| {
+            let t = r.t()?;
+            let m = r.trace().str("mode")?;
+            let n = m.iter().filter(|x| *x == "intermediate").count();
+            (n > 0).then(|| n as f64 * (t.get(1).copied().unwrap_or(1e-3) - t[0]))
+        })
+    };
+    let ok = |r: &RunData| {
+        r.outcome
+            .as_deref()
+            .and_then(|o| o.parse::<Outcome>().ok())
+            .is_some_and(|o| o.class() == crate::outcome::OutcomeClass::Success)
+    };
+    cand.iter()
+        .copied()
+        .filter_map(|r| Some((r, dur(r)?)))
+        .max_by(|a, b| {
+            (ok(a.0), a.1)
+                .partial_cmp(&(ok(b.0), b.1))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+        .map(|x| x.0)
+        .unwrap_or(cand[0])
+}
+
+/// The mode bar of Fig 3.14: a run with an intermediate mode, both arms' pad height against
+/// the active references over the whole run, and a zoom around the impact of the pads'
+/// velocity along the face normal (where the task state jumps at t₁, t₂, t₃).
 pub fn mode_bar(inp: &Inputs) -> Built {
     let cand: Vec<&RunData> = inp.runs.iter().filter(|r| r.direction_task).collect();
     if cand.is_empty() {
         return Err("no run traces".into());
     }
-    // the latest impact, a reference-spreading variant
-    let run = cand
-        .iter()
-        .copied()
-        .filter(|r| r.variant != "no-rs")
-        .max_by(|a, b| {
-            let ka = (a.t_first_impact.is_some(), a.t_first_impact.unwrap_or(0.0));
-            let kb = (b.t_first_impact.is_some(), b.t_first_impact.unwrap_or(0.0));
-            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
-        })
-        .unwrap_or(cand[0]);
+    let run = mode_bar_run(&cand);
     let t = run.t().ok_or("trace without `t`")?;
     let mode = run.trace().str("mode").ok_or("trace without `mode`")?;
-    // the kuka1 position component that moves most
-    let mut best: Option<(f64, &str, Vec<f64>)> = None;
-    for c in XYZ {
-        if let Some(y) = run.trace().f64(&format!("kuka1_pos_{c}")) {
-            let f: Vec<f64> = y.iter().copied().filter(|v| v.is_finite()).collect();
-            let range = f.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-                - f.iter().copied().fold(f64::INFINITY, f64::min);
-            if best.as_ref().is_none_or(|b| range > b.0) {
-                best = Some((range, c, y));
-            }
-        }
-    }
-    let (_, c, y) = best.ok_or("trace without `kuka1_pos_*`")?;
     let segments = mode_segments(&t, &mode);
-    let mut series = vec![Series::new(t.clone(), y, RED).width(3)];
-    let mut legend = vec![LegendEntry::line(&format!("KUKA 1 p_{c}"), RED)];
-    if let Some(r) = run.trace().f64(&format!("ref_kuka1_pos_{c}")) {
-        series.insert(0, Series::new(t.clone(), r, palette(0)).width(3));
-        legend.insert(0, LegendEntry::line("active reference", palette(0)));
-    }
-    let mut p = tau_line(
-        Panel::lines("", T_LABEL, &format!("p_{c} (m)"), series),
-        inp.tau,
-    );
-    p.bands = segments
+    let times = super::impact::ImpactTimes::of(run);
+    let arm_colors = [RED, RGBColor(120, 60, 170)];
+    let ref_colors = [BLACK_, RGBColor(120, 120, 120)];
+    let bands: Vec<Band> = segments
         .iter()
         .map(|(a, b, m)| Band {
             x0: *a,
@@ -864,15 +913,67 @@ pub fn mode_bar(inp: &Inputs) -> Built {
             color: mode_color(m),
         })
         .collect();
-    if let Some(t1) = run.t_first_impact {
-        p = p.vline(t1, " t₁", RED);
+    let mut legend = Vec::new();
+    let mut panels = Vec::new();
+    for (quantity, c, caption, y_label) in [
+        ("pos", "z", "pad height over the run", "p_z (m)"),
+        (
+            "vel",
+            "y",
+            "zoom: pad velocity along the face normal",
+            "v_y (m/s)",
+        ),
+    ] {
+        let mut series = Vec::new();
+        for (a, (arm, label)) in ARMS.iter().enumerate() {
+            let tr = run.trace();
+            if let Some(r) = tr.f64(&format!("ref_{arm}_{quantity}_{c}")) {
+                series.push(Series::new(t.clone(), r, ref_colors[a]).dashed().width(2));
+                if quantity == "pos" {
+                    legend.push(LegendEntry::dashed(
+                        &format!("active reference {label}"),
+                        ref_colors[a],
+                    ));
+                }
+            }
+            if let Some(y) = tr.f64(&format!("{arm}_{quantity}_{c}")) {
+                series.push(Series::new(t.clone(), y, arm_colors[a]).width(3));
+                if quantity == "pos" {
+                    legend.push(LegendEntry::line(label, arm_colors[a]));
+                }
+            }
+        }
+        if series.is_empty() {
+            continue;
+        }
+        let mut p = Panel::lines(caption, T_LABEL, y_label, series);
+        p.bands = bands.clone();
+        if quantity == "vel" {
+            let t1 = times.t1.unwrap_or(inp.tau).min(inp.tau);
+            let end = [times.t3, times.post, Some(inp.tau)]
+                .into_iter()
+                .flatten()
+                .fold(t1, f64::max);
+            p = p.x_range(t1 - 0.03, end + 0.03);
+        }
+        panels.push(super::impact::with_impact_markers(p, &times, inp.tau));
+    }
+    if panels.is_empty() {
+        return Err("trace without `<arm>_pos_*`".into());
     }
     for m in ["ante", "intermediate", "post"] {
         legend.push(LegendEntry::filled(m, mode_color(m)));
     }
-    let kind = FigureKind::ModeBar;
-    let title = format!("{} — {} / {}", kind.title(), run.config, run.variant);
-    let mut fig = Figure::new(kind.name(), &title, vec![p], (1, 1)).legend(legend);
+    legend.extend(super::impact::ImpactTimes::legend());
+    let n = panels.len();
+    let dur = run
+        .number("intermediate_duration")
+        .map(|d| format!(" · intermediate mode {:.0} ms", d * 1e3))
+        .unwrap_or_default();
+    let subtitle = format!("{}{dur}", run.identity_with_variant());
+    let mut fig = Figure::of(FigureKind::ModeBar, panels, (n, 1))
+        .legend(legend)
+        .subtitle(&subtitle);
     fig.mode_bar = Some(ModeBar { segments });
     Ok(vec![fig])
 }
