@@ -76,7 +76,7 @@ pub const FIGURES: [FigureSpec; 23] = {
         spec(ErrorPeaking, "error_peaking", "Figs 2.3, 2.4", "Error peaking: pad errors against the active references, no-rs vs reference spreading"),
         spec(ModeBar, "mode_bar", "Fig 3.14", "Controller modes over a task trajectory"),
         spec(SweepOutcomes, "sweep_outcomes", "", "Sweep outcomes per variant"),
-        spec(SweepPeakPosErr, "sweep_peak_pos_err", "", "Peak position-task error per variant"),
+        spec(SweepPeakPosErr, "sweep_peak_pos_err", "", "Peak post-impact position-task error per variant"),
         spec(SweepIntermediateDuration, "sweep_intermediate_duration", "", "Duration of the intermediate mode per variant"),
         spec(SweepPeakTauJump, "sweep_peak_tau_jump", "", "Peak joint-torque jump per variant"),
         spec(TorqueImpact, "torque_impact", "", "Joint torques around the impact, normalised by their limits, per variant"),

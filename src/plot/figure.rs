@@ -416,10 +416,14 @@ fn to_log(p: &Panel) -> Panel {
 /// The y range of a logarithmic panel (log10 units) widened to whole decades when it spans
 /// more than one, so every decade has a tick.
 fn log_range(r: (f64, f64)) -> (f64, f64) {
+    // at most six decades below the largest value (exact zeros would stretch the axis)
+    let r = (r.0.max(r.1 - 6.0), r.1);
     if r.1 - r.0 > 1.0 {
         (r.0.floor(), r.1.ceil())
     } else {
-        r
+        // less than a decade: a little room, ticks inside
+        let w = (r.1 - r.0).max(0.1);
+        (r.0 - 0.06 * w, r.1 + 0.06 * w)
     }
 }
 
@@ -804,6 +808,11 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         yr = r;
     }
     if p.log_y {
+        if p.y_range.is_none() {
+            // undo the 6 % padding of `pad`: the decades are the padding on a log axis
+            let w = (yr.1 - yr.0) / 1.12;
+            yr = (yr.0 + 0.06 * w, yr.1 - 0.06 * w);
+        }
         yr = log_range(yr);
     }
     let mut chart = draw_axes(area, p, xr, yr)?;
@@ -980,26 +989,99 @@ fn draw_lines<DB: DrawingBackend>(
             }
             continue;
         }
-        let style = s.color.stroke_width(s.width);
         for seg in s.segments() {
-            let seg: Vec<(f64, f64)> = decimate(clip_x(&seg, xr), dx, dy);
-            if seg.len() < 2 {
-                if let Some(&pt) = seg.first() {
-                    chart
-                        .draw_series(std::iter::once(Circle::new(pt, 3, s.color.filled())))
-                        .map_err(pe)?;
-                }
-                continue;
-            }
-            if s.dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(seg, 9, 6, style))
-                    .map_err(pe)?;
-            } else {
-                chart.draw_series(LineSeries::new(seg, style)).map_err(pe)?;
+            for seg in clip_y(&clip_x(&seg, xr), yr) {
+                let seg = decimate(seg, dx, dy);
+                draw_segment(chart, &seg, s)?;
             }
         }
     }
+    Ok(())
+}
+
+/// Splits a polyline where it leaves the y range, ending and restarting the pieces on the
+/// range's edges (plotters does not clip, and a wide line folded back on an edge draws a
+/// long miter spike).
+fn clip_y(seg: &[(f64, f64)], yr: (f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    let inside = |p: (f64, f64)| p.1 >= yr.0 && p.1 <= yr.1;
+    let edge = |p: (f64, f64), q: (f64, f64)| {
+        // the crossing of p→q with the edge q lies beyond (or p, if q is inside)
+        let y = if q.1 > yr.1 || p.1 > yr.1 { yr.1 } else { yr.0 };
+        let d = q.1 - p.1;
+        let s = if d.abs() < 1e-300 {
+            0.0
+        } else {
+            ((y - p.1) / d).clamp(0.0, 1.0)
+        };
+        (p.0 + s * (q.0 - p.0), y)
+    };
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for (k, &p) in seg.iter().enumerate() {
+        if inside(p) {
+            if cur.is_empty() && k > 0 && !inside(seg[k - 1]) {
+                cur.push(edge(p, seg[k - 1]));
+            }
+            cur.push(p);
+        } else {
+            if let Some(&last) = cur.last() {
+                cur.push(edge(last, p));
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// One clipped piece of a series: a line (solid or dashed), or a dot if it is one point.
+fn draw_segment<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    seg: &[(f64, f64)],
+    s: &Series,
+) -> Result<()> {
+    let style = s.color.stroke_width(s.width);
+    if seg.len() < 2 {
+        if let Some(&pt) = seg.first() {
+            chart
+                .draw_series(std::iter::once(Circle::new(pt, 3, s.color.filled())))
+                .map_err(pe)?;
+        }
+        return Ok(());
+    }
+    if s.dashed {
+        chart
+            .draw_series(DashedLineSeries::new(seg.to_vec(), 9, 6, style))
+            .map_err(pe)?;
+        return Ok(());
+    }
+    // a wide line folding back (a spike in the data) draws a long miter in the bitmap
+    // backend: split it at sharp turns (in pixels), the pieces sharing the vertex
+    let px: Vec<(f64, f64)> = seg
+        .iter()
+        .map(|p| {
+            let (x, y) = chart.backend_coord(p);
+            (x as f64, y as f64)
+        })
+        .collect();
+    let mut start = 0;
+    for k in 1..seg.len().saturating_sub(1) {
+        let a = (px[k].0 - px[k - 1].0, px[k].1 - px[k - 1].1);
+        let b = (px[k + 1].0 - px[k].0, px[k + 1].1 - px[k].1);
+        let (na, nb) = (a.0.hypot(a.1), b.0.hypot(b.1));
+        // turning by more than 100° (cos < −0.17)
+        if s.width > 1 && na > 0.0 && nb > 0.0 && (a.0 * b.0 + a.1 * b.1) / (na * nb) < -0.17 {
+            chart
+                .draw_series(LineSeries::new(seg[start..=k].to_vec(), style))
+                .map_err(pe)?;
+            start = k;
+        }
+    }
+    chart
+        .draw_series(LineSeries::new(seg[start..].to_vec(), style))
+        .map_err(pe)?;
     Ok(())
 }
 

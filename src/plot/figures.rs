@@ -20,6 +20,8 @@ pub(crate) const T_LABEL: &str = "t (s)";
 const DARK_BLUE: RGBColor = RGBColor(0, 0, 139);
 const DARK_ORANGE: RGBColor = RGBColor(166, 86, 0);
 const RED: RGBColor = RGBColor(214, 39, 40);
+/// The tracked box reference in the impact figures (not red: t₁ is red).
+const REF_TEAL: RGBColor = RGBColor(0, 150, 150);
 
 /// Draws one figure kind from the inputs (or says why it cannot).
 pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
@@ -508,14 +510,14 @@ const BOX_REF: &str = "box reference as tracked (calibrated post-impact)";
 const IMPACT_LINEAR: ImpactSpec = ImpactSpec {
     quantity: "vel",
     box_quantity: Some("vel"),
-    refs: &[("box_vel", RED, BOX_REF)],
+    refs: &[("box_vel", REF_TEAL, BOX_REF)],
     unit: "m/s",
     symbol: "v",
 };
 const IMPACT_ANGULAR: ImpactSpec = ImpactSpec {
     quantity: "angvel",
     box_quantity: Some("angvel"),
-    refs: &[("box_angvel", RED, BOX_REF)],
+    refs: &[("box_angvel", REF_TEAL, BOX_REF)],
     unit: "rad/s",
     symbol: "ω",
 };
@@ -1006,33 +1008,111 @@ impl<'a> ByVariant<'a> {
         })
     }
 
-    /// The finite values of a metric (times `scale`) per variant; `None` if there are none.
-    fn metric(&self, metric: &str, scale: f64) -> Option<Vec<Vec<f64>>> {
+    /// The finite values of a metric (times `scale`) per variant, with each value's outcome
+    /// colour and, per variant, the outcomes of the runs without a value; `None` if there are
+    /// no values at all.
+    fn metric(&self, metric: &str, scale: f64) -> Option<MetricSamples> {
         let m = self.table.f64(metric)?;
-        let out: Vec<Vec<f64>> = self
-            .variants
-            .iter()
-            .map(|var| {
-                (0..m.len())
-                    .filter(|&i| &self.column[i] == var && m[i].is_finite())
-                    .map(|i| m[i] * scale)
-                    .collect()
-            })
-            .collect();
-        out.iter().any(|s| !s.is_empty()).then_some(out)
+        let outcomes: Vec<Option<Outcome>> = self
+            .table
+            .str("outcome")
+            .map(|v| v.iter().map(|s| s.parse().ok()).collect())
+            .unwrap_or_else(|| vec![None; m.len()]);
+        let mut out = MetricSamples::default();
+        for var in &self.variants {
+            let rows: Vec<usize> = (0..m.len()).filter(|&i| &self.column[i] == var).collect();
+            let (with, without): (Vec<usize>, Vec<usize>) =
+                rows.into_iter().partition(|&i| m[i].is_finite());
+            out.values
+                .push(with.iter().map(|&i| m[i] * scale).collect());
+            out.colors
+                .push(with.iter().map(|&i| outcome_rgb(outcomes[i])).collect());
+            out.outcomes.extend(with.iter().map(|&i| outcomes[i]));
+            out.dropped
+                .push(without.iter().map(|&i| outcomes[i]).collect());
+        }
+        out.values.iter().any(|s| !s.is_empty()).then_some(out)
     }
 
-    /// A box-plot panel of per-variant samples.
-    fn boxes(&self, caption: &str, y_label: &str, samples: Vec<Vec<f64>>) -> Panel {
+    /// A box-plot panel of per-variant samples (dots in their outcome colours), leaving out the
+    /// variants without any value.
+    fn boxes(&self, caption: &str, y_label: &str, s: &MetricSamples) -> Panel {
+        let keep: Vec<usize> = (0..self.variants.len())
+            .filter(|&i| !s.values[i].is_empty())
+            .collect();
         let content = Content::Boxes {
-            categories: self.variants.clone(),
-            samples,
-            colors: self.colors.clone(),
-            sample_colors: Vec::new(),
+            categories: keep.iter().map(|&i| self.variants[i].clone()).collect(),
+            samples: keep.iter().map(|&i| s.values[i].clone()).collect(),
+            colors: keep.iter().map(|&i| self.colors[i]).collect(),
+            sample_colors: keep.iter().map(|&i| s.colors[i].clone()).collect(),
             ceiling: None,
         };
         Panel::with_content(caption, "variant", y_label, content)
     }
+
+    /// The caption line: the scenarios, the run count, and every run left out (by variant and
+    /// outcome); variants without any value named apart (`what_none`).
+    fn caption(&self, s: &MetricSamples, metric: &str, what_none: &str) -> String {
+        let mut scen = self.table.str("scenario").unwrap_or_default();
+        scen.sort();
+        scen.dedup();
+        let mut parts = vec![format!(
+            "{} · {} runs",
+            if scen.is_empty() {
+                "sweep".to_string()
+            } else {
+                scen.join(", ")
+            },
+            self.table.height()
+        )];
+        let none: Vec<&str> = (0..self.variants.len())
+            .filter(|&i| s.values[i].is_empty())
+            .map(|i| self.variants[i].as_str())
+            .collect();
+        if !none.is_empty() {
+            parts.push(format!("{what_none}: {}", none.join(", ")));
+        }
+        for (i, d) in s.dropped.iter().enumerate() {
+            if d.is_empty() || s.values[i].is_empty() {
+                continue;
+            }
+            let mut names: Vec<&str> = d.iter().map(|o| o.map_or("?", |o| o.as_str())).collect();
+            names.sort();
+            names.dedup();
+            parts.push(format!(
+                "{} {} run{} without `{metric}` not shown ({})",
+                d.len(),
+                self.variants[i],
+                if d.len() == 1 { "" } else { "s" },
+                names.join(", ")
+            ));
+        }
+        parts.join(" · ")
+    }
+}
+
+/// Per-variant samples of a metric (see [`ByVariant::metric`]).
+#[derive(Default)]
+struct MetricSamples {
+    values: Vec<Vec<f64>>,
+    colors: Vec<Vec<RGBColor>>,
+    /// Outcomes of the values drawn (for the legend).
+    outcomes: Vec<Option<Outcome>>,
+    /// Per variant, the outcomes of the runs without a value.
+    dropped: Vec<Vec<Option<Outcome>>>,
+}
+
+fn outcome_rgb(o: Option<Outcome>) -> RGBColor {
+    o.map(outcome_color).unwrap_or(GREY)
+}
+
+/// Legend entries of the outcomes present (in [`Outcome::ALL`] order).
+fn outcome_entries(present: &[Option<Outcome>]) -> Vec<LegendEntry> {
+    Outcome::ALL
+        .into_iter()
+        .filter(|o| present.contains(&Some(*o)))
+        .map(|o| LegendEntry::filled(o.as_str(), outcome_color(o)))
+        .collect()
 }
 
 /// The `outcome` column of runs.parquet, typed; an unknown name skips the figure with the row.
@@ -1084,43 +1164,64 @@ fn sweep_outcomes(inp: &Inputs) -> Built {
     let p = Panel::with_content("", "variant", "runs", content);
     let kind = FigureKind::SweepOutcomes;
     let title = format!("{} ({} runs)", kind.title(), bv.table.height());
-    Ok(vec![
-        Figure::new(kind.name(), &title, vec![p], (1, 1)).legend(legend)
-    ])
-}
-
-/// Peak position error per variant, ante- and post-impact.
-fn sweep_peak_pos_err(inp: &Inputs) -> Built {
-    let bv = ByVariant::new(inp)?;
-    let mut panels = Vec::new();
-    for (m, caption) in [
-        ("peak_pos_err_ante", "ante-impact"),
-        ("peak_pos_err_post", "post-impact"),
-    ] {
-        if let Some(s) = bv.metric(m, 1e3) {
-            panels.push(bv.boxes(caption, "peak position error (mm)", s));
+    let mut scen = bv.table.str("scenario").unwrap_or_default();
+    scen.sort();
+    scen.dedup();
+    let subtitle = format!(
+        "{} · stacked in the order of the legend (successes at the bottom)",
+        if scen.is_empty() {
+            "sweep".to_string()
+        } else {
+            scen.join(", ")
         }
-    }
-    if panels.is_empty() {
-        return Err("runs.parquet has no values of peak_pos_err_ante/post".into());
-    }
-    let n = panels.len();
-    Ok(vec![Figure::of(
-        FigureKind::SweepPeakPosErr,
-        panels,
-        (1, n),
-    )])
+    );
+    Ok(vec![Figure::new(kind.name(), &title, vec![p], (1, 1))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
 
-/// One metric (times `scale`) per variant as box plots.
+/// Peak post-impact position error per variant (log axis; the ante-impact peak is the
+/// starting error, not drawn).
+fn sweep_peak_pos_err(inp: &Inputs) -> Built {
+    sweep_metric(
+        inp,
+        FigureKind::SweepPeakPosErr,
+        "peak_pos_err_post",
+        "peak post-impact position error (mm)",
+        1e3,
+    )
+}
+
+/// One metric (times `scale`) per variant as box plots on a log axis, dots in their outcome
+/// colours; `peak_tau_jump` with its ceiling (a full swing between the limits).
 fn sweep_metric(inp: &Inputs, kind: FigureKind, metric: &str, y_label: &str, scale: f64) -> Built {
     let bv = ByVariant::new(inp)?;
     let s = bv
         .metric(metric, scale)
         .ok_or(format!("runs.parquet has no values of `{metric}`"))?;
-    Ok(vec![Figure::of(
-        kind,
-        vec![bv.boxes("", y_label, s)],
-        (1, 1),
-    )])
+    let mut p = bv.boxes("", y_label, &s).log_y();
+    let mut legend = outcome_entries(&s.outcomes);
+    if metric == "peak_tau_jump" {
+        let max = crate::model::description::ArmDescription::default_arm()
+            .joints
+            .iter()
+            .map(|j| j.max_torque)
+            .fold(0.0, f64::max);
+        if let Content::Boxes { ceiling, .. } = &mut p.content {
+            *ceiling = Some((2.0 * max * scale, format!("ceiling 2 × {max:.0} N m")));
+        }
+        legend.push(LegendEntry::dashed(
+            "largest possible jump (full swing between the limits)",
+            RGBColor(150, 0, 0),
+        ));
+    }
+    let what_none = if metric == "intermediate_duration" {
+        "no intermediate mode"
+    } else {
+        "no values"
+    };
+    let subtitle = bv.caption(&s, metric, what_none);
+    Ok(vec![Figure::of(kind, vec![p], (1, 1))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
