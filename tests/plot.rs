@@ -466,3 +466,51 @@ fn plots_a_real_closed_loop_run() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The impact figures from a real sweep with traces (`scenarios/ci.toml`: 2 box masses × 2
+/// variants, perturbed joints): `refspread sweep --traces`, then `refspread plot`; the four
+/// impact figures and every figure a sweep without reference.parquet allows are drawn and
+/// decode as non-blank images.
+#[test]
+fn plots_the_impact_figures_of_a_real_sweep() {
+    let dir = scratch("real-sweep");
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let ci = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ci.toml");
+    let sweep = dir.join("ci");
+    let o = std::process::Command::new(bin)
+        .args(["sweep", ci.to_str().unwrap(), "--traces", "--threads", "1"])
+        .arg("--out")
+        .arg(&sweep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = plot_dir_report(&sweep, &dir.join("f"), Format::Both).unwrap();
+    for name in [
+        "torque_impact",
+        "contact_forces",
+        "paired_difference",
+        "outcome_vs_mismatch",
+        "error_peaking",
+        "mode_bar",
+        "impact_angular_velocity",
+        "sweep_peak_tau_jump",
+    ] {
+        for ext in ["png", "svg"] {
+            let p = dir.join("f").join(format!("{name}.{ext}"));
+            assert!(r.files.contains(&p), "{name} not drawn: {:?}", r.skipped);
+        }
+        check_png(&dir.join("f").join(format!("{name}.png")));
+        check_svg(&dir.join("f").join(format!("{name}.svg")));
+    }
+    // without reference.parquet only the reference figures (and D.2: no run without the
+    // direction task) are skipped
+    let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
+    assert!(
+        skipped
+            .iter()
+            .all(|n| n.starts_with("ref_") || *n == "joints_no_direction"),
+        "{:?}",
+        r.skipped
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -898,7 +898,7 @@ fn draw_axes<'a, DB: DrawingBackend>(
         while size > 16 {
             let font: TextStyle = (FONT, size).into_font().into();
             match area.estimate_text_size(&p.caption, &font) {
-                Ok((tw, _)) if tw + 10 > aw => size -= 1,
+                Ok((tw, _)) if tw + 40 > aw => size -= 1,
                 _ => break,
             }
         }
