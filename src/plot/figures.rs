@@ -137,6 +137,8 @@ fn reference_figure(
         1e-3
     };
     let (tau, tp) = (inp.tau, inp.t_post_state);
+    let tracked = impact_run(inp);
+    let mut drew_tracked = false;
     let mut panels = Vec::new();
     for (prefix, label) in prefixes {
         let mut series = Vec::new();
@@ -157,6 +159,17 @@ fn reference_figure(
         if series.is_empty() {
             continue;
         }
+        if branch == "post" {
+            if let Some(run) = tracked {
+                for (k, c) in XYZ.iter().enumerate() {
+                    let col = format!("ref_{prefix}_{quantity}_{c}");
+                    if let Some((t, y)) = tracked_post(run, &col) {
+                        series.push(Series::new(t, y, TRACKED[k]).width(2));
+                        drew_tracked = true;
+                    }
+                }
+            }
+        }
         let mut p = Panel::lines(label, T_LABEL, y_label, series);
         p = tau_line(p, tau);
         if branch == "post" {
@@ -171,13 +184,49 @@ fn reference_figure(
     }
     let n = panels.len();
     let mut legend = xyz_legend(symbol);
+    let mut subtitle = String::new();
     if branch == "post" {
         legend.push(LegendEntry::dashed(
-            &format!("post-impact state, t = {tp:.2} s"),
+            &format!("planned post-impact state, t = {tp:.2} s"),
             RGBColor(150, 0, 150),
         ));
+        subtitle = "thick: planned from the scenario file (reference.parquet)".into();
+        if let (true, Some(run)) = (drew_tracked, tracked) {
+            legend.push(LegendEntry::line("tracked (calibrated) x/y/z", TRACKED[0]));
+            subtitle.push_str(&format!(
+                " · thin: the calibrated reference the controller tracked in {}",
+                run.identity_with_variant()
+            ));
+        } else {
+            subtitle.push_str(
+                " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)",
+            );
+        }
     }
-    Ok(vec![Figure::of(kind, panels, (1, n)).legend(legend)])
+    Ok(vec![Figure::of(kind, panels, (1, n))
+        .legend(legend)
+        .subtitle(&subtitle)])
+}
+
+/// Darker x/y/z colours for the tracked (calibrated) reference over the planned one.
+const TRACKED: [RGBColor; 3] = [
+    RGBColor(120, 0, 0),
+    RGBColor(0, 90, 0),
+    RGBColor(0, 50, 120),
+];
+
+/// A trace column where the run is in the post-impact mode (NaN elsewhere), if it has values.
+fn tracked_post(run: &RunData, col: &str) -> Option<(Vec<f64>, Vec<f64>)> {
+    let t = run.t()?;
+    let mut y = run.trace().f64(col)?;
+    if let Some(mode) = run.trace().str("mode") {
+        for (v, m) in y.iter_mut().zip(&mode) {
+            if m != "post" {
+                *v = f64::NAN;
+            }
+        }
+    }
+    y.iter().any(|v| v.is_finite()).then_some((t, y))
 }
 
 /// Roll, pitch, yaw (rad) of a row-major rotation matrix, R = Rz(yaw) Ry(pitch) Rx(roll).
@@ -209,27 +258,59 @@ fn box_rpy_figure(inp: &Inputs) -> Built {
     for (k, a) in ang.iter().enumerate() {
         series.extend(split_series(&t, a, XYZ_COLORS[k], |s| s >= tp - 1e-9, dt));
     }
+    // the calibrated reference a run tracked (ref_box_rot_* in the post-impact mode)
+    let tracked = impact_run(inp).and_then(|run| {
+        let cols: Vec<(Vec<f64>, Vec<f64>)> =
+            ["00", "01", "02", "10", "11", "12", "20", "21", "22"]
+                .iter()
+                .map(|ij| tracked_post(run, &format!("ref_box_rot_{ij}")))
+                .collect::<Option<_>>()?;
+        let tt = cols[0].0.clone();
+        let ang: Vec<[f64; 3]> = (0..tt.len())
+            .map(|i| rpy(&std::array::from_fn(|k| cols[k].1[i])))
+            .collect();
+        Some((run, tt, ang))
+    });
+    let mut subtitle = "thick: planned from the scenario file (reference.parquet)".to_string();
+    if let Some((run, tt, ang)) = &tracked {
+        for k in 0..3 {
+            let y: Vec<f64> = ang.iter().map(|a| a[k].to_degrees()).collect();
+            series.push(Series::new(tt.clone(), y, TRACKED[k]).width(2));
+        }
+        subtitle.push_str(&format!(
+            " · thin: the calibrated reference the controller tracked in {}",
+            run.identity_with_variant()
+        ));
+    } else {
+        subtitle.push_str(
+            " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)",
+        );
+    }
     let p = tau_line(Panel::lines("box", T_LABEL, "angle (deg)", series), inp.tau).vline(
         tp,
         "",
         RGBColor(150, 0, 150),
     );
-    let legend = vec![
+    let mut legend = vec![
         LegendEntry::line("roll ψ (about x)", XYZ_COLORS[0]),
         LegendEntry::line("pitch θ (about y)", XYZ_COLORS[1]),
         LegendEntry::line("yaw φ (about z)", XYZ_COLORS[2]),
         LegendEntry::dashed("extension", GREY),
         LegendEntry::dashed(
-            &format!("post-impact state, t = {tp:.2} s"),
+            &format!("planned post-impact state, t = {tp:.2} s"),
             RGBColor(150, 0, 150),
         ),
     ];
+    if tracked.is_some() {
+        legend.push(LegendEntry::line("tracked (calibrated)", TRACKED[0]));
+    }
     Ok(vec![Figure::of(
         FigureKind::RefPostBoxOrientation,
         vec![p],
         (1, 1),
     )
-    .legend(legend)])
+    .legend(legend)
+    .subtitle(&subtitle)])
 }
 
 /// The variant the ante-impact figures use (the variants only differ after an impact).
@@ -431,15 +512,16 @@ fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
             return Err(format!("traces have no `{col}` column"));
         }
         let x_label = if j >= 3 { T_LABEL } else { "" };
-        panels.push(tau_line(
+        // D.1 and D.2 over the same span: the ante-impact phase, where the joints converge
+        panels.push(
             Panel::lines(
                 &format!("joint {}", j + 1),
                 x_label,
                 &format!("q{} (deg)", j + 1),
                 series,
-            ),
-            inp.tau,
-        ));
+            )
+            .x_range(0.0, inp.tau),
+        );
     }
     let kind = if direction_task {
         FigureKind::Joints
@@ -448,7 +530,10 @@ fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
     };
     Ok(vec![Figure::of(kind, panels, (2, 4))
         .legend(config_legend(&runs, false))
-        .subtitle(&runs_caption(&runs))])
+        .subtitle(&format!(
+            "{} · t from 0 to τ (D.1 and D.2 alike)",
+            runs_caption(&runs)
+        ))])
 }
 
 /// The run the impact figures use: one with an impact if any, preferring the nominal
