@@ -280,6 +280,11 @@ impl Panel {
             Content::Lines(series) => {
                 let (x0, x1) = self.x_range.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                 for s in series {
+                    // x over the whole series (a log axis hides zeros, not the time span)
+                    if let (Some(&a), Some(&b)) = (s.x.first(), s.x.last()) {
+                        add(&mut xr, a);
+                        add(&mut xr, b);
+                    }
                     for (&x, &y) in s.x.iter().zip(&s.y) {
                         if x.is_finite() && y.is_finite() {
                             add(&mut xr, x);
@@ -567,7 +572,10 @@ impl Figure {
             }
         }
         let title_font = (FONT, size).into_font();
-        let root_t = root.titled(&self.title, title_font).map_err(pe)?;
+        let root_t = root
+            .margin(6, 0, 0, 0)
+            .titled(&self.title, title_font)
+            .map_err(pe)?;
         let root_t = if self.subtitle.is_empty() {
             root_t
         } else {

@@ -259,7 +259,9 @@ pub fn contact_forces(inp: &Inputs) -> Built {
                 f_max = f_max.max(fn_[k]);
             }
         }
-        let mut series = vec![Series::hline(a, b, squeeze, TARGET_TEAL).width(6)];
+        // the force task acts in the post-impact mode only
+        let from = times.post.unwrap_or(a).max(a);
+        let mut series = vec![Series::hline(from, b, squeeze, TARGET_TEAL).width(6)];
         series.push(Series::new(t.clone(), fn_, palette(0)).width(2));
         if let Some(ft) = ft {
             series.push(Series::new(t.clone(), ft, palette(1)));
@@ -302,7 +304,10 @@ pub fn contact_forces(inp: &Inputs) -> Built {
         LegendEntry::line("measured normal", palette(0)),
         LegendEntry::line("measured tangential", palette(1)),
         LegendEntry::dashed("QP planned normal", BLACK_),
-        LegendEntry::line(&format!("force-task target {squeeze:.0} N"), TARGET_TEAL),
+        LegendEntry::line(
+            &format!("force-task target {squeeze:.0} N (post-impact mode)"),
+            TARGET_TEAL,
+        ),
         LegendEntry::line("points (1 point, 2 line, ≥3 surface)", palette(4)),
     ];
     legend.extend(ImpactTimes::legend());
