@@ -808,9 +808,12 @@ fn peaking_groups(runs: &[&RunData], tau: f64) -> Vec<(String, String, Option<f6
     ) else {
         return vec![("no impact detected".into(), groups[0].0.clone(), None)];
     };
+    // one panel per timing: an early or late group only when it is more than 0.5 ms off τ
+    let off = |g: &(String, Option<f64>, String)| (g.1.unwrap_or(tau) - tau).abs() > 5e-4;
     let mut chosen: Vec<&(String, Option<f64>, String)> = Vec::new();
     for g in [*early, *on, *late] {
-        if !chosen.iter().any(|c| c.0 == g.0) {
+        let timing_shown = !std::ptr::eq(g, *on) && !off(g);
+        if !timing_shown && !chosen.iter().any(|c| c.0 == g.0) {
             chosen.push(g);
         }
     }
