@@ -195,7 +195,7 @@ fn reference_figure(
             legend.push(LegendEntry::line("tracked (calibrated) x/y/z", TRACKED[0]));
             subtitle.push_str(&format!(
                 " · thin: the calibrated reference the controller tracked in {}",
-                run.identity_with_variant()
+                run.identity_with_variant().replace(" · ", ", ")
             ));
         } else {
             subtitle.push_str(
@@ -279,7 +279,7 @@ fn box_rpy_figure(inp: &Inputs) -> Built {
         }
         subtitle.push_str(&format!(
             " · thin: the calibrated reference the controller tracked in {}",
-            run.identity_with_variant()
+            run.identity_with_variant().replace(" · ", ", ")
         ));
     } else {
         subtitle.push_str(
