@@ -514,3 +514,25 @@ fn plots_the_impact_figures_of_a_real_sweep() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `plot --metric` takes a metric of runs.parquet and refuses anything else, naming the choices.
+#[test]
+fn an_unknown_metric_is_refused() {
+    let dir = scratch("metric");
+    let mut t = Table::new();
+    t.str("variant", vec!["open-loop".into()])
+        .str("outcome", vec!["lifted".into()])
+        .f64("peak_tau_jump", vec![1.0]);
+    t.write_parquet(&dir.join("runs.parquet")).unwrap();
+    let opts = refspread::plot::Options {
+        metric: Some("levitation".into()),
+    };
+    let e = refspread::plot::plot_dir_report_with(&dir, &dir.join("f"), Format::Png, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("levitation") && e.contains("peak_tau_ratio"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

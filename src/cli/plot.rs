@@ -1,7 +1,7 @@
 //! `refspread plot <results dir | run dir> [--out <dir>] [--format png|svg|both]`: the paper
 //! figures from the Parquet outputs (see [`crate::plot`]).
 
-use crate::plot::{plot_dir, Format};
+use crate::plot::{plot_dir_with, Format, Options};
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -17,6 +17,10 @@ pub struct PlotArgs {
     /// Image format: png, svg or both.
     #[arg(long, default_value = "both")]
     pub format: String,
+    /// The metric `outcome_vs_mismatch` draws against the impact timing (a runs.parquet metric,
+    /// docs/metrics.md).
+    #[arg(long, default_value = "peak_tau_jump")]
+    pub metric: String,
 }
 
 pub fn main(args: &PlotArgs) -> Result<()> {
@@ -25,7 +29,10 @@ pub fn main(args: &PlotArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| args.input.join("figures"));
-    let files = plot_dir(&args.input, &out, format)?;
+    let opts = Options {
+        metric: Some(args.metric.clone()),
+    };
+    let files = plot_dir_with(&args.input, &out, format, &opts)?;
     for f in &files {
         println!("{}", f.display());
     }

@@ -82,7 +82,7 @@ pub const FIGURES: [FigureSpec; 23] = {
         spec(TorqueImpact, "torque_impact", "", "Joint torques around the impact, normalised by their limits, per variant"),
         spec(ContactForces, "contact_forces", "", "Contact forces per pad: measured normal and tangential, force-carrying points, QP-planned normal force"),
         spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
-        spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and peak torque jump against the impact-time mismatch and spread"),
+        spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
     ]
 };
 

@@ -187,6 +187,8 @@ pub struct Inputs {
     pub t_post_state: f64,
     /// Notes on inputs that could not be read.
     pub notes: Vec<String>,
+    /// The metric `outcome_vs_mismatch` draws (default `peak_tau_jump`).
+    pub metric: Option<String>,
 }
 
 fn read_json(path: &Path) -> Option<serde_json::Value> {
@@ -472,5 +474,6 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         tau,
         t_post_state,
         notes,
+        metric: None,
     })
 }

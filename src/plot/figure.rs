@@ -802,9 +802,21 @@ fn draw_mode_bar<DB: DrawingBackend>(
 
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
     let logged;
+    let linear;
     let p = if p.log_y {
         logged = to_log(p);
-        &logged
+        // a log axis only where the values span a decade or more
+        let (_, r) = logged.data_ranges();
+        let span = logged.y_range.map_or((r.1 - r.0) / 1.12, |(a, b)| b - a);
+        if span.is_finite() && span >= 1.0 {
+            &logged
+        } else {
+            linear = Panel {
+                log_y: false,
+                ..p.clone()
+            };
+            &linear
+        }
     } else {
         p
     };

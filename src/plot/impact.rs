@@ -488,15 +488,26 @@ pub fn paired_difference(inp: &Inputs) -> Built {
         .subtitle(&subtitle)])
 }
 
-/// Outcome (colour) and the peak torque jump (log axis) against the impact-time mismatch
-/// t₁ − τ and the pad-to-pad impact spread, one marker shape per variant.
+/// Outcome (colour) and a metric (`plot --metric`, default the peak torque jump; log axis)
+/// against the impact-time mismatch t₁ − τ and the pad-to-pad impact spread, one marker shape
+/// per variant.
 pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
     let table = inp.table.as_ref().ok_or("no runs.parquet")?;
     let variant = table
         .str("variant")
         .ok_or("runs.parquet has no `variant` column")?;
     let variants = order_variants(variant.clone());
-    let (metric, label) = ("peak_tau_jump", "peak torque jump (N m)");
+    let metric = inp.metric.as_deref().unwrap_or("peak_tau_jump");
+    let def = crate::sim::metrics::METRIC_TABLE
+        .iter()
+        .find(|d| d.name == metric);
+    let unit = def.map_or("", |d| d.unit);
+    let label = if unit == "1" || unit.is_empty() {
+        metric.to_string()
+    } else {
+        format!("{metric} ({unit})")
+    };
+    let label = label.as_str();
     let y = table
         .f64(metric)
         .ok_or(format!("runs.parquet has no `{metric}` column"))?;
@@ -555,11 +566,17 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
         let pad = ((x_range.1 - x_range.0) * 0.06).max(1.5);
         let (a, b) = (x_range.0 - pad, x_range.1 + pad);
         // the largest possible jump: a full swing between the limits of the strongest joint
-        let ceiling = 2.0 * torque_limits().iter().copied().fold(0.0, f64::max);
-        series.insert(
-            0,
-            Series::hline(a, b, ceiling, RGBColor(150, 0, 0)).dashed(),
-        );
+        if metric == "peak_tau_jump" {
+            let ceiling = 2.0 * torque_limits().iter().copied().fold(0.0, f64::max);
+            series.insert(
+                0,
+                Series::hline(a, b, ceiling, RGBColor(150, 0, 0)).dashed(),
+            );
+        }
+        // a ratio to the torque limits: the limit
+        if metric == "peak_tau_ratio" {
+            series.insert(0, Series::hline(a, b, 1.0, RGBColor(150, 0, 0)).dashed());
+        }
         let p = Panel::lines(caption, x_label, label, series)
             .x_range(a, b)
             .log_y();
@@ -575,10 +592,14 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
         .collect();
     legend.extend(outcome_legend(&outc));
     let ceiling = 2.0 * torque_limits().iter().copied().fold(0.0, f64::max);
-    legend.push(LegendEntry::dashed(
-        &format!("largest possible jump {ceiling:.0} N m"),
-        RGBColor(150, 0, 0),
-    ));
+    if metric == "peak_tau_jump" {
+        legend.push(LegendEntry::dashed(
+            &format!("largest possible jump {ceiling:.0} N m"),
+            RGBColor(150, 0, 0),
+        ));
+    } else if metric == "peak_tau_ratio" {
+        legend.push(LegendEntry::dashed("torque limit", RGBColor(150, 0, 0)));
+    }
     let scen: Vec<String> = {
         let mut s = table.str("scenario").unwrap_or_default();
         s.sort();
@@ -599,11 +620,9 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
         subtitle.push_str(&format!(" · {n}"));
     }
     let n = panels.len();
-    Ok(vec![Figure::of(
-        FigureKind::OutcomeVsMismatch,
-        panels,
-        (1, n),
-    )
-    .legend(legend)
-    .subtitle(&subtitle)])
+    let kind = FigureKind::OutcomeVsMismatch;
+    let title = format!("Outcome and {metric} against the impact-time mismatch and spread");
+    Ok(vec![Figure::new(kind.name(), &title, panels, (1, n))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }

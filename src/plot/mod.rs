@@ -86,9 +86,27 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
+/// Choices of `refspread plot`.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// The metric `outcome_vs_mismatch` draws (a column of runs.parquet, [`crate::sweep::METRICS`]);
+    /// default `peak_tau_jump`.
+    pub metric: Option<String>,
+}
+
 /// Draws every figure the folder's inputs allow into `out`; prints a note per skipped figure.
 pub fn plot_dir(input: &Path, out: &Path, format: Format) -> Result<Vec<PathBuf>> {
-    let r = plot_dir_report(input, out, format)?;
+    plot_dir_with(input, out, format, &Options::default())
+}
+
+/// [`plot_dir`] with [`Options`].
+pub fn plot_dir_with(
+    input: &Path,
+    out: &Path,
+    format: Format,
+    opts: &Options,
+) -> Result<Vec<PathBuf>> {
+    let r = plot_dir_report_with(input, out, format, opts)?;
     for n in &r.notes {
         eprintln!("plot: note: {n}");
     }
@@ -100,7 +118,26 @@ pub fn plot_dir(input: &Path, out: &Path, format: Format) -> Result<Vec<PathBuf>
 
 /// [`plot_dir`] without printing.
 pub fn plot_dir_report(input: &Path, out: &Path, format: Format) -> Result<Report> {
-    let inp = data::discover(input)?;
+    plot_dir_report_with(input, out, format, &Options::default())
+}
+
+/// [`plot_dir_with`] without printing.
+pub fn plot_dir_report_with(
+    input: &Path,
+    out: &Path,
+    format: Format,
+    opts: &Options,
+) -> Result<Report> {
+    if let Some(m) = &opts.metric {
+        if !crate::sweep::METRICS.contains(&m.as_str()) {
+            bail!(
+                "--metric {m:?}: not a metric of runs.parquet; expected one of {}",
+                crate::sweep::METRICS.join(", ")
+            );
+        }
+    }
+    let mut inp = data::discover(input)?;
+    inp.metric = opts.metric.clone();
     if inp.reference.is_none() && inp.runs.is_empty() && inp.table.is_none() {
         bail!(
             "{}: nothing to plot (expected reference.parquet, trace.parquet, run folders or runs.parquet)",
