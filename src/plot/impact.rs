@@ -513,8 +513,6 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
         .ok_or(format!("runs.parquet has no `{metric}` column"))?;
     let outc = outcomes(table);
     let nv = variants.len();
-    // variants side by side at one x value: offsets of 0.4 ms
-    let offset = |vi: usize| (vi as f64 - (nv as f64 - 1.0) / 2.0) * 0.4;
     let mut panels = Vec::new();
     let mut notes = Vec::new();
     for (col, caption, x_label) in [
@@ -530,6 +528,16 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
         ),
     ] {
         let Some(x) = table.f64(col) else { continue };
+        // variants side by side at one x value: 1 % of the data's span apart (at least 1 ms
+        // of span, so equal values are not spread into a fake range)
+        let span = {
+            let f = x.iter().copied().filter(|v| v.is_finite()).map(|v| v * 1e3);
+            let (lo, hi) = f.fold((f64::INFINITY, f64::NEG_INFINITY), |r, v| {
+                (r.0.min(v), r.1.max(v))
+            });
+            (hi - lo).max(1.0)
+        };
+        let offset = |vi: usize| (vi as f64 - (nv as f64 - 1.0) / 2.0) * 0.01 * span;
         let mut series = Vec::new();
         let mut dropped = 0;
         let mut x_range = (f64::INFINITY, f64::NEG_INFINITY);
@@ -608,7 +616,7 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
     };
     notes.dedup();
     let mut subtitle = format!(
-        "{} · {} runs · colour: outcome, shape: variant (offset 0.4 ms apart)",
+        "{} · {} runs · colour: outcome, shape: variant (side by side, 1 % of the axis apart)",
         if scen.is_empty() {
             "sweep".to_string()
         } else {
