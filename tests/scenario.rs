@@ -52,6 +52,24 @@ fn shipped_scenarios_validate() {
             ("ci", 2, 4)
         ]
     );
+    let map = ScenarioFile::load(&root().join("scenarios/robustness-map.toml")).unwrap();
+    assert_eq!((map.points.len(), map.run_count()), (420, 10080));
+    let dir = root().join("scenarios/faults");
+    let mut faults: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    faults.sort();
+    assert_eq!(faults.len(), 12);
+    for f in faults {
+        let sf = ScenarioFile::load(&f).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(
+            (sf.points.len(), sf.run_count()),
+            (4, 256),
+            "{}",
+            f.display()
+        );
+    }
     let s = Scenario::load(&root().join("scenarios/thesis.toml")).unwrap();
     assert_eq!(s.name, "thesis");
     assert_eq!(s.timing.tau, 1.0);
@@ -341,6 +359,44 @@ fn bad_perturbation_bounds() {
     expect(
         &e,
         &["field `perturbations.joint_normal_sigma_deg`", "not both"],
+    );
+}
+
+#[test]
+fn bad_fault_fields() {
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[sensors]\ndelay_steps = 1.5\n", thesis()),
+    );
+    expect(&e, &["bad.toml:", "field `sensors.delay_steps`", "1.5"]);
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[sensors]\ncontact_dropout = 2.0\n", thesis()),
+    );
+    expect(
+        &e,
+        &["field `sensors.contact_dropout`: expected a probability in [0, 1], got 2"],
+    );
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[actuators]\ntorque_noise = -0.1\n", thesis()),
+    );
+    expect(&e, &["field `actuators.torque_noise`", "got -0.1"]);
+    let e = err(
+        "bad.toml",
+        &format!("{}\n[actuators]\ntorque_nois = 0.1\n", thesis()),
+    );
+    expect(&e, &["bad.toml:", "torque_nois"]);
+    let e = err(
+        "bad.toml",
+        &edit(
+            "[ante.position.kuka1]",
+            "[ante]\nimpact_speed_scale = 0.0\n[ante.position.kuka1]",
+        ),
+    );
+    expect(
+        &e,
+        &["field `ante.impact_speed_scale`: expected an impact speed scale in [0.1, 3], got 0"],
     );
 }
 
@@ -749,9 +805,11 @@ fn readme_field_reference_matches_the_table() {
 #[test]
 fn omitted_fields_take_the_table_defaults() {
     let s = Scenario::parse(&edit("control_period = 0.001\n", ""), "t.toml").unwrap();
-    let sections: [(&str, Vec<(&FieldSpec, Value)>); 2] = [
+    let sections: [(&str, Vec<(&FieldSpec, Value)>); 4] = [
         ("timing", s.timing.values().collect()),
         ("perturbations", s.perturbations.values().collect()),
+        ("sensors", s.sensors.values().collect()),
+        ("actuators", s.actuators.values().collect()),
     ];
     let mut checked = 0;
     for (sec, values) in sections {
@@ -767,8 +825,9 @@ fn omitted_fields_take_the_table_defaults() {
             checked += 1;
         }
     }
-    // control_period, contact_velocity_tc and the perturbations but the truncation bound
-    assert_eq!(checked, 10);
+    // control_period, contact_velocity_tc, the perturbations but the truncation bound, and
+    // the 8 sensor and 4 actuator faults
+    assert_eq!(checked, 22);
     // every [setup] field is linked to the scene (its default)
     assert!(refspread::scenario::Setup::<f64>::FIELDS
         .iter()

@@ -18,6 +18,7 @@ pub mod data;
 pub mod figure;
 pub mod figures;
 pub mod impact;
+pub mod robustness;
 
 pub use catalog::{FigureKind, FIGURES};
 

@@ -27,7 +27,10 @@ pub use conditions::{
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
 pub use num::Num;
-pub use sections::{Gains, Perturbations, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC, SECTIONS};
+pub use sections::{
+    Actuators, Gains, Perturbations, Sensors, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC,
+    SECTIONS,
+};
 
 use crate::control::Variant;
 use crate::model::mounting::MountingSpec;
@@ -80,7 +83,11 @@ pub struct ScenarioT<N = f64> {
     pub gains: Gains<N>,
     #[serde(default)]
     pub perturbations: Perturbations<N>,
-    pub ante: Ante,
+    #[serde(default)]
+    pub sensors: Sensors<N>,
+    #[serde(default)]
+    pub actuators: Actuators<N>,
+    pub ante: Ante<N>,
     pub post: Post,
     /// Named initial configurations per arm (degrees); `nominal` is required (it defines the
     /// mounting of the arms).
@@ -109,7 +116,9 @@ impl<N> ScenarioT<N> {
             setup: self.setup.map("setup", f),
             gains: self.gains.map("gains", f),
             perturbations: self.perturbations.map("perturbations", f),
-            ante: self.ante.clone(),
+            sensors: self.sensors.map("sensors", f),
+            actuators: self.actuators.map("actuators", f),
+            ante: self.ante.map("ante", f),
             post: self.post.clone(),
             initial_configurations: self.initial_configurations.clone(),
         }
@@ -226,7 +235,15 @@ impl Scenario {
             tau: t.tau,
             tf: t.ante_tf,
             pos: [knots(&p.kuka1.p), knots(&p.kuka2.p)],
-            vel: [knots(&p.kuka1.dp), knots(&p.kuka2.dp)],
+            vel: [&p.kuka1.dp, &p.kuka2.dp].map(|dp| {
+                let k = knots(dp);
+                let s = self.ante.impact_speed_scale;
+                Knots {
+                    t0: k.t0,
+                    tau: s * k.tau,
+                    tf: s * k.tf,
+                }
+            }),
             acc_tau: [v3(&p.kuka1.ddp.tau), v3(&p.kuka2.ddp.tau)],
             rot: [
                 m3(&self.ante.orientation.kuka1),
