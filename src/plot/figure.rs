@@ -1471,11 +1471,14 @@ fn draw_interval<DB: DrawingBackend>(
     let line = |a: (f64, f64), b: (f64, f64), width: u32| {
         PathElement::new(vec![a, b], BLACK.stroke_width(width))
     };
-    let mut parts = vec![line((x - w, m), (x + w, m), 5)];
+    // the median across the dots, the interval right of them (visible however narrow)
+    let mut parts = vec![line((x - w, m), (x + w * 0.7, m), 4)];
     if lo.is_finite() && hi.is_finite() {
-        parts.push(line((x + w * 0.5, lo), (x + w * 0.5, hi), 3));
-        parts.push(line((x + w * 0.3, lo), (x + w * 0.7, lo), 3));
-        parts.push(line((x + w * 0.3, hi), (x + w * 0.7, hi), 3));
+        let xi = x + w * 1.05;
+        parts.push(line((xi, lo), (xi, hi), 4));
+        parts.push(line((xi - w * 0.15, lo), (xi + w * 0.15, lo), 3));
+        parts.push(line((xi - w * 0.15, hi), (xi + w * 0.15, hi), 3));
+        parts.push(line((x + w * 0.7, m), (xi, m), 2));
     }
     chart.draw_series(parts).map_err(pe)?;
     Ok(())
