@@ -121,6 +121,44 @@ fn synthetic_trace(c: f64, t1: f64, variant: &str, tau: f64) -> Table {
             t.iter().map(|&s| if s < t1 { 0.0 } else { 0.1 }).collect(),
         );
     }
+    // contacts: kuka1 touches at t1 (one point, then a line), kuka2 5 ms later, both in surface
+    // contact from t3; the QP's normal force in post
+    for (a, arm) in ARMS.iter().enumerate() {
+        let on = t1 + 0.005 * a as f64;
+        let points: Vec<i64> = t
+            .iter()
+            .map(|&s| {
+                if s < on {
+                    0
+                } else if s < t3 {
+                    1 + ((s - on) / 0.008) as i64 % 2
+                } else {
+                    4
+                }
+            })
+            .collect();
+        let normal: Vec<f64> = t
+            .iter()
+            .map(|&s| {
+                if s < on {
+                    0.0
+                } else if s < t3 {
+                    400.0 * (-(s - on) / 0.004).exp() + 5.0
+                } else {
+                    30.0
+                }
+            })
+            .collect();
+        let tangential = normal.iter().map(|f| 0.2 * f).collect();
+        let planned = t
+            .iter()
+            .map(|&s| if s < t3 { f64::NAN } else { 30.0 })
+            .collect();
+        tb.f64(&format!("{arm}_contact_normal_force"), normal)
+            .f64(&format!("{arm}_contact_tangential_force"), tangential)
+            .i64(&format!("{arm}_contact_points"), points)
+            .f64(&format!("{arm}_qp_normal_force"), planned);
+    }
     tb.i64("qp_status", vec![0; n])
         .i64("qp_iterations", vec![9; n])
         .f64("qp_solve_us", vec![150.0; n]);
@@ -169,6 +207,9 @@ fn small_sweep(dir: &Path) {
                         "t_first_impact" => t1,
                         "intermediate_duration" => 0.02 + 0.001 * (i % 5) as f64,
                         "peak_tau_jump" => 5.0 + 3.0 * v as f64 + (i % 4) as f64,
+                        "impact_time_mismatch" => t1 - tau,
+                        "impact_spread" => 0.005,
+                        "t_full_contact" | "t_enter_post" => t1 + 0.02,
                         _ => x,
                     }));
                 }
@@ -423,5 +464,75 @@ fn plots_a_real_closed_loop_run() {
         );
         check_png(&p);
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The impact figures from a real sweep with traces (`scenarios/ci.toml`: 2 box masses × 2
+/// variants, perturbed joints): `refspread sweep --traces`, then `refspread plot`; the four
+/// impact figures and every figure a sweep without reference.parquet allows are drawn and
+/// decode as non-blank images.
+#[test]
+fn plots_the_impact_figures_of_a_real_sweep() {
+    let dir = scratch("real-sweep");
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let ci = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ci.toml");
+    let sweep = dir.join("ci");
+    let o = std::process::Command::new(bin)
+        .args(["sweep", ci.to_str().unwrap(), "--traces", "--threads", "1"])
+        .arg("--out")
+        .arg(&sweep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = plot_dir_report(&sweep, &dir.join("f"), Format::Both).unwrap();
+    for name in [
+        "torque_impact",
+        "contact_forces",
+        "paired_difference",
+        "outcome_vs_mismatch",
+        "error_peaking",
+        "mode_bar",
+        "impact_angular_velocity",
+        "sweep_peak_tau_jump",
+    ] {
+        for ext in ["png", "svg"] {
+            let p = dir.join("f").join(format!("{name}.{ext}"));
+            assert!(r.files.contains(&p), "{name} not drawn: {:?}", r.skipped);
+        }
+        check_png(&dir.join("f").join(format!("{name}.png")));
+        check_svg(&dir.join("f").join(format!("{name}.svg")));
+    }
+    // without reference.parquet only the reference figures (and D.2: no run without the
+    // direction task) are skipped
+    let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
+    assert!(
+        skipped
+            .iter()
+            .all(|n| n.starts_with("ref_") || *n == "joints_no_direction"),
+        "{:?}",
+        r.skipped
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `plot --metric` takes a metric of runs.parquet and refuses anything else, naming the choices.
+#[test]
+fn an_unknown_metric_is_refused() {
+    let dir = scratch("metric");
+    let mut t = Table::new();
+    t.str("variant", vec!["open-loop".into()])
+        .str("outcome", vec!["lifted".into()])
+        .f64("peak_tau_jump", vec![1.0]);
+    t.write_parquet(&dir.join("runs.parquet")).unwrap();
+    let opts = refspread::plot::Options {
+        metric: Some("levitation".into()),
+    };
+    let e = refspread::plot::plot_dir_report_with(&dir, &dir.join("f"), Format::Png, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("levitation") && e.contains("peak_tau_ratio"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

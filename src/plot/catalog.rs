@@ -23,6 +23,10 @@ pub enum FigureKind {
     SweepPeakPosErr,
     SweepIntermediateDuration,
     SweepPeakTauJump,
+    TorqueImpact,
+    ContactForces,
+    PairedDifference,
+    OutcomeVsMismatch,
 }
 
 /// A row of [`FIGURES`].
@@ -53,7 +57,7 @@ const fn spec(
 
 /// Every figure kind, in drawing order (the row of a kind is `kind as usize`).
 #[rustfmt::skip]
-pub const FIGURES: [FigureSpec; 19] = {
+pub const FIGURES: [FigureSpec; 23] = {
     use FigureKind::*;
     [
         spec(RefAntePosition, "ref_ante_position", "Fig 4.3", "Extended ante-impact reference: end-effector position"),
@@ -69,12 +73,16 @@ pub const FIGURES: [FigureSpec; 19] = {
         spec(ImpactLinearVelocity, "impact_linear_velocity", "Figs 4.11, 4.16", "Linear velocity around the impact"),
         spec(ImpactAngularVelocity, "impact_angular_velocity", "Figs 4.12, 4.18", "Angular velocity around the impact"),
         spec(ImpactDirectionVelocity, "impact_direction_velocity", "Figs 4.13, 4.20", "Direction-vector velocity around the impact"),
-        spec(ErrorPeaking, "error_peaking", "Figs 2.3, 2.4", "Error peaking: position-error norm, no-rs vs reference spreading"),
+        spec(ErrorPeaking, "error_peaking", "Figs 2.3, 2.4", "Error peaking: pad errors against the active references, no-rs vs reference spreading"),
         spec(ModeBar, "mode_bar", "Fig 3.14", "Controller modes over a task trajectory"),
         spec(SweepOutcomes, "sweep_outcomes", "", "Sweep outcomes per variant"),
-        spec(SweepPeakPosErr, "sweep_peak_pos_err", "", "Peak position-task error per variant"),
+        spec(SweepPeakPosErr, "sweep_peak_pos_err", "", "Peak post-impact position-task error per variant"),
         spec(SweepIntermediateDuration, "sweep_intermediate_duration", "", "Duration of the intermediate mode per variant"),
         spec(SweepPeakTauJump, "sweep_peak_tau_jump", "", "Peak joint-torque jump per variant"),
+        spec(TorqueImpact, "torque_impact", "", "Joint torques around the impact, normalised by their limits, per variant"),
+        spec(ContactForces, "contact_forces", "", "Contact forces per pad: measured normal and tangential, force-carrying points, QP-planned normal force"),
+        spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
+        spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
     ]
 };
 

@@ -16,10 +16,12 @@ pub type Built = Result<Vec<Figure>, String>;
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
 const ARMS: [(&str, &str); 2] = [("kuka1", "KUKA 1"), ("kuka2", "KUKA 2")];
-const T_LABEL: &str = "t (s)";
+pub(crate) const T_LABEL: &str = "t (s)";
 const DARK_BLUE: RGBColor = RGBColor(0, 0, 139);
 const DARK_ORANGE: RGBColor = RGBColor(166, 86, 0);
 const RED: RGBColor = RGBColor(214, 39, 40);
+/// The tracked box reference in the impact figures (not red: t₁ is red).
+const REF_TEAL: RGBColor = RGBColor(0, 150, 150);
 
 /// Draws one figure kind from the inputs (or says why it cannot).
 pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
@@ -55,6 +57,10 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
         K::SweepPeakTauJump => {
             sweep_metric(inp, kind, "peak_tau_jump", "peak torque jump (N·m)", 1.0)
         }
+        K::TorqueImpact => super::impact::torque_impact(inp),
+        K::ContactForces => super::impact::contact_forces(inp),
+        K::PairedDifference => super::impact::paired_difference(inp),
+        K::OutcomeVsMismatch => super::impact::outcome_vs_mismatch(inp),
     }
 }
 
@@ -131,6 +137,8 @@ fn reference_figure(
         1e-3
     };
     let (tau, tp) = (inp.tau, inp.t_post_state);
+    let tracked = impact_run(inp);
+    let mut drew_tracked = false;
     let mut panels = Vec::new();
     for (prefix, label) in prefixes {
         let mut series = Vec::new();
@@ -151,6 +159,17 @@ fn reference_figure(
         if series.is_empty() {
             continue;
         }
+        if branch == "post" {
+            if let Some(run) = tracked {
+                for (k, c) in XYZ.iter().enumerate() {
+                    let col = format!("ref_{prefix}_{quantity}_{c}");
+                    if let Some((t, y)) = tracked_post(run, &col) {
+                        series.push(Series::new(t, y, TRACKED[k]).width(2));
+                        drew_tracked = true;
+                    }
+                }
+            }
+        }
         let mut p = Panel::lines(label, T_LABEL, y_label, series);
         p = tau_line(p, tau);
         if branch == "post" {
@@ -165,13 +184,49 @@ fn reference_figure(
     }
     let n = panels.len();
     let mut legend = xyz_legend(symbol);
+    let mut subtitle = String::new();
     if branch == "post" {
         legend.push(LegendEntry::dashed(
-            &format!("post-impact state, t = {tp:.2} s"),
+            &format!("planned post-impact state, t = {tp:.2} s"),
             RGBColor(150, 0, 150),
         ));
+        subtitle = "thick: planned from the scenario file (reference.parquet)".into();
+        if let (true, Some(run)) = (drew_tracked, tracked) {
+            legend.push(LegendEntry::line("tracked (calibrated) x/y/z", TRACKED[0]));
+            subtitle.push_str(&format!(
+                " · thin: the calibrated reference the controller tracked in {}",
+                run.identity_with_variant().replace(" · ", ", ")
+            ));
+        } else {
+            subtitle.push_str(
+                " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)",
+            );
+        }
     }
-    Ok(vec![Figure::of(kind, panels, (1, n)).legend(legend)])
+    Ok(vec![Figure::of(kind, panels, (1, n))
+        .legend(legend)
+        .subtitle(&subtitle)])
+}
+
+/// Darker x/y/z colours for the tracked (calibrated) reference over the planned one.
+const TRACKED: [RGBColor; 3] = [
+    RGBColor(120, 0, 0),
+    RGBColor(0, 90, 0),
+    RGBColor(0, 50, 120),
+];
+
+/// A trace column where the run is in the post-impact mode (NaN elsewhere), if it has values.
+fn tracked_post(run: &RunData, col: &str) -> Option<(Vec<f64>, Vec<f64>)> {
+    let t = run.t()?;
+    let mut y = run.trace().f64(col)?;
+    if let Some(mode) = run.trace().str("mode") {
+        for (v, m) in y.iter_mut().zip(&mode) {
+            if m != "post" {
+                *v = f64::NAN;
+            }
+        }
+    }
+    y.iter().any(|v| v.is_finite()).then_some((t, y))
 }
 
 /// Roll, pitch, yaw (rad) of a row-major rotation matrix, R = Rz(yaw) Ry(pitch) Rx(roll).
@@ -203,27 +258,59 @@ fn box_rpy_figure(inp: &Inputs) -> Built {
     for (k, a) in ang.iter().enumerate() {
         series.extend(split_series(&t, a, XYZ_COLORS[k], |s| s >= tp - 1e-9, dt));
     }
+    // the calibrated reference a run tracked (ref_box_rot_* in the post-impact mode)
+    let tracked = impact_run(inp).and_then(|run| {
+        let cols: Vec<(Vec<f64>, Vec<f64>)> =
+            ["00", "01", "02", "10", "11", "12", "20", "21", "22"]
+                .iter()
+                .map(|ij| tracked_post(run, &format!("ref_box_rot_{ij}")))
+                .collect::<Option<_>>()?;
+        let tt = cols[0].0.clone();
+        let ang: Vec<[f64; 3]> = (0..tt.len())
+            .map(|i| rpy(&std::array::from_fn(|k| cols[k].1[i])))
+            .collect();
+        Some((run, tt, ang))
+    });
+    let mut subtitle = "thick: planned from the scenario file (reference.parquet)".to_string();
+    if let Some((run, tt, ang)) = &tracked {
+        for k in 0..3 {
+            let y: Vec<f64> = ang.iter().map(|a| a[k].to_degrees()).collect();
+            series.push(Series::new(tt.clone(), y, TRACKED[k]).width(2));
+        }
+        subtitle.push_str(&format!(
+            " · thin: the calibrated reference the controller tracked in {}",
+            run.identity_with_variant().replace(" · ", ", ")
+        ));
+    } else {
+        subtitle.push_str(
+            " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)",
+        );
+    }
     let p = tau_line(Panel::lines("box", T_LABEL, "angle (deg)", series), inp.tau).vline(
         tp,
         "",
         RGBColor(150, 0, 150),
     );
-    let legend = vec![
+    let mut legend = vec![
         LegendEntry::line("roll ψ (about x)", XYZ_COLORS[0]),
         LegendEntry::line("pitch θ (about y)", XYZ_COLORS[1]),
         LegendEntry::line("yaw φ (about z)", XYZ_COLORS[2]),
         LegendEntry::dashed("extension", GREY),
         LegendEntry::dashed(
-            &format!("post-impact state, t = {tp:.2} s"),
+            &format!("planned post-impact state, t = {tp:.2} s"),
             RGBColor(150, 0, 150),
         ),
     ];
+    if tracked.is_some() {
+        legend.push(LegendEntry::line("tracked (calibrated)", TRACKED[0]));
+    }
     Ok(vec![Figure::of(
         FigureKind::RefPostBoxOrientation,
         vec![p],
         (1, 1),
     )
-    .legend(legend)])
+    .legend(legend)
+    .subtitle(&subtitle)])
 }
 
 /// The variant the ante-impact figures use (the variants only differ after an impact).
@@ -244,11 +331,16 @@ fn one_per_config(inp: &Inputs, direction_task: bool) -> Vec<&RunData> {
     let Some(v) = preferred_variant(&cand) else {
         return Vec::new();
     };
+    // lowest seed, then the axis point closest to the nominal one (fewest non-zero axes)
+    let key = |r: &RunData| {
+        let off = r.axes.iter().filter(|(_, x)| *x != 0.0).count();
+        (r.seed_index, off)
+    };
     let mut out: Vec<&RunData> = Vec::new();
     for r in cand.iter().filter(|r| r.variant == v) {
         match out.iter_mut().find(|o| o.config == r.config) {
             Some(o) => {
-                if r.seed_index < o.seed_index {
+                if key(r) < key(o) {
                     *o = r;
                 }
             }
@@ -256,6 +348,46 @@ fn one_per_config(inp: &Inputs, direction_task: bool) -> Vec<&RunData> {
         }
     }
     out
+}
+
+/// The caption line naming the runs a figure draws: one run's identity and variant, or what
+/// the runs share (scenario, variant, seed, axis values) and their configurations.
+pub(crate) fn runs_caption(runs: &[&RunData]) -> String {
+    match runs {
+        [] => String::new(),
+        [r] => r.identity_with_variant(),
+        _ => {
+            let mut shared: Vec<String> = Vec::new();
+            let first = runs[0];
+            let same = |f: &dyn Fn(&RunData) -> String| runs.iter().all(|r| f(r) == f(first));
+            if !first.scenario.is_empty() && same(&|r| r.scenario.clone()) {
+                shared.push(first.scenario.clone());
+            }
+            if same(&|r| r.variant.clone()) {
+                shared.push(first.variant.clone());
+            }
+            if first.numbers.contains_key("seed_index") && same(&|r| r.seed_index.to_string()) {
+                shared.push(format!("seed {}", first.seed_index));
+            }
+            let axes = |r: &RunData| {
+                r.axes
+                    .iter()
+                    .map(|(n, v)| format!("{n}={}", super::data::fmt_value(*v)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            if same(&axes) {
+                if !axes(first).is_empty() {
+                    shared.push(axes(first));
+                }
+            } else {
+                shared.push("axis values differ".into());
+            }
+            let configs: Vec<&str> = runs.iter().map(|r| r.config.as_str()).collect();
+            shared.push(format!("configurations {}", configs.join(", ")));
+            shared.join(" · ")
+        }
+    }
 }
 
 fn config_legend(runs: &[&RunData], reference: bool) -> Vec<LegendEntry> {
@@ -309,9 +441,9 @@ fn tracking_xyz(inp: &Inputs, kind: FigureKind, quantity: &str, unit: &str, symb
     if !any {
         return Err(format!("traces have no `<arm>_{quantity}_*` columns"));
     }
-    Ok(vec![
-        Figure::of(kind, panels, (3, 2)).legend(config_legend(&runs, true))
-    ])
+    Ok(vec![Figure::of(kind, panels, (3, 2))
+        .legend(config_legend(&runs, true))
+        .subtitle(&runs_caption(&runs))])
 }
 
 /// Per-configuration error norms `<arm>_<err>` (Fig 4.7 shows orientation tracking).
@@ -323,14 +455,19 @@ fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) -> B
     let mut panels = Vec::new();
     for (arm, label) in ARMS {
         let col = format!("{arm}_{err}");
+        // the first runs widest, so no line hides another; a log axis: the errors span decades
+        let n = runs.len();
         let series: Vec<Series> = runs
             .iter()
             .enumerate()
-            .filter_map(|(i, r)| Some(Series::new(r.t()?, r.trace().f64(&col)?, palette(i))))
+            .filter_map(|(i, r)| {
+                let w = (2 + n - 1 - i).min(6) as u32;
+                Some(Series::new(r.t()?, r.trace().f64(&col)?, palette(i)).width(w))
+            })
             .collect();
         if !series.is_empty() {
             panels.push(tau_line(
-                Panel::lines(label, T_LABEL, y_label, series),
+                Panel::lines(label, T_LABEL, y_label, series).log_y(),
                 inp.tau,
             ));
         }
@@ -339,9 +476,9 @@ fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) -> B
         return Err(format!("traces have no `<arm>_{err}` columns"));
     }
     let n = panels.len();
-    Ok(vec![
-        Figure::of(kind, panels, (1, n)).legend(config_legend(&runs, false))
-    ])
+    Ok(vec![Figure::of(kind, panels, (1, n))
+        .legend(config_legend(&runs, false))
+        .subtitle(&runs_caption(&runs))])
 }
 
 /// Joint positions of KUKA 1, one line per configuration (Fig D.1; D.2 without the direction
@@ -375,24 +512,28 @@ fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
             return Err(format!("traces have no `{col}` column"));
         }
         let x_label = if j >= 3 { T_LABEL } else { "" };
-        panels.push(tau_line(
+        // D.1 and D.2 over the same span: the ante-impact phase, where the joints converge
+        panels.push(
             Panel::lines(
                 &format!("joint {}", j + 1),
                 x_label,
                 &format!("q{} (deg)", j + 1),
                 series,
-            ),
-            inp.tau,
-        ));
+            )
+            .x_range(0.0, inp.tau),
+        );
     }
     let kind = if direction_task {
         FigureKind::Joints
     } else {
         FigureKind::JointsNoDirection
     };
-    Ok(vec![
-        Figure::of(kind, panels, (2, 4)).legend(config_legend(&runs, false))
-    ])
+    Ok(vec![Figure::of(kind, panels, (2, 4))
+        .legend(config_legend(&runs, false))
+        .subtitle(&format!(
+            "{} · t from 0 to τ (D.1 and D.2 alike)",
+            runs_caption(&runs)
+        ))])
 }
 
 /// The run the impact figures use: one with an impact if any, preferring the nominal
@@ -414,14 +555,6 @@ fn impact_run(inp: &Inputs) -> Option<&RunData> {
         .copied()
         .filter(|r| r.variant == v)
         .min_by_key(|r| (r.config != "nominal", r.seed_index))
-}
-
-/// Post-impact reference samples of a reference column (from reference.parquet).
-fn post_reference(inp: &Inputs, col: &str) -> Option<(Vec<f64>, Vec<f64>)> {
-    let r = inp.reference.as_ref()?;
-    let (idx, t) = branch_rows(r, "post")?;
-    let y = pick(&r.f64(col)?, &idx);
-    y.iter().any(|v| v.is_finite()).then_some((t, y))
 }
 
 /// The time window of the impact figures: 50 ms before to 100 ms after the first impact (τ if
@@ -458,18 +591,18 @@ struct Drawn {
     refs: Vec<bool>,
 }
 
-const BOX_REF: &str = "post-impact reference (box)";
+const BOX_REF: &str = "box reference as tracked (calibrated post-impact)";
 const IMPACT_LINEAR: ImpactSpec = ImpactSpec {
     quantity: "vel",
     box_quantity: Some("vel"),
-    refs: &[("box_vel", RED, BOX_REF)],
+    refs: &[("box_vel", REF_TEAL, BOX_REF)],
     unit: "m/s",
     symbol: "v",
 };
 const IMPACT_ANGULAR: ImpactSpec = ImpactSpec {
     quantity: "angvel",
     box_quantity: Some("angvel"),
-    refs: &[("box_angvel", RED, BOX_REF)],
+    refs: &[("box_angvel", REF_TEAL, BOX_REF)],
     unit: "rad/s",
     symbol: "ω",
 };
@@ -477,8 +610,8 @@ const IMPACT_DIRECTION: ImpactSpec = ImpactSpec {
     quantity: "dirvel",
     box_quantity: None,
     refs: &[
-        ("kuka1_dirvel", DARK_BLUE, "post-impact reference KUKA 1"),
-        ("kuka2_dirvel", DARK_ORANGE, "post-impact reference KUKA 2"),
+        ("kuka1_dirvel", DARK_BLUE, "active reference KUKA 1"),
+        ("kuka2_dirvel", DARK_ORANGE, "active reference KUKA 2"),
     ],
     unit: "1/s",
     symbol: "du/dt",
@@ -514,15 +647,15 @@ fn impact_velocity(inp: &Inputs, kind: FigureKind, spec: &ImpactSpec) -> Built {
             legend.push(LegendEntry::dashed(label, *color));
         }
     }
-    legend.push(LegendEntry::dashed(
-        &format!("t = {:.2} s", inp.t_post_state),
-        RGBColor(150, 0, 150),
-    ));
+    legend.extend(super::impact::ImpactTimes::legend());
     let n = panels.len();
-    let title = format!("{} — {} / {}", kind.title(), run.config, run.variant);
-    Ok(vec![
-        Figure::new(kind.name(), &title, panels, (n, 1)).legend(legend)
-    ])
+    let mut subtitle = run.identity_with_variant();
+    if drawn.refs.iter().all(|d| !d) {
+        subtitle.push_str(" · the trace has no active-reference columns: no reference drawn");
+    }
+    Ok(vec![Figure::of(kind, panels, (n, 1))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
 
 /// The panel of axis `k` (x, y, z) of an impact figure, if it has any series.
@@ -552,9 +685,15 @@ fn impact_panel(
             drawn.box_ = true;
         }
     }
+    // the reference the controller tracked (the trace's `ref_*` columns: after the
+    // calibration, NaN where inactive), not the one planned from the scenario file
     for (n, (col, color, _)) in spec.refs.iter().enumerate() {
-        if let Some((tr, yr)) = post_reference(inp, &format!("{col}_{c}")) {
-            series.push(Series::new(tr, yr, *color).dashed().width(3));
+        if let Some(yr) = run
+            .trace()
+            .f64(&format!("ref_{col}_{c}"))
+            .filter(|y| y.iter().any(|v| v.is_finite()))
+        {
+            series.push(Series::new(t.to_vec(), yr, *color).dashed().width(3));
             drawn.refs[n] = true;
         }
     }
@@ -570,11 +709,11 @@ fn impact_panel(
         series,
     )
     .x_range(a, b);
-    let p = tau_line(p, inp.tau).vline(inp.t_post_state, "", RGBColor(150, 0, 150));
-    Some(match run.t_first_impact {
-        Some(t1) if (t1 - inp.tau).abs() > 1e-4 => p.vline(t1, " t₁", RED),
-        _ => p,
-    })
+    Some(super::impact::with_impact_markers(
+        p,
+        &super::impact::ImpactTimes::of(run),
+        inp.tau,
+    ))
 }
 
 /// Variant colour: `no-rs` red, the others from the palette (skipping red).
@@ -592,7 +731,7 @@ fn variant_color(variants: &[String], v: &str) -> RGBColor {
 }
 
 /// Variants in the thesis's order, then any others.
-fn order_variants(mut vs: Vec<String>) -> Vec<String> {
+pub(crate) fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs.sort();
     vs.dedup();
     let known = Variant::ALL.map(|v| v.as_str());
@@ -600,30 +739,53 @@ fn order_variants(mut vs: Vec<String>) -> Vec<String> {
     vs
 }
 
-/// Norm of the active position-task error: the driver's `task_pos_err` column (pads against
-/// the ante-impact reference before the post-impact mode, the box against the post-impact
-/// reference after), else the pads' errors of both arms.
-fn task_error_norm(r: &RunData) -> Option<Vec<f64>> {
-    if let Some(v) = r.trace().f64("task_pos_err") {
-        return Some(v);
+/// Norm over both pads of their tracking errors against the active pad references:
+/// position `<arm>_pos_err` (m), or velocity ‖v − v_ref‖ from `<arm>_vel_*` and
+/// `ref_<arm>_vel_*` (m/s); NaN in the intermediate mode, where no reference is tracked
+/// (thesis §2.2: the error is not defined there).
+fn pad_error_norm(r: &RunData, velocity: bool) -> Option<Vec<f64>> {
+    let tr = r.trace();
+    let mut sq: Option<Vec<f64>> = None;
+    for (arm, _) in ARMS {
+        let e: Vec<f64> = if velocity {
+            let mut acc: Option<Vec<f64>> = None;
+            for c in XYZ {
+                let v = tr.f64(&format!("{arm}_vel_{c}"))?;
+                let rv = tr.f64(&format!("ref_{arm}_vel_{c}"))?;
+                let d: Vec<f64> = v.iter().zip(&rv).map(|(a, b)| (a - b) * (a - b)).collect();
+                acc = Some(match acc {
+                    None => d,
+                    Some(x) => x.iter().zip(&d).map(|(a, b)| a + b).collect(),
+                });
+            }
+            acc?
+        } else {
+            tr.f64(&format!("{arm}_pos_err"))?
+                .iter()
+                .map(|x| x * x)
+                .collect()
+        };
+        sq = Some(match sq {
+            None => e,
+            Some(x) => x.iter().zip(&e).map(|(a, b)| a + b).collect(),
+        });
     }
-    let a = r.trace().f64("kuka1_pos_err")?;
-    let b = r
-        .trace()
-        .f64("kuka2_pos_err")
-        .unwrap_or_else(|| vec![0.0; a.len()]);
-    Some(
-        a.iter()
-            .zip(&b)
-            .map(|(x, y)| (x * x + y * y).sqrt())
-            .collect(),
-    )
+    let mut out: Vec<f64> = sq?.iter().map(|x| x.sqrt()).collect();
+    if let Some(mode) = tr.str("mode") {
+        for (o, m) in out.iter_mut().zip(&mode) {
+            if m == "intermediate" {
+                *o = f64::NAN;
+            }
+        }
+    }
+    Some(out)
 }
 
-/// The run groups (runs differing only in the variant) with the earliest and the latest first
-/// impact: `(what, group, t₁)`, one group if the impacts are within 0.5 ms.
-fn early_and_late_groups(runs: &[&RunData]) -> Vec<(String, String, Option<f64>)> {
-    let mut groups: Vec<(String, Option<f64>)> = Vec::new();
+/// The run groups the error-peaking figure compares: the earliest first impact, the one
+/// closest to τ and the latest, each once, labelled by the measured timing (`early impact,
+/// t₁ − τ = −41 ms`, `impact at τ`, `late impact, …`), in time order.
+fn peaking_groups(runs: &[&RunData], tau: f64) -> Vec<(String, String, Option<f64>)> {
+    let mut groups: Vec<(String, Option<f64>, String)> = Vec::new();
     for r in runs {
         match groups.iter_mut().find(|g| g.0 == r.group) {
             Some(g) => {
@@ -631,86 +793,149 @@ fn early_and_late_groups(runs: &[&RunData]) -> Vec<(String, String, Option<f64>)
                     g.1 = Some(g.1.map_or(t, |x: f64| x.min(t)));
                 }
             }
-            None => groups.push((r.group.clone(), r.t_first_impact)),
+            None => groups.push((r.group.clone(), r.t_first_impact, r.identity())),
         }
     }
-    let timed: Vec<(&String, f64)> = groups.iter().filter_map(|g| Some((&g.0, g.1?))).collect();
-    let (Some(early), Some(late)) = (
-        timed.iter().min_by(|a, b| a.1.total_cmp(&b.1)),
-        timed.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
+    let timed: Vec<&(String, Option<f64>, String)> =
+        groups.iter().filter(|g| g.1.is_some()).collect();
+    let key = |g: &&(String, Option<f64>, String)| g.1.unwrap_or(0.0);
+    let (Some(early), Some(late), Some(on)) = (
+        timed.iter().min_by(|a, b| key(a).total_cmp(&key(b))),
+        timed.iter().max_by(|a, b| key(a).total_cmp(&key(b))),
+        timed
+            .iter()
+            .min_by(|a, b| (key(a) - tau).abs().total_cmp(&(key(b) - tau).abs())),
     ) else {
         return vec![("no impact detected".into(), groups[0].0.clone(), None)];
     };
-    if late.0 == early.0 || late.1 - early.1 < 5e-4 {
-        vec![("impact".to_string(), early.0.clone(), Some(early.1))]
-    } else {
-        vec![
-            ("early impact".to_string(), early.0.clone(), Some(early.1)),
-            ("late impact".to_string(), late.0.clone(), Some(late.1)),
-        ]
+    // one panel per timing: an early or late group only when it is more than 0.5 ms off τ
+    let off = |g: &(String, Option<f64>, String)| (g.1.unwrap_or(tau) - tau).abs() > 5e-4;
+    let mut chosen: Vec<&(String, Option<f64>, String)> = Vec::new();
+    for g in [*early, *on, *late] {
+        let timing_shown = !std::ptr::eq(g, *on) && !off(g);
+        if !timing_shown && !chosen.iter().any(|c| c.0 == g.0) {
+            chosen.push(g);
+        }
     }
+    chosen.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    chosen
+        .iter()
+        .map(|g| {
+            let t1 = g.1.expect("timed");
+            let d = (t1 - tau) * 1e3;
+            let what = if d < -0.5 {
+                format!("early impact, t₁ − τ = {d:.0} ms")
+            } else if d > 0.5 {
+                format!("late impact, t₁ − τ = +{d:.0} ms")
+            } else {
+                "impact at τ".to_string()
+            };
+            (what, g.0.clone(), Some(t1))
+        })
+        .collect()
 }
 
-/// Task-error norm for `no-rs` against the reference-spreading variants, on the run groups with
-/// the earliest and the latest first impact (Figs 2.3 / 2.4).
+/// Pad position and velocity errors against the active references for `no-rs` (drawn last,
+/// on top) and the reference-spreading variants, on the run groups with the earliest impact,
+/// the impact closest to τ and the latest impact (Figs 2.3 / 2.4); shared log axes per row.
 pub fn error_peaking(inp: &Inputs) -> Built {
     let runs: Vec<&RunData> = inp.runs.iter().filter(|r| r.direction_task).collect();
     if runs.is_empty() {
         return Err("no run traces".into());
     }
-    let chosen = early_and_late_groups(&runs);
+    let chosen = peaking_groups(&runs, inp.tau);
     let variants = order_variants(runs.iter().map(|r| r.variant.clone()).collect());
+    // no-rs last: on top
+    let mut draw_order: Vec<&String> = variants.iter().filter(|v| *v != "no-rs").collect();
+    draw_order.extend(variants.iter().filter(|v| *v == "no-rs"));
+    let rows = [
+        (false, "‖e_p‖ pads (mm)", 1e3),
+        (true, "‖e_v‖ pads (m/s)", 1.0),
+    ];
     let mut panels = Vec::new();
     let mut drawn = 0;
-    for (what, group, t1) in &chosen {
-        let mut series = Vec::new();
-        for v in &variants {
-            if let Some(r) = runs.iter().find(|r| &r.group == group && &r.variant == v) {
-                if let (Some(t), Some(e)) = (r.t(), task_error_norm(r)) {
-                    let e: Vec<f64> = e.iter().map(|x| x * 1e3).collect();
-                    let w = if v == "no-rs" { 3 } else { 2 };
-                    series.push(Series::new(t, e, variant_color(&variants, v)).width(w));
+    let mut idents = Vec::new();
+    for (row, (velocity, y_label, scale)) in rows.iter().enumerate() {
+        let mut row_panels = Vec::new();
+        let mut y_max: f64 = 0.0;
+        let mut y_min = f64::INFINITY;
+        for (what, group, t1) in &chosen {
+            let window = t1.map(|t| ((t.min(inp.tau) - 0.05).max(0.0), t.max(inp.tau) + 0.15));
+            let mut series = Vec::new();
+            for v in &draw_order {
+                let Some(r) = runs.iter().find(|r| &r.group == group && &r.variant == *v) else {
+                    continue;
+                };
+                let (Some(t), Some(e)) = (r.t(), pad_error_norm(r, *velocity)) else {
+                    continue;
+                };
+                let e: Vec<f64> = e.iter().map(|x| x * scale).collect();
+                if let Some((a, b)) = window {
+                    for (tk, ek) in t.iter().zip(&e) {
+                        if *tk >= a && *tk <= b && ek.is_finite() && *ek > 0.0 {
+                            y_max = y_max.max(*ek);
+                            y_min = y_min.min(*ek);
+                        }
+                    }
+                }
+                let w = if v.as_str() == "no-rs" { 3 } else { 2 };
+                series.push(Series::new(t, e, variant_color(&variants, v)).width(w));
+            }
+            drawn += series.len();
+            let caption = if row == 0 {
+                what.clone()
+            } else {
+                String::new()
+            };
+            let x_label = if row == rows.len() - 1 { T_LABEL } else { "" };
+            let mut p = Panel::lines(&caption, x_label, y_label, series).log_y();
+            if let Some((a, b)) = window {
+                p = p.x_range(a, b);
+            }
+            if let Some(r) = runs.iter().find(|r| &r.group == group) {
+                p = super::impact::with_impact_markers(
+                    p,
+                    &super::impact::ImpactTimes {
+                        t1: *t1,
+                        t2: None,
+                        t3: None,
+                        post: None,
+                    },
+                    inp.tau,
+                );
+                if row == 0 {
+                    let short = what.split(',').next().unwrap_or(what);
+                    idents.push(format!("{short}: {}", r.identity().replace(" · ", ", ")));
                 }
             }
+            row_panels.push(p);
         }
-        drawn += series.len();
-        let config = runs
-            .iter()
-            .find(|r| &r.group == group)
-            .map(|r| r.label.as_str())
-            .unwrap_or("");
-        // long run labels (many sweep axes) would overlap the neighbouring panel's caption
-        let config = if chosen.len() > 1 && config.chars().count() > 24 {
-            ""
-        } else {
-            config
-        };
-        let caption = match (t1, config.is_empty()) {
-            (Some(t), false) => format!("{what}: {config}, t₁ = {t:.3} s"),
-            (Some(t), true) => format!("{what}, t₁ = {t:.3} s"),
-            (None, _) => format!("{what}: {config}"),
-        };
-        let mut p = tau_line(
-            Panel::lines(&caption, T_LABEL, "‖e_p‖ (mm)", series),
-            inp.tau,
-        );
-        if let Some(t) = t1 {
-            p = p.vline(*t, " t₁", RED);
-            p = p.x_range((t - 0.25).max(0.0), t + 0.35);
+        // one scale per row (at most four decades below the largest error)
+        if y_max > 0.0 {
+            let lo = y_min.max(y_max * 1e-4);
+            for p in &mut row_panels {
+                p.y_range = Some((lo, y_max * 1.5));
+            }
         }
-        panels.push(p);
+        panels.extend(row_panels);
     }
     if drawn == 0 {
-        return Err("traces have no `kuka1_pos_err` column".into());
+        return Err("traces have no `<arm>_pos_err` / `<arm>_vel_*` columns".into());
     }
-    let legend = variants
+    let mut legend: Vec<LegendEntry> = variants
         .iter()
         .map(|v| LegendEntry::line(v, variant_color(&variants, v)))
         .collect();
-    let n = panels.len();
-    Ok(vec![
-        Figure::of(FigureKind::ErrorPeaking, panels, (1, n)).legend(legend)
-    ])
+    legend.push(LegendEntry::dashed("t₁ first impact", RED));
+    legend.push(LegendEntry::dashed("τ", GREY));
+    let subtitle = format!(
+        "{} · pads against their active references; intermediate mode not drawn (no reference tracked)",
+        idents.join(" · ")
+    );
+    let n = chosen.len();
+    Ok(vec![Figure::of(FigureKind::ErrorPeaking, panels, (2, n))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
 
 /// Mode segments from a trace.
@@ -726,50 +951,51 @@ fn mode_segments(t: &[f64], mode: &[String]) -> Vec<(f64, f64, String)> {
     out
 }
 
-/// The mode bar of Fig 3.14 over a task trajectory and its reference.
+/// The run the mode bar shows: the longest intermediate mode (`intermediate_duration`, else
+/// from the trace's `mode`), preferring a successful run; else the first run.
+fn mode_bar_run<'a>(cand: &[&'a RunData]) -> &'a RunData {
+    let dur = |r: &RunData| {
+        r.number("intermediate_duration").or_else(|| {
+            let t = r.t()?;
+            let m = r.trace().str("mode")?;
+            let n = m.iter().filter(|x| *x == "intermediate").count();
+            (n > 0).then(|| n as f64 * (t.get(1).copied().unwrap_or(1e-3) - t[0]))
+        })
+    };
+    let ok = |r: &RunData| {
+        r.outcome
+            .as_deref()
+            .and_then(|o| o.parse::<Outcome>().ok())
+            .is_some_and(|o| o.class() == crate::outcome::OutcomeClass::Success)
+    };
+    cand.iter()
+        .copied()
+        .filter_map(|r| Some((r, dur(r)?)))
+        .max_by(|a, b| {
+            (ok(a.0), a.1)
+                .partial_cmp(&(ok(b.0), b.1))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+        .map(|x| x.0)
+        .unwrap_or(cand[0])
+}
+
+/// The mode bar of Fig 3.14: a run with an intermediate mode, both arms' pad height against
+/// the active references over the whole run, and a zoom around the impact of the pads'
+/// velocity along the face normal (where the task state jumps at t₁, t₂, t₃).
 pub fn mode_bar(inp: &Inputs) -> Built {
     let cand: Vec<&RunData> = inp.runs.iter().filter(|r| r.direction_task).collect();
     if cand.is_empty() {
         return Err("no run traces".into());
     }
-    // the latest impact, a reference-spreading variant
-    let run = cand
-        .iter()
-        .copied()
-        .filter(|r| r.variant != "no-rs")
-        .max_by(|a, b| {
-            let ka = (a.t_first_impact.is_some(), a.t_first_impact.unwrap_or(0.0));
-            let kb = (b.t_first_impact.is_some(), b.t_first_impact.unwrap_or(0.0));
-            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
-        })
-        .unwrap_or(cand[0]);
+    let run = mode_bar_run(&cand);
     let t = run.t().ok_or("trace without `t`")?;
     let mode = run.trace().str("mode").ok_or("trace without `mode`")?;
-    // the kuka1 position component that moves most
-    let mut best: Option<(f64, &str, Vec<f64>)> = None;
-    for c in XYZ {
-        if let Some(y) = run.trace().f64(&format!("kuka1_pos_{c}")) {
-            let f: Vec<f64> = y.iter().copied().filter(|v| v.is_finite()).collect();
-            let range = f.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-                - f.iter().copied().fold(f64::INFINITY, f64::min);
-            if best.as_ref().is_none_or(|b| range > b.0) {
-                best = Some((range, c, y));
-            }
-        }
-    }
-    let (_, c, y) = best.ok_or("trace without `kuka1_pos_*`")?;
     let segments = mode_segments(&t, &mode);
-    let mut series = vec![Series::new(t.clone(), y, RED).width(3)];
-    let mut legend = vec![LegendEntry::line(&format!("KUKA 1 p_{c}"), RED)];
-    if let Some(r) = run.trace().f64(&format!("ref_kuka1_pos_{c}")) {
-        series.insert(0, Series::new(t.clone(), r, palette(0)).width(3));
-        legend.insert(0, LegendEntry::line("active reference", palette(0)));
-    }
-    let mut p = tau_line(
-        Panel::lines("", T_LABEL, &format!("p_{c} (m)"), series),
-        inp.tau,
-    );
-    p.bands = segments
+    let times = super::impact::ImpactTimes::of(run);
+    let arm_colors = [RED, RGBColor(120, 60, 170)];
+    let ref_colors = [BLACK_, RGBColor(120, 120, 120)];
+    let bands: Vec<Band> = segments
         .iter()
         .map(|(a, b, m)| Band {
             x0: *a,
@@ -777,15 +1003,67 @@ pub fn mode_bar(inp: &Inputs) -> Built {
             color: mode_color(m),
         })
         .collect();
-    if let Some(t1) = run.t_first_impact {
-        p = p.vline(t1, " t₁", RED);
+    let mut legend = Vec::new();
+    let mut panels = Vec::new();
+    for (quantity, c, caption, y_label) in [
+        ("pos", "z", "pad height over the run", "p_z (m)"),
+        (
+            "vel",
+            "y",
+            "zoom: pad velocity along the face normal",
+            "v_y (m/s)",
+        ),
+    ] {
+        let mut series = Vec::new();
+        for (a, (arm, label)) in ARMS.iter().enumerate() {
+            let tr = run.trace();
+            if let Some(r) = tr.f64(&format!("ref_{arm}_{quantity}_{c}")) {
+                series.push(Series::new(t.clone(), r, ref_colors[a]).dashed().width(2));
+                if quantity == "pos" {
+                    legend.push(LegendEntry::dashed(
+                        &format!("active reference {label}"),
+                        ref_colors[a],
+                    ));
+                }
+            }
+            if let Some(y) = tr.f64(&format!("{arm}_{quantity}_{c}")) {
+                series.push(Series::new(t.clone(), y, arm_colors[a]).width(3));
+                if quantity == "pos" {
+                    legend.push(LegendEntry::line(label, arm_colors[a]));
+                }
+            }
+        }
+        if series.is_empty() {
+            continue;
+        }
+        let mut p = Panel::lines(caption, T_LABEL, y_label, series);
+        p.bands = bands.clone();
+        if quantity == "vel" {
+            let t1 = times.t1.unwrap_or(inp.tau).min(inp.tau);
+            let end = [times.t3, times.post, Some(inp.tau)]
+                .into_iter()
+                .flatten()
+                .fold(t1, f64::max);
+            p = p.x_range(t1 - 0.03, end + 0.03);
+        }
+        panels.push(super::impact::with_impact_markers(p, &times, inp.tau));
+    }
+    if panels.is_empty() {
+        return Err("trace without `<arm>_pos_*`".into());
     }
     for m in ["ante", "intermediate", "post"] {
         legend.push(LegendEntry::filled(m, mode_color(m)));
     }
-    let kind = FigureKind::ModeBar;
-    let title = format!("{} — {} / {}", kind.title(), run.config, run.variant);
-    let mut fig = Figure::new(kind.name(), &title, vec![p], (1, 1)).legend(legend);
+    legend.extend(super::impact::ImpactTimes::legend());
+    let n = panels.len();
+    let dur = run
+        .number("intermediate_duration")
+        .map(|d| format!(" · intermediate mode {:.0} ms", d * 1e3))
+        .unwrap_or_default();
+    let subtitle = format!("{}{dur}", run.identity_with_variant());
+    let mut fig = Figure::of(FigureKind::ModeBar, panels, (n, 1))
+        .legend(legend)
+        .subtitle(&subtitle);
     fig.mode_bar = Some(ModeBar { segments });
     Ok(vec![fig])
 }
@@ -818,31 +1096,111 @@ impl<'a> ByVariant<'a> {
         })
     }
 
-    /// The finite values of a metric (times `scale`) per variant; `None` if there are none.
-    fn metric(&self, metric: &str, scale: f64) -> Option<Vec<Vec<f64>>> {
+    /// The finite values of a metric (times `scale`) per variant, with each value's outcome
+    /// colour and, per variant, the outcomes of the runs without a value; `None` if there are
+    /// no values at all.
+    fn metric(&self, metric: &str, scale: f64) -> Option<MetricSamples> {
         let m = self.table.f64(metric)?;
-        let out: Vec<Vec<f64>> = self
-            .variants
-            .iter()
-            .map(|var| {
-                (0..m.len())
-                    .filter(|&i| &self.column[i] == var && m[i].is_finite())
-                    .map(|i| m[i] * scale)
-                    .collect()
-            })
-            .collect();
-        out.iter().any(|s| !s.is_empty()).then_some(out)
+        let outcomes: Vec<Option<Outcome>> = self
+            .table
+            .str("outcome")
+            .map(|v| v.iter().map(|s| s.parse().ok()).collect())
+            .unwrap_or_else(|| vec![None; m.len()]);
+        let mut out = MetricSamples::default();
+        for var in &self.variants {
+            let rows: Vec<usize> = (0..m.len()).filter(|&i| &self.column[i] == var).collect();
+            let (with, without): (Vec<usize>, Vec<usize>) =
+                rows.into_iter().partition(|&i| m[i].is_finite());
+            out.values
+                .push(with.iter().map(|&i| m[i] * scale).collect());
+            out.colors
+                .push(with.iter().map(|&i| outcome_rgb(outcomes[i])).collect());
+            out.outcomes.extend(with.iter().map(|&i| outcomes[i]));
+            out.dropped
+                .push(without.iter().map(|&i| outcomes[i]).collect());
+        }
+        out.values.iter().any(|s| !s.is_empty()).then_some(out)
     }
 
-    /// A box-plot panel of per-variant samples.
-    fn boxes(&self, caption: &str, y_label: &str, samples: Vec<Vec<f64>>) -> Panel {
+    /// A box-plot panel of per-variant samples (dots in their outcome colours), leaving out the
+    /// variants without any value.
+    fn boxes(&self, caption: &str, y_label: &str, s: &MetricSamples) -> Panel {
+        let keep: Vec<usize> = (0..self.variants.len())
+            .filter(|&i| !s.values[i].is_empty())
+            .collect();
         let content = Content::Boxes {
-            categories: self.variants.clone(),
-            samples,
-            colors: self.colors.clone(),
+            categories: keep.iter().map(|&i| self.variants[i].clone()).collect(),
+            samples: keep.iter().map(|&i| s.values[i].clone()).collect(),
+            colors: keep.iter().map(|&i| self.colors[i]).collect(),
+            sample_colors: keep.iter().map(|&i| s.colors[i].clone()).collect(),
+            ceiling: None,
         };
         Panel::with_content(caption, "variant", y_label, content)
     }
+
+    /// The caption line: the scenarios, the run count, and every run left out (by variant and
+    /// outcome); variants without any value named apart (`what_none`).
+    fn caption(&self, s: &MetricSamples, metric: &str, what_none: &str) -> String {
+        let mut scen = self.table.str("scenario").unwrap_or_default();
+        scen.sort();
+        scen.dedup();
+        let mut parts = vec![format!(
+            "{} · {} runs",
+            if scen.is_empty() {
+                "sweep".to_string()
+            } else {
+                scen.join(", ")
+            },
+            self.table.height()
+        )];
+        let none: Vec<&str> = (0..self.variants.len())
+            .filter(|&i| s.values[i].is_empty())
+            .map(|i| self.variants[i].as_str())
+            .collect();
+        if !none.is_empty() {
+            parts.push(format!("{what_none}: {}", none.join(", ")));
+        }
+        for (i, d) in s.dropped.iter().enumerate() {
+            if d.is_empty() || s.values[i].is_empty() {
+                continue;
+            }
+            let mut names: Vec<&str> = d.iter().map(|o| o.map_or("?", |o| o.as_str())).collect();
+            names.sort();
+            names.dedup();
+            parts.push(format!(
+                "{} {} run{} without `{metric}` not shown ({})",
+                d.len(),
+                self.variants[i],
+                if d.len() == 1 { "" } else { "s" },
+                names.join(", ")
+            ));
+        }
+        parts.join(" · ")
+    }
+}
+
+/// Per-variant samples of a metric (see [`ByVariant::metric`]).
+#[derive(Default)]
+struct MetricSamples {
+    values: Vec<Vec<f64>>,
+    colors: Vec<Vec<RGBColor>>,
+    /// Outcomes of the values drawn (for the legend).
+    outcomes: Vec<Option<Outcome>>,
+    /// Per variant, the outcomes of the runs without a value.
+    dropped: Vec<Vec<Option<Outcome>>>,
+}
+
+fn outcome_rgb(o: Option<Outcome>) -> RGBColor {
+    o.map(outcome_color).unwrap_or(GREY)
+}
+
+/// Legend entries of the outcomes present (in [`Outcome::ALL`] order).
+fn outcome_entries(present: &[Option<Outcome>]) -> Vec<LegendEntry> {
+    Outcome::ALL
+        .into_iter()
+        .filter(|o| present.contains(&Some(*o)))
+        .map(|o| LegendEntry::filled(o.as_str(), outcome_color(o)))
+        .collect()
 }
 
 /// The `outcome` column of runs.parquet, typed; an unknown name skips the figure with the row.
@@ -894,43 +1252,64 @@ fn sweep_outcomes(inp: &Inputs) -> Built {
     let p = Panel::with_content("", "variant", "runs", content);
     let kind = FigureKind::SweepOutcomes;
     let title = format!("{} ({} runs)", kind.title(), bv.table.height());
-    Ok(vec![
-        Figure::new(kind.name(), &title, vec![p], (1, 1)).legend(legend)
-    ])
-}
-
-/// Peak position error per variant, ante- and post-impact.
-fn sweep_peak_pos_err(inp: &Inputs) -> Built {
-    let bv = ByVariant::new(inp)?;
-    let mut panels = Vec::new();
-    for (m, caption) in [
-        ("peak_pos_err_ante", "ante-impact"),
-        ("peak_pos_err_post", "post-impact"),
-    ] {
-        if let Some(s) = bv.metric(m, 1e3) {
-            panels.push(bv.boxes(caption, "peak position error (mm)", s));
+    let mut scen = bv.table.str("scenario").unwrap_or_default();
+    scen.sort();
+    scen.dedup();
+    let subtitle = format!(
+        "{} · stacked in the order of the legend (successes at the bottom)",
+        if scen.is_empty() {
+            "sweep".to_string()
+        } else {
+            scen.join(", ")
         }
-    }
-    if panels.is_empty() {
-        return Err("runs.parquet has no values of peak_pos_err_ante/post".into());
-    }
-    let n = panels.len();
-    Ok(vec![Figure::of(
-        FigureKind::SweepPeakPosErr,
-        panels,
-        (1, n),
-    )])
+    );
+    Ok(vec![Figure::new(kind.name(), &title, vec![p], (1, 1))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
 
-/// One metric (times `scale`) per variant as box plots.
+/// Peak post-impact position error per variant (log axis; the ante-impact peak is the
+/// starting error, not drawn).
+fn sweep_peak_pos_err(inp: &Inputs) -> Built {
+    sweep_metric(
+        inp,
+        FigureKind::SweepPeakPosErr,
+        "peak_pos_err_post",
+        "peak post-impact position error (mm)",
+        1e3,
+    )
+}
+
+/// One metric (times `scale`) per variant as box plots on a log axis, dots in their outcome
+/// colours; `peak_tau_jump` with its ceiling (a full swing between the limits).
 fn sweep_metric(inp: &Inputs, kind: FigureKind, metric: &str, y_label: &str, scale: f64) -> Built {
     let bv = ByVariant::new(inp)?;
     let s = bv
         .metric(metric, scale)
         .ok_or(format!("runs.parquet has no values of `{metric}`"))?;
-    Ok(vec![Figure::of(
-        kind,
-        vec![bv.boxes("", y_label, s)],
-        (1, 1),
-    )])
+    let mut p = bv.boxes("", y_label, &s).log_y();
+    let mut legend = outcome_entries(&s.outcomes);
+    if metric == "peak_tau_jump" {
+        let max = crate::model::description::ArmDescription::default_arm()
+            .joints
+            .iter()
+            .map(|j| j.max_torque)
+            .fold(0.0, f64::max);
+        if let Content::Boxes { ceiling, .. } = &mut p.content {
+            *ceiling = Some((2.0 * max * scale, format!("ceiling 2 × {max:.0} N m")));
+        }
+        legend.push(LegendEntry::dashed(
+            "largest possible jump (full swing between the limits)",
+            RGBColor(150, 0, 0),
+        ));
+    }
+    let what_none = if metric == "intermediate_duration" {
+        "no intermediate mode"
+    } else {
+        "no values"
+    };
+    let subtitle = bv.caption(&s, metric, what_none);
+    Ok(vec![Figure::of(kind, vec![p], (1, 1))
+        .legend(legend)
+        .subtitle(&subtitle)])
 }
