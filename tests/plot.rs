@@ -185,6 +185,7 @@ fn small_sweep(dir: &Path) {
     let mut cols: Vec<Vec<Option<f64>>> = vec![Vec::new(); refspread::sweep::METRICS.len()];
     let (mut idx, mut scen, mut conf, mut var, mut out, mut mass) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut speed = vec![];
     let mut i = 0i64;
     for (seed, m) in [(0u64, 1.5), (1, 3.0)] {
         for (config, c, t1) in configs {
@@ -200,6 +201,8 @@ fn small_sweep(dir: &Path) {
                 conf.push(config.to_string());
                 var.push(variant.to_string());
                 mass.push(Some(m));
+                // a second axis (robustness_map): the impact speed per configuration
+                speed.push(Some(if config == "nominal" { 1.0 } else { 1.5 }));
                 out.push(small_sweep_outcome(i).to_string());
                 for (k, name) in refspread::sweep::METRICS.iter().enumerate() {
                     let x = (i as f64 + 1.0) * (k as f64 + 1.0) * 1e-3 * (1.0 + v as f64);
@@ -222,6 +225,7 @@ fn small_sweep(dir: &Path) {
     t.i64("run_index", idx.clone())
         .str("scenario", scen)
         .opt_f64("setup.box_mass", mass)
+        .opt_f64("ante.impact_speed_scale", speed)
         .str("config", conf);
     t.i64("seed_index", (0..n as i64).map(|k| k / 6).collect());
     t.i64("seed", vec![1; n])
@@ -503,12 +507,12 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         check_svg(&dir.join("f").join(format!("{name}.svg")));
     }
     // without reference.parquet only the reference figures (and D.2: no run without the
-    // direction task) are skipped
+    // direction task; the robustness map: ci.toml has one axis) are skipped
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
     assert!(
-        skipped
-            .iter()
-            .all(|n| n.starts_with("ref_") || *n == "joints_no_direction"),
+        skipped.iter().all(|n| n.starts_with("ref_")
+            || *n == "joints_no_direction"
+            || *n == "robustness_map"),
         "{:?}",
         r.skipped
     );
@@ -526,6 +530,7 @@ fn an_unknown_metric_is_refused() {
     t.write_parquet(&dir.join("runs.parquet")).unwrap();
     let opts = refspread::plot::Options {
         metric: Some("levitation".into()),
+        ..Default::default()
     };
     let e = refspread::plot::plot_dir_report_with(&dir, &dir.join("f"), Format::Png, &opts)
         .unwrap_err()

@@ -41,17 +41,11 @@ pub fn main(args: &PlotArgs) -> Result<()> {
         .unwrap_or_else(|| args.input.join("figures"));
     let opts = Options {
         metric: Some(args.metric.clone()),
+        map_x: args.map_x.clone(),
+        map_y: args.map_y.clone(),
+        map_baseline: Some(args.map_baseline.clone()),
     };
-    let mut files = plot_dir_with(&args.input, &out, format, &opts)?;
-    let map = crate::plot::robustness::plot_sweep(
-        &args.input,
-        &out,
-        format,
-        args.map_x.as_deref(),
-        args.map_y.as_deref(),
-        &args.map_baseline,
-    )?;
-    files.extend(map.unwrap_or_default());
+    let files = plot_dir_with(&args.input, &out, format, &opts)?;
     for f in &files {
         println!("{}", f.display());
     }

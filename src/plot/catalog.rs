@@ -27,6 +27,7 @@ pub enum FigureKind {
     ContactForces,
     PairedDifference,
     OutcomeVsMismatch,
+    RobustnessMap,
 }
 
 /// A row of [`FIGURES`].
@@ -57,7 +58,7 @@ const fn spec(
 
 /// Every figure kind, in drawing order (the row of a kind is `kind as usize`).
 #[rustfmt::skip]
-pub const FIGURES: [FigureSpec; 23] = {
+pub const FIGURES: [FigureSpec; 24] = {
     use FigureKind::*;
     [
         spec(RefAntePosition, "ref_ante_position", "Fig 4.3", "Extended ante-impact reference: end-effector position"),
@@ -83,6 +84,7 @@ pub const FIGURES: [FigureSpec; 23] = {
         spec(ContactForces, "contact_forces", "", "Contact forces per pad: measured normal and tangential, force-carrying points, QP-planned normal force"),
         spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
         spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
+        spec(RobustnessMap, "robustness_map", "", "Lifted rate over two sweep axes (`--map-x`, `--map-y`) per variant with the 95 % boundary, and the difference to `--map-baseline`"),
     ]
 };
 

@@ -727,7 +727,7 @@ fn pe<E: std::fmt::Display>(e: E) -> anyhow::Error {
 }
 
 /// Nice-looking tick labels.
-fn fmt_tick(v: f64) -> String {
+pub(super) fn fmt_tick(v: f64) -> String {
     if v.abs() < 1e-12 {
         return "0".into();
     }

@@ -61,6 +61,7 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
         K::ContactForces => super::impact::contact_forces(inp),
         K::PairedDifference => super::impact::paired_difference(inp),
         K::OutcomeVsMismatch => super::impact::outcome_vs_mismatch(inp),
+        K::RobustnessMap => Err("drawn by plot::robustness (not a panel figure)".into()),
     }
 }
 

@@ -93,6 +93,11 @@ pub struct Options {
     /// The metric `outcome_vs_mismatch` draws (a column of runs.parquet, [`crate::sweep::METRICS`]);
     /// default `peak_tau_jump`.
     pub metric: Option<String>,
+    /// The robustness map's axes (default: the sweep's first two) and baseline variant
+    /// (default `no-rs`).
+    pub map_x: Option<String>,
+    pub map_y: Option<String>,
+    pub map_baseline: Option<String>,
 }
 
 /// Draws every figure the folder's inputs allow into `out`; prints a note per skipped figure.
@@ -151,6 +156,13 @@ pub fn plot_dir_report_with(
         ..Report::default()
     };
     for spec in &FIGURES {
+        if spec.kind == catalog::FigureKind::RobustnessMap {
+            match robustness::from_inputs(&inp, opts, out, format) {
+                Ok(files) => report.files.extend(files),
+                Err(why) => report.skipped.push((spec.name.to_string(), why)),
+            }
+            continue;
+        }
         match figures::build(spec.kind, &inp) {
             Ok(figs) => {
                 for f in figs {

@@ -154,14 +154,14 @@ fn diff_color(d: f64) -> RGBColor {
     }
 }
 
-fn short(v: f64) -> String {
-    let s = format!("{v:.4}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.to_string()
+/// The axis value of the cell centred at tick `v` (cells sit at integer positions), or
+/// nothing between cells.
+fn cell_label(values: &[f64], v: f64) -> String {
+    let i = v.round();
+    if (v - i).abs() > 1e-6 || i < 0.0 || i as usize >= values.len() {
+        return String::new();
     }
+    super::figure::fmt_tick(values[i as usize])
 }
 
 /// One heat-map panel: cells coloured by `value(ix, iy)`, labelled with `label(ix, iy)`, and the
@@ -182,7 +182,7 @@ fn heat_panel<DB: DrawingBackend>(
         .margin(10)
         .x_label_area_size(45)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)
+        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
         .map_err(pe)?;
     let xs = m.xs.clone();
     let ys = m.ys.clone();
@@ -191,22 +191,8 @@ fn heat_panel<DB: DrawingBackend>(
         .disable_mesh()
         .x_labels(nx)
         .y_labels(ny)
-        .x_label_formatter(&|v| {
-            let i = (v - 0.5).round();
-            if (v - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < xs.len() {
-                short(xs[i as usize])
-            } else {
-                String::new()
-            }
-        })
-        .y_label_formatter(&|v| {
-            let i = (v - 0.5).round();
-            if (v - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < ys.len() {
-                short(ys[i as usize])
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&|v| cell_label(&xs, *v))
+        .y_label_formatter(&|v| cell_label(&ys, *v))
         .x_desc(m.x_axis.as_str())
         .y_desc(m.y_axis.as_str())
         .label_style((FONT, 15))
@@ -215,7 +201,7 @@ fn heat_panel<DB: DrawingBackend>(
         .map_err(pe)?;
     for iy in 0..ny {
         for ix in 0..nx {
-            let (x0, y0) = (ix as f64, iy as f64);
+            let (x0, y0) = (ix as f64 - 0.5, iy as f64 - 0.5);
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(x0, y0), (x0 + 1.0, y0 + 1.0)],
@@ -242,13 +228,12 @@ fn heat_panel<DB: DrawingBackend>(
         for iy in 0..ny {
             for ix in 0..nx {
                 let here = inside(ix, iy);
+                let (x0, y0) = (ix as f64 - 0.5, iy as f64 - 0.5);
                 if ix + 1 < nx && here != inside(ix + 1, iy) {
-                    let x = (ix + 1) as f64;
-                    segs.push(edge((x, iy as f64), (x, iy as f64 + 1.0)));
+                    segs.push(edge((x0 + 1.0, y0), (x0 + 1.0, y0 + 1.0)));
                 }
                 if iy + 1 < ny && here != inside(ix, iy + 1) {
-                    let y = (iy + 1) as f64;
-                    segs.push(edge((ix as f64, y), (ix as f64 + 1.0, y)));
+                    segs.push(edge((x0, y0 + 1.0), (x0 + 1.0, y0 + 1.0)));
                 }
             }
         }
@@ -347,10 +332,8 @@ pub fn render(
     format: Format,
 ) -> Result<Vec<PathBuf>> {
     super::register_fonts();
-    let size = (
-        (520 * m.grids.len().max(1)) as u32,
-        if m.grids.len() > 1 { 1000 } else { 560 },
-    );
+    // the other figures' 1200 × 800, wider for more than three variants
+    let size = ((400 * m.grids.len()).max(1200) as u32, 800);
     let mut out = Vec::new();
     if format.png() {
         let p = dir.join("robustness_map.png");
@@ -375,50 +358,43 @@ pub fn render(
     Ok(out)
 }
 
-/// The map of a sweep folder (its `runs.parquet`) over the axes `x`/`y` (default: the first two
-/// axis columns), or `None` when the folder has no runs table or fewer than two axes and none
-/// were asked for.
-pub fn plot_sweep(
-    input: &Path,
+/// The map of a sweep's runs table over the axes of `opts` (default: the first two axis
+/// columns); `Err(reason)` when the inputs cannot give one (the figure is then skipped with that
+/// reason, or, for axes the user asked for, the reason names them).
+pub fn from_inputs(
+    inp: &super::data::Inputs,
+    opts: &super::Options,
     out: &Path,
     format: Format,
-    x: Option<&str>,
-    y: Option<&str>,
-    baseline: &str,
-) -> Result<Option<Vec<PathBuf>>> {
-    let path = input.join("runs.parquet");
-    if !path.exists() {
-        if x.is_some() || y.is_some() {
-            bail!(
-                "robustness_map: {} not found (a sweep folder is needed)",
-                path.display()
-            );
-        }
-        return Ok(None);
-    }
-    let runs = Frame::read(&path)?;
-    let axes = axis_columns(&runs);
-    let (x, y) = match (x, y) {
-        (Some(x), Some(y)) => (x.to_string(), y.to_string()),
-        (None, None) if axes.len() >= 2 => (axes[0].clone(), axes[1].clone()),
-        (None, None) => return Ok(None),
-        _ => bail!("robustness_map: give both --map-x and --map-y"),
+) -> std::result::Result<Vec<PathBuf>, String> {
+    let Some(runs) = &inp.table else {
+        return Err("needs a sweep's runs.parquet".into());
     };
-    let m = map_data(&runs, &x, &y)?;
-    let rest: Vec<&String> = axes.iter().filter(|a| **a != x && **a != y).collect();
+    let axes = axis_columns(runs);
+    let (x, y) = match (&opts.map_x, &opts.map_y) {
+        (Some(x), Some(y)) => (x.clone(), y.clone()),
+        (None, None) if axes.len() >= 2 => (axes[0].clone(), axes[1].clone()),
+        (None, None) => {
+            return Err(format!(
+                "needs a sweep with two or more axes (this one has {})",
+                axes.len()
+            ))
+        }
+        _ => return Err("give both --map-x and --map-y".into()),
+    };
+    let m = map_data(runs, &x, &y).map_err(|e| e.to_string())?;
+    let rest: Vec<&str> = axes
+        .iter()
+        .filter(|a| **a != x && **a != y)
+        .map(|s| s.as_str())
+        .collect();
     let caption = if rest.is_empty() {
         "over the seeds".to_string()
     } else {
-        format!(
-            "marginalised over the seeds and {}",
-            rest.iter()
-                .map(|s| s.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
+        format!("marginalised over the seeds and {}", rest.join(", "))
     };
-    std::fs::create_dir_all(out)?;
-    render(&m, baseline, &caption, out, format).map(Some)
+    let baseline = opts.map_baseline.as_deref().unwrap_or("no-rs");
+    render(&m, baseline, &caption, out, format).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
