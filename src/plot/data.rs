@@ -73,13 +73,17 @@ pub fn pick(v: &[f64], idx: &[usize]) -> Vec<f64> {
     idx.iter().map(|&i| v[i]).collect()
 }
 
+/// The axis column of the direction task's weight.
+const DIRECTION_WEIGHT: &str = "gains.direction.weight";
+
 /// One closed-loop run with its labels.
 pub struct RunData {
     /// Where the trace came from.
     pub path: PathBuf,
     pub config: String,
     pub variant: String,
-    /// Whether the link-4 direction task was on (false only when a summary says so).
+    /// Whether the link-4 direction task was on (false when a summary says so, or when the
+    /// run's sweep point has `gains.direction.weight` = 0).
     pub direction_task: bool,
     /// Identity of the run apart from its variant (scenario, axis point, configuration, seed):
     /// runs with the same key differ only in the variant.
@@ -407,6 +411,11 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
         };
         if table.is_none() {
             r.t_first_impact = r.mode_switch_time();
+        }
+        // a sweep point with the direction task's weight at 0 runs without it (Fig D.2;
+        // `scenarios/direction-task.toml`)
+        if r.numbers.get(DIRECTION_WEIGHT) == Some(&0.0) {
+            r.direction_task = false;
         }
         out.push(r);
     }

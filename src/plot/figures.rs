@@ -490,7 +490,7 @@ fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
         return Err(if direction_task {
             "no run traces".into()
         } else {
-            "no runs without the direction task (`refspread run --no-direction-task`)".into()
+            "no runs without the direction task (`refspread run --no-direction-task`, or `sweep scenarios/direction-task.toml --traces`)".into()
         });
     }
     let mut panels = Vec::new();
