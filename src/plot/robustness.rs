@@ -254,7 +254,10 @@ pub fn draw<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(pe)?;
     let root = root
         .titled(
-            &format!("Robustness map: lifted rate per cell, {caption}"),
+            &format!(
+                "Robustness map: lifted rate per cell (%), black line at {:.0} %; {caption}",
+                100.0 * SUCCESS_LEVEL
+            ),
             (FONT, 24),
         )
         .map_err(pe)?;
@@ -277,11 +280,7 @@ pub fn draw<DB: DrawingBackend>(
     for (g, area) in m.grids.iter().zip(&top_cells) {
         let n: usize = g.runs.iter().flatten().sum();
         let l: usize = g.lifted.iter().flatten().sum();
-        let title = format!(
-            "{} ({l}/{n} lifted; black: {:.0} % boundary)",
-            g.variant,
-            100.0 * SUCCESS_LEVEL
-        );
+        let title = format!("{}: {l}/{n} lifted", g.variant);
         let inside = |ix: usize, iy: usize| g.rate(ix, iy) >= SUCCESS_LEVEL;
         heat_panel(
             area,
@@ -305,7 +304,7 @@ pub fn draw<DB: DrawingBackend>(
             let d = |ix: usize, iy: usize| g.rate(ix, iy) - b.rate(ix, iy);
             heat_panel(
                 area,
-                &format!("{} − {} (percentage points)", g.variant, b.variant),
+                &format!("{} − {} (points)", g.variant, b.variant),
                 m,
                 &|ix, iy| diff_color(d(ix, iy)),
                 &|ix, iy| {
