@@ -16,6 +16,7 @@ pub mod outcome;
 pub mod output;
 pub mod plant;
 pub mod plot;
+pub mod replay;
 pub mod scenario;
 pub mod scene;
 pub mod sim;

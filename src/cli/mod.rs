@@ -4,6 +4,7 @@ pub mod compare;
 pub mod inspect;
 pub mod plot;
 pub mod reference;
+pub mod replay;
 pub mod run;
 pub mod sweep;
 
@@ -56,6 +57,9 @@ pub enum Command {
     /// metric medians/p95, median differences with bootstrap 95 % intervals):
     /// <results>/compare.parquet.
     Compare(compare::CompareArgs),
+    /// A 3D replay of a run (a run folder, or a sweep run with --run) as one self-contained
+    /// HTML page, optionally with a second run as a translucent ghost.
+    Replay(replay::ReplayArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -88,5 +92,6 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Check(args) => sweep::check(&args),
         Command::Plot(args) => plot::main(&args),
         Command::Compare(args) => compare::main(&args),
+        Command::Replay(args) => replay::main(&args),
     }
 }

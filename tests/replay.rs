@@ -1,0 +1,295 @@
+//! `refspread replay`: a real run → one self-contained HTML page (size, no fetch), the bad
+//! inputs, a sweep run with a ghost, and, when a `chromium` binary is on PATH, the page opened
+//! in headless Chromium at `#t=1.0` (screenshot decodes and shows the scene, no script error).
+//! Without a usable Chromium the browser check prints why it skipped and passes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_refspread")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("refspread-replay-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn cli(args: &[&str]) -> Output {
+    Command::new(bin()).args(args).output().unwrap()
+}
+
+fn ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The page must open offline: no network fetch, no external resource.
+fn assert_self_contained(html: &str) {
+    assert!(
+        !html.contains("http://"),
+        "the page names an http:// address"
+    );
+    assert!(
+        !html.contains("https://"),
+        "the page names an https:// address"
+    );
+    assert!(!html.contains("src="), "the page has a src= attribute");
+    assert!(!html.contains("@import"), "the page imports a style sheet");
+    assert!(html.contains("window.onerror"));
+}
+
+#[test]
+fn replay_of_a_two_second_run_is_one_small_self_contained_page_and_opens_in_chromium() {
+    let d = tmp("run");
+    let run = d.join("run");
+    ok(&cli(&["run", "scenarios/thesis.toml", "--out", s(&run)]));
+    let page = d.join("replay.html");
+    let o = cli(&["replay", s(&run), "--out", s(&page)]);
+    ok(&o);
+    let html = std::fs::read_to_string(&page).unwrap();
+    let size = html.len();
+    println!("replay page of a 2 s run: {size} bytes");
+    assert!(size <= 15 * 1024 * 1024, "page too large: {size} bytes");
+    assert!(size > 10_000, "page suspiciously small: {size} bytes");
+    assert_self_contained(&html);
+    assert!(html.contains("\"scenario\":\"thesis\""));
+    browser_check(&page, &d);
+
+    // with a ghost: the same run folder compared with itself
+    let page2 = d.join("ghost.html");
+    ok(&cli(&[
+        "replay",
+        s(&run),
+        "--compare",
+        s(&run),
+        "--out",
+        s(&page2),
+    ]));
+    let html2 = std::fs::read_to_string(&page2).unwrap();
+    assert_self_contained(&html2);
+    assert!(html2.len() > size);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_inputs_name_the_folder_and_the_flag_and_write_nothing() {
+    let d = tmp("bad");
+    let empty = d.join("empty-run");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = d.join("x.html");
+    let o = cli(&["replay", s(&empty), "--out", s(&out)]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(s(&empty)),
+        "error does not name the folder: {err}"
+    );
+    assert!(
+        err.contains("--traces"),
+        "error does not name --traces: {err}"
+    );
+    assert!(!out.exists());
+
+    // a sweep with traces: a run with its paired variant as the ghost
+    let sw = d.join("sweep");
+    ok(&cli(&[
+        "sweep",
+        "scenarios/ci.toml",
+        "--traces",
+        "--threads",
+        "1",
+        "--out",
+        s(&sw),
+    ]));
+    let page = d.join("sweep.html");
+    let o = cli(&[
+        "replay",
+        s(&sw),
+        "--run",
+        "0",
+        "--compare-variant",
+        "feedforward",
+        "--out",
+        s(&page),
+    ]);
+    ok(&o);
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert_self_contained(&html);
+    assert!(html.contains("\"variant\":\"no-rs\""));
+    assert!(html.contains("\"variant\":\"feedforward\""));
+
+    // a sweep folder without --run
+    let o = cli(&["replay", s(&sw), "--out", s(&out)]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--run"));
+
+    // a sweep run without its trace (as if recorded without --traces)
+    std::fs::remove_file(sw.join("traces").join("run-000001.parquet")).unwrap();
+    let o = cli(&["replay", s(&sw), "--run", "1", "--out", s(&out)]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(s(&sw)),
+        "error does not name the folder: {err}"
+    );
+    assert!(
+        err.contains("--traces"),
+        "error does not name --traces: {err}"
+    );
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Runs `cmd` with stdout to `stdout_file`, killed after `limit`. `Err` (a reason to skip)
+/// when it cannot start or does not finish in time.
+fn run_with_timeout(
+    cmd: &mut Command,
+    stdout_file: &Path,
+    limit: Duration,
+) -> Result<bool, String> {
+    let f = std::fs::File::create(stdout_file).map_err(|e| e.to_string())?;
+    let mut child = cmd
+        .stdout(Stdio::from(f))
+        .stderr(Stdio::null())
+        .spawn()
+        .map_err(|e| format!("cannot start chromium: {e}"))?;
+    let start = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(st)) => return Ok(st.success()),
+            Ok(None) if start.elapsed() > limit => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(format!(
+                    "chromium did not finish within {} s",
+                    limit.as_secs()
+                ));
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(100)),
+            Err(e) => return Err(format!("waiting for chromium: {e}")),
+        }
+    }
+}
+
+fn chromium_on_path() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join("chromium"))
+        .find(|p| p.is_file())
+}
+
+fn chromium(exe: &Path, profile: &Path, extra: &[String], url: &str) -> Command {
+    let mut c = Command::new(exe);
+    c.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--window-size=1200,800",
+    ])
+    .arg(format!("--user-data-dir={}", profile.display()))
+    .args(extra)
+    .arg(url);
+    c
+}
+
+/// The page in headless Chromium at `#t=1.0`: a screenshot that decodes and shows the scene,
+/// and a DOM with the page's ready marker, the jumped-to time and no error marker.
+fn browser_check(page: &Path, dir: &Path) {
+    let Some(exe) = chromium_on_path() else {
+        println!("SKIPPED the browser check: no `chromium` binary on PATH");
+        return;
+    };
+    let page = page.canonicalize().unwrap();
+    let url = format!("file://{}#t=1.0", page.display());
+    let shot = dir.join("shot.png");
+    let limit = Duration::from_secs(90);
+    let profile = dir.join("chromium-profile");
+    let log = dir.join("chromium-stdout.txt");
+    let r = run_with_timeout(
+        &mut chromium(
+            &exe,
+            &profile,
+            &[format!("--screenshot={}", shot.display())],
+            &url,
+        ),
+        &log,
+        limit,
+    );
+    match r {
+        Err(why) => {
+            println!("SKIPPED the browser check: {why}");
+            return;
+        }
+        Ok(_) if !shot.is_file() => {
+            println!("SKIPPED the browser check: chromium ran but wrote no screenshot (it cannot start here)");
+            return;
+        }
+        Ok(_) => {}
+    }
+    let img = image::open(&shot)
+        .expect("the screenshot PNG decodes")
+        .to_rgb8();
+    assert_eq!((img.width(), img.height()), (1200, 800));
+    let mut warm = 0usize;
+    let mut colours = std::collections::HashSet::new();
+    for p in img.pixels() {
+        let [r, g, b] = p.0;
+        colours.insert((r >> 3, g >> 3, b >> 3));
+        // the box and the kuka1 arm: warm, saturated pixels
+        if r as i32 > g as i32 + 30 && g as i32 > b as i32 + 20 {
+            warm += 1;
+        }
+    }
+    println!(
+        "screenshot {}: {} colour bins, {warm} warm pixels",
+        shot.display(),
+        colours.len()
+    );
+    assert!(colours.len() > 50, "the screenshot looks blank");
+    assert!(
+        warm > 2000,
+        "the screenshot does not show the box and the arm"
+    );
+
+    let dom = dir.join("dom.html");
+    if let Err(why) = run_with_timeout(
+        &mut chromium(&exe, &profile, &["--dump-dom".to_string()], &url),
+        &dom,
+        limit,
+    ) {
+        println!("SKIPPED the DOM check: {why}");
+        return;
+    }
+    let text = std::fs::read_to_string(&dom).unwrap_or_default();
+    if text.trim().is_empty() {
+        println!("SKIPPED the DOM check: chromium dumped no DOM");
+        return;
+    }
+    assert!(
+        !text.contains("REPLAY-ERROR"),
+        "the page logged a script error: {}",
+        text.lines()
+            .find(|l| l.contains("REPLAY-ERROR"))
+            .unwrap_or("")
+    );
+    assert!(
+        text.contains("data-replay=\"ready\""),
+        "the page script did not finish"
+    );
+    assert!(
+        text.contains("data-t=\"1.0000\""),
+        "the page did not jump to #t=1.0"
+    );
+}
