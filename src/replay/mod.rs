@@ -452,9 +452,15 @@ pub fn write_page(out: &Path, main: &RunSource, ghost: Option<&RunSource>) -> Re
     Ok(html.len())
 }
 
-/// Where the scenario file of a single run is searched when `--scenario` is not given.
+/// Where the scenario file of a single run is searched when `--scenario` is not given:
+/// `scenarios/` of the current folder, then that of the repository the binary was built from.
 pub fn default_scenario_dirs() -> Vec<PathBuf> {
-    vec![PathBuf::from("scenarios")]
+    let mut v = vec![PathBuf::from("scenarios")];
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    if repo.canonicalize().ok() != Path::new("scenarios").canonicalize().ok() {
+        v.push(repo);
+    }
+    v
 }
 
 /// The scenario of a single run: the given file, or the file under `dirs` whose `name` is
@@ -463,7 +469,22 @@ pub fn find_scenario(name: &str, given: Option<&Path>, dirs: &[PathBuf]) -> Resu
     if let Some(p) = given {
         return Scenario::load(p);
     }
-    let mut stack: Vec<PathBuf> = dirs.to_vec();
+    for dir in dirs {
+        if let Some(s) = find_in(name, dir) {
+            return Ok(s);
+        }
+    }
+    bail!(
+        "scenario `{name}` of the run not found as a single-run file under {}: pass --scenario <file>",
+        dirs.iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+fn find_in(name: &str, dir: &Path) -> Option<Scenario> {
+    let mut stack: Vec<PathBuf> = vec![dir.to_path_buf()];
     let mut files = Vec::new();
     while let Some(d) = stack.pop() {
         let Ok(rd) = std::fs::read_dir(&d) else {
@@ -489,15 +510,9 @@ pub fn find_scenario(name: &str, given: Option<&Path>, dirs: &[PathBuf]) -> Resu
         }
         if let Ok(s) = Scenario::load(&p) {
             if s.name == name {
-                return Ok(s);
+                return Some(s);
             }
         }
     }
-    bail!(
-        "scenario `{name}` of the run not found as a single-run file under {}: pass --scenario <file>",
-        dirs.iter()
-            .map(|d| d.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    )
+    None
 }
