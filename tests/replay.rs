@@ -65,6 +65,7 @@ fn replay_of_a_two_second_run_is_one_small_self_contained_page_and_opens_in_chro
     assert!(size > 10_000, "page suspiciously small: {size} bytes");
     assert_self_contained(&html);
     assert!(html.contains("\"scenario\":\"thesis\""));
+    pads_match_the_trace(&html, &run.join("trace.parquet"));
     browser_check(&page, &d);
 
     // with a ghost: the same run folder compared with itself
@@ -150,6 +151,63 @@ fn bad_inputs_name_the_folder_and_the_flag_and_write_nothing() {
     );
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The page's frame data: the embedded JSON object.
+fn page_data(html: &str) -> serde_json::Value {
+    let start_tag = "<script id=\"replay-data\" type=\"application/json\">";
+    let a = html.find(start_tag).expect("data script") + start_tag.len();
+    let b = a + html[a..].find("</script>").expect("end of the data script");
+    serde_json::from_str(&html[a..b]).expect("the frame data is JSON")
+}
+
+/// The pad centres the page holds (recomputed by the model's FK from the recorded q) are the
+/// recorded pad positions, to the 0.1 mm quantisation; every step near the impact is kept.
+fn pads_match_the_trace(html: &str, trace: &Path) {
+    let data = page_data(html);
+    let layout = &data["layout"];
+    let scale = layout["pos_scale"].as_f64().unwrap();
+    let run = &data["main"];
+    let ts: Vec<f64> = run["frames"]["t"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() * 1e-6)
+        .collect();
+    let rows = run["frames"]["f"].as_array().unwrap();
+    assert_eq!(ts.len(), rows.len());
+    let tr = refspread::plot::data::Frame::read(trace).unwrap();
+    let t = tr.f64("t").unwrap();
+    assert!(rows.len() < t.len() / 2, "frames are not decimated");
+    let t1 = run["markers"]["t1"].as_f64().unwrap();
+    let near = t
+        .iter()
+        .filter(|x| **x >= t1 - 0.020 + 1e-9 && **x <= t1 + 0.100 - 1e-9)
+        .count();
+    let kept = ts
+        .iter()
+        .filter(|x| **x >= t1 - 0.020 + 1e-9 && **x <= t1 + 0.100 - 1e-9)
+        .count();
+    assert_eq!(kept, near, "a step near the impact was dropped");
+    for (a, arm) in ["kuka1", "kuka2"].iter().enumerate() {
+        let off = layout["arm_offset"][a].as_u64().unwrap() as usize + 21;
+        let cols: Vec<Vec<f64>> = ["x", "y", "z"]
+            .iter()
+            .map(|c| tr.f64(&format!("{arm}_pos_{c}")).unwrap())
+            .collect();
+        let mut worst: f64 = 0.0;
+        for (row, tt) in rows.iter().zip(&ts) {
+            let k = t.iter().position(|x| (x - tt).abs() < 5e-7).unwrap();
+            for c in 0..3 {
+                let v = row[off + c].as_f64().unwrap() / scale;
+                worst = worst.max((v - cols[c][k]).abs());
+            }
+        }
+        assert!(
+            worst <= 0.6 / scale,
+            "{arm}: pad centre {worst} m off the trace"
+        );
+    }
 }
 
 /// Runs `cmd` with stdout to `stdout_file`, killed after `limit`. `Err` (a reason to skip)
