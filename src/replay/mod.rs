@@ -516,3 +516,51 @@ fn find_in(name: &str, dir: &Path) -> Option<Scenario> {
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::spatial::axis_angle;
+
+    /// A box at the origin (0.25 × 0.30 × 0.25 m) and a 0.2 m pad facing its +y face.
+    fn setup(tilt: f64) -> (Pose, Pose, Vector3<f64>) {
+        let size = Vector3::new(0.25, 0.30, 0.25);
+        let box_pose = Pose::new(Matrix3::identity(), Vector3::zeros());
+        // pad z (outward normal) along −y, into the box; tilted about the pad's x axis
+        let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0)
+            * axis_angle(&Vector3::x(), tilt);
+        let pad = Pose::new(r, Vector3::new(0.0, 0.15, 0.0));
+        (pad, box_pose, size)
+    }
+
+    #[test]
+    fn flush_pad_gives_its_four_corners_and_a_tilted_pad_its_near_edge() {
+        let (pad, b, size) = setup(0.0);
+        let pts = contact_points(&pad, 0.2, &b, &size, 4);
+        assert_eq!(pts.len(), 4);
+        for p in &pts {
+            assert!((p.y - 0.15).abs() < 1e-12);
+            assert!((p.x.abs() - 0.1).abs() < 1e-12 && (p.z.abs() - 0.1).abs() < 1e-12);
+        }
+        // tilted by 0.1 rad about pad x: one edge (constant z) is nearer the face
+        let (pad, b, size) = setup(0.1);
+        let pts = contact_points(&pad, 0.2, &b, &size, 2);
+        assert_eq!(pts.len(), 2);
+        assert!((pts[0].z - pts[1].z).abs() < 1e-12, "{pts:?}");
+        assert!((pts[0].x + pts[1].x).abs() < 1e-12);
+        assert_eq!(contact_points(&pad, 0.2, &b, &size, 0).len(), 0);
+        assert_eq!(contact_points(&pad, 0.2, &b, &size, 1).len(), 1);
+    }
+
+    #[test]
+    fn a_pad_overhanging_the_face_is_clipped_to_it() {
+        let (mut pad, b, size) = setup(0.0);
+        pad.p.x = 0.1; // pad spans x in [0, 0.2]; the face ends at 0.125
+        let pts = contact_points(&pad, 0.2, &b, &size, 4);
+        assert_eq!(pts.len(), 4);
+        assert!(
+            pts.iter().all(|p| p.x <= 0.125 + 1e-12 && p.x >= -1e-12),
+            "{pts:?}"
+        );
+    }
+}
