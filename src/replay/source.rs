@@ -62,6 +62,15 @@ fn no_trace(dir: &Path, what: &str) -> anyhow::Error {
     )
 }
 
+fn no_sweep_trace(dir: &Path, what: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{}: {what}: nothing to replay. Record the sweep's per-run traces with \
+         `refspread sweep … --traces --out {}`",
+        dir.display(),
+        dir.display()
+    )
+}
+
 fn num(v: &Value, key: &str) -> f64 {
     v.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
 }
@@ -177,7 +186,10 @@ pub fn load_sweep_run(dir: &Path, run: usize) -> Result<RunSource> {
         )
     })?;
     if !manifest.traces {
-        return Err(no_trace(dir, "the sweep was not recorded with --traces"));
+        return Err(no_sweep_trace(
+            dir,
+            "the sweep was not recorded with --traces",
+        ));
     }
     let runs = Runs::read(dir)?;
     let row = runs.row(run).with_context(|| {
@@ -189,7 +201,7 @@ pub fn load_sweep_run(dir: &Path, run: usize) -> Result<RunSource> {
     })?;
     let trace_path = dir.join("traces").join(format!("run-{run:06}.parquet"));
     if !trace_path.is_file() {
-        return Err(no_trace(
+        return Err(no_sweep_trace(
             dir,
             &format!("no traces/run-{run:06}.parquet (run {run} was not recorded with --traces)"),
         ));
