@@ -192,17 +192,11 @@ fn reference_figure(
             RGBColor(150, 0, 150),
         ));
         subtitle = "thick: planned from the scenario file (reference.parquet)".into();
-        if let (true, Some(run)) = (drew_tracked, tracked) {
+        let shown = tracked.filter(|_| drew_tracked);
+        if shown.is_some() {
             legend.push(LegendEntry::line("tracked (calibrated) x/y/z", TRACKED[0]));
-            subtitle.push_str(&format!(
-                " · thin: the calibrated reference the controller tracked in {}",
-                run.identity_with_variant().replace(" · ", ", ")
-            ));
-        } else {
-            subtitle.push_str(
-                " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)",
-            );
         }
+        subtitle.push_str(&tracked_note(shown));
     }
     Ok(vec![Figure::of(kind, panels, (1, n))
         .legend(legend)
@@ -273,20 +267,13 @@ fn box_rpy_figure(inp: &Inputs) -> Built {
         Some((run, tt, ang))
     });
     let mut subtitle = "thick: planned from the scenario file (reference.parquet)".to_string();
-    if let Some((run, tt, ang)) = &tracked {
+    if let Some((_, tt, ang)) = &tracked {
         for k in 0..3 {
             let y: Vec<f64> = ang.iter().map(|a| a[k].to_degrees()).collect();
             series.push(Series::new(tt.clone(), y, TRACKED[k]).width(2));
         }
-        subtitle.push_str(&format!(
-            " · thin: the calibrated reference the controller tracked in {}",
-            run.identity_with_variant().replace(" · ", ", ")
-        ));
-    } else {
-        subtitle.push_str(
-            " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)",
-        );
     }
+    subtitle.push_str(&tracked_note(tracked.as_ref().map(|t| t.0)));
     let p = tau_line(Panel::lines("box", T_LABEL, "angle (deg)", series), inp.tau).vline(
         tp,
         "",
@@ -1313,4 +1300,15 @@ fn sweep_metric(inp: &Inputs, kind: FigureKind, metric: &str, y_label: &str, sca
     Ok(vec![Figure::of(kind, vec![p], (1, 1))
         .legend(legend)
         .subtitle(&subtitle)])
+}
+
+/// The subtitle part that says which calibrated reference (a run's `ref_*` columns) is drawn.
+fn tracked_note(run: Option<&RunData>) -> String {
+    match run {
+        Some(run) => format!(
+            " · thin: the calibrated reference the controller tracked in {}",
+            run.identity_with_variant().replace(" · ", ", ")
+        ),
+        None => " · the controller tracks a calibrated one (a run's trace, ref_* columns: not in this folder)".into(),
+    }
 }
