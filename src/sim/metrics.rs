@@ -123,6 +123,16 @@ metric_table! {
     impact_time_mismatch: "s",
     /// Time between the first contacts of the two pads (s; 0: simultaneous).
     impact_spread: "s",
+    /// The instant the impact is complete: both pads in full surface contact and the box
+    /// velocity settled (the criterion of the post-impact reference's calibration; s).
+    t_impact_complete: "s",
+    /// Feasibility of the post-impact state for contact constraints (thesis sec 4.2, Figs
+    /// 4.9/4.10): max over both pads and the 20 ms after `t_impact_complete` of the pad's angular
+    /// velocity relative to the box's, ‖ω_pad − ω_box‖ (rad/s; 0 for a pad that moves with the box).
+    post_impact_relative_angvel: "rad/s",
+    /// The same for the linear velocity of the pad centre relative to the box point there,
+    /// ‖v_pad − (v_box + ω_box × r)‖ (m/s).
+    post_impact_relative_vel: "m/s",
     /// Largest slide of a pad along the box face after full contact (m).
     max_pad_slip: "m",
     /// Time the controller left the ante-impact mode (s).
@@ -152,6 +162,10 @@ pub const METRIC_NAMES: [&str; METRIC_COUNT] = {
     }
     names
 };
+
+/// Window after the impact-complete instant over which the post-impact state's feasibility is
+/// measured (s).
+pub const FEASIBILITY_WINDOW: f64 = 0.02;
 
 /// Box velocity change per control step below which the impact counts as complete (m/s).
 pub const IMPACT_SETTLED_DV: f64 = 2e-3;
@@ -338,6 +352,40 @@ impl LiftTracker {
         maps.prev_sys = Some(sys_s);
     }
 
+    /// The impact-complete instant and, over the window after it, the pads' velocities
+    /// relative to the box (true state, the controller's model for the pad kinematics).
+    fn post_impact_relative(&mut self, s: &SensorReading, ctrl: &Controller, full: bool) {
+        let m = &mut self.m;
+        if m.t_impact_complete.is_nan() {
+            let prev = self.prev_state.as_ref().map(|p| &p.box_linvel);
+            if !impact_complete(full, prev, &s.box_linvel) {
+                return;
+            }
+            m.t_impact_complete = s.t;
+            m.post_impact_relative_angvel = 0.0;
+            m.post_impact_relative_vel = 0.0;
+        }
+        if s.t > m.t_impact_complete + FEASIBILITY_WINDOW + 0.5 * self.set.dt {
+            return;
+        }
+        let model = ctrl.model();
+        for a in 0..2 {
+            let arm = &model.arms[a];
+            let mut d = crate::model::ArmData::default();
+            arm.forward_kinematics(&mut d, &s.q[a]);
+            arm.forward_velocity(&mut d, &s.dq[a]);
+            let pad = arm.pad_pose(&d);
+            let v = arm.point_velocity(&d, crate::model::PAD_LINK, &pad.p);
+            let w_pad = Vector3::new(v[3], v[4], v[5]);
+            let v_pad = Vector3::new(v[0], v[1], v[2]);
+            let v_box = s.box_linvel + s.box_angvel.cross(&(pad.p - s.box_pose.p));
+            m.post_impact_relative_angvel = m
+                .post_impact_relative_angvel
+                .max((w_pad - s.box_angvel).norm());
+            m.post_impact_relative_vel = m.post_impact_relative_vel.max((v_pad - v_box).norm());
+        }
+    }
+
     /// Pad positions in the box frame: slip along the face after full contact.
     fn pad_slip(&mut self, s: &SensorReading, ctrl: &Controller) {
         if self.m.t_full_contact.is_nan() {
@@ -451,6 +499,7 @@ impl Observer for LiftTracker {
         let event = self.count_events(s);
         let full = self.impact_times(s);
         self.impact_maps(s, ctrl, event, full);
+        self.post_impact_relative(s, ctrl, full);
         self.pad_slip(s, ctrl);
         self.task_errors(ctrl);
         self.torques(s, cmd, ctrl);
