@@ -541,3 +541,29 @@ fn an_unknown_metric_is_refused() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A robustness-map axis the sweep does not have is refused before anything is drawn.
+#[test]
+fn an_unknown_map_axis_is_refused_and_nothing_is_drawn() {
+    let dir = scratch("map-axis");
+    let mut t = Table::new();
+    t.str("variant", vec!["open-loop".into()])
+        .str("outcome", vec!["lifted".into()])
+        .f64("setup.box_mass", vec![1.0])
+        .f64("perturbations.box_offset_y", vec![0.0]);
+    t.write_parquet(&dir.join("runs.parquet")).unwrap();
+    let opts = refspread::plot::Options {
+        map_x: Some("setup.box_mas".into()),
+        map_y: Some("perturbations.box_offset_y".into()),
+        ..Default::default()
+    };
+    let out = dir.join("f");
+    let e = refspread::plot::plot_dir_report_with(&dir, &out, Format::Png, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("setup.box_mas") && e.contains("setup.box_mass"),
+        "{e}"
+    );
+    assert!(!out.exists(), "figures were written");
+}

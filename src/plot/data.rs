@@ -300,6 +300,16 @@ fn read_run_dir(dir: &Path) -> Result<RunData> {
     Ok(r)
 }
 
+/// The sweep-axis columns of a runs table (every numeric column that is not a key, metric or
+/// outcome column), in table order.
+pub fn axis_columns(table: &Frame) -> Vec<String> {
+    table
+        .names()
+        .into_iter()
+        .filter(|n| is_axis_column(n) && table.f64(n).is_some())
+        .collect()
+}
+
 /// Columns of runs.parquet that are not axis columns.
 fn is_axis_column(name: &str) -> bool {
     !(crate::sweep::table::KEY_COLUMNS.contains(&name)
@@ -355,9 +365,8 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
     let t1 = table.and_then(|t| t.f64("t_first_impact"));
     let axes: Vec<(String, Vec<f64>)> = table
         .map(|t| {
-            t.names()
+            axis_columns(t)
                 .into_iter()
-                .filter(|n| is_axis_column(n))
                 .filter_map(|n| t.f64(&n).map(|v| (n, v)))
                 .collect()
         })

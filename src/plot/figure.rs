@@ -74,6 +74,53 @@ pub fn outcome_color(o: Outcome) -> RGBColor {
     }
 }
 
+/// Something drawn on any plotters backend, written as `<name>.png` / `.svg` by [`render`].
+pub trait Drawing {
+    /// File stem.
+    fn name(&self) -> &str;
+    /// Image size (px).
+    fn size(&self) -> (u32, u32) {
+        (WIDTH, HEIGHT)
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>;
+}
+
+impl Drawing for Figure {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        self.draw(root)
+    }
+}
+
+/// Writes `<dir>/<name>.png` and/or `.svg` of a drawing.
+pub fn render(d: &impl Drawing, dir: &Path, format: Format) -> Result<Vec<PathBuf>> {
+    super::register_fonts();
+    let mut out = Vec::new();
+    if format.png() {
+        let p = dir.join(format!("{}.png", d.name()));
+        {
+            let root = BitMapBackend::new(&p, d.size()).into_drawing_area();
+            d.draw_on(&root)?;
+            root.present()
+                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        }
+        out.push(p);
+    }
+    if format.svg() {
+        let p = dir.join(format!("{}.svg", d.name()));
+        {
+            let root = SVGBackend::new(&p, d.size()).into_drawing_area();
+            d.draw_on(&root)?;
+            root.present()
+                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
 /// One line (NaN values break it into segments).
 #[derive(Clone, Debug)]
 pub struct Series {
@@ -533,29 +580,7 @@ impl Figure {
 
     /// Writes `<dir>/<name>.png` and/or `.svg`.
     pub fn render(&self, dir: &Path, format: Format) -> Result<Vec<PathBuf>> {
-        super::register_fonts();
-        let mut out = Vec::new();
-        if format.png() {
-            let p = dir.join(format!("{}.png", self.name));
-            {
-                let root = BitMapBackend::new(&p, (WIDTH, HEIGHT)).into_drawing_area();
-                self.draw(&root)?;
-                root.present()
-                    .map_err(|e| anyhow!("{}: {e}", p.display()))?;
-            }
-            out.push(p);
-        }
-        if format.svg() {
-            let p = dir.join(format!("{}.svg", self.name));
-            {
-                let root = SVGBackend::new(&p, (WIDTH, HEIGHT)).into_drawing_area();
-                self.draw(&root)?;
-                root.present()
-                    .map_err(|e| anyhow!("{}: {e}", p.display()))?;
-            }
-            out.push(p);
-        }
-        Ok(out)
+        render(self, dir, format)
     }
 
     /// Draws the figure on any plotters backend.

@@ -144,6 +144,9 @@ pub fn plot_dir_report_with(
     }
     let mut inp = data::discover(input)?;
     inp.metric = opts.metric.clone();
+    if opts.map_x.is_some() || opts.map_y.is_some() {
+        robustness::check_axes(&inp, opts).map_err(|why| anyhow::anyhow!(why))?;
+    }
     if inp.reference.is_none() && inp.runs.is_empty() && inp.table.is_none() {
         bail!(
             "{}: nothing to plot (expected reference.parquet, trace.parquet, run folders or runs.parquet)",

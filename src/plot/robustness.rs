@@ -3,7 +3,8 @@
 //! the seeds marginalised), with the 95 %-success boundary drawn between cells, and the
 //! difference map of each variant against a baseline variant (default `no-rs`).
 
-use super::data::Frame;
+use super::data::{axis_columns, Frame};
+use super::figure::{render as render_drawing, Drawing};
 use super::Format;
 use crate::outcome::Outcome;
 use anyhow::{anyhow, bail, Result};
@@ -46,14 +47,6 @@ pub struct MapData {
     pub xs: Vec<f64>,
     pub ys: Vec<f64>,
     pub grids: Vec<RateGrid>,
-}
-
-/// The columns of `runs.parquet` that are sweep axes (`section.field` names).
-pub fn axis_columns(runs: &Frame) -> Vec<String> {
-    runs.names()
-        .into_iter()
-        .filter(|n| n.contains('.') && runs.f64(n).is_some())
-        .collect()
 }
 
 fn distinct(v: &[f64]) -> Vec<f64> {
@@ -322,6 +315,26 @@ pub fn draw<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The map with its baseline and caption, as a [`Drawing`].
+struct MapFigure<'a> {
+    m: &'a MapData,
+    baseline: &'a str,
+    caption: &'a str,
+}
+
+impl Drawing for MapFigure<'_> {
+    fn name(&self) -> &str {
+        "robustness_map"
+    }
+    /// The other figures' 1200 × 800, wider for more than three variants.
+    fn size(&self) -> (u32, u32) {
+        ((400 * self.m.grids.len()).max(1200) as u32, 800)
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        draw(root, self.m, self.baseline, self.caption)
+    }
+}
+
 /// Writes `<dir>/robustness_map.png` and/or `.svg`.
 pub fn render(
     m: &MapData,
@@ -330,31 +343,30 @@ pub fn render(
     dir: &Path,
     format: Format,
 ) -> Result<Vec<PathBuf>> {
-    super::register_fonts();
-    // the other figures' 1200 × 800, wider for more than three variants
-    let size = ((400 * m.grids.len()).max(1200) as u32, 800);
-    let mut out = Vec::new();
-    if format.png() {
-        let p = dir.join("robustness_map.png");
-        {
-            let root = BitMapBackend::new(&p, size).into_drawing_area();
-            draw(&root, m, baseline, caption)?;
-            root.present()
-                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
-        }
-        out.push(p);
+    render_drawing(
+        &MapFigure {
+            m,
+            baseline,
+            caption,
+        },
+        dir,
+        format,
+    )
+}
+
+/// The axes the user asked for exist in the sweep's runs table (checked before anything is
+/// drawn, like `--metric`).
+pub fn check_axes(
+    inp: &super::data::Inputs,
+    opts: &super::Options,
+) -> std::result::Result<(), String> {
+    let Some(runs) = &inp.table else {
+        return Err("robustness_map: --map-x/--map-y need a sweep folder (runs.parquet)".into());
+    };
+    match (&opts.map_x, &opts.map_y) {
+        (Some(x), Some(y)) => map_data(runs, x, y).map(|_| ()).map_err(|e| e.to_string()),
+        _ => Err("robustness_map: give both --map-x and --map-y".into()),
     }
-    if format.svg() {
-        let p = dir.join("robustness_map.svg");
-        {
-            let root = SVGBackend::new(&p, size).into_drawing_area();
-            draw(&root, m, baseline, caption)?;
-            root.present()
-                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
-        }
-        out.push(p);
-    }
-    Ok(out)
 }
 
 /// The map of a sweep's runs table over the axes of `opts` (default: the first two axis
