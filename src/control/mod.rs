@@ -324,14 +324,14 @@ impl Controller {
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
         let r = self.refs.post_at(s.t);
-        let ante = [self.refs.ante_at(0, s.t), self.refs.ante_at(1, s.t)];
         let st = &self.settings;
-        self.post.update(&self.model, &self.data, s, &r, &ante, st);
+        self.post
+            .update(&self.model, &self.data, s, &r, &self.refs, st);
         let bt = &mut self.telemetry.boxt;
         let out = self.post.solve(&self.model, &self.data, st, timing, bt);
         self.measure_arms();
-        for (a, ante) in ante.iter().enumerate() {
-            let (pos, ori) = self.post.pad_reference(a, &r, ante);
+        for a in 0..2 {
+            let (pos, ori) = self.post.pad_reference(a, &r);
             self.telemetry.arms[a].set_reference(pos, ori, r.dir[a]);
         }
         let bt = &mut self.telemetry.boxt;

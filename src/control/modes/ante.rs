@@ -34,19 +34,28 @@ pub struct AnteMode {
     pub ddq: [VecJ; 2],
 }
 
+/// The pads' position and orientation tasks of both arms on the extended ante-impact
+/// references at t = 0 (table 4.3 gains): the ante-impact mode's, and the post-impact mode's
+/// for pads outside the contact set.
+pub fn pad_tasks(refs: &References, gains: &Gains) -> ([PositionTask; 2], [OrientationTask; 2]) {
+    let r0 = [refs.ante_at(0, 0.0), refs.ante_at(1, 0.0)];
+    let pos = [0, 1].map(|a| PositionTask {
+        arm: a,
+        gains: gains.position,
+        reference: r0[a].pos,
+    });
+    let ori = [0, 1].map(|a| OrientationTask {
+        arm: a,
+        gains: gains.orientation,
+        reference: r0[a].ori,
+    });
+    (pos, ori)
+}
+
 impl AnteMode {
     pub fn new(refs: &References, gains: &Gains, torque_scale: f64, qp: &QpConfig) -> AnteMode {
         let r0 = [refs.ante_at(0, 0.0), refs.ante_at(1, 0.0)];
-        let pos = [0, 1].map(|a| PositionTask {
-            arm: a,
-            gains: gains.position,
-            reference: r0[a].pos,
-        });
-        let ori = [0, 1].map(|a| OrientationTask {
-            arm: a,
-            gains: gains.orientation,
-            reference: r0[a].ori,
-        });
+        let (pos, ori) = pad_tasks(refs, gains);
         let dir = [0, 1].map(|a| DirectionTask {
             arm: a,
             gains: gains.direction,

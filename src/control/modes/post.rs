@@ -17,7 +17,7 @@ use crate::control::ControllerSettings;
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{ArmData, Data, Model, Pose, VecJ, NJ};
 use crate::scenario::Gains;
-use crate::trajectory::reference::{AnteSample, PostSample, References};
+use crate::trajectory::reference::{PostSample, References};
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{Matrix3, Vector3};
 
@@ -115,17 +115,7 @@ impl PostMode {
             normals: [Vector3::zeros(); 2],
             edges: [[[Vector3::zeros(); N_EDGES]; N_CORNERS]; 2],
         };
-        let ante = [refs.ante_at(0, 0.0), refs.ante_at(1, 0.0)];
-        let pad_pos = [0, 1].map(|a| PositionTask {
-            arm: a,
-            gains: gains.position,
-            reference: ante[a].pos,
-        });
-        let pad_ori = [0, 1].map(|a| OrientationTask {
-            arm: a,
-            gains: gains.orientation,
-            reference: ante[a].ori,
-        });
+        let (pad_pos, pad_ori) = super::ante::pad_tasks(refs, gains);
         PostMode {
             dir,
             box_pos,
@@ -158,15 +148,15 @@ impl PostMode {
         self.in_set
     }
 
-    /// The step's contact set and frame, and the tasks' per-step state and references (`ante`:
-    /// the extended ante-impact references at the step, for the pads outside I_C).
+    /// The step's contact set and frame, and the tasks' per-step state and references (the
+    /// extended ante-impact references of `refs` only for the pads outside I_C).
     pub fn update(
         &mut self,
         model: &Model,
         data: &Data,
         s: &SensorReading,
         r: &PostSample,
-        ante: &[AnteSample; 2],
+        refs: &References,
         settings: &ControllerSettings,
     ) {
         for a in 0..2 {
@@ -176,9 +166,10 @@ impl PostMode {
                 self.rel_ref[a] = s.box_pose.inverse().compose(&pad);
             }
         }
-        for ((p, o), r) in self.pad_pos.iter_mut().zip(&mut self.pad_ori).zip(ante) {
-            p.reference = r.pos;
-            o.reference = r.ori;
+        for a in (0..2).filter(|&a| !self.in_set[a]) {
+            let r = refs.ante_at(a, s.t);
+            self.pad_pos[a].reference = r.pos;
+            self.pad_ori[a].reference = r.ori;
         }
         let layout = post_layout();
         let ctx = TaskContext {
@@ -285,15 +276,10 @@ impl PostMode {
 
     /// Arm a's pad reference in the post-impact mode: for a pad in I_C the pose the box
     /// reference implies through the held contact (pad pose in the box frame captured when it
-    /// joined), else its extended ante-impact reference (`ante`).
-    pub fn pad_reference(
-        &self,
-        a: usize,
-        r: &PostSample,
-        ante: &AnteSample,
-    ) -> (R3Sample, So3Sample) {
+    /// joined), else its extended ante-impact reference (set by [`PostMode::update`]).
+    pub fn pad_reference(&self, a: usize, r: &PostSample) -> (R3Sample, So3Sample) {
         if !self.in_set[a] {
-            return (ante.pos, ante.ori);
+            return (self.pad_pos[a].reference, self.pad_ori[a].reference);
         }
         let rel = &self.rel_ref[a];
         let (rb, wb, dwb) = (r.box_ori.rot, r.box_ori.angvel, r.box_ori.angacc);
