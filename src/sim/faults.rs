@@ -14,9 +14,10 @@
 use crate::interface::{PadContact, SensorReading, TorqueCommand};
 use crate::math::so3;
 use crate::model::{VecJ, NJ};
+use crate::rng::{mix, Rng};
 use crate::scenario::{Actuators, Sensors};
-use crate::sweep::rng::{mix, Rng};
 use nalgebra::Vector3;
+use std::borrow::Cow;
 use std::collections::VecDeque;
 
 /// Domain constant of the fault streams.
@@ -109,10 +110,11 @@ impl Faults {
         self.sensing || self.actuating
     }
 
-    /// What the controller reads at this step, from the true reading.
-    pub fn sense(&mut self, truth: &SensorReading) -> SensorReading {
+    /// What the controller reads at this step, from the true reading (borrowed unchanged
+    /// without sensor faults: no copy per step).
+    pub fn sense<'a>(&mut self, truth: &'a SensorReading) -> Cow<'a, SensorReading> {
         if !self.sensing {
-            return *truth;
+            return Cow::Borrowed(truth);
         }
         let s = &self.sensors;
         let mut r = delayed(&mut self.readings, *truth, s.delay_steps as usize);
@@ -147,7 +149,7 @@ impl Faults {
             let w = s.box_orientation_noise_deg.to_radians() * normal3(orr);
             r.box_pose.r = so3::exp(&w) * r.box_pose.r;
         }
-        r
+        Cow::Owned(r)
     }
 
     /// What the plant receives at this step, from the controller's command.
@@ -268,7 +270,7 @@ mod tests {
         };
         let mut f = Faults::new(&sensors, &act, LIM, 1e-3, 7);
         for k in 0..10 {
-            let s = f.sense(&reading(k));
+            let s = f.sense(&reading(k)).into_owned();
             assert_eq!(s.t, reading(k).t);
             assert_eq!(s.q, reading(k.saturating_sub(3)).q);
             assert_eq!(f.actuate(&command(k)).tau, command(k.saturating_sub(2)).tau);
@@ -283,7 +285,7 @@ mod tests {
             ..Sensors::default()
         };
         let mut f = Faults::new(&sensors, &Actuators::default(), LIM, 1e-3, 1);
-        let s = f.sense(&reading(3));
+        let s = f.sense(&reading(3)).into_owned();
         let res = 0.01f64.to_radians();
         for a in 0..2 {
             for j in 0..NJ {
@@ -298,7 +300,7 @@ mod tests {
             ..Sensors::default()
         };
         let mut f = Faults::new(&sensors, &Actuators::default(), LIM, 1e-3, 1);
-        let s = f.sense(&reading(3));
+        let s = f.sense(&reading(3)).into_owned();
         for p in &s.pads {
             assert!(p.normal_force >= 0.0 && p.normal_force != 20.0);
             // the points keep their share of the (noisy) normal force

@@ -305,7 +305,7 @@ impl LiftTracker {
     /// kept apart), propagated one step, compared with the simulation when the first event
     /// ends and when the impact is complete (full surface contact, box velocity settled: the
     /// calibration's criterion).
-    fn impact_maps(&mut self, s: &SensorReading, ctrl: &Controller, event: bool, full: bool) {
+    fn impact_maps(&mut self, s: &SensorReading, ctrl: &Controller, event: bool, complete: bool) {
         let (Some(p), Some(tau)) = (self.prev_state, self.prev_tau) else {
             return;
         };
@@ -339,7 +339,7 @@ impl LiftTracker {
                 .free_step(&nu, &tau, dt)
                 .and_then(|v| sys_s.project(&v, contact))
         });
-        if impact_complete(full, Some(&p.box_linvel), &s.box_linvel) {
+        if complete {
             if let Some(l) = maps.last {
                 let nu_s = generalized_velocity(&s.dq, &s.box_linvel, &s.box_angvel);
                 self.m.impact_map_energy_err = relative_energy_err(&sys_s, &nu_s, &l);
@@ -354,11 +354,10 @@ impl LiftTracker {
 
     /// The impact-complete instant and, over the window after it, the pads' velocities
     /// relative to the box (true state, the controller's model for the pad kinematics).
-    fn post_impact_relative(&mut self, s: &SensorReading, ctrl: &Controller, full: bool) {
+    fn post_impact_relative(&mut self, s: &SensorReading, ctrl: &Controller, complete: bool) {
         let m = &mut self.m;
         if m.t_impact_complete.is_nan() {
-            let prev = self.prev_state.as_ref().map(|p| &p.box_linvel);
-            if !impact_complete(full, prev, &s.box_linvel) {
+            if !complete {
                 return;
             }
             m.t_impact_complete = s.t;
@@ -498,8 +497,10 @@ impl Observer for LiftTracker {
         let cmd = &out.command;
         let event = self.count_events(s);
         let full = self.impact_times(s);
-        self.impact_maps(s, ctrl, event, full);
-        self.post_impact_relative(s, ctrl, full);
+        let prev_vel = self.prev_state.as_ref().map(|p| &p.box_linvel);
+        let complete = impact_complete(full, prev_vel, &s.box_linvel);
+        self.impact_maps(s, ctrl, event, complete);
+        self.post_impact_relative(s, ctrl, complete);
         self.pad_slip(s, ctrl);
         self.task_errors(ctrl);
         self.torques(s, cmd, ctrl);

@@ -17,7 +17,7 @@ pub mod closed_loop;
 pub mod compare;
 pub mod exec;
 pub mod progress;
-pub mod rng;
+pub use crate::rng;
 pub mod synthetic;
 pub mod table;
 
