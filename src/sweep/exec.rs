@@ -495,6 +495,24 @@ struct Executed {
     interrupted: bool,
 }
 
+/// Hands the heap's free pages back to the operating system (glibc's `malloc_trim`; a no-op
+/// elsewhere). The workers' allocator arenas otherwise keep the pages a window's runs freed
+/// when a long-lived allocation (a setup calibrated mid-sweep) sits above them, and the
+/// resident size creeps up with the run count although the live heap does not (heaptrack on
+/// the robustness map: the live heap is flat between setups).
+fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn malloc_trim(pad: usize) -> i32;
+        }
+        // SAFETY: malloc_trim only returns unused pages of the allocator's own arenas.
+        unsafe {
+            malloc_trim(0);
+        }
+    }
+}
+
 /// Runs the chunks `todo` in parallel windows, writing each chunk's parts as its window ends.
 fn execute_chunks(
     plan: &Plan,
@@ -542,6 +560,8 @@ fn execute_chunks(
                 return Ok(done);
             }
         }
+        drop(rows);
+        release_free_memory();
     }
     Ok(done)
 }
