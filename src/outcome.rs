@@ -25,6 +25,10 @@ pub enum Outcome {
     /// Box lift: full surface contact on both pads was never reached (the intermediate mode
     /// gave up).
     NoFullContact,
+    /// Box lift: the setup's calibration found no feasible post-impact state (the pads keep
+    /// turning against the box after the nominal impact, thesis sec 4.2 / Fig 4.9), so no
+    /// post-impact reference exists and the run was not simulated.
+    InfeasiblePostState,
     /// ≥ 10 consecutive failed QP solves, or > 5 % of all.
     QpFailed,
     /// Non-finite state, or a joint beyond its limit.
@@ -52,13 +56,14 @@ pub enum OutcomeClass {
 
 impl Outcome {
     /// Every outcome, in the order figures and tables list them (success first).
-    pub const ALL: [Outcome; 11] = [
+    pub const ALL: [Outcome; 12] = [
         Outcome::Lifted,
         Outcome::Ok,
         Outcome::OffTarget,
         Outcome::Slipped,
         Outcome::Dropped,
         Outcome::NoFullContact,
+        Outcome::InfeasiblePostState,
         Outcome::QpFailures,
         Outcome::QpFailed,
         Outcome::Diverged,
@@ -74,6 +79,7 @@ impl Outcome {
             Outcome::Dropped => "dropped",
             Outcome::OffTarget => "off_target",
             Outcome::NoFullContact => "no_full_contact",
+            Outcome::InfeasiblePostState => "infeasible_post_state",
             Outcome::QpFailed => "qp_failed",
             Outcome::Diverged => "diverged",
             Outcome::Ok => "ok",

@@ -29,9 +29,19 @@ pub struct SceneConfig {
     pub friction: f64,
     /// Restitution coefficient (0: inelastic impacts).
     pub restitution: f64,
-    /// rapier `contact_skin` of the pad and box colliders (m): the "skin-thickness
-    /// equivalent" of the thesis's Vortex setting.
-    pub contact_skin: f64,
+    /// rapier's `contact_skin` of the pad and box colliders (m): a contact **margin** (contacts
+    /// start this far before the surfaces touch). Not the thesis's skin: see `skin_thickness`.
+    pub contact_margin: f64,
+    /// Thickness (m) of a compliant skin layer between each pad's plate and its flange (0: rigid
+    /// pads, the thesis's final setting). The thesis's Vortex "skin thickness" (sec 4.2, Figs
+    /// 4.9/4.10) is a soft layer under the box surface in which pad and box can rotate relative
+    /// to each other; in series with a rigid contact that is the same as a soft layer under the
+    /// pad. Mapped to a 6-DOF spring-damper by [`crate::scene::SkinLayer`].
+    pub skin_thickness: f64,
+    /// Young's modulus (Pa) of the skin layer's material.
+    pub skin_modulus: f64,
+    /// Kelvin–Voigt retardation time (s) of the skin material: damping = time × stiffness.
+    pub skin_retardation: f64,
     /// Contact softness: natural frequency (Hz) and damping ratio of rapier's contact constraints.
     pub contact_natural_frequency: f64,
     pub contact_damping_ratio: f64,
@@ -72,7 +82,10 @@ impl Default for SceneConfig {
             box_present: true,
             friction: 0.8,
             restitution: 0.0,
-            contact_skin: 0.0,
+            contact_margin: 0.0,
+            skin_thickness: 0.0,
+            skin_modulus: SKIN_MODULUS,
+            skin_retardation: SKIN_RETARDATION,
             contact_natural_frequency: 60.0,
             contact_damping_ratio: 10.0,
             dt: 1e-3,
@@ -122,5 +135,49 @@ impl SceneConfig {
         let bases = self.mounting.bases(&desc);
         let b = BoxModel::new(self.box_mass, self.box_size, self.gravity());
         Ok(Model::new(&desc, bases, b, self.gravity()))
+    }
+}
+
+/// Default Young's modulus of the skin layer (Pa): a soft elastomer (silicone/natural rubber
+/// are 1–5 MPa; 1 MPa is the soft end).
+pub const SKIN_MODULUS: f64 = 1.0e6;
+/// Default retardation time of the skin material (s): damping = time × stiffness (a
+/// Kelvin–Voigt solid; 2 ms damps the layer's modes within a few control steps).
+pub const SKIN_RETARDATION: f64 = 2.0e-3;
+
+/// The skin as a 6-DOF spring-damper between flange and pad plate, in the pad frame (z = the
+/// contact normal): a bonded layer of thickness t, side a, Young's modulus E and shear
+/// modulus G = E/3 (an incompressible elastomer) has the small-strain stiffnesses
+/// - normal (z): k = E a²/t; shear (x, y): k = G a²/t;
+/// - tilt (about x, y): k = E I/t with I = a⁴/12 (the layer's second moment of area);
+/// - twist (about z): k = G J/t with J = a⁴/6 (the polar moment of the square);
+///
+/// and damping c = τ k per axis (τ: the retardation time). A 2 mm layer of 1 MPa under a 10 cm
+/// pad tilts by 1 mrad under 4 N m: the pad's flange can turn against the box while the plate
+/// stays flat on the face, which is the thesis's infeasible post-impact state (Fig 4.9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkinLayer {
+    /// Stiffness along x, y, z (N/m) and about x, y, z (N m/rad), pad frame.
+    pub stiffness: [f64; 6],
+    /// Damping along x, y, z (N s/m) and about x, y, z (N m s/rad).
+    pub damping: [f64; 6],
+}
+
+impl SkinLayer {
+    /// The layer of a scene with pads of side `pad_side` (None: no skin).
+    pub fn of(scene: &SceneConfig, pad_side: f64) -> Option<SkinLayer> {
+        let t = scene.skin_thickness;
+        if t <= 0.0 {
+            return None;
+        }
+        let (e, a) = (scene.skin_modulus, pad_side);
+        let g = e / 3.0;
+        let area = a * a;
+        let (tilt, twist) = (e * a.powi(4) / 12.0 / t, g * a.powi(4) / 6.0 / t);
+        let stiffness = [g * area / t, g * area / t, e * area / t, tilt, tilt, twist];
+        Some(SkinLayer {
+            stiffness,
+            damping: stiffness.map(|k| scene.skin_retardation * k),
+        })
     }
 }

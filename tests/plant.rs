@@ -454,7 +454,7 @@ fn pad_contact_report() {
 /// The same with a 2 mm contact skin on the pads and the box: the contact starts earlier and
 /// the reported points stay on the pad face (the manifold points ignore the skin).
 #[test]
-fn pad_contact_report_with_contact_skin() {
+fn pad_contact_report_with_contact_margin() {
     pad_contact_report_with_skin(0.002);
 }
 
@@ -466,7 +466,7 @@ fn check_pad_report(p: &PadContact, normal: &Vector3<f64>, cfg: &SceneConfig, wh
         return;
     }
     let side = cfg.pad_side;
-    let skin = cfg.contact_skin;
+    let skin = cfg.contact_margin;
     assert!(p.normal_force > 0.0, "{what}");
     let listed = p.listed_points().len();
     assert!(listed >= 1, "{what}");
@@ -524,7 +524,7 @@ fn pressing_torques(model: &Model, r: &SensorReading, push: f64, damping: f64) -
 
 fn pad_contact_report_with_skin(skin: f64) {
     let mut s = setup(SceneConfig {
-        contact_skin: skin,
+        contact_margin: skin,
         ..SceneConfig::default()
     });
     let (q, dq, normals) = pads_near_box(&s, 0.003, 0.1);

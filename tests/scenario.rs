@@ -46,7 +46,7 @@ fn shipped_scenarios_validate() {
         runs,
         vec![
             ("thesis", 1, 35),
-            ("skin", 2, 70),
+            ("skin", 10, 280),
             ("box-mass", 6, 30),
             ("perturbations", 1, 500),
             ("ci", 2, 4)
@@ -76,8 +76,10 @@ fn shipped_scenarios_validate() {
     assert_eq!(s.gains.direction.weight, 200.0);
     assert_eq!(s.config_names()[0], "nominal");
     let skin = ScenarioFile::load(&root().join("scenarios/skin.toml")).unwrap();
-    assert_eq!(skin.points[1].scenario.setup.pad_side, Some(0.10));
-    assert_eq!(skin.points[1].scenario.scene().unwrap().contact_skin, 0.002);
+    // axes in field-table order (pad_side, then skin_thickness), the last fastest
+    let scene = |i: usize| skin.points[i].scenario.scene().unwrap();
+    assert_eq!((scene(1).pad_side, scene(1).skin_thickness), (0.10, 0.0005));
+    assert_eq!((scene(8).pad_side, scene(8).skin_thickness), (0.20, 0.002));
     // inherited from the base: the reference conditions
     assert_eq!(skin.points[0].scenario.ante, s.ante);
 }

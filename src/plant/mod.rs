@@ -17,7 +17,7 @@
 //!   (`platform_size_xy`, from z = 0 to [`SceneConfig::platform_top`]) centred under the
 //!   nominal box centre.
 //! - Materials: friction `scene.friction` (same value everywhere, so the combine rule is moot),
-//!   restitution `scene.restitution` with [`CoefficientCombineRule::Min`], `contact_skin` on the
+//!   restitution `scene.restitution` with [`CoefficientCombineRule::Min`], `contact_margin` on the
 //!   pad and box colliders.
 //! - Integration: `dt = scene.dt`; rapier's substeps `num_solver_iterations` are
 //!   `scene.solver_iterations` while a pad's AABB is within [`CONTACT_MARGIN`] of the box's
@@ -223,6 +223,17 @@ impl Plant {
             mb.update_rigid_bodies(&mut w.bodies, true);
             // The world is fresh (never stepped): every body still carries rapier's
             // "all changed" flags, so the first step moves the pad colliders to these poses.
+            if let Some(plate) = arm.plate {
+                // The skin at rest: the plate where the rigid pad would be, moving with link 7.
+                let l7 = &w.bodies[arm.links[NJ - 1]];
+                let pose = *l7.position() * convert::to_rpose(&arm.link7_from_plate);
+                let com = pose * w.bodies[plate].local_center_of_mass();
+                let (lin, ang) = (l7.velocity_at_point(com), l7.angvel());
+                let b = &mut w.bodies[plate];
+                b.set_position(pose, true);
+                b.set_linvel(lin, true);
+                b.set_angvel(ang, true);
+            }
         }
         (self.q_now, self.dq_now) = self.read_joint_state();
     }

@@ -5,13 +5,13 @@ use super::convert::{mass_props, to_rpose, to_rvec};
 use super::PlantError;
 use crate::model::description::{ArmDescription, JointDesc, NJ};
 use crate::model::Pose;
-use crate::scene::SceneConfig;
+use crate::scene::{SceneConfig, SkinLayer};
 use nalgebra::Vector3;
 use rapier3d_f64::math::Pose as RPose;
 use rapier3d_f64::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, GenericJoint,
-    GenericJointBuilder, IntegrationParameters, JointAxesMask, MultibodyJointHandle, PhysicsWorld,
-    RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
+    GenericJointBuilder, IntegrationParameters, JointAxesMask, JointAxis, MotorModel,
+    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
 };
 
 /// Handles of one arm.
@@ -30,6 +30,11 @@ pub(super) struct ArmHandles {
     /// The joint descriptions (to reset the joint coordinates exactly).
     pub(super) joint_data: [GenericJoint; NJ],
     pub(super) pad: ColliderHandle,
+    /// With a skin layer: the pad plate's own body (the pad collider's parent), held to link 7
+    /// by the layer's spring-damper; without: the pad collider sits on link 7.
+    pub(super) plate: Option<RigidBodyHandle>,
+    /// link7_from_collider: the rigid pad plate's pose on link 7 (the skin at rest).
+    pub(super) link7_from_plate: Pose,
 }
 
 /// The rapier world and the handles into it (rebuilt by [`Plant::set_state`]).
@@ -79,10 +84,22 @@ fn scene_rules(scene: &SceneConfig) -> Vec<(&'static str, bool)> {
             (0.0..=1.0).contains(&scene.restitution),
         ),
         (
-            "contact_skin must be finite and >= 0",
-            nonneg(scene.contact_skin),
+            "contact_margin must be finite and >= 0",
+            nonneg(scene.contact_margin),
         ),
         ("gravity must be finite", scene.gravity_z.is_finite()),
+        (
+            "skin_thickness must be finite and >= 0",
+            nonneg(scene.skin_thickness),
+        ),
+        (
+            "skin_modulus must be finite and > 0",
+            pos(scene.skin_modulus),
+        ),
+        (
+            "skin_retardation must be finite and >= 0",
+            nonneg(scene.skin_retardation),
+        ),
     ];
     if scene.box_present {
         rules.extend(box_rules(scene));
@@ -189,6 +206,7 @@ pub(super) fn insert_links(
     a: usize,
     base: RigidBodyHandle,
     base_pose: &Pose,
+    pad_on_link7: bool,
 ) -> Result<ArmLinks, PlantError> {
     let mut out = ArmLinks {
         links: [RigidBodyHandle::invalid(); NJ],
@@ -198,7 +216,7 @@ pub(super) fn insert_links(
     let mut parent = base;
     let mut parent_pose = *base_pose;
     for (i, j) in desc.joints.iter().enumerate() {
-        let inertia = if i == NJ - 1 {
+        let inertia = if i == NJ - 1 && pad_on_link7 {
             desc.link7_with_pad()
         } else {
             j.link
@@ -276,24 +294,34 @@ pub(super) fn build_arm(
     base_pose: &Pose,
 ) -> Result<ArmHandles, PlantError> {
     let base = w.insert_body(RigidBodyBuilder::fixed().pose(to_rpose(base_pose)));
+    let pad = &desc.pad;
+    let skin = SkinLayer::of(scene, pad.side);
     let ArmLinks {
         links,
         joints,
         joint_data,
-    } = insert_links(w, desc, a, base, base_pose)?;
-    let pad = &desc.pad;
-    let link7_from_collider = pad.mount.compose(&Pose::from_translation(pad.plate_center));
-    let pad_collider = material(
-        scene,
-        ColliderBuilder::cuboid(0.5 * pad.side, 0.5 * pad.side, 0.5 * pad.thickness)
-            .position(to_rpose(&link7_from_collider))
-            .density(0.0)
-            .contact_skin(scene.contact_skin),
-    )
-    .build();
-    let pad_h = w
-        .colliders
-        .insert_with_parent(pad_collider, links[NJ - 1], &mut w.bodies);
+    } = insert_links(w, desc, a, base, base_pose, skin.is_none())?;
+    let link7_from_plate = pad.mount.compose(&Pose::from_translation(pad.plate_center));
+    let shape = ColliderBuilder::cuboid(0.5 * pad.side, 0.5 * pad.side, 0.5 * pad.thickness)
+        .density(0.0)
+        .contact_skin(scene.contact_margin);
+    let (pad_h, plate) = match skin {
+        None => {
+            let c = material(scene, shape.position(to_rpose(&link7_from_plate))).build();
+            let h = w
+                .colliders
+                .insert_with_parent(c, links[NJ - 1], &mut w.bodies);
+            (h, None)
+        }
+        Some(layer) => {
+            let plate = insert_plate(w, desc, &layer, links[NJ - 1], &link7_from_plate);
+            let c = material(scene, shape).build();
+            (
+                w.colliders.insert_with_parent(c, plate, &mut w.bodies),
+                Some(plate),
+            )
+        }
+    };
     let (dof, link_id) = finish_multibody(w, a, &joints)?;
     Ok(ArmHandles {
         base,
@@ -303,7 +331,49 @@ pub(super) fn build_arm(
         link_id,
         joint_data,
         pad: pad_h,
+        plate,
+        link7_from_plate,
     })
+}
+
+/// The pad plate as its own body (the pad's mass and inertia, link 7 bare), held at
+/// `link7_from_plate` on link 7 by the skin layer: a joint with no locked axis and a
+/// force-based spring-damper motor on each of its six axes (the joint frames are the plate's,
+/// so z is the contact normal). The body's pose is set with the arm's ([`super::Plant::set_state`]).
+fn insert_plate(
+    w: &mut PhysicsWorld,
+    desc: &ArmDescription,
+    layer: &SkinLayer,
+    link7: RigidBodyHandle,
+    link7_from_plate: &Pose,
+) -> RigidBodyHandle {
+    let pad = &desc.pad;
+    let inertia = pad
+        .inertia
+        .transformed(&Pose::from_translation(-pad.plate_center));
+    let body = RigidBodyBuilder::dynamic()
+        .additional_mass_properties(mass_props(&inertia))
+        .can_sleep(false);
+    let plate = w.insert_body(body);
+    let axes = [
+        JointAxis::LinX,
+        JointAxis::LinY,
+        JointAxis::LinZ,
+        JointAxis::AngX,
+        JointAxis::AngY,
+        JointAxis::AngZ,
+    ];
+    let mut joint = GenericJointBuilder::new(JointAxesMask::empty())
+        .local_frame1(to_rpose(link7_from_plate))
+        .local_frame2(RPose::IDENTITY)
+        .contacts_enabled(false);
+    for (i, axis) in axes.into_iter().enumerate() {
+        joint = joint
+            .motor_model(axis, MotorModel::ForceBased)
+            .motor_position(axis, 0.0, layer.stiffness[i], layer.damping[i]);
+    }
+    w.impulse_joints.insert(link7, plate, joint.build(), true);
+    plate
 }
 
 /// The box (a dynamic uniform cuboid at its initial pose) and the fixed platform under it.
@@ -320,7 +390,7 @@ pub(super) fn build_box(
         scene,
         ColliderBuilder::cuboid(0.5 * s.x, 0.5 * s.y, 0.5 * s.z)
             .mass(scene.box_mass)
-            .contact_skin(scene.contact_skin),
+            .contact_skin(scene.contact_margin),
     )
     .build();
     let ch = w.colliders.insert_with_parent(col, bh, &mut w.bodies);

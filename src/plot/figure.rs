@@ -66,6 +66,7 @@ pub fn outcome_color(o: Outcome) -> RGBColor {
         Outcome::Slipped => RGBColor(255, 127, 14),
         Outcome::Dropped => RGBColor(214, 39, 40),
         Outcome::NoFullContact => RGBColor(148, 103, 189),
+        Outcome::InfeasiblePostState => RGBColor(23, 190, 207),
         Outcome::QpFailures => RGBColor(205, 165, 0),
         Outcome::QpFailed => RGBColor(140, 86, 75),
         Outcome::Diverged => RGBColor(227, 119, 194),

@@ -195,9 +195,20 @@ section! {
         restitution: Option<N> => opt, scene(Kind::Num, "–",
             closed(0.0, 1.0, "a restitution coefficient"), setup!(num restitution))
             .doc("restitution coefficient (0 = inelastic)");
-        contact_skin: Option<N> => opt, scene(Kind::Num, "m",
-            closed(0.0, 0.05, "a contact skin thickness (m)"), setup!(num contact_skin))
-            .doc("rapier contact skin of pads and box (\"skin thickness\")");
+        contact_margin: Option<N> => opt, scene(Kind::Num, "m",
+            closed(0.0, 0.05, "a contact margin (m)"), setup!(num contact_margin))
+            .doc("rapier's `contact_skin` of pads and box: contacts start this far before the \
+                  surfaces touch (a margin, not the thesis's skin; was `contact_skin`)");
+        skin_thickness: Option<N> => opt, scene(Kind::Num, "m",
+            closed(0.0, 0.01, "a skin thickness (m)"), setup!(num skin_thickness))
+            .doc("compliant skin layer between each pad plate and its flange (the thesis's \
+                  skin thickness, sec 4.2; 0 = rigid pads)");
+        skin_modulus: Option<N> => opt, scene(Kind::Num, "Pa",
+            closed(1e4, 1e9, "a Young's modulus (Pa)"), setup!(num skin_modulus))
+            .doc("Young's modulus of the skin layer");
+        skin_retardation: Option<N> => opt, scene(Kind::Num, "s",
+            closed(0.0, 0.1, "a retardation time (s)"), setup!(num skin_retardation))
+            .doc("Kelvin–Voigt retardation time of the skin (damping = time × stiffness)");
         contact_natural_frequency: Option<N> => opt, scene(Kind::Num, "Hz",
             open(0.0, 1e4, "a contact natural frequency (Hz)"),
             setup!(num contact_natural_frequency))

@@ -133,6 +133,14 @@ metric_table! {
     /// The same for the linear velocity of the pad centre relative to the box point there,
     /// ‖v_pad − (v_box + ω_box × r)‖ (m/s).
     post_impact_relative_vel: "m/s",
+    /// The relative angular velocity the pads keep for [`SUSTAIN_WINDOW`] (15 ms) within the
+    /// [`LATE_WINDOW`] (100 ms) after `t_impact_complete`: the largest level that
+    /// max_pads ‖ω_pad − ω_box‖ stays at or above for 15 consecutive ms (rad/s; Fig 4.9's 2 mm
+    /// skin: the pads keep turning against the box).
+    post_impact_relative_angvel_sustained: "rad/s",
+    /// max_pads ‖ω_pad − ω_box‖ from 15 ms to 100 ms after `t_impact_complete` (rad/s; Fig
+    /// 4.10 without skin: the surfaces agree a short while after the impact).
+    post_impact_relative_angvel_late: "rad/s",
     /// Largest slide of a pad along the box face after full contact (m).
     max_pad_slip: "m",
     /// Time the controller left the ante-impact mode (s).
@@ -166,6 +174,33 @@ pub const METRIC_NAMES: [&str; METRIC_COUNT] = {
 /// Window after the impact-complete instant over which the post-impact state's feasibility is
 /// measured (s).
 pub const FEASIBILITY_WINDOW: f64 = 0.02;
+/// How long the relative angular velocity must last for
+/// `post_impact_relative_angvel_sustained` (s).
+pub const SUSTAIN_WINDOW: f64 = 0.015;
+/// The window after the impact-complete instant of the sustained and late relative angular
+/// velocities (s).
+pub const LATE_WINDOW: f64 = 0.1;
+
+/// The pads' motion relative to the box at a reading (true state; the controller's model for
+/// the pad kinematics, i.e. the rigid pad frame on the flange): max over both pads of
+/// (‖ω_pad − ω_box‖ in rad/s, ‖v_pad − (v_box + ω_box × r)‖ in m/s at the pad centre).
+pub fn pad_box_relative(model: &crate::model::Model, s: &SensorReading) -> (f64, f64) {
+    let (mut ang, mut lin) = (0.0f64, 0.0f64);
+    for a in 0..2 {
+        let arm = &model.arms[a];
+        let mut d = crate::model::ArmData::default();
+        arm.forward_kinematics(&mut d, &s.q[a]);
+        arm.forward_velocity(&mut d, &s.dq[a]);
+        let pad = arm.pad_pose(&d);
+        let v = arm.point_velocity(&d, crate::model::PAD_LINK, &pad.p);
+        let w_pad = Vector3::new(v[3], v[4], v[5]);
+        let v_pad = Vector3::new(v[0], v[1], v[2]);
+        let v_box = s.box_linvel + s.box_angvel.cross(&(pad.p - s.box_pose.p));
+        ang = ang.max((w_pad - s.box_angvel).norm());
+        lin = lin.max((v_pad - v_box).norm());
+    }
+    (ang, lin)
+}
 
 /// Box velocity change per control step below which the impact counts as complete (m/s).
 pub const IMPACT_SETTLED_DV: f64 = 2e-3;
@@ -235,6 +270,8 @@ pub struct LiftTracker {
     prev_state: Option<SensorReading>,
     maps: ImpactMaps,
     slip_ref: Option<[Vector3<f64>; 2]>,
+    /// The last [`SUSTAIN_WINDOW`] of relative angular velocities after the impact.
+    relative_window: std::collections::VecDeque<f64>,
 }
 
 impl LiftTracker {
@@ -252,6 +289,7 @@ impl LiftTracker {
             prev_state: None,
             maps: ImpactMaps::default(),
             slip_ref: None,
+            relative_window: std::collections::VecDeque::new(),
         }
     }
 
@@ -352,7 +390,7 @@ impl LiftTracker {
         maps.prev_sys = Some(sys_s);
     }
 
-    /// The impact-complete instant and, over the window after it, the pads' velocities
+    /// The impact-complete instant and, over the windows after it, the pads' velocities
     /// relative to the box (true state, the controller's model for the pad kinematics).
     fn post_impact_relative(&mut self, s: &SensorReading, ctrl: &Controller, complete: bool) {
         let m = &mut self.m;
@@ -363,25 +401,32 @@ impl LiftTracker {
             m.t_impact_complete = s.t;
             m.post_impact_relative_angvel = 0.0;
             m.post_impact_relative_vel = 0.0;
+            m.post_impact_relative_angvel_sustained = 0.0;
+            m.post_impact_relative_angvel_late = 0.0;
         }
-        if s.t > m.t_impact_complete + FEASIBILITY_WINDOW + 0.5 * self.set.dt {
+        // time since the completion, with half a step of slack for the clock's round-off
+        let (since, half) = (s.t - m.t_impact_complete, 0.5 * self.set.dt);
+        if since > LATE_WINDOW + half {
             return;
         }
-        let model = ctrl.model();
-        for a in 0..2 {
-            let arm = &model.arms[a];
-            let mut d = crate::model::ArmData::default();
-            arm.forward_kinematics(&mut d, &s.q[a]);
-            arm.forward_velocity(&mut d, &s.dq[a]);
-            let pad = arm.pad_pose(&d);
-            let v = arm.point_velocity(&d, crate::model::PAD_LINK, &pad.p);
-            let w_pad = Vector3::new(v[3], v[4], v[5]);
-            let v_pad = Vector3::new(v[0], v[1], v[2]);
-            let v_box = s.box_linvel + s.box_angvel.cross(&(pad.p - s.box_pose.p));
-            m.post_impact_relative_angvel = m
-                .post_impact_relative_angvel
-                .max((w_pad - s.box_angvel).norm());
-            m.post_impact_relative_vel = m.post_impact_relative_vel.max((v_pad - v_box).norm());
+        let (ang, lin) = pad_box_relative(ctrl.model(), s);
+        if since <= FEASIBILITY_WINDOW + half {
+            m.post_impact_relative_angvel = m.post_impact_relative_angvel.max(ang);
+            m.post_impact_relative_vel = m.post_impact_relative_vel.max(lin);
+        }
+        if since >= SUSTAIN_WINDOW - half {
+            m.post_impact_relative_angvel_late = m.post_impact_relative_angvel_late.max(ang);
+        }
+        let n = (SUSTAIN_WINDOW / self.set.dt).round().max(1.0) as usize;
+        let w = &mut self.relative_window;
+        w.push_back(ang);
+        if w.len() > n {
+            w.pop_front();
+        }
+        if w.len() == n {
+            let low = w.iter().copied().fold(f64::INFINITY, f64::min);
+            m.post_impact_relative_angvel_sustained =
+                m.post_impact_relative_angvel_sustained.max(low);
         }
     }
 

@@ -4,7 +4,7 @@
 
 use super::drive::{drive, Flow, Observer};
 use super::faults::Faults;
-use super::metrics::impact_complete;
+use super::metrics::{impact_complete, pad_box_relative, FEASIBILITY_WINDOW};
 use super::RunOptions;
 use crate::control::detect::ContactCriteria;
 use crate::control::{Controller, ControllerSettings};
@@ -37,11 +37,52 @@ pub struct ImpactCalibration {
     /// First step after which both pads are in full surface contact and the box velocity
     /// changes by less than [`super::IMPACT_SETTLED_DV`] per step.
     pub t_complete: f64,
+    /// The instant the post-impact state was read: the first at or after `t_complete` from
+    /// which the pads move with the box over the feasibility window (= `t_complete` for rigid
+    /// pads).
+    pub t_state: f64,
+    /// Largest relative angular (rad/s) and linear (m/s) velocity of the pads over the
+    /// feasibility window from `t_state`.
+    pub relative_angvel: f64,
+    pub relative_vel: f64,
     pub box_pos: [f64; 3],
     pub box_vel: [f64; 3],
     pub box_angvel: [f64; 3],
     pub dir: [[f64; 3]; 2],
     pub dirvel: [[f64; 3]; 2],
+}
+
+/// Tolerances of a feasible post-impact state (sec 4.2): contact constraints hold the pads'
+/// surfaces on the box's, so after the impact the pads must move with the box. The largest
+/// ‖ω_pad − ω_box‖ (rad/s) over the feasibility window: rigid pads stay below 0.005 rad/s in
+/// the thesis setup, a 2 mm skin keeps 0.05–0.2 rad/s for tens of ms (Fig 4.9).
+pub const FEASIBLE_ANGVEL: f64 = 0.02;
+/// The same for the pad centre's velocity relative to the box point there (m/s; rigid pads:
+/// ≤ 0.001 m/s).
+pub const FEASIBLE_VEL: f64 = 0.01;
+/// How long after the impact's completion the calibration looks for a feasible instant (s).
+/// The thesis took its post-impact state 15 ms after the impact, once the angular velocities
+/// agreed (t = 1.015 s, Fig 4.10); a state that is still infeasible this late is refused.
+pub const FEASIBLE_SEARCH: f64 = 0.05;
+
+/// The calibration's nominal impact produced no feasible post-impact state: the pads still
+/// move against the box ([`FEASIBLE_ANGVEL`], [`FEASIBLE_VEL`]) over the [`FEASIBILITY_WINDOW`]
+/// at every instant up to [`FEASIBLE_SEARCH`] after the impact's completion, so no post-impact
+/// reference with contact constraints can pass through it (thesis sec 4.2, Fig 4.9). A sweep
+/// records it as the outcome `infeasible_post_state`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "infeasible post-impact state: the nominal impact was complete at t = {t_complete:.3} s, but up to {search_ms:.0} ms later the pads still turn against the box by up to {angvel:.3} rad/s and slide by {vel:.4} m/s within {window_ms:.0} ms (feasible: ≤ {tol_ang} rad/s and ≤ {tol_vel} m/s); no post-impact reference is built on it (a compliant skin, `setup.skin_thickness`, does this: thesis sec 4.2)"
+)]
+pub struct InfeasiblePostState {
+    pub t_complete: f64,
+    /// The smallest window maxima found over the search (rad/s, m/s).
+    pub angvel: f64,
+    pub vel: f64,
+    pub search_ms: f64,
+    pub window_ms: f64,
+    pub tol_ang: f64,
+    pub tol_vel: f64,
 }
 
 /// Which controller modes a run may use.
@@ -102,7 +143,9 @@ impl Setup {
         let post_spec = scenario.post_spec(&nominal);
         let refs = build(&model, &scenario.ante_spec()?, &post_spec)
             .context("building the reference trajectories")?;
-        let (t1, s) = simulate_nominal_impact(scenario, &nominal, &model, &refs)?;
+        let (t1, t_complete, feasible) =
+            simulate_nominal_impact(scenario, &nominal, &model, &refs)?;
+        let (s, relative_angvel, relative_vel) = feasible;
         let dirs = link4_directions(&model, &refs, &s);
         let spec = post_spec_through(post_spec, &s, dirs);
         let refs = build(&model, &scenario.ante_spec()?, &spec)
@@ -110,7 +153,10 @@ impl Setup {
             .with_sample_table(nominal.dt, sample_horizon(scenario));
         let cal = ImpactCalibration {
             t_first_contact: t1,
-            t_complete: s.t,
+            t_complete,
+            t_state: s.t,
+            relative_angvel,
+            relative_vel,
             box_pos: v3(&s.box_pose.p),
             box_vel: v3(&s.box_linvel),
             box_angvel: v3(&s.box_angvel),
@@ -133,17 +179,30 @@ pub fn nominal_scene(scene: &SceneConfig) -> SceneConfig {
 }
 
 /// Watches the nominal run for the first contact and the completed impact (both pads in full
-/// surface contact, box velocity settled).
-struct ImpactCompletion {
+/// surface contact, box velocity settled), then records the pads' motion relative to the box
+/// for the feasibility search.
+struct ImpactCompletion<'m> {
     crit: ContactCriteria,
     pad_side: f64,
+    model: &'m Model,
     first: Option<f64>,
     prev_v: Option<Vector3<f64>>,
-    found: Option<SensorReading>,
+    /// Readings from the completion on, with the relative (angular, linear) velocities.
+    after: Vec<(SensorReading, f64, f64)>,
 }
 
-impl Observer for ImpactCompletion {
+impl Observer for ImpactCompletion<'_> {
     fn before(&mut self, s: &SensorReading) -> Flow {
+        if let Some(t0) = self.after.first().map(|(r, ..)| r.t) {
+            let (ang, lin) = pad_box_relative(self.model, s);
+            self.after.push((*s, ang, lin));
+            let end = t0 + FEASIBLE_SEARCH + FEASIBILITY_WINDOW;
+            return if s.t > end - 0.5e-6 {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            };
+        }
         let crit = &self.crit;
         if self.first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
             self.first = Some(s.t);
@@ -151,8 +210,8 @@ impl Observer for ImpactCompletion {
         if self.first.is_some() {
             let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.pad_side));
             if impact_complete(full, self.prev_v.as_ref(), &s.box_linvel) {
-                self.found = Some(*s);
-                return Flow::Stop;
+                let (ang, lin) = pad_box_relative(self.model, s);
+                self.after.push((*s, ang, lin));
             }
         }
         self.prev_v = Some(s.box_linvel);
@@ -160,14 +219,56 @@ impl Observer for ImpactCompletion {
     }
 }
 
+/// The first reading at which the post-impact state is feasible: the pads' relative
+/// velocities stay within the tolerances over the feasibility window from it. Returns the
+/// reading and its window maxima, or the infeasibility (with the best window found).
+fn first_feasible(
+    after: &[(SensorReading, f64, f64)],
+    dt: f64,
+) -> std::result::Result<(SensorReading, f64, f64), InfeasiblePostState> {
+    let t0 = after[0].0.t;
+    let mut best = (f64::INFINITY, f64::INFINITY);
+    for (i, (s, ..)) in after.iter().enumerate() {
+        if s.t > t0 + FEASIBLE_SEARCH + 0.5 * dt {
+            break;
+        }
+        let window: Vec<_> = after[i..]
+            .iter()
+            .take_while(|(r, ..)| r.t <= s.t + FEASIBILITY_WINDOW + 0.5 * dt)
+            .collect();
+        let (ang, lin) = window
+            .iter()
+            .fold((0.0f64, 0.0f64), |(a, l), (_, x, y)| (a.max(*x), l.max(*y)));
+        let complete = window
+            .last()
+            .is_some_and(|(r, ..)| r.t >= s.t + FEASIBILITY_WINDOW - 0.5 * dt);
+        if complete && ang <= FEASIBLE_ANGVEL && lin <= FEASIBLE_VEL {
+            return Ok((*s, ang, lin));
+        }
+        if complete && ang < best.0 {
+            best = (ang, lin);
+        }
+    }
+    Err(InfeasiblePostState {
+        t_complete: t0,
+        angvel: best.0,
+        vel: best.1,
+        search_ms: FEASIBLE_SEARCH * 1e3,
+        window_ms: FEASIBILITY_WINDOW * 1e3,
+        tol_ang: FEASIBLE_ANGVEL,
+        tol_vel: FEASIBLE_VEL,
+    })
+}
+
 /// The nominal configuration tracking the extended ante-impact reference into the box (ante
-/// mode only): (first contact time, reading at the completed impact).
+/// mode only): (first contact time, impact-complete time, the feasible post-impact reading and
+/// its relative angular and linear velocities).
 fn simulate_nominal_impact(
     scenario: &Scenario,
     nominal: &SceneConfig,
     model: &Model,
     refs: &References,
-) -> Result<(f64, SensorReading)> {
+) -> Result<(f64, f64, (SensorReading, f64, f64))> {
     let desc = nominal.arm_description()?;
     let mut plant = Plant::new(&desc, nominal, nominal.mounting.bases(&desc))?;
     plant.set_state(&scenario.initial_q("nominal")?, &[VecJ::zeros(); 2]);
@@ -180,9 +281,10 @@ fn simulate_nominal_impact(
     let mut watch = ImpactCompletion {
         crit: settings.contact,
         pad_side: nominal.pad_side,
+        model,
         first: None,
         prev_v: None,
-        found: None,
+        after: Vec::new(),
     };
     let mut ctrl = Controller::new(model.clone(), refs.clone(), &scenario.gains, settings);
     let n = (scenario.timing.ante_tf / scenario.timing.control_period).round() as usize;
@@ -194,8 +296,12 @@ fn simulate_nominal_impact(
         &mut Faults::none(),
         &mut [&mut watch],
     );
-    match (watch.first, watch.found) {
-        (Some(t1), Some(s)) => Ok((t1, s)),
+    match (watch.first, watch.after.first()) {
+        (Some(t1), Some((s, ..))) => {
+            let t_complete = s.t;
+            let feasible = first_feasible(&watch.after, scenario.timing.control_period)?;
+            Ok((t1, t_complete, feasible))
+        }
         _ => anyhow::bail!(
             "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
             scenario.name,

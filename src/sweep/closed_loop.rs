@@ -3,6 +3,7 @@
 //! [`crate::sim::LiftMetrics`] (null where the driver reports NaN).
 
 use super::{RunRecord, RunSpec, Runner};
+use crate::outcome::Outcome;
 use crate::scenario::{Ante, Gains, Post, Scenario, Timing};
 use crate::scene::SceneConfig;
 use crate::sim::{run_with, RunOptions, Setup};
@@ -33,33 +34,55 @@ impl SetupKey {
     }
 }
 
-/// A setup calibrated at most once; later users wait for the first.
+/// How the message of [`crate::sim::setup::InfeasiblePostState`] starts (the cache keeps a
+/// calibration's error as its message).
+const INFEASIBLE: &str = "infeasible post-impact state";
+
+/// A setup calibrated at most once while it is cached; later users wait for the first.
 type Calibration = Arc<OnceLock<Result<Arc<Setup>, String>>>;
+
+/// Calibrated setups kept at once (a setup's reference sample table is ≈ 2 MB). A sweep's
+/// runs come point by point, so the setups in use at any moment are few; a setup evicted and
+/// needed again is calibrated again, to the same bits (the calibration is deterministic), so
+/// the bound changes wall time at most, never a result, and keeps memory flat in the number of
+/// setups as well as of runs.
+pub const SETUP_CACHE: usize = 16;
 
 /// Runs the full closed-loop lift. The setup of each distinct nominal configuration (box
 /// mass, pad size, skin, friction, …, gains and reference conditions — the box pose
 /// perturbation excluded) is calibrated once per [`SetupKey`] — the nominal impact is
 /// simulated and the post-impact reference built through the measured post-impact state —
-/// and reused by every perturbed run of that setup.
+/// and reused by every perturbed run of that setup (the [`SETUP_CACHE`] most recently used
+/// setups are kept).
 #[derive(Debug, Default)]
 pub struct ClosedLoopRunner {
-    /// A handful of distinct setups per sweep: a linear search by value.
+    /// At most [`SETUP_CACHE`] setups, least recently used first: a linear search by value.
     cache: Mutex<Vec<(SetupKey, Calibration)>>,
 }
 
 impl ClosedLoopRunner {
-    /// The calibration slot of a key (created empty on first use).
+    /// The calibration slot of a key (created empty on first use), now the most recently used;
+    /// the least recently used slot goes when the cache is full (its runs in flight keep it).
     fn slot(&self, key: SetupKey) -> Result<Calibration> {
         let mut cache = self
             .cache
             .lock()
             .map_err(|_| anyhow!("setup cache poisoned"))?;
-        if let Some((_, c)) = cache.iter().find(|(k, _)| *k == key) {
-            return Ok(c.clone());
+        let entry = match cache.iter().position(|(k, _)| *k == key) {
+            Some(i) => cache.remove(i),
+            None => (key, Calibration::default()),
+        };
+        let c = entry.1.clone();
+        cache.push(entry);
+        if cache.len() > SETUP_CACHE {
+            cache.remove(0);
         }
-        let c = Calibration::default();
-        cache.push((key, c.clone()));
         Ok(c)
+    }
+
+    /// Setups cached now (for tests).
+    pub fn cached_setups(&self) -> usize {
+        self.cache.lock().map(|c| c.len()).unwrap_or(0)
     }
 
     fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup> {
@@ -88,7 +111,15 @@ impl ClosedLoopRunner {
 impl Runner for ClosedLoopRunner {
     fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord> {
         let sc = &*spec.resolved;
-        let setup = self.setup(sc, &spec.scene)?;
+        let setup = match self.setup(sc, &spec.scene) {
+            Ok(s) => s,
+            // a calibration that finds no feasible post-impact state is an outcome of the
+            // setup's physics, not a software failure
+            Err(e) if e.to_string().starts_with(INFEASIBLE) => {
+                return Ok(RunRecord::new(Outcome::InfeasiblePostState))
+            }
+            Err(e) => return Err(e),
+        };
         let opts = RunOptions {
             config: spec.config.clone(),
             q0: Some(spec.q0),
@@ -113,5 +144,39 @@ impl Runner for ClosedLoopRunner {
             },
             wall_ms: f64::NAN,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cache keeps the most recently used setups: a setup in use stays, the least recently
+    /// used goes, and an evicted setup gets a fresh slot (calibrated again when used).
+    #[test]
+    fn setup_cache_is_bounded_and_keeps_the_recent() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml");
+        let sc = Scenario::load(&path).unwrap();
+        let scene = sc.scene().unwrap();
+        let key = |m: usize| {
+            let mut s = scene.clone();
+            s.box_mass = 1.0 + m as f64 * 0.125;
+            SetupKey::new(&sc, &s)
+        };
+        let r = ClosedLoopRunner::default();
+        let first = r.slot(key(0)).unwrap();
+        for m in 1..SETUP_CACHE {
+            r.slot(key(m)).unwrap();
+        }
+        assert_eq!(r.cached_setups(), SETUP_CACHE);
+        // key 0 used again: now the most recent, the same slot
+        assert!(Arc::ptr_eq(&first, &r.slot(key(0)).unwrap()));
+        // one more setup: the least recently used (key 1) goes, key 0 stays
+        r.slot(key(SETUP_CACHE)).unwrap();
+        assert_eq!(r.cached_setups(), SETUP_CACHE);
+        assert!(Arc::ptr_eq(&first, &r.slot(key(0)).unwrap()));
+        let again = r.slot(key(1)).unwrap();
+        assert!(again.get().is_none(), "an evicted setup gets a fresh slot");
+        assert_eq!(r.cached_setups(), SETUP_CACHE);
     }
 }

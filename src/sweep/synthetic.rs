@@ -36,7 +36,7 @@ impl Runner for SyntheticRunner {
         let mut rng = super::rng::Rng::new(spec.run_seed);
         let noise = 1e-3 * rng.uniform();
         let sc = &spec.scene;
-        let t1 = s.timing.tau + sc.box_offset.y.abs() / 0.33 - sc.contact_skin / 0.33 + noise;
+        let t1 = s.timing.tau + sc.box_offset.y.abs() / 0.33 - sc.contact_margin / 0.33 + noise;
         let gap = (sc.box_offset.y.abs() + sc.box_yaw.abs() * 0.15) / 0.33;
         let mut m = LiftMetrics::nan();
         m.t_first_impact = t1;

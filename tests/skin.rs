@@ -1,0 +1,113 @@
+//! The skin layer (issue "A skin-thickness equivalent that behaves like the thesis's skin"):
+//! with a compliant skin the pads keep turning against the box after the impact (thesis Fig
+//! 4.9), without it they move with the box (Fig 4.10); the calibration refuses to build a
+//! post-impact reference on the infeasible state, and a sweep records that as an outcome.
+
+use refspread::outcome::Outcome;
+use refspread::scenario::{Scenario, ScenarioFile};
+use refspread::sim::setup::InfeasiblePostState;
+use refspread::sim::{run_with, RunOptions, Setup};
+use refspread::sweep::{self, Plan, SweepOptions};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The thesis scenario with 10 cm pads (the thesis's Figs 4.9/4.10) and a skin.
+fn scenario(skin: f64) -> Scenario {
+    let mut sc = Scenario::load(&root().join("scenarios/thesis.toml")).unwrap();
+    sc.setup.pad_side = Some(0.10);
+    sc.setup.skin_thickness = Some(skin);
+    sc
+}
+
+#[test]
+fn rigid_pads_calibrate_at_a_feasible_state_soon_after_the_impact() {
+    use refspread::sim::setup::{FEASIBLE_ANGVEL, FEASIBLE_VEL};
+    // the thesis's 20 cm pads: feasible at the completed impact
+    let mut thesis = scenario(0.0);
+    thesis.setup.pad_side = Some(0.20);
+    let (_, cal) = Setup::calibrated(&thesis, &thesis.scene().unwrap()).unwrap();
+    println!("0 mm skin, 20 cm pads: {cal:?}");
+    assert_eq!(
+        cal.t_state, cal.t_complete,
+        "the completed impact is feasible"
+    );
+    // 10 cm pads: within the thesis's 15 ms of the first contact (its t = 1.015 s)
+    let sc = scenario(0.0);
+    let (_, cal) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    println!("0 mm skin, 10 cm pads: {cal:?}");
+    assert!(cal.t_state - cal.t_first_contact <= 0.0165, "{cal:?}");
+    assert!(cal.t_state >= cal.t_complete);
+    assert!(
+        cal.relative_angvel <= FEASIBLE_ANGVEL,
+        "{}",
+        cal.relative_angvel
+    );
+    assert!(cal.relative_vel <= FEASIBLE_VEL, "{}", cal.relative_vel);
+}
+
+#[test]
+fn a_2mm_skin_makes_the_post_impact_state_infeasible() {
+    let sc = scenario(0.002);
+    let err = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap_err();
+    let inf = err
+        .downcast_ref::<InfeasiblePostState>()
+        .unwrap_or_else(|| panic!("expected InfeasiblePostState, got {err:#}"));
+    println!("2 mm skin, 10 cm pads: {inf}");
+    assert!(inf.angvel >= 0.05, "{inf:?}");
+    assert!(err.to_string().contains("infeasible post-impact state"));
+}
+
+/// The contrast of Figs 4.9/4.10 in the run metrics: the plant with and without the skin, the
+/// same (rigid-pad) references and controller.
+#[test]
+fn the_skin_keeps_the_pads_turning_against_the_box() {
+    let rigid = scenario(0.0);
+    let (base, _) = Setup::calibrated(&rigid, &rigid.scene().unwrap()).unwrap();
+    let lift = |skin: f64| {
+        let mut setup = base.clone();
+        setup.scene.skin_thickness = skin;
+        let opts = RunOptions::default(); // nominal, open-loop
+        run_with(&rigid, &setup, &opts).unwrap().summary.lift
+    };
+    let (none, skin) = (lift(0.0), lift(0.002));
+    println!(
+        "0 mm: sustained {:.4} late {:.4} max {:.4}; 2 mm: sustained {:.4} late {:.4} max {:.4} rad/s",
+        none.post_impact_relative_angvel_sustained,
+        none.post_impact_relative_angvel_late,
+        none.post_impact_relative_angvel,
+        skin.post_impact_relative_angvel_sustained,
+        skin.post_impact_relative_angvel_late,
+        skin.post_impact_relative_angvel
+    );
+    // Fig 4.9: ≥ 0.05 rad/s for ≥ 15 ms after the impact
+    assert!(skin.post_impact_relative_angvel_sustained >= 0.05);
+    // Fig 4.10: within 0.01 rad/s from 15 ms after the impact
+    assert!(none.post_impact_relative_angvel_late <= 0.01);
+    assert!(none.post_impact_relative_angvel_sustained < 0.01);
+}
+
+#[test]
+fn a_sweep_records_the_infeasible_state_as_an_outcome() {
+    let dir = std::env::temp_dir().join(format!("refspread-skin-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("skin.toml");
+    let base = root().join("scenarios/thesis.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "base = {base:?}\nname = \"skin-outcome\"\nconfigs = [\"nominal\"]\nvariants = [\"open-loop\", \"no-rs\"]\n[setup]\npad_side = 0.10\nskin_thickness = 0.002\n"
+        ),
+    )
+    .unwrap();
+    let plan = Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap();
+    let runner = sweep::default_runner().unwrap();
+    let out = dir.join("out");
+    let s = sweep::run_sweep(&plan, runner.as_ref(), &SweepOptions::new(&out)).unwrap();
+    assert_eq!(s.outcomes.get(Outcome::InfeasiblePostState), 2, "{s:?}");
+    assert!(Path::new(&out.join("runs.parquet")).is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
