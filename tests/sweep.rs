@@ -259,7 +259,11 @@ fn shards_and_merge_equal_the_single_sweep() {
     // an incomplete set of shards is refused, nothing written
     let merged = d.join("merged");
     let e = format!("{:#}", sweep::merge(&parts[..2], &merged).unwrap_err());
-    assert!(e.contains("chunks are in none of the given folders"), "{e}");
+    assert!(
+        e.contains("70 of 210 runs are in none of the given folders (runs 140–209)")
+            && e.contains("shard 3/3 (runs 140–209): none of the given folders holds it"),
+        "{e}"
+    );
     assert!(!merged.exists());
     sweep::merge(&parts, &merged).unwrap();
     assert!(bytes(&merged.join("runs.parquet")) == bytes(&full.join("runs.parquet")));
@@ -277,6 +281,223 @@ fn shards_and_merge_equal_the_single_sweep() {
             .unwrap();
     assert_eq!(m["status"], "complete");
     assert_eq!(m["merged_from"].as_array().unwrap().len(), 3);
+}
+
+fn manifest(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
+}
+
+/// Runs every shard of `n` into `d/<tag>-K`, returning the folders.
+fn all_shards(plan: &Plan, d: &Path, tag: &str, n: usize) -> Vec<PathBuf> {
+    (1..=n)
+        .map(|k| {
+            let out = d.join(format!("{tag}-{k}"));
+            let mut o = opts(&out, 1 + k % 2);
+            o.shard = Some((k, n));
+            let s = sweep::run_sweep(plan, &TestRunner, &o).unwrap();
+            assert_eq!(s.status, exec::SweepStatus::ShardComplete);
+            assert!(!s.tables_written && !out.join("runs.parquet").exists());
+            assert_eq!(s.ran, s.runs);
+            out
+        })
+        .collect()
+}
+
+#[test]
+fn run_level_shards_are_contiguous_balanced_and_merge_byte_identical() {
+    let d = tmpdir("run-shards");
+    let plan = plan(&d);
+    let full = d.join("full");
+    sweep::run_sweep(&plan, &TestRunner, &opts(&full, 2)).unwrap();
+    let want = bytes(&full.join("runs.parquet"));
+    // the ranges tile the run list, in order, sizes within one run of each other
+    for n in [1, 2, 3, 7, 13, 64, 209, 210] {
+        let r: Vec<_> = (1..=n)
+            .map(|k| exec::shard_runs(210, k, n).unwrap())
+            .collect();
+        assert_eq!(r[0].start, 0);
+        assert_eq!(r[n - 1].end, 210);
+        assert!(r.windows(2).all(|w| w[0].end == w[1].start), "{n}: {r:?}");
+        let (lo, hi) = (
+            r.iter().map(|x| x.len()).min().unwrap(),
+            r.iter().map(|x| x.len()).max().unwrap(),
+        );
+        assert!(lo >= 1 && hi - lo <= 1, "{n}: {lo}..{hi}");
+    }
+    assert_eq!(exec::shard_runs(4, 4, 4).unwrap(), 3..4);
+    assert_eq!(exec::shard_runs(4, 3, 3).unwrap(), 2..4);
+    // shards that cut chunks (7: 30 runs each), one per run (210), and one shard of all runs
+    for n in [1, 7, 13, 210] {
+        let parts = all_shards(&plan, &d, &format!("n{n}"), n);
+        let merged = d.join(format!("merged-{n}"));
+        sweep::merge(&parts, &merged).unwrap();
+        assert!(
+            bytes(&merged.join("runs.parquet")) == want,
+            "{n} shards: merged runs.parquet differs from the single sweep"
+        );
+        let t = read(&merged.join("timing.parquet"));
+        assert_eq!(t.height(), 210);
+        assert_eq!(manifest(&merged)["status"], "complete");
+    }
+    // a shard holding every run is still a shard: parts only, `shard-complete`
+    let m = manifest(&d.join("n1-1"));
+    assert_eq!(m["status"], "shard-complete");
+    assert_eq!(m["shard"]["runs"], serde_json::json!([0, 210]));
+    // shard 2 of 7 is runs 30..60: a piece of chunk 0 and most of chunk 1
+    let mut names: Vec<String> = std::fs::read_dir(d.join("n7-2/parts"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "runs-000000-000030-000032.parquet",
+            "runs-000001-000032-000060.parquet",
+            "timing-000000-000030-000032.parquet",
+            "timing-000001-000032-000060.parquet"
+        ]
+    );
+    // more shards than runs: an error before anything is written
+    let out = d.join("too-many");
+    let mut o = opts(&out, 1);
+    o.shard = Some((1, 211));
+    let e = format!(
+        "{:#}",
+        sweep::run_sweep(&plan, &TestRunner, &o).unwrap_err()
+    );
+    assert!(
+        e.contains("the sweep has 210 runs: expected N <= 210"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn an_interrupted_shard_resumes_only_its_unfinished_runs() {
+    let d = tmpdir("shard-resume");
+    let plan = plan(&d);
+    let full = d.join("full");
+    sweep::run_sweep(&plan, &TestRunner, &opts(&full, 2)).unwrap();
+    let mut parts = all_shards(&plan, &d, "s", 7);
+    // shard 2/7 (runs 30..60, two parts) stopped after its first part (2 runs)
+    let out = d.join("s-2");
+    let mut o = opts(&out, 2);
+    o.shard = Some((2, 7));
+    o.stop_after_chunks = Some(1);
+    let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+    assert_eq!((s.ran, s.status), (2, exec::SweepStatus::Interrupted));
+    assert!(!out.join("parts/runs-000001-000032-000060.parquet").exists());
+    assert_eq!(manifest(&out)["status"], "interrupted");
+    // the merge refuses, naming the unfinished shard, and writes nothing
+    let merged = d.join("merged");
+    let e = format!("{:#}", sweep::merge(&parts, &merged).unwrap_err());
+    assert!(
+        e.contains("28 of 210 runs are in none of the given folders (runs 32–59)")
+            && e.contains(&format!(
+                "shard 2/7 (runs 30–59) in {} is `interrupted`",
+                out.display()
+            )),
+        "{e}"
+    );
+    assert!(!merged.exists());
+    // another --shard on resume is refused
+    let mut o = opts(&out, 1);
+    o.resume = true;
+    o.shard = Some((2, 6));
+    let e = format!(
+        "{:#}",
+        sweep::run_sweep(&plan, &TestRunner, &o).unwrap_err()
+    );
+    assert!(
+        e.contains("holds shard 2/7 of this sweep, not shard 2/6"),
+        "{e}"
+    );
+    // resume: only the 28 runs of the missing part run again
+    o.shard = Some((2, 7));
+    let s = sweep::run_sweep(&plan, &TestRunner, &o).unwrap();
+    assert_eq!(
+        (s.runs, s.skipped, s.ran, s.status),
+        (30, 2, 28, exec::SweepStatus::ShardComplete)
+    );
+    assert_eq!(s.shard_runs, Some(30..60));
+    sweep::merge(&parts, &merged).unwrap();
+    assert!(bytes(&merged.join("runs.parquet")) == bytes(&full.join("runs.parquet")));
+    // a shard of another sweep, or a missing shard folder: refused, named, nothing written
+    let other = d.join("other");
+    let plan2 = Plan::new(
+        None,
+        vec![ScenarioFile::parse(
+            &scenario_text().replace("seeds = 3", "seeds = 2"),
+            &d.join("t.toml").display().to_string(),
+        )
+        .unwrap()],
+    )
+    .unwrap();
+    let mut o = opts(&other, 1);
+    o.shard = Some((2, 7));
+    sweep::run_sweep(&plan2, &TestRunner, &o).unwrap();
+    let merged2 = d.join("merged2");
+    let mut mixed = parts.clone();
+    mixed[1] = other.clone();
+    let e = format!("{:#}", sweep::merge(&mixed, &merged2).unwrap_err());
+    assert!(
+        e.contains(&format!("{}: belongs to another sweep", other.display())),
+        "{e}"
+    );
+    parts[3] = d.join("never-ran");
+    let e = format!("{:#}", sweep::merge(&parts, &merged2).unwrap_err());
+    assert!(
+        e.contains(&format!(
+            "{}: no such folder",
+            d.join("never-ran").display()
+        )),
+        "{e}"
+    );
+    assert!(!merged2.exists());
+}
+
+#[test]
+fn cli_shard_4_of_4_of_the_ci_file_runs_one_run() {
+    let d = tmpdir("cli-shard");
+    let ci = root().join("scenarios/ci.toml");
+    let o = bin()
+        .arg("sweep")
+        .arg(&ci)
+        .arg("--dry-run")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stdout).contains("4 runs in 1 chunk"));
+    let out = d.join("s4");
+    let o = bin()
+        .args(["sweep", "--runner", "synthetic", "--shard", "4/4"])
+        .arg(&ci)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("1/1 runs run now (0 skipped)")
+            && err.contains("shard 4/4 complete, run 3 (1 run)")
+            && err.contains("no tables"),
+        "{err}"
+    );
+    assert!(!out.join("runs.parquet").exists());
+    let o = bin()
+        .args(["sweep", "--runner", "synthetic", "--shard", "1/5"])
+        .arg(&ci)
+        .arg("--out")
+        .arg(d.join("s5"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("the sweep has 4 runs: expected N <= 4"),
+        "{err}"
+    );
+    assert!(!d.join("s5").exists());
 }
 
 fn bin() -> Command {

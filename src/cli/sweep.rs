@@ -42,7 +42,8 @@ pub struct SweepArgs {
     /// Write one trace Parquet per run to <out>/traces/.
     #[arg(long)]
     pub traces: bool,
-    /// Run only the K-th of N disjoint slices (1-based), e.g. 3/8; combine with `merge`.
+    /// Run only the K-th of N disjoint contiguous slices of the run list (1-based), e.g. 3/8:
+    /// parts only, combined with `merge`; N at most the run count.
     #[arg(long, value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
     /// Print the run count and write nothing.
@@ -139,7 +140,7 @@ pub fn expand_paths(paths: &[PathBuf]) -> Vec<PathBuf> {
 
 /// The default sweep name for a single folder argument: the folder's name
 /// (`sweep scenarios/` → `results/scenarios/`).
-fn folder_name(paths: &[PathBuf]) -> Option<String> {
+pub(super) fn folder_name(paths: &[PathBuf]) -> Option<String> {
     match paths {
         [p] if p.is_dir() => p
             .canonicalize()
@@ -150,7 +151,7 @@ fn folder_name(paths: &[PathBuf]) -> Option<String> {
 }
 
 /// Load every file; report every invalid one; fail if any is.
-fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
+pub(super) fn load_all(paths: &[PathBuf]) -> Result<Vec<ScenarioFile>> {
     let mut files = Vec::new();
     let mut bad = 0;
     let all = expand_paths(paths);
@@ -227,13 +228,23 @@ fn plan_and_out(
 
 pub fn sweep(args: &SweepArgs) -> Result<()> {
     let (plan, out) = plan_and_out(&args.scenarios, &args.name, &args.out, "results")?;
+    let shard = args
+        .shard
+        .map(|(k, n)| sweep::exec::shard_runs(plan.len(), k, n).map(|r| (k, n, r)))
+        .transpose()?;
     if args.dry_run {
+        let chunks = sweep::exec::chunk_count(plan.len());
         println!(
-            "sweep `{}`: {} runs in {} chunks → {}",
+            "sweep `{}`: {} run{} in {chunks} chunk{} → {}{}",
             plan.name,
             plan.len(),
-            sweep::exec::chunk_count(plan.len()),
-            out.display()
+            plural(plan.len()),
+            plural(chunks),
+            out.display(),
+            match &shard {
+                Some((k, n, r)) => format!("; shard {k}/{n}: {}", runs_text(r)),
+                None => String::new(),
+            }
         );
         return Ok(());
     }
@@ -261,19 +272,43 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         command_line: std::env::args().collect(),
     };
     let s = sweep::run_sweep(&plan, runner.as_ref(), &opts)?;
-    let what = if s.tables_written {
-        format!("{} written", out.join("runs.parquet").display())
-    } else {
-        format!(
-            "shard parts in {} (combine with `refspread merge`)",
+    let what = match (&shard, s.status) {
+        (_, sweep::exec::SweepStatus::Complete) => {
+            format!("{} written", out.join("runs.parquet").display())
+        }
+        (Some((k, n, r)), sweep::exec::SweepStatus::ShardComplete) => format!(
+            "shard {k}/{n} complete, {}: its parts are in {}, no tables (combine every shard with `refspread merge`)",
+            runs_text(r),
             out.join("parts").display()
-        )
+        ),
+        _ => format!(
+            "interrupted: finished parts are in {} (continue with --resume)",
+            out.join("parts").display()
+        ),
     };
     eprintln!(
         "sweep `{}`: {}/{} runs run now ({} skipped): {}; {what}",
         plan.name, s.ran, s.runs, s.skipped, s.outcomes
     );
     Ok(())
+}
+
+pub(super) fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
+/// `runs 3–5 (3 runs)` / `run 3 (1 run)`.
+fn runs_text(r: &std::ops::Range<usize>) -> String {
+    format!(
+        "{} ({} run{})",
+        sweep::exec::span(r),
+        r.len(),
+        plural(r.len())
+    )
 }
 
 pub fn merge(args: &MergeArgs) -> Result<()> {

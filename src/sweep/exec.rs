@@ -3,6 +3,10 @@
 //! final tables concatenate the parts in chunk order, one Parquet row group per chunk. Chunk
 //! boundaries never depend on the thread count, so the tables are byte-identical for any
 //! thread count, after a resume, and after a shard merge.
+//!
+//! A shard (`--shard K/N`) takes a contiguous range of runs ([`shard_runs`]); where its range
+//! cuts a chunk, it writes that chunk's [`Piece`] (`parts/runs-<chunk>-<first>-<end>.parquet`),
+//! and the merge concatenates a chunk's pieces into its one row group.
 
 use super::progress::Progress;
 use super::table::{runs_frame, timing_frame, Row};
@@ -15,6 +19,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::cell::Cell;
+use std::collections::HashMap;
+use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
@@ -36,11 +42,13 @@ pub struct SweepOptions {
     pub resume: bool,
     /// Write one trace Parquet per run.
     pub traces: bool,
-    /// Run only shard `k` of `n` (1-based): the chunks `c` with `c % n == k - 1`.
+    /// Run only shard `k` of `n` (1-based): the contiguous runs [`shard_runs`]`(runs, k, n)`.
+    /// A shard writes parts only (never the tables), even if it holds every run.
     pub shard: Option<(usize, usize)>,
     /// Show progress on stderr.
     pub progress: bool,
-    /// Test hook: stop (as if interrupted) after this many chunks were written.
+    /// Test hook: stop (as if interrupted) after this many parts (chunks or pieces) were
+    /// written.
     pub stop_after_chunks: Option<usize>,
     /// The command line, for the manifest.
     pub command_line: Vec<String>,
@@ -75,6 +83,10 @@ pub struct SweepSummary {
     /// Whether runs.parquet and timing.parquet were written (false for a shard or an
     /// interrupted invocation).
     pub tables_written: bool,
+    /// The runs of the shard (None: not a shard).
+    pub shard_runs: Option<Range<usize>>,
+    /// The status written to manifest.json.
+    pub status: SweepStatus,
 }
 
 thread_local! {
@@ -87,18 +99,95 @@ pub fn in_run() -> bool {
     IN_RUN.with(|c| c.get())
 }
 
-fn part(dir: &Path, table: &str, chunk: usize) -> PathBuf {
-    dir.join("parts")
-        .join(format!("{table}-{chunk:06}.parquet"))
+/// The runs of one chunk that one part file holds: the whole chunk, or (in a shard whose range
+/// cuts the chunk) a piece of it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Piece {
+    pub chunk: usize,
+    pub runs: Range<usize>,
 }
 
-fn chunk_done(dir: &Path, chunk: usize) -> bool {
-    part(dir, "runs", chunk).is_file() && part(dir, "timing", chunk).is_file()
+impl Piece {
+    /// The whole chunk `c` of a run list of `total` runs.
+    pub fn whole(c: usize, total: usize) -> Piece {
+        Piece {
+            chunk: c,
+            runs: chunk_runs(c, total),
+        }
+    }
+
+    /// Part file name: `<table>-<chunk>.parquet` for a whole chunk (as before shards were
+    /// run-level), `<table>-<chunk>-<first run>-<end run, exclusive>.parquet` for a piece.
+    fn file_name(&self, table: &str, total: usize) -> String {
+        if self.runs == chunk_runs(self.chunk, total) {
+            format!("{table}-{:06}.parquet", self.chunk)
+        } else {
+            format!(
+                "{table}-{:06}-{:06}-{:06}.parquet",
+                self.chunk, self.runs.start, self.runs.end
+            )
+        }
+    }
+
+    /// The piece a part file name stands for (None: not a part file of a `total`-run sweep).
+    fn parse(name: &str, table: &str, total: usize) -> Option<Piece> {
+        let stem = name.strip_prefix(table)?.strip_prefix('-')?;
+        let stem = stem.strip_suffix(".parquet")?;
+        let nums: Vec<usize> = stem
+            .split('-')
+            .map(|x| x.parse().ok())
+            .collect::<Option<_>>()?;
+        let p = match nums[..] {
+            [c] => Piece::whole(c, total),
+            [c, a, b] => Piece {
+                chunk: c,
+                runs: a..b,
+            },
+            _ => return None,
+        };
+        let whole = chunk_runs(p.chunk, total);
+        (p.chunk < chunk_count(total)
+            && p.runs.start < p.runs.end
+            && whole.start <= p.runs.start
+            && p.runs.end <= whole.end)
+            .then_some(p)
+    }
+}
+
+fn part(dir: &Path, table: &str, piece: &Piece, total: usize) -> PathBuf {
+    dir.join("parts").join(piece.file_name(table, total))
+}
+
+/// A part is done when both its tables are written (timing first, then runs).
+fn piece_done(dir: &Path, piece: &Piece, total: usize) -> bool {
+    part(dir, "runs", piece, total).is_file() && part(dir, "timing", piece, total).is_file()
 }
 
 /// Number of chunks of a run list.
 pub fn chunk_count(runs: usize) -> usize {
     runs.div_ceil(CHUNK)
+}
+
+/// The runs of chunk `c` of a `total`-run list.
+fn chunk_runs(c: usize, total: usize) -> Range<usize> {
+    (c * CHUNK).min(total)..((c + 1) * CHUNK).min(total)
+}
+
+/// The runs of shard `k` of `n` (1-based) of a `total`-run list: the contiguous range
+/// `⌊(k−1)·total/n⌋ .. ⌊k·total/n⌋`, so shard sizes differ by at most one run. `n` may not
+/// exceed `total` (every shard has at least one run).
+pub fn shard_runs(total: usize, k: usize, n: usize) -> Result<Range<usize>> {
+    if n == 0 || k == 0 || k > n {
+        bail!("--shard {k}/{n}: expected K/N with 1 <= K <= N");
+    }
+    if n > total {
+        bail!(
+            "--shard {k}/{n}: the sweep has {total} run{}: expected N <= {total} (every shard at least one run)",
+            if total == 1 { "" } else { "s" }
+        );
+    }
+    let at = |i: usize| (i as u128 * total as u128 / n as u128) as usize;
+    Ok(at(k - 1)..at(k))
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -209,6 +298,9 @@ pub enum SweepStatus {
 pub struct ShardInfo {
     pub index: usize,
     pub count: usize,
+    /// Its runs `[first, end)` (absent in folders written before shards were run-level).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs: Option<(usize, usize)>,
 }
 
 /// One shard folder a merged sweep came from.
@@ -326,8 +418,8 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     row
 }
 
-fn write_part(dir: &Path, table: &str, chunk: usize, mut df: DataFrame) -> Result<()> {
-    write_atomic(&part(dir, table, chunk), |f, tmp| {
+fn write_part(path: &Path, mut df: DataFrame) -> Result<()> {
+    write_atomic(path, |f, tmp| {
         parquet_writer(f)
             .finish(&mut df)
             .map_err(|e| anyhow!("cannot write {}: {e}", tmp.display()))?;
@@ -350,15 +442,33 @@ fn read_part(p: &Path) -> Result<DataFrame> {
     Ok(df)
 }
 
-/// Concatenate the parts (chunk `c` from `sources[c]`) into `<out>/<table>.parquet`, one row
-/// group per chunk, streaming (one chunk in memory at a time).
-fn assemble(table: &str, sources: &[PathBuf], out: &Path) -> Result<()> {
+/// The parts of one chunk, in run order, each with the folder it is in.
+type ChunkSource = Vec<(PathBuf, Piece)>;
+
+/// Concatenate the parts (chunk `c` from the pieces `sources[c]`, which tile it) into
+/// `<out>/<table>.parquet`, one row group per chunk, streaming (one chunk in memory at a time).
+fn assemble(table: &str, sources: &[ChunkSource], total: usize, out: &Path) -> Result<()> {
     let path = out.join(format!("{table}.parquet"));
     write_atomic(&path, |f, tmp| {
         let mut writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>> = None;
         let mut f = Some(f);
-        for (c, dir) in sources.iter().enumerate() {
-            let df = read_part(&part(dir, table, c))?;
+        for pieces in sources {
+            let mut df: Option<DataFrame> = None;
+            for (dir, p) in pieces {
+                let d = read_part(&part(dir, table, p, total))?;
+                match df.as_mut() {
+                    None => df = Some(d),
+                    Some(acc) => {
+                        acc.vstack_mut(&d).map_err(|e| {
+                            anyhow!("{}: {e}", part(dir, table, p, total).display())
+                        })?;
+                    }
+                }
+            }
+            let mut df = df.ok_or_else(|| anyhow!("a chunk without parts"))?;
+            if pieces.len() > 1 {
+                df.rechunk_mut();
+            }
             if writer.is_none() {
                 let w = parquet_writer(f.take().expect("file"))
                     .batched(df.schema())
@@ -406,15 +516,24 @@ fn clean_tmp(dir: &Path) {
     }
 }
 
-/// The chunks of this invocation: all, or those of `--shard k/n`.
-fn my_chunks(nchunks: usize, shard: Option<(usize, usize)>) -> Result<Vec<usize>> {
-    Ok(match shard {
-        Some((k, n)) if n == 0 || k == 0 || k > n => {
-            bail!("--shard {k}/{n}: expected K/N with 1 <= K <= N")
-        }
-        Some((k, n)) => (0..nchunks).filter(|c| c % n == k - 1).collect(),
-        None => (0..nchunks).collect(),
-    })
+/// The parts of this invocation: every chunk, or the chunks and pieces of `--shard k/n`'s runs.
+fn my_pieces(total: usize, shard: Option<(usize, usize)>) -> Result<Vec<Piece>> {
+    let runs = match shard {
+        Some((k, n)) => shard_runs(total, k, n)?,
+        None => 0..total,
+    };
+    if runs.is_empty() {
+        return Ok(Vec::new());
+    }
+    Ok((runs.start / CHUNK..runs.end.div_ceil(CHUNK))
+        .map(|c| {
+            let whole = chunk_runs(c, total);
+            Piece {
+                chunk: c,
+                runs: whole.start.max(runs.start)..whole.end.min(runs.end),
+            }
+        })
+        .collect())
 }
 
 /// Makes the output folder ready: resume checks it holds this sweep, a fresh start clears our
@@ -429,6 +548,21 @@ fn prepare_folder(opts: &SweepOptions, fp: &str) -> Result<Option<Manifest>> {
                 out.display(),
                 m.fingerprint
             );
+        }
+        if let Some(m) = previous.as_ref() {
+            let before = m.shard.map(|s| (s.index, s.count));
+            if before != opts.shard {
+                let says = |s: Option<(usize, usize)>| match s {
+                    Some((k, n)) => format!("shard {k}/{n}"),
+                    None => "the whole sweep".into(),
+                };
+                bail!(
+                    "{}: holds {} of this sweep, not {}: expected the same --shard as before; use another --out or run without --resume",
+                    out.display(),
+                    says(before),
+                    says(opts.shard)
+                );
+            }
         }
     } else if previous.is_some() || out.join("parts").exists() {
         clear_outputs(out)?;
@@ -472,7 +606,13 @@ impl Manifest {
             runs: plan.len(),
             chunk_size: CHUNK,
             chunks: chunk_count(plan.len()),
-            shard: opts.shard.map(|(index, count)| ShardInfo { index, count }),
+            shard: opts.shard.map(|(index, count)| ShardInfo {
+                index,
+                count,
+                runs: shard_runs(plan.len(), index, count)
+                    .ok()
+                    .map(|r| (r.start, r.end)),
+            }),
             axis_columns: plan.axis_columns.clone(),
             metrics: METRICS.iter().map(|m| m.to_string()).collect(),
             traces: opts.traces,
@@ -480,11 +620,6 @@ impl Manifest {
             merged_from: None,
         }
     }
-}
-
-/// The runs of chunk `c`.
-fn run_range(plan: &Plan, c: usize) -> std::ops::Range<usize> {
-    c * CHUNK..((c + 1) * CHUNK).min(plan.len())
 }
 
 /// What the windows of an invocation did.
@@ -495,12 +630,12 @@ struct Executed {
     interrupted: bool,
 }
 
-/// Runs the chunks `todo` in parallel windows, writing each chunk's parts as its window ends.
+/// Runs the parts `todo` in parallel windows, writing each part as its window ends.
 fn execute_chunks(
     plan: &Plan,
     runner: &dyn Runner,
     opts: &SweepOptions,
-    todo: &[usize],
+    todo: &[Piece],
     threads: usize,
     progress: &Progress,
 ) -> Result<Executed> {
@@ -518,7 +653,7 @@ fn execute_chunks(
     let mut done = Executed::default();
     let mut written = 0;
     for w in todo.chunks(window) {
-        let idx: Vec<usize> = w.iter().flat_map(|&c| run_range(plan, c)).collect();
+        let idx: Vec<usize> = w.iter().flat_map(|p| p.runs.clone()).collect();
         let rows: Vec<Row> = pool.install(|| {
             idx.par_iter()
                 .map(|&i| {
@@ -529,13 +664,14 @@ fn execute_chunks(
                 .collect()
         });
         let mut off = 0;
-        for &c in w {
-            let rs = &rows[off..off + run_range(plan, c).len()];
+        for p in w {
+            let rs = &rows[off..off + p.runs.len()];
             off += rs.len();
             done.ran += rs.len();
             rs.iter().for_each(|r| done.outcomes.add(r.outcome));
-            write_part(out, "timing", c, timing_frame(plan, rs)?)?;
-            write_part(out, "runs", c, runs_frame(plan, rs)?)?;
+            let total = plan.len();
+            write_part(&part(out, "timing", p, total), timing_frame(plan, rs)?)?;
+            write_part(&part(out, "runs", p, total), runs_frame(plan, rs)?)?;
             written += 1;
             if opts.stop_after_chunks.is_some_and(|k| written >= k) {
                 done.interrupted = true;
@@ -549,8 +685,8 @@ fn execute_chunks(
 /// Run a sweep (or one shard of it) into `opts.out`.
 pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Result<SweepSummary> {
     let out = &opts.out;
-    let nchunks = chunk_count(plan.len());
-    let mine = my_chunks(nchunks, opts.shard)?;
+    let nruns = plan.len();
+    let mine = my_pieces(nruns, opts.shard)?;
     let threads = opts
         .threads
         .unwrap_or_else(|| {
@@ -564,17 +700,13 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
     let mut manifest = Manifest::start(plan, opts, threads, fp, previous);
     write_manifest(out, &manifest)?;
 
-    let todo: Vec<usize> = mine
+    let todo: Vec<Piece> = mine
         .iter()
-        .copied()
-        .filter(|&c| !(opts.resume && chunk_done(out, c)))
+        .filter(|p| !(opts.resume && piece_done(out, p, nruns)))
+        .cloned()
         .collect();
-    let total: usize = mine.iter().map(|&c| run_range(plan, c).len()).sum();
-    let skipped = total
-        - todo
-            .iter()
-            .map(|&c| run_range(plan, c).len())
-            .sum::<usize>();
+    let total: usize = mine.iter().map(|p| p.runs.len()).sum();
+    let skipped = total - todo.iter().map(|p| p.runs.len()).sum::<usize>();
     let progress = Progress::new(
         opts.progress,
         &format!("sweep {}", plan.name),
@@ -583,14 +715,18 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
     );
     let done = execute_chunks(plan, runner, opts, &todo, threads, &progress)?;
     progress.finish();
-    let all_done = (0..nchunks).all(|c| chunk_done(out, c));
-    let mine_done = mine.iter().all(|&c| chunk_done(out, c));
-    manifest.status = if all_done {
-        let sources = vec![out.clone(); nchunks];
-        assemble("runs", &sources, out)?;
-        assemble("timing", &sources, out)?;
+    let mine_done = !done.interrupted && mine.iter().all(|p| piece_done(out, p, nruns));
+    // A shard never writes the tables, even one that holds every run: `merge` does.
+    let tables = opts.shard.is_none() && mine_done;
+    manifest.status = if tables {
+        let sources: Vec<ChunkSource> = mine
+            .iter()
+            .map(|p| vec![(out.clone(), p.clone())])
+            .collect();
+        assemble("runs", &sources, nruns, out)?;
+        assemble("timing", &sources, nruns, out)?;
         SweepStatus::Complete
-    } else if mine_done && !done.interrupted {
+    } else if mine_done {
         SweepStatus::ShardComplete
     } else {
         SweepStatus::Interrupted
@@ -602,7 +738,12 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         ran: done.ran,
         skipped,
         outcomes: done.outcomes,
-        tables_written: all_done,
+        tables_written: tables,
+        shard_runs: opts
+            .shard
+            .map(|(k, n)| shard_runs(nruns, k, n))
+            .transpose()?,
+        status: manifest.status,
     })
 }
 
@@ -613,15 +754,21 @@ fn shard_manifests(parts: &[PathBuf]) -> Result<Vec<Manifest>> {
     }
     let mut manifests: Vec<Manifest> = Vec::new();
     for p in parts {
+        if !p.is_dir() {
+            bail!(
+                "merge: {}: no such folder: expected a shard folder written by `sweep --shard K/N` (did its task run?); nothing was written",
+                p.display()
+            );
+        }
         let m = read_manifest(p)?.ok_or_else(|| {
             anyhow!(
-                "{}: no manifest.json: expected a sweep or shard folder",
+                "merge: {}: no manifest.json: expected a sweep or shard folder; nothing was written",
                 p.display()
             )
         })?;
         if let Some(first) = manifests.first().filter(|f| f.fingerprint != m.fingerprint) {
             bail!(
-                "{}: belongs to another sweep (fingerprint {} ≠ {} of {}): expected shards of one sweep",
+                "merge: {}: belongs to another sweep (fingerprint {} ≠ {} of {}): expected shards of one sweep; nothing was written",
                 p.display(),
                 m.fingerprint,
                 first.fingerprint,
@@ -633,23 +780,171 @@ fn shard_manifests(parts: &[PathBuf]) -> Result<Vec<Manifest>> {
     Ok(manifests)
 }
 
-/// For every chunk the folder that has it finished.
-fn chunk_sources(parts: &[PathBuf], nchunks: usize) -> Result<Vec<PathBuf>> {
+/// The finished parts of a folder, by chunk.
+fn finished_pieces(dir: &Path, total: usize) -> Result<Vec<Piece>> {
+    let pd = dir.join("parts");
+    let mut v = Vec::new();
+    if !pd.is_dir() {
+        return Ok(v);
+    }
+    for e in std::fs::read_dir(&pd).with_context(|| format!("cannot read {}", pd.display()))? {
+        let name = e?.file_name().to_string_lossy().to_string();
+        if let Some(p) = Piece::parse(&name, "runs", total) {
+            if piece_done(dir, &p, total) {
+                v.push(p);
+            }
+        }
+    }
+    v.sort_by_key(|p| (p.runs.start, p.runs.end));
+    Ok(v)
+}
+
+/// Pieces (with their folder) that tile `want` exactly, in run order, if any do.
+fn tile(want: &Range<usize>, have: &[(usize, Piece)]) -> Option<Vec<(usize, Piece)>> {
+    // from[pos]: the piece that reaches `pos` from an earlier reachable position
+    let mut from: HashMap<usize, Option<&(usize, Piece)>> = HashMap::new();
+    from.insert(want.start, None);
+    for pos in want.clone() {
+        if !from.contains_key(&pos) {
+            continue;
+        }
+        for h in have.iter().filter(|h| h.1.runs.start == pos) {
+            from.entry(h.1.runs.end).or_insert(Some(h));
+        }
+    }
+    let mut pos = want.end;
+    let mut out = Vec::new();
+    while pos != want.start {
+        let h = (*from.get(&pos)?)?;
+        out.push(h.clone());
+        pos = h.1.runs.start;
+    }
+    out.reverse();
+    Some(out)
+}
+
+/// `run 3` / `runs 3–5` (end exclusive), for messages.
+pub fn span(r: &Range<usize>) -> String {
+    match r.len() {
+        0 => "no runs".into(),
+        1 => format!("run {}", r.start),
+        _ => format!("runs {}–{}", r.start, r.end - 1),
+    }
+}
+
+/// `a–b` ranges of a sorted run list, for messages.
+fn ranges_text(runs: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < runs.len() && parts.len() < 8 {
+        let mut j = i;
+        while j + 1 < runs.len() && runs[j + 1] == runs[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j {
+            runs[i].to_string()
+        } else {
+            format!("{}–{}", runs[i], runs[j])
+        });
+        i = j + 1;
+    }
+    if i < runs.len() {
+        parts.push("…".into());
+    }
+    parts.join(", ")
+}
+
+/// Which shards should have held the `missing` runs, with their folders' state, for the
+/// merge's error.
+fn missing_shards(parts: &[PathBuf], manifests: &[Manifest], missing: &[usize]) -> Vec<String> {
+    let total = manifests[0].runs;
+    let counts: Vec<Option<usize>> = manifests.iter().map(|m| m.shard.map(|s| s.count)).collect();
+    let Some(Some(n)) = counts.first().copied() else {
+        return Vec::new();
+    };
+    if counts.iter().any(|c| *c != Some(n))
+        || manifests
+            .iter()
+            .any(|m| m.shard.is_some_and(|s| s.runs.is_none()))
+    {
+        return Vec::new();
+    }
+    let mut notes = Vec::new();
+    for k in 1..=n {
+        let Ok(r) = shard_runs(total, k, n) else {
+            continue;
+        };
+        if !missing.iter().any(|i| r.contains(i)) {
+            continue;
+        }
+        let given = manifests
+            .iter()
+            .position(|m| m.shard.is_some_and(|s| s.index == k));
+        notes.push(match given {
+            Some(g) => format!(
+                "shard {k}/{n} ({}) in {} is `{}`: resume it (its command with --resume)",
+                span(&r),
+                parts[g].display(),
+                serde_json::to_value(manifests[g].status)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default()
+            ),
+            None => format!(
+                "shard {k}/{n} ({}): none of the given folders holds it",
+                span(&r)
+            ),
+        });
+    }
+    notes
+}
+
+/// For every chunk the finished pieces (and their folders) that make it up.
+fn chunk_sources(parts: &[PathBuf], manifests: &[Manifest]) -> Result<Vec<ChunkSource>> {
+    let total = manifests[0].runs;
+    let nchunks = chunk_count(total);
+    let mut by_chunk: HashMap<usize, Vec<(usize, Piece)>> = HashMap::new();
+    for (f, p) in parts.iter().enumerate() {
+        for piece in finished_pieces(p, total)? {
+            by_chunk.entry(piece.chunk).or_default().push((f, piece));
+        }
+    }
     let mut sources = Vec::with_capacity(nchunks);
     let mut missing = Vec::new();
+    let mut untiled = Vec::new();
     for c in 0..nchunks {
-        match parts.iter().find(|p| chunk_done(p, c)) {
-            Some(p) => sources.push(p.clone()),
-            None => missing.push(c),
+        let want = chunk_runs(c, total);
+        let have = by_chunk.remove(&c).unwrap_or_default();
+        match tile(&want, &have) {
+            Some(t) => sources.push(t.into_iter().map(|(f, p)| (parts[f].clone(), p)).collect()),
+            None => {
+                let before = missing.len();
+                missing.extend(want.filter(|i| !have.iter().any(|h| h.1.runs.contains(i))));
+                if missing.len() == before {
+                    untiled.push(c);
+                }
+            }
         }
     }
     if !missing.is_empty() {
-        let show: Vec<String> = missing.iter().take(10).map(|c| c.to_string()).collect();
+        let notes = missing_shards(parts, manifests, &missing);
         bail!(
-            "merge: {} of {nchunks} chunks are in none of the given folders (chunks {}{}): expected every shard, finished (resume unfinished shards with --resume)",
+            "merge: {} of {total} runs are in none of the given folders ({} {}): expected every shard, finished{}; nothing was written",
             missing.len(),
-            show.join(", "),
-            if missing.len() > 10 { ", …" } else { "" }
+            if missing.len() == 1 { "run" } else { "runs" },
+            ranges_text(&missing),
+            if notes.is_empty() {
+                String::new()
+            } else {
+                format!(" — {}", notes.join("; "))
+            }
+        );
+    }
+    if !untiled.is_empty() {
+        bail!(
+            "merge: the parts of chunk{} {} overlap without fitting together: expected shards of one --shard count; nothing was written",
+            if untiled.len() == 1 { "" } else { "s" },
+            ranges_text(&untiled)
         );
     }
     Ok(sources)
@@ -667,8 +962,11 @@ fn copy_traces(parts: &[PathBuf], out: &Path) -> Result<()> {
         for e in std::fs::read_dir(&t)?.flatten() {
             let n = e.file_name();
             if !n.to_string_lossy().starts_with('.') && !dst.join(&n).exists() {
-                std::fs::copy(e.path(), dst.join(&n))
+                let tmp = dst.join(format!(".{}.tmp-merge", n.to_string_lossy()));
+                std::fs::copy(e.path(), &tmp)
                     .with_context(|| format!("cannot copy {}", e.path().display()))?;
+                std::fs::rename(&tmp, dst.join(&n))
+                    .with_context(|| format!("cannot move {}", tmp.display()))?;
             }
         }
     }
@@ -676,13 +974,14 @@ fn copy_traces(parts: &[PathBuf], out: &Path) -> Result<()> {
 }
 
 /// Combine the parts of shard folders into the tables a single-machine sweep writes.
-/// Nothing is written unless the parts belong to one sweep and cover every chunk.
+/// Nothing is written unless the parts belong to one sweep and cover every run.
 pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     let manifests = shard_manifests(parts)?;
-    let sources = chunk_sources(parts, manifests[0].chunks)?;
+    let sources = chunk_sources(parts, &manifests)?;
+    let total = manifests[0].runs;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    assemble("runs", &sources, out)?;
-    assemble("timing", &sources, out)?;
+    assemble("runs", &sources, total, out)?;
+    assemble("timing", &sources, total, out)?;
     copy_traces(parts, out)?;
     let mut m = manifests[0].clone();
     m.status = SweepStatus::Complete;
