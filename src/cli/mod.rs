@@ -6,6 +6,7 @@ pub mod plot;
 pub mod reference;
 pub mod replay;
 pub mod run;
+pub mod slurm;
 pub mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -47,6 +48,9 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Combine shard folders (`sweep --shard K/N`) into the tables of a single sweep.
     Merge(sweep::MergeArgs),
+    /// A sweep on a Slurm cluster: <out>/sweep.sbatch (a job array, one shard per task) and
+    /// <out>/merge.sbatch (the merge into <out>), submitted with --submit.
+    Slurm(slurm::SlurmArgs),
     /// Regression check: run scenario files (e.g. scenarios/ci.toml) and compare runs.parquet
     /// with a baseline within tolerances.
     Check(sweep::CheckArgs),
@@ -89,6 +93,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Validate(args) => sweep::validate(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge(args) => sweep::merge(&args),
+        Command::Slurm(args) => slurm::main(&args),
         Command::Check(args) => sweep::check(&args),
         Command::Plot(args) => plot::main(&args),
         Command::Compare(args) => compare::main(&args),
