@@ -575,9 +575,11 @@ fn slurm_job_array_on_a_one_node_cluster_with_a_requeue() {
         .slurm("scontrol", &["requeue", &task])
         .unwrap_or_else(|e| panic!("scontrol requeue {task}: {e}"));
     // Slurm holds a requeued job (BeginTime, about two minutes); let it start again now.
-    let mut released = None;
+    let (mut released, mut requeued) = (None, false);
     cluster.wait_for("the requeued task to start again", 60, || {
         let s = cluster.state(&task);
+        // the requeue is done once the task is pending again (it may show as completing first)
+        requeued |= s.starts_with("PENDING");
         if s == "PENDING BeginTime"
             && released.is_none_or(|t: Instant| t.elapsed() > Duration::from_secs(2))
         {
@@ -587,7 +589,7 @@ fn slurm_job_array_on_a_one_node_cluster_with_a_requeue() {
             );
             released = Some(Instant::now());
         }
-        s.starts_with("RUNNING") || s.starts_with("COMPLETED")
+        requeued && (s.starts_with("RUNNING") || s.starts_with("COMPLETED"))
     });
     let t_restart = t_rq.elapsed();
     cluster.wait_for("the requeued task to finish", 60, || {
