@@ -1,12 +1,13 @@
 //! Running a sweep: fixed batches ("chunks") of the run list run in parallel, each written as a
 //! part file atomically (`parts/runs-<chunk>.parquet`, `parts/timing-<chunk>.parquet`); the
-//! final tables concatenate the parts in chunk order, one Parquet row group per chunk. Chunk
+//! final tables concatenate the parts in chunk order, one Parquet row group per
+//! [`ROW_GROUP_CHUNKS`] chunks. Chunk
 //! boundaries never depend on the thread count, so the tables are byte-identical for any
 //! thread count, after a resume, and after a shard merge.
 //!
 //! A shard (`--shard K/N`) takes a contiguous range of runs ([`shard_runs`]); where its range
 //! cuts a chunk, it writes that chunk's [`Piece`] (`parts/runs-<chunk>-<first>-<end>.parquet`),
-//! and the merge concatenates a chunk's pieces into its one row group.
+//! and the merge concatenates a chunk's pieces in its row group.
 
 use super::progress::Progress;
 use super::table::{runs_frame, timing_frame, Row};
@@ -25,9 +26,14 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
-/// Runs per chunk (one part file and one row group each). Changing it changes the bytes of
-/// runs.parquet (not its content).
+/// Runs per chunk (one part file each). Changing it changes the bytes of runs.parquet (not its
+/// content).
 pub const CHUNK: usize = 32;
+/// Chunks per row group of the final tables (4 096 runs). polars' Parquet writer keeps every
+/// column chunk's page specifications until the footer (≈ 2.4 kB per column and row group), so
+/// one row group per 32-run chunk made the assembly of the 10 080-run robustness map grow the
+/// resident size from 86 to 137 MB (≈ 5 kB per run); per 4 096 runs that is ≈ 40 B per run.
+pub const ROW_GROUP_CHUNKS: usize = 128;
 /// Sweep folder format (in manifest.json and the fingerprint).
 pub const FORMAT: &str = "refspread-sweep/1";
 
@@ -446,15 +452,16 @@ fn read_part(p: &Path) -> Result<DataFrame> {
 type ChunkSource = Vec<(PathBuf, Piece)>;
 
 /// Concatenate the parts (chunk `c` from the pieces `sources[c]`, which tile it) into
-/// `<out>/<table>.parquet`, one row group per chunk, streaming (one chunk in memory at a time).
+/// `<out>/<table>.parquet`, one row group per [`ROW_GROUP_CHUNKS`] chunks, streaming (one row
+/// group in memory at a time).
 fn assemble(table: &str, sources: &[ChunkSource], total: usize, out: &Path) -> Result<()> {
     let path = out.join(format!("{table}.parquet"));
     write_atomic(&path, |f, tmp| {
         let mut writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>> = None;
         let mut f = Some(f);
-        for pieces in sources {
+        for group in sources.chunks(ROW_GROUP_CHUNKS) {
             let mut df: Option<DataFrame> = None;
-            for (dir, p) in pieces {
+            for (dir, p) in group.iter().flatten() {
                 let d = read_part(&part(dir, table, p, total))?;
                 match df.as_mut() {
                     None => df = Some(d),
@@ -466,9 +473,7 @@ fn assemble(table: &str, sources: &[ChunkSource], total: usize, out: &Path) -> R
                 }
             }
             let mut df = df.ok_or_else(|| anyhow!("a chunk without parts"))?;
-            if pieces.len() > 1 {
-                df.rechunk_mut();
-            }
+            df.rechunk_mut();
             if writer.is_none() {
                 let w = parquet_writer(f.take().expect("file"))
                     .batched(df.schema())
