@@ -254,6 +254,40 @@ fn small_sweep(dir: &Path) {
         r#"{"config": "p1", "variant": "open-loop", "direction_task": false, "outcome": "ok"}"#,
     )
     .unwrap();
+    // two calibrations (refspread run writes them): rigid pads and a skin (skin_feasibility)
+    for (name, skin) in [("cal-0mm", 0.0), ("cal-2mm", 0.002)] {
+        let d = dir.join(name);
+        let mut tr = refspread::trace::Trace::default();
+        for k in 0..120 {
+            let t = 0.95 + k as f64 * 1e-3;
+            let ring = if t > 1.0 {
+                (-(t - 1.0) / 0.005).exp()
+            } else {
+                0.0
+            };
+            let drift = if skin > 0.0 && t > 1.0 { 0.1 } else { 0.0 };
+            tr.begin_row();
+            tr.put_f64(|| "t".into(), t);
+            for (a, sign) in [(1, 1.0), (2, -1.0)] {
+                let w = nalgebra::Vector3::new(sign * (ring + drift), 0.5 * ring, -sign * drift);
+                tr.put_vec3(|| format!("kuka{a}_angvel"), &w);
+            }
+            tr.put_vec3(
+                || "box_angvel".into(),
+                &nalgebra::Vector3::new(0.02, 0.0, 0.01),
+            );
+            tr.put_f64(|| "relative_angvel".into(), ring + drift);
+            tr.put_f64(|| "relative_vel".into(), 0.1 * (ring + drift));
+            tr.put_u32(|| "impact_complete".into(), u32::from(t >= 1.015));
+            tr.end_row();
+        }
+        tr.write_parquet(&d.join("calibration.parquet")).unwrap();
+        let json = format!(
+            r#"{{"setup": {{"pad_side": 0.1, "skin_thickness": {skin}}}, "feasible": {}}}"#,
+            skin == 0.0
+        );
+        std::fs::write(d.join("calibration.json"), json).unwrap();
+    }
 }
 
 /// PNG: signature, decodes, 1200×800, not one colour, and more than a sprinkle of ink.
@@ -507,12 +541,14 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         check_svg(&dir.join("f").join(format!("{name}.svg")));
     }
     // without reference.parquet only the reference figures (and D.2: no run without the
-    // direction task; the robustness map: ci.toml has one axis) are skipped
+    // direction task; the robustness map: ci.toml has one axis; the skin figure: a sweep has
+    // no calibration files) are skipped
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
     assert!(
         skipped.iter().all(|n| n.starts_with("ref_")
             || *n == "joints_no_direction"
-            || *n == "robustness_map"),
+            || *n == "robustness_map"
+            || *n == "skin_feasibility"),
         "{:?}",
         r.skipped
     );

@@ -111,3 +111,35 @@ fn a_sweep_records_the_infeasible_state_as_an_outcome() {
     assert!(Path::new(&out.join("runs.parquet")).is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `refspread run` on a skin setup stops with the named error and leaves the calibration (its
+/// nominal run's angular velocities, for skin_feasibility), not a run built on it.
+#[test]
+fn run_reports_the_infeasible_calibration_and_writes_it() {
+    let dir = std::env::temp_dir().join(format!("refspread-skin-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("skin.toml");
+    let base = root().join("scenarios/thesis.toml");
+    std::fs::write(
+        &p,
+        format!("base = {base:?}\nname = \"skin-run\"\n[setup]\npad_side = 0.10\nskin_thickness = 0.002\n"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_refspread"))
+        .args(["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("infeasible post-impact state"), "{err}");
+    assert!(out.join("calibration.parquet").is_file());
+    let json = std::fs::read_to_string(out.join("calibration.json")).unwrap();
+    assert!(json.contains("\"feasible\": false"), "{json}");
+    assert!(
+        !out.join("trace.parquet").exists(),
+        "no run on an infeasible state"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -11,13 +11,19 @@
 //! `partial-open-loop`, `no-rs`, `rs-no-intermediate`, `feedforward`) differ from the first
 //! impact on; the variant is recorded in the summary.
 //!
+//! With the box, `<dir>/calibration.parquet` and `<dir>/calibration.json` hold the setup's
+//! calibration: its nominal run's pad and box angular velocities around the impact (thesis Figs
+//! 4.9/4.10; `refspread plot` draws `skin_feasibility` from them) and the calibrated impact, or
+//! why the post-impact state was infeasible (then the run stops with that error, the two
+//! calibration files written).
+//!
 //! The trace has one row per control step; its columns (joint states and torques, the task
 //! quantities and their active references, the box, contacts, errors and QP statistics) are
 //! documented in `docs/trace.md`, which tests/trace.rs checks against a real run.
 
 use crate::control::Variant;
 use crate::scenario::Scenario;
-use crate::sim::{run, BoxPlacement, RunOptions};
+use crate::sim::{run_with, RunOptions, Setup};
 use crate::trace::write_json;
 use anyhow::{bail, Result};
 use std::path::Path;
@@ -75,15 +81,15 @@ pub fn main(args: &RunArgs) -> Result<()> {
         fault_seed: args.fault_seed,
         ..RunOptions::default()
     };
-    let placement = if args.no_box {
-        BoxPlacement::Absent
+    let setup = if args.no_box {
+        Setup::new(&scenario, false)?
     } else {
-        BoxPlacement::Present {
-            offset: [0.0, args.box_offset_y, 0.0],
-            yaw: args.box_yaw_deg.to_radians(),
-        }
+        let mut scene = scenario.scene()?;
+        scene.box_offset = nalgebra::Vector3::new(0.0, args.box_offset_y, 0.0);
+        scene.box_yaw = args.box_yaw_deg.to_radians();
+        calibrate(&scenario, &scene, &args.out)?
     };
-    let r = run(&scenario, placement, &opts)?;
+    let r = run_with(&scenario, &setup, &opts)?;
     write_outputs(&args.out, &r)?;
     let s = &r.summary;
     println!(
@@ -110,6 +116,34 @@ pub fn main(args: &RunArgs) -> Result<()> {
         s.wall_time_s
     );
     Ok(())
+}
+
+/// The calibrated setup; writes `<dir>/calibration.parquet` and `<dir>/calibration.json` (also
+/// when the calibration fails: then its error).
+fn calibrate(scenario: &Scenario, scene: &crate::scene::SceneConfig, dir: &Path) -> Result<Setup> {
+    let (trace, res) = Setup::calibrated_traced(scenario, scene);
+    std::fs::create_dir_all(dir)?;
+    if trace.n_rows() > 0 {
+        trace.write_parquet(&dir.join("calibration.parquet"))?;
+    }
+    let about = serde_json::json!({
+        "scenario": scenario.name,
+        "pad_side": scene.pad_side,
+        "skin_thickness": scene.skin_thickness,
+        "tau": scenario.timing.tau,
+    });
+    let (json, out) = match res {
+        Ok((setup, cal)) => (
+            serde_json::json!({ "setup": about, "feasible": true, "calibration": cal }),
+            Ok(setup),
+        ),
+        Err(e) => (
+            serde_json::json!({ "setup": about, "feasible": false, "error": format!("{e:#}") }),
+            Err(e),
+        ),
+    };
+    write_json(&dir.join("calibration.json"), &json)?;
+    out
 }
 
 /// Writes `<dir>/trace.parquet` and `<dir>/summary.json`.

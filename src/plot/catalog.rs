@@ -28,6 +28,7 @@ pub enum FigureKind {
     PairedDifference,
     OutcomeVsMismatch,
     RobustnessMap,
+    SkinFeasibility,
 }
 
 /// A row of [`FIGURES`].
@@ -58,7 +59,7 @@ const fn spec(
 
 /// Every figure kind, in drawing order (the row of a kind is `kind as usize`).
 #[rustfmt::skip]
-pub const FIGURES: [FigureSpec; 24] = {
+pub const FIGURES: [FigureSpec; 25] = {
     use FigureKind::*;
     [
         spec(RefAntePosition, "ref_ante_position", "Fig 4.3", "Extended ante-impact reference: end-effector position"),
@@ -85,6 +86,7 @@ pub const FIGURES: [FigureSpec; 24] = {
         spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
         spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
         spec(RobustnessMap, "robustness_map", "", "Lifted rate over two sweep axes (`--map-x`, `--map-y`) per variant with the 95 % boundary, and the difference to `--map-baseline`"),
+        spec(SkinFeasibility, "skin_feasibility", "Figs 4.9, 4.10", "Pads' and box's angular velocity around the impact in the calibration's nominal run, with and without skin"),
     ]
 };
 

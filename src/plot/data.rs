@@ -193,6 +193,55 @@ pub struct Inputs {
     pub notes: Vec<String>,
     /// The metric `outcome_vs_mismatch` draws (default `peak_tau_jump`).
     pub metric: Option<String>,
+    /// Setup calibrations (`calibration.parquet` + `calibration.json` of run folders).
+    pub calibrations: Vec<CalibrationData>,
+}
+
+/// A setup's calibration, as `refspread run` writes it: the nominal run's pad and box angular
+/// velocities around the impact and whether the post-impact state was feasible.
+pub struct CalibrationData {
+    /// The folder's name with the pad side and skin thickness (`skin-2mm: 10 cm pads, 2 mm skin`).
+    pub label: String,
+    pub pad_side: f64,
+    pub skin_thickness: f64,
+    pub feasible: bool,
+    pub frame: Frame,
+}
+
+/// The calibration of a run folder, if it has one.
+fn read_calibration(dir: &Path) -> Option<Result<CalibrationData>> {
+    let p = dir.join("calibration.parquet");
+    if !p.is_file() {
+        return None;
+    }
+    Some((|| {
+        let frame = Frame::read(&p)?;
+        let json = read_json(&dir.join("calibration.json"));
+        let setup = json.as_ref().and_then(|v| v.get("setup"));
+        let num = |k: &str| setup.and_then(|s| s.get(k)).and_then(|x| x.as_f64());
+        let (pad_side, skin_thickness) = (
+            num("pad_side").unwrap_or(f64::NAN),
+            num("skin_thickness").unwrap_or(0.0),
+        );
+        let feasible = json
+            .as_ref()
+            .and_then(|v| find_bool(v, "feasible"))
+            .unwrap_or(true);
+        let name = dir.file_name().and_then(|s| s.to_str()).unwrap_or("run");
+        let label = format!(
+            "{name}: {} cm pads, {} mm skin{}",
+            fmt_value(pad_side * 100.0),
+            fmt_value(skin_thickness * 1e3),
+            if feasible { "" } else { " (infeasible)" }
+        );
+        Ok(CalibrationData {
+            label,
+            pad_side,
+            skin_thickness,
+            feasible,
+            frame,
+        })
+    })())
 }
 
 fn read_json(path: &Path) -> Option<serde_json::Value> {
@@ -444,6 +493,7 @@ pub fn discover(input: &Path) -> Result<Inputs> {
     let mut reference = None;
     let mut runs = Vec::new();
     let mut table = None;
+    let mut calibrations = Vec::new();
     let mut subdirs: Vec<PathBuf> = std::fs::read_dir(input)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir())
@@ -467,6 +517,11 @@ pub fn discover(input: &Path) -> Result<Inputs> {
                 Ok(r) => runs.push(r),
                 Err(e) => notes.push(format!("{e:#}")),
             }
+        }
+        match read_calibration(&dir) {
+            Some(Ok(c)) => calibrations.push(c),
+            Some(Err(e)) => notes.push(format!("{e:#}")),
+            None => {}
         }
     }
     let rp = input.join("runs.parquet");
@@ -493,5 +548,6 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         t_post_state,
         notes,
         metric: None,
+        calibrations,
     })
 }

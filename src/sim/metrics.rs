@@ -182,10 +182,24 @@ pub const SUSTAIN_WINDOW: f64 = 0.015;
 pub const LATE_WINDOW: f64 = 0.1;
 
 /// The pads' motion relative to the box at a reading (true state; the controller's model for
-/// the pad kinematics, i.e. the rigid pad frame on the flange): max over both pads of
-/// (‖ω_pad − ω_box‖ in rad/s, ‖v_pad − (v_box + ω_box × r)‖ in m/s at the pad centre).
-pub fn pad_box_relative(model: &crate::model::Model, s: &SensorReading) -> (f64, f64) {
-    let (mut ang, mut lin) = (0.0f64, 0.0f64);
+/// the pad kinematics, i.e. the rigid pad frame on the flange).
+#[derive(Clone, Copy, Debug)]
+pub struct PadBoxMotion {
+    /// Angular velocity of each pad (world, rad/s).
+    pub pad_angvel: [Vector3<f64>; 2],
+    /// max over both pads of ‖ω_pad − ω_box‖ (rad/s).
+    pub angvel: f64,
+    /// max over both pads of ‖v_pad − (v_box + ω_box × r)‖ at the pad centre (m/s).
+    pub vel: f64,
+}
+
+/// [`PadBoxMotion`] at a reading.
+pub fn pad_box_motion(model: &crate::model::Model, s: &SensorReading) -> PadBoxMotion {
+    let mut out = PadBoxMotion {
+        pad_angvel: [Vector3::zeros(); 2],
+        angvel: 0.0,
+        vel: 0.0,
+    };
     for a in 0..2 {
         let arm = &model.arms[a];
         let mut d = crate::model::ArmData::default();
@@ -196,10 +210,11 @@ pub fn pad_box_relative(model: &crate::model::Model, s: &SensorReading) -> (f64,
         let w_pad = Vector3::new(v[3], v[4], v[5]);
         let v_pad = Vector3::new(v[0], v[1], v[2]);
         let v_box = s.box_linvel + s.box_angvel.cross(&(pad.p - s.box_pose.p));
-        ang = ang.max((w_pad - s.box_angvel).norm());
-        lin = lin.max((v_pad - v_box).norm());
+        out.pad_angvel[a] = w_pad;
+        out.angvel = out.angvel.max((w_pad - s.box_angvel).norm());
+        out.vel = out.vel.max((v_pad - v_box).norm());
     }
-    (ang, lin)
+    out
 }
 
 /// Box velocity change per control step below which the impact counts as complete (m/s).
@@ -409,7 +424,11 @@ impl LiftTracker {
         if since > LATE_WINDOW + half {
             return;
         }
-        let (ang, lin) = pad_box_relative(ctrl.model(), s);
+        let PadBoxMotion {
+            angvel: ang,
+            vel: lin,
+            ..
+        } = pad_box_motion(ctrl.model(), s);
         if since <= FEASIBILITY_WINDOW + half {
             m.post_impact_relative_angvel = m.post_impact_relative_angvel.max(ang);
             m.post_impact_relative_vel = m.post_impact_relative_vel.max(lin);

@@ -4,7 +4,7 @@
 
 use super::drive::{drive, Flow, Observer};
 use super::faults::Faults;
-use super::metrics::{impact_complete, pad_box_relative, FEASIBILITY_WINDOW};
+use super::metrics::{impact_complete, pad_box_motion, FEASIBILITY_WINDOW};
 use super::RunOptions;
 use crate::control::detect::ContactCriteria;
 use crate::control::{Controller, ControllerSettings};
@@ -13,6 +13,7 @@ use crate::model::{ArmDescription, Model, Pose, VecJ, LINK4};
 use crate::plant::Plant;
 use crate::scenario::Scenario;
 use crate::scene::SceneConfig;
+use crate::trace::Trace;
 use crate::trajectory::reference::{build, PostSpec, References};
 use anyhow::{Context, Result};
 use nalgebra::Vector3;
@@ -138,13 +139,33 @@ impl Setup {
         scenario: &Scenario,
         scene: &SceneConfig,
     ) -> Result<(Setup, ImpactCalibration)> {
+        Self::calibrated_traced(scenario, scene).1
+    }
+
+    /// [`Setup::calibrated`] with the trace of its nominal run around the impact (columns `t`,
+    /// `kuka{1,2}_angvel_{x,y,z}`, `box_angvel_{x,y,z}`, `relative_angvel`, `relative_vel`,
+    /// `impact_complete`; thesis Figs 4.9/4.10), also when the calibration fails.
+    pub fn calibrated_traced(
+        scenario: &Scenario,
+        scene: &SceneConfig,
+    ) -> (Trace, Result<(Setup, ImpactCalibration)>) {
+        let mut trace = Trace::default();
+        let r = Self::calibrate_into(scenario, scene, &mut trace);
+        (trace, r)
+    }
+
+    fn calibrate_into(
+        scenario: &Scenario,
+        scene: &SceneConfig,
+        trace: &mut Trace,
+    ) -> Result<(Setup, ImpactCalibration)> {
         let nominal = nominal_scene(scene);
         let model = nominal.model()?;
         let post_spec = scenario.post_spec(&nominal);
         let refs = build(&model, &scenario.ante_spec()?, &post_spec)
             .context("building the reference trajectories")?;
         let (t1, t_complete, feasible) =
-            simulate_nominal_impact(scenario, &nominal, &model, &refs)?;
+            simulate_nominal_impact(scenario, &nominal, &model, &refs, trace)?;
         let (s, relative_angvel, relative_vel) = feasible;
         let dirs = link4_directions(&model, &refs, &s);
         let spec = post_spec_through(post_spec, &s, dirs);
@@ -189,12 +210,38 @@ struct ImpactCompletion<'m> {
     prev_v: Option<Vector3<f64>>,
     /// Readings from the completion on, with the relative (angular, linear) velocities.
     after: Vec<(SensorReading, f64, f64)>,
+    /// From `trace_from` on: the pads' and the box's angular velocity (Figs 4.9/4.10).
+    trace_from: f64,
+    trace: Trace,
+}
+
+impl ImpactCompletion<'_> {
+    fn record(&mut self, s: &SensorReading) -> (f64, f64) {
+        let m = pad_box_motion(self.model, s);
+        if s.t >= self.trace_from {
+            let tr = &mut self.trace;
+            tr.begin_row();
+            tr.put_f64(|| "t".into(), s.t);
+            for (a, w) in m.pad_angvel.iter().enumerate() {
+                tr.put_vec3(|| format!("kuka{}_angvel", a + 1), w);
+            }
+            tr.put_vec3(|| "box_angvel".into(), &s.box_angvel);
+            tr.put_f64(|| "relative_angvel".into(), m.angvel);
+            tr.put_f64(|| "relative_vel".into(), m.vel);
+            tr.put_u32(
+                || "impact_complete".into(),
+                u32::from(!self.after.is_empty()),
+            );
+            tr.end_row();
+        }
+        (m.angvel, m.vel)
+    }
 }
 
 impl Observer for ImpactCompletion<'_> {
     fn before(&mut self, s: &SensorReading) -> Flow {
         if let Some(t0) = self.after.first().map(|(r, ..)| r.t) {
-            let (ang, lin) = pad_box_relative(self.model, s);
+            let (ang, lin) = self.record(s);
             self.after.push((*s, ang, lin));
             let end = t0 + FEASIBLE_SEARCH + FEASIBILITY_WINDOW;
             return if s.t > end - 0.5e-6 {
@@ -210,9 +257,15 @@ impl Observer for ImpactCompletion<'_> {
         if self.first.is_some() {
             let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.pad_side));
             if impact_complete(full, self.prev_v.as_ref(), &s.box_linvel) {
-                let (ang, lin) = pad_box_relative(self.model, s);
-                self.after.push((*s, ang, lin));
+                self.after.push((*s, 0.0, 0.0));
+                let (ang, lin) = self.record(s);
+                self.after[0] = (*s, ang, lin);
+                self.prev_v = Some(s.box_linvel);
+                return Flow::Continue;
             }
+        }
+        if s.t >= self.trace_from {
+            self.record(s);
         }
         self.prev_v = Some(s.box_linvel);
         Flow::Continue
@@ -260,15 +313,19 @@ fn first_feasible(
     })
 }
 
+/// What the calibration's nominal run measured: (first contact time, impact-complete time, the
+/// feasible post-impact reading and its relative angular and linear velocities).
+type NominalImpact = (f64, f64, (SensorReading, f64, f64));
+
 /// The nominal configuration tracking the extended ante-impact reference into the box (ante
-/// mode only): (first contact time, impact-complete time, the feasible post-impact reading and
-/// its relative angular and linear velocities).
+/// mode only); `trace` gets the pads' and the box's angular velocity from 50 ms before τ.
 fn simulate_nominal_impact(
     scenario: &Scenario,
     nominal: &SceneConfig,
     model: &Model,
     refs: &References,
-) -> Result<(f64, f64, (SensorReading, f64, f64))> {
+    trace: &mut Trace,
+) -> Result<NominalImpact> {
     let desc = nominal.arm_description()?;
     let mut plant = Plant::new(&desc, nominal, nominal.mounting.bases(&desc))?;
     plant.set_state(&scenario.initial_q("nominal")?, &[VecJ::zeros(); 2]);
@@ -285,6 +342,8 @@ fn simulate_nominal_impact(
         first: None,
         prev_v: None,
         after: Vec::new(),
+        trace_from: scenario.timing.tau - 0.05,
+        trace: Trace::with_capacity(200),
     };
     let mut ctrl = Controller::new(model.clone(), refs.clone(), &scenario.gains, settings);
     let n = (scenario.timing.ante_tf / scenario.timing.control_period).round() as usize;
@@ -296,6 +355,7 @@ fn simulate_nominal_impact(
         &mut Faults::none(),
         &mut [&mut watch],
     );
+    *trace = std::mem::take(&mut watch.trace);
     match (watch.first, watch.after.first()) {
         (Some(t1), Some((s, ..))) => {
             let t_complete = s.t;
