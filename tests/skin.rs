@@ -89,20 +89,25 @@ fn the_skin_keeps_the_pads_turning_against_the_box() {
     assert!(none.post_impact_relative_angvel_sustained < 0.01);
 }
 
-#[test]
-fn a_sweep_records_the_infeasible_state_as_an_outcome() {
-    let dir = std::env::temp_dir().join(format!("refspread-skin-{}", std::process::id()));
+/// A fresh folder with `skin.toml`: the thesis scenario, 10 cm pads, a 2 mm skin, `head` lines
+/// at the top level. Returns (folder, file).
+fn skin_file(name: &str, head: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("refspread-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("skin.toml");
     let base = root().join("scenarios/thesis.toml");
-    std::fs::write(
-        &p,
-        format!(
-            "base = {base:?}\nname = \"skin-outcome\"\nconfigs = [\"nominal\"]\nvariants = [\"open-loop\", \"no-rs\"]\n[setup]\npad_side = 0.10\nskin_thickness = 0.002\n"
-        ),
-    )
-    .unwrap();
+    let text = format!(
+        "base = {base:?}\nname = \"{name}\"\n{head}[setup]\npad_side = 0.10\nskin_thickness = 0.002\n"
+    );
+    std::fs::write(&p, text).unwrap();
+    (dir, p)
+}
+
+#[test]
+fn a_sweep_records_the_infeasible_state_as_an_outcome() {
+    let head = "configs = [\"nominal\"]\nvariants = [\"open-loop\", \"no-rs\"]\n";
+    let (dir, p) = skin_file("skin-outcome", head);
     let plan = Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap();
     let runner = sweep::default_runner().unwrap();
     let out = dir.join("out");
@@ -116,16 +121,7 @@ fn a_sweep_records_the_infeasible_state_as_an_outcome() {
 /// nominal run's angular velocities, for skin_feasibility), not a run built on it.
 #[test]
 fn run_reports_the_infeasible_calibration_and_writes_it() {
-    let dir = std::env::temp_dir().join(format!("refspread-skin-run-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join("skin.toml");
-    let base = root().join("scenarios/thesis.toml");
-    std::fs::write(
-        &p,
-        format!("base = {base:?}\nname = \"skin-run\"\n[setup]\npad_side = 0.10\nskin_thickness = 0.002\n"),
-    )
-    .unwrap();
+    let (dir, p) = skin_file("skin-run", "");
     let out = dir.join("out");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_refspread"))
         .args(["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()])
