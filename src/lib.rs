@@ -24,3 +24,15 @@ pub mod sim;
 pub mod sweep;
 pub mod trace;
 pub mod trajectory;
+
+/// The polars API of the crate: polars-core's data frames and polars-io's Parquet reader and
+/// writer, under the paths of the `polars` umbrella crate (`polars::prelude`, `polars::io`).
+pub mod polars {
+    // both preludes export a `slice` module (unused here)
+    #[allow(ambiguous_glob_reexports)]
+    pub mod prelude {
+        pub use polars_core::prelude::*;
+        pub use polars_io::prelude::*;
+    }
+    pub use polars_io as io;
+}

@@ -1,7 +1,7 @@
 //! Parquet tables written atomically (temp file in the same directory, then rename).
 
+use crate::polars::prelude::*;
 use anyhow::{Context, Result};
-use polars::prelude::*;
 use std::path::Path;
 
 /// A column-oriented table under construction.

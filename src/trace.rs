@@ -8,8 +8,8 @@
 //! that page against the trace of a real run).
 
 use crate::output::{write_bytes_atomic, write_frame_atomic, Table};
+use crate::polars::prelude::DataFrame;
 use anyhow::{bail, Result};
-use polars::prelude::DataFrame;
 use serde::Serialize;
 use std::path::Path;
 

@@ -119,7 +119,7 @@ fn reference_command_writes_parquet() {
     let bytes = std::fs::read(&f).unwrap();
     assert_eq!(&bytes[..4], b"PAR1");
     // columns via polars
-    use polars::prelude::*;
+    use refspread::polars::prelude::*;
     let df = ParquetReader::new(std::fs::File::open(&f).unwrap())
         .finish()
         .unwrap();

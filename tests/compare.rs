@@ -1,7 +1,7 @@
 //! `refspread compare`: pairing, outcome rates, quantiles, bootstrap intervals, the
 //! compare.parquet columns, determinism and a missing baseline.
 
-use polars::prelude::*;
+use refspread::polars::prelude::*;
 use refspread::sweep::compare::{bootstrap_median_ci, median, quantile};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -143,8 +143,10 @@ fn run_writes_trace_and_summary() {
         std::env::temp_dir().join(format!("refspread-control-{}", std::process::id()));
     refspread::cli::run::write_outputs(&dir, &r).unwrap();
     let f = std::fs::File::open(dir.join("trace.parquet")).unwrap();
-    use polars::prelude::SerReader;
-    let df = polars::prelude::ParquetReader::new(f).finish().unwrap();
+    use refspread::polars::prelude::SerReader;
+    let df = refspread::polars::prelude::ParquetReader::new(f)
+        .finish()
+        .unwrap();
     assert_eq!(df.height(), 200);
     for name in [
         "t",

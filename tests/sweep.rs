@@ -1,8 +1,8 @@
 //! Sweeps: determinism across thread counts, resume, shards + merge, failing runs as rows,
 //! nothing written for a bad file, the Parquet columns (checked from Python too).
 
-use polars::prelude::*;
 use refspread::outcome::{Outcome, OutcomeClass};
+use refspread::polars::prelude::*;
 use refspread::scenario::ScenarioFile;
 use refspread::sim::LiftMetrics;
 use refspread::sweep::{self, exec, Plan, RunRecord, RunSpec, Runner, SweepOptions, METRICS};

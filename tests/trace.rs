@@ -119,5 +119,5 @@ fn docs_trace_md_lists_every_trace_column_in_order() {
     assert_eq!(names, r.trace.names());
     assert_eq!(df.height(), r.trace.n_rows());
     let points = df.column("kuka1_contact_points").unwrap();
-    assert_eq!(points.dtype(), &polars::prelude::DataType::Int64);
+    assert_eq!(points.dtype(), &refspread::polars::prelude::DataType::Int64);
 }

@@ -1,8 +1,8 @@
 //! Reading the bench's Parquet outputs for plotting: a thin, defensive wrapper around a polars
 //! frame (missing columns are `None`, nulls are NaN), and the discovery of a folder's inputs.
 
+use crate::polars::prelude::*;
 use anyhow::{anyhow, Context, Result};
-use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// One Parquet table.

@@ -411,7 +411,7 @@ pub fn from_inputs(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use polars::prelude::*;
+    use crate::polars::prelude::*;
 
     /// 2 × 2 cells × 2 variants × 4 seeds with known outcomes.
     fn runs() -> Frame {

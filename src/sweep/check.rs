@@ -2,8 +2,8 @@
 //! columns must be equal; float columns (axes, metrics) equal within `atol + rtol·|baseline|`
 //! (nulls must match).
 
+use crate::polars::prelude::*;
 use anyhow::{anyhow, Context, Result};
-use polars::prelude::*;
 use std::path::Path;
 
 /// Tolerances of the float columns.

@@ -34,8 +34,8 @@
 
 use super::METRICS;
 use crate::output::write_frame_atomic;
+use crate::polars::prelude::*;
 use anyhow::{anyhow, bail, Context, Result};
-use polars::prelude::*;
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

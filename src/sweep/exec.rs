@@ -14,8 +14,8 @@ use super::table::{runs_frame, timing_frame, Row};
 use super::{Plan, RunRecord, Runner, METRICS};
 use crate::outcome::{Outcome, OutcomeCounts};
 use crate::output::{write_atomic, write_bytes_atomic, write_frame_atomic};
+use crate::polars::prelude::*;
 use anyhow::{anyhow, bail, Context, Result};
-use polars::prelude::*;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -457,7 +457,8 @@ type ChunkSource = Vec<(PathBuf, Piece)>;
 fn assemble(table: &str, sources: &[ChunkSource], total: usize, out: &Path) -> Result<()> {
     let path = out.join(format!("{table}.parquet"));
     write_atomic(&path, |f, tmp| {
-        let mut writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>> = None;
+        let mut writer: Option<crate::polars::io::parquet::write::BatchedWriter<std::fs::File>> =
+            None;
         let mut f = Some(f);
         for group in sources.chunks(ROW_GROUP_CHUNKS) {
             let mut df: Option<DataFrame> = None;

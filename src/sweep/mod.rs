@@ -80,7 +80,7 @@ pub struct RunRecord {
     pub qp_solve_us_median: f64,
     pub qp_solve_us_max: f64,
     /// One trace table (written to `traces/run-<index>.parquet` with `--traces`).
-    pub trace: Option<polars::prelude::DataFrame>,
+    pub trace: Option<crate::polars::prelude::DataFrame>,
 }
 
 impl RunRecord {

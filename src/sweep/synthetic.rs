@@ -6,9 +6,9 @@
 use super::{RunRecord, RunSpec, Runner};
 use crate::control::Variant;
 use crate::outcome::Outcome;
+use crate::polars::prelude::*;
 use crate::sim::LiftMetrics;
 use anyhow::{bail, Result};
-use polars::prelude::*;
 
 #[derive(Clone, Debug, Default)]
 pub struct SyntheticRunner {

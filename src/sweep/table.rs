@@ -2,8 +2,8 @@
 
 use super::{Plan, METRICS};
 use crate::outcome::Outcome;
+use crate::polars::prelude::*;
 use anyhow::Result;
-use polars::prelude::*;
 
 /// Columns identifying a run (first columns of both tables; axis columns follow `scenario`).
 pub const KEY_COLUMNS: [&str; 7] = [
