@@ -114,6 +114,15 @@ fn a_sweep_records_the_infeasible_state_as_an_outcome() {
     let s = sweep::run_sweep(&plan, runner.as_ref(), &SweepOptions::new(&out)).unwrap();
     assert_eq!(s.outcomes.get(Outcome::InfeasiblePostState), 2, "{s:?}");
     assert!(Path::new(&out.join("runs.parquet")).is_file());
+    // each row says what the calibration measured
+    let t = std::fs::File::open(out.join("runs.parquet")).unwrap();
+    use refspread::polars::prelude::{ParquetReader, SerReader};
+    let df = ParquetReader::new(t).finish().unwrap();
+    let errors = df.column("error").unwrap().str().unwrap().clone();
+    for e in errors.iter() {
+        let e = e.unwrap_or_default();
+        assert!(e.starts_with("infeasible post-impact state"), "{e}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -216,59 +216,54 @@ struct ImpactCompletion<'m> {
 }
 
 impl ImpactCompletion<'_> {
-    fn record(&mut self, s: &SensorReading) -> (f64, f64) {
-        let m = pad_box_motion(self.model, s);
-        if s.t >= self.trace_from {
-            let tr = &mut self.trace;
-            tr.begin_row();
-            tr.put_f64(|| "t".into(), s.t);
-            for (a, w) in m.pad_angvel.iter().enumerate() {
-                tr.put_vec3(|| format!("kuka{}_angvel", a + 1), w);
-            }
-            tr.put_vec3(|| "box_angvel".into(), &s.box_angvel);
-            tr.put_f64(|| "relative_angvel".into(), m.angvel);
-            tr.put_f64(|| "relative_vel".into(), m.vel);
-            tr.put_u32(
-                || "impact_complete".into(),
-                u32::from(!self.after.is_empty()),
-            );
-            tr.end_row();
+    /// Whether the impact completes at this reading (first contact noted on the way).
+    fn completes(&mut self, s: &SensorReading) -> bool {
+        let crit = &self.crit;
+        if self.first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
+            self.first = Some(s.t);
         }
+        self.first.is_some() && {
+            let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.pad_side));
+            impact_complete(full, self.prev_v.as_ref(), &s.box_linvel)
+        }
+    }
+
+    /// The pads' motion relative to the box at `s`, appended to the trace.
+    fn record(&mut self, s: &SensorReading, complete: bool) -> (f64, f64) {
+        let m = pad_box_motion(self.model, s);
+        let tr = &mut self.trace;
+        tr.begin_row();
+        tr.put_f64(|| "t".into(), s.t);
+        for (a, w) in m.pad_angvel.iter().enumerate() {
+            tr.put_vec3(|| format!("kuka{}_angvel", a + 1), w);
+        }
+        tr.put_vec3(|| "box_angvel".into(), &s.box_angvel);
+        tr.put_f64(|| "relative_angvel".into(), m.angvel);
+        tr.put_f64(|| "relative_vel".into(), m.vel);
+        tr.put_u32(|| "impact_complete".into(), u32::from(complete));
+        tr.end_row();
         (m.angvel, m.vel)
     }
 }
 
 impl Observer for ImpactCompletion<'_> {
     fn before(&mut self, s: &SensorReading) -> Flow {
-        if let Some(t0) = self.after.first().map(|(r, ..)| r.t) {
-            let (ang, lin) = self.record(s);
-            self.after.push((*s, ang, lin));
-            let end = t0 + FEASIBLE_SEARCH + FEASIBILITY_WINDOW;
-            return if s.t > end - 0.5e-6 {
-                Flow::Stop
-            } else {
-                Flow::Continue
-            };
-        }
-        let crit = &self.crit;
-        if self.first.is_none() && (crit.in_contact(&s.pads[0]) || crit.in_contact(&s.pads[1])) {
-            self.first = Some(s.t);
-        }
-        if self.first.is_some() {
-            let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.pad_side));
-            if impact_complete(full, self.prev_v.as_ref(), &s.box_linvel) {
-                self.after.push((*s, 0.0, 0.0));
-                let (ang, lin) = self.record(s);
-                self.after[0] = (*s, ang, lin);
-                self.prev_v = Some(s.box_linvel);
-                return Flow::Continue;
-            }
-        }
-        if s.t >= self.trace_from {
-            self.record(s);
-        }
+        let complete = !self.after.is_empty() || self.completes(s);
         self.prev_v = Some(s.box_linvel);
-        Flow::Continue
+        if !complete {
+            if s.t >= self.trace_from {
+                self.record(s, false);
+            }
+            return Flow::Continue;
+        }
+        let (ang, lin) = self.record(s, true);
+        self.after.push((*s, ang, lin));
+        let end = self.after[0].0.t + FEASIBLE_SEARCH + FEASIBILITY_WINDOW;
+        if s.t > end - 0.5e-6 {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     }
 }
 

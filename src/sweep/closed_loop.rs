@@ -6,6 +6,7 @@ use super::{RunRecord, RunSpec, Runner};
 use crate::outcome::Outcome;
 use crate::scenario::{Ante, Gains, Post, Scenario, Timing};
 use crate::scene::SceneConfig;
+use crate::sim::setup::InfeasiblePostState;
 use crate::sim::{run_with, RunOptions, Setup};
 use anyhow::{anyhow, Result};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -34,12 +35,17 @@ impl SetupKey {
     }
 }
 
-/// How the message of [`crate::sim::setup::InfeasiblePostState`] starts (the cache keeps a
-/// calibration's error as its message).
-const INFEASIBLE: &str = "infeasible post-impact state";
-
 /// A setup calibrated at most once while it is cached; later users wait for the first.
-type Calibration = Arc<OnceLock<Result<Arc<Setup>, String>>>;
+type Calibration = Arc<OnceLock<Result<Arc<Setup>, CalibrationFailure>>>;
+
+/// Why a setup has no calibration (kept in the cache, shared by the setup's runs).
+#[derive(Clone, Debug)]
+enum CalibrationFailure {
+    /// No feasible post-impact state: an outcome of the setup's physics.
+    Infeasible(InfeasiblePostState),
+    /// Anything else (the message).
+    Failed(String),
+}
 
 /// Calibrated setups kept at once (a setup's reference sample table is ≈ 2 MB). A sweep's
 /// runs come point by point, so the setups in use at any moment are few; a setup evicted and
@@ -85,23 +91,28 @@ impl ClosedLoopRunner {
         self.cache.lock().map(|c| c.len()).unwrap_or(0)
     }
 
-    fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup> {
+    fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup, CalibrationFailure> {
+        let failed = |e: anyhow::Error| match e.downcast::<InfeasiblePostState>() {
+            Ok(inf) => CalibrationFailure::Infeasible(inf),
+            Err(e) => CalibrationFailure::Failed(format!("{e:#}")),
+        };
         if !scene.box_present {
-            let mut s = Setup::new(sc, false)?;
+            let mut s = Setup::new(sc, false).map_err(failed)?;
             s.scene = scene.clone();
             return Ok(s);
         }
         let key = SetupKey::new(sc, scene);
         let nominal = key.nominal.clone();
-        let slot = self.slot(key)?;
+        let slot = self
+            .slot(key)
+            .map_err(|e| CalibrationFailure::Failed(format!("{e:#}")))?;
         let base = slot
             .get_or_init(|| {
                 Setup::calibrated(sc, &nominal)
                     .map(|(s, _)| Arc::new(s))
-                    .map_err(|e| format!("{e:#}"))
+                    .map_err(failed)
             })
-            .clone()
-            .map_err(|e| anyhow!(e))?;
+            .clone()?;
         let mut s = (*base).clone();
         s.scene = scene.clone(); // this run's box pose
         Ok(s)
@@ -113,12 +124,14 @@ impl Runner for ClosedLoopRunner {
         let sc = &*spec.resolved;
         let setup = match self.setup(sc, &spec.scene) {
             Ok(s) => s,
-            // a calibration that finds no feasible post-impact state is an outcome of the
-            // setup's physics, not a software failure
-            Err(e) if e.to_string().starts_with(INFEASIBLE) => {
-                return Ok(RunRecord::new(Outcome::InfeasiblePostState))
+            // no feasible post-impact state: an outcome of the setup's physics, not a software
+            // failure; the row's message says what the calibration measured
+            Err(CalibrationFailure::Infeasible(inf)) => {
+                let mut rec = RunRecord::new(Outcome::InfeasiblePostState);
+                rec.note = Some(inf.to_string());
+                return Ok(rec);
             }
-            Err(e) => return Err(e),
+            Err(CalibrationFailure::Failed(e)) => return Err(anyhow!(e)),
         };
         let opts = RunOptions {
             config: spec.config.clone(),
@@ -143,6 +156,7 @@ impl Runner for ClosedLoopRunner {
                 None
             },
             wall_ms: f64::NAN,
+            note: None,
         })
     }
 }

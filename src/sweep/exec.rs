@@ -410,6 +410,7 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
         }
     };
     row.outcome = rec.outcome;
+    row.error = rec.note;
     row.qp_failures = rec.qp_failures;
     row.qp_max_iterations = rec.qp_max_iterations;
     row.qp_solve_us_median = rec.qp_solve_us_median;

@@ -81,6 +81,9 @@ pub struct RunRecord {
     pub qp_solve_us_max: f64,
     /// One trace table (written to `traces/run-<index>.parquet` with `--traces`).
     pub trace: Option<crate::polars::prelude::DataFrame>,
+    /// Why a run that completed without a simulation ended so (the `error` column), e.g. the
+    /// measurement behind `infeasible_post_state`.
+    pub note: Option<String>,
 }
 
 impl RunRecord {
@@ -95,6 +98,7 @@ impl RunRecord {
             qp_solve_us_median: f64::NAN,
             qp_solve_us_max: f64::NAN,
             trace: None,
+            note: None,
         }
     }
 }
