@@ -99,24 +99,34 @@ impl Drawing for Figure {
 pub fn render(d: &impl Drawing, dir: &Path, format: Format) -> Result<Vec<PathBuf>> {
     super::register_fonts();
     let mut out = Vec::new();
+    // atomic like every output: drawn to a temporary file (PNG; its extension picks the
+    // encoder) or string (SVG), then moved into place
     if format.png() {
         let p = dir.join(format!("{}.png", d.name()));
-        {
-            let root = BitMapBackend::new(&p, d.size()).into_drawing_area();
+        let tmp = dir.join(format!(".{}.tmp-{}.png", d.name(), std::process::id()));
+        let drawn = (|| {
+            let root = BitMapBackend::new(&tmp, d.size()).into_drawing_area();
             d.draw_on(&root)?;
-            root.present()
-                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            root.present().map_err(|e| anyhow!("{}: {e}", p.display()))
+        })();
+        if let Err(e) = drawn.and_then(|_| {
+            std::fs::rename(&tmp, &p).map_err(|e| anyhow!("cannot move {}: {e}", tmp.display()))
+        }) {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
         }
         out.push(p);
     }
     if format.svg() {
         let p = dir.join(format!("{}.svg", d.name()));
+        let mut svg = String::new();
         {
-            let root = SVGBackend::new(&p, d.size()).into_drawing_area();
+            let root = SVGBackend::with_string(&mut svg, d.size()).into_drawing_area();
             d.draw_on(&root)?;
             root.present()
                 .map_err(|e| anyhow!("{}: {e}", p.display()))?;
         }
+        crate::output::write_bytes_atomic(&p, svg.as_bytes())?;
         out.push(p);
     }
     Ok(out)
