@@ -118,8 +118,12 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
 #[test]
 fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks() {
     let default = scenario();
+    // the thesis's transition: the relative twist cancelled in one step, no torque blend, no
+    // post-impact mode after an intermediate timeout
     let mut thesis = default.clone();
     thesis.timing.contact_velocity_tc = thesis.timing.control_period;
+    thesis.timing.post_blend = 0.0;
+    thesis.timing.post_after_timeout = false;
     let (setup, _) = Setup::calibrated(&default, &default.scene().unwrap()).unwrap();
     let perturbations = [
         (0.01, 0.0, "box +1 cm y"),

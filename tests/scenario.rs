@@ -210,6 +210,41 @@ fn zero_and_negative_period() {
     }
 }
 
+/// The transition fields (issue "Reference spreading without input peaks"): a flag that is
+/// not a boolean (nor an axis of them: a flag is not sweepable), a negative blend window, a zero
+/// timeout; each names the file, line and field.
+#[test]
+fn bad_transition_fields() {
+    let cases = [
+        (
+            "post_after_timeout = 3",
+            "field `timing.post_after_timeout`: invalid type: integer `3`, expected a boolean",
+        ),
+        (
+            "post_after_timeout = [true, false]",
+            "field `timing.post_after_timeout`: invalid type: sequence, expected a boolean",
+        ),
+        (
+            "post_blend = -0.01",
+            "field `timing.post_blend`: expected a duration (s) in [0, 1], got -0.01",
+        ),
+        (
+            "intermediate_timeout = 0",
+            "field `timing.intermediate_timeout`: expected a duration (s) in (0, 10], got 0",
+        ),
+    ];
+    for (line, want) in cases {
+        let e = err(
+            "bad.toml",
+            &edit(
+                "control_period = 0.001",
+                &format!("control_period = 0.001\n{line}"),
+            ),
+        );
+        expect(&e, &["bad.toml:18:", want]);
+    }
+}
+
 #[test]
 fn empty_axis() {
     let e = err("bad.toml", &edit("box_mass = 1.5", "box_mass = []"));
@@ -818,6 +853,7 @@ fn omitted_fields_take_the_table_defaults() {
         for (spec, v) in values {
             match (spec.default, v) {
                 (DefaultValue::Value(x), Value::Num(y)) => assert_eq!(x, y, "{sec}.{}", spec.key),
+                (DefaultValue::Flag(x), Value::Bool(y)) => assert_eq!(x, y, "{sec}.{}", spec.key),
                 (DefaultValue::Value(x), Value::Vec3(y)) => {
                     assert_eq!([x; 3], y, "{sec}.{}", spec.key)
                 }
@@ -827,9 +863,10 @@ fn omitted_fields_take_the_table_defaults() {
             checked += 1;
         }
     }
-    // control_period, contact_velocity_tc, the perturbations but the truncation bound, and
-    // the 8 sensor and 4 actuator faults
-    assert_eq!(checked, 22);
+    // control_period, contact_velocity_tc, intermediate_timeout, post_after_timeout,
+    // post_blend, the perturbations but the truncation bound, and the 8 sensor and 4 actuator
+    // faults
+    assert_eq!(checked, 25);
     // every [setup] field is linked to the scene (its default)
     assert!(refspread::scenario::Setup::<f64>::FIELDS
         .iter()

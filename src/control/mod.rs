@@ -85,8 +85,15 @@ pub struct ControllerSettings {
     pub tau: f64,
     /// End of the extended ante-impact reference (s): the intermediate mode gives up there.
     pub ante_tf: f64,
-    /// Longest intermediate mode before giving up (s).
+    /// Longest intermediate mode without full surface contact (s).
     pub intermediate_timeout: f64,
+    /// At the timeout (or `ante_tf`) enter the post-impact mode with the sensed contact set
+    /// instead of giving up (false: the thesis, sec 3.4.3).
+    pub post_after_timeout: bool,
+    /// Torque blend window of the post-impact mode (s): at its entry, and when a pad joins the
+    /// contact set, the command goes linearly from the last command before to the post-impact
+    /// QP's (0: at once, the thesis).
+    pub post_blend: f64,
     /// Full surface contact must hold this many consecutive steps to end the intermediate mode.
     pub full_contact_steps: u32,
     /// Never leave the ante-impact mode (the nominal run that measures the impact).
@@ -107,12 +114,21 @@ impl Default for ControllerSettings {
             dt: 1e-3,
             tau: 1.0,
             ante_tf: 1.33,
-            intermediate_timeout: 0.2,
+            intermediate_timeout: crate::scenario::INTERMEDIATE_TIMEOUT,
+            post_after_timeout: crate::scenario::POST_AFTER_TIMEOUT,
+            post_blend: crate::scenario::POST_BLEND,
             full_contact_steps: 1,
             ante_only: false,
             torque_limit_scale: 1.0,
             qp: QpConfig::default(),
         }
+    }
+}
+
+/// (1 − α) `from` + α `to`, per joint: the torque blend of the post-impact mode.
+pub fn blended(from: &TorqueCommand, to: &TorqueCommand, alpha: f64) -> TorqueCommand {
+    TorqueCommand {
+        tau: [0, 1].map(|a| from.tau[a] + (to.tau[a] - from.tau[a]) * alpha),
     }
 }
 
@@ -123,8 +139,11 @@ pub struct ModeEvents {
     pub t_leave_ante: Option<f64>,
     /// Time it entered the post-impact mode.
     pub t_enter_post: Option<f64>,
-    /// The intermediate mode timed out without full surface contact.
+    /// The intermediate mode timed out without full surface contact and the run gives up.
     pub gave_up: bool,
+    /// The intermediate mode timed out and the controller entered the post-impact mode
+    /// (`post_after_timeout`).
+    pub timed_out: bool,
 }
 
 /// What one control step produced.
@@ -163,6 +182,11 @@ pub struct Controller {
     prev: ([VecJ; 2], [VecJ; 2]),
     events: ModeEvents,
     telemetry: Telemetry,
+    /// The last command sent.
+    last: TorqueCommand,
+    /// The running torque blend: its start time and the command it starts from (the last
+    /// command before the post-impact entry, or before a pad joined the contact set I_C).
+    blend: Option<(f64, TorqueCommand)>,
 }
 
 impl Controller {
@@ -191,6 +215,8 @@ impl Controller {
             prev: ([VecJ::zeros(); 2], [VecJ::zeros(); 2]),
             events: ModeEvents::default(),
             telemetry: Telemetry::default(),
+            last: TorqueCommand::default(),
+            blend: None,
         }
     }
 
@@ -233,7 +259,12 @@ impl Controller {
                 } else {
                     let t0 = self.events.t_leave_ante.unwrap_or(s.t);
                     if s.t - t0 > st.intermediate_timeout || s.t > st.ante_tf {
-                        self.events.gave_up = true;
+                        if st.post_after_timeout {
+                            self.events.timed_out = true;
+                            self.enter_post(s);
+                        } else {
+                            self.events.gave_up = true;
+                        }
                     }
                 }
             }
@@ -242,6 +273,7 @@ impl Controller {
     }
 
     fn enter_post(&mut self, s: &SensorReading) {
+        self.blend = Some((s.t, self.last));
         self.mode = Mode::Post;
         self.events.t_enter_post = Some(s.t);
         self.post.enter(&self.model, s, &self.settings);
@@ -256,7 +288,7 @@ impl Controller {
     pub fn step(&mut self, s: &SensorReading) -> StepOutput {
         let mut timing = StepTiming::default();
         self.switch_modes(s);
-        let (command, qp) = match self.mode {
+        let (mut command, qp) = match self.mode {
             Mode::Ante => {
                 self.update_measured(s, &mut timing);
                 self.ante_step(s.t, Feedback::Pd, &mut timing)
@@ -267,12 +299,31 @@ impl Controller {
                 self.post_step(s, &mut timing)
             }
         };
+        if self.mode == Mode::Post {
+            self.blend(s.t, &mut command);
+        }
         self.prev = (s.q, s.dq);
+        self.last = command;
         StepOutput {
             command,
             mode: self.mode,
             qp,
             timing,
+        }
+    }
+
+    /// The torque blend of the post-impact mode: within `post_blend` after its entry, and after
+    /// a pad joined the contact set I_C, the command is (1 − α) τ_from + α τ_post with
+    /// α = (t − t_start + Δt)/post_blend, from the last command before (τ_from, held) to the
+    /// post-impact QP's — a smooth transition into the post-impact mode, as van Steen et al.'s
+    /// interim mode "smoothly transitions into the post-impact mode" (arXiv 2411.09870).
+    fn blend(&self, t: f64, command: &mut TorqueCommand) {
+        let Some((t0, from)) = &self.blend else {
+            return;
+        };
+        let alpha = (t - t0 + self.settings.dt) / self.settings.post_blend;
+        if alpha < 1.0 {
+            *command = blended(from, command, alpha);
         }
     }
 
@@ -325,8 +376,13 @@ impl Controller {
     ) -> (TorqueCommand, QpReport) {
         let r = self.refs.post_at(s.t);
         let st = &self.settings;
+        let before = self.post.contact_set();
         self.post
             .update(&self.model, &self.data, s, &r, &self.refs, st);
+        if before != self.post.contact_set() {
+            // a pad joined I_C: its contact rows and planned forces appear, blend again
+            self.blend = Some((s.t, self.last));
+        }
         let bt = &mut self.telemetry.boxt;
         let out = self.post.solve(&self.model, &self.data, st, timing, bt);
         self.measure_arms();

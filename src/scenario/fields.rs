@@ -80,6 +80,8 @@ pub enum DefaultValue {
     Required,
     /// This number (the serde default; a test checks that they agree).
     Value(f64),
+    /// This flag (the serde default of a `bool` field; checked like `Value`).
+    Flag(bool),
     /// From [`SceneConfig::default`] through the field's [`SceneLink`].
     Scene,
     /// Derived from other fields (the text says how).
@@ -337,6 +339,7 @@ fn default_text(s: &FieldSpec) -> String {
         DefaultValue::Required => "required".into(),
         DefaultValue::Value(x) if s.kind == Kind::Vec3 => show(Value::Vec3([x; 3])),
         DefaultValue::Value(x) => num(x),
+        DefaultValue::Flag(b) => b.to_string(),
         DefaultValue::Derived(t) => t.into(),
         DefaultValue::Scene => match s.scene {
             Some(l) => show((l.get)(&SceneConfig::default())),

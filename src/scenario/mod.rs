@@ -29,7 +29,7 @@ pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
 pub use num::Num;
 pub use sections::{
     Actuators, Gains, Perturbations, Sensors, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC,
-    SECTIONS,
+    INTERMEDIATE_TIMEOUT, POST_AFTER_TIMEOUT, POST_BLEND, SECTIONS,
 };
 
 use crate::control::Variant;

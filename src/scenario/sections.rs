@@ -26,6 +26,31 @@ fn d_contact_tc<N: From<f64>>() -> N {
     N::from(CONTACT_VELOCITY_TC)
 }
 
+/// Default longest intermediate mode (s).
+pub const INTERMEDIATE_TIMEOUT: f64 = 0.2;
+
+fn d_intermediate_timeout<N: From<f64>>() -> N {
+    N::from(INTERMEDIATE_TIMEOUT)
+}
+
+/// Default of `timing.post_after_timeout`: chosen by the A/B study in bench/README.md
+/// ("Reference spreading without input peaks"); the thesis's formulation is `false` (the
+/// intermediate mode lasts until full surface contact, sec 3.4.3).
+pub const POST_AFTER_TIMEOUT: bool = true;
+
+fn d_post_after_timeout() -> bool {
+    POST_AFTER_TIMEOUT
+}
+
+/// Default torque blend window of the post-impact mode (s): chosen by the same study (the
+/// shortest window at which the RS variants' torque jump stops falling); the thesis's
+/// formulation (the post-impact command applied at once) is 0.
+pub const POST_BLEND: f64 = 0.01;
+
+fn d_post_blend<N: From<f64>>() -> N {
+    N::from(POST_BLEND)
+}
+
 const fn num(unit: &'static str, default: DefaultValue, allowed: Allowed) -> FieldSpec {
     FieldSpec::new(Kind::Num, unit, default, allowed)
 }
@@ -54,6 +79,18 @@ section! {
         contact_velocity_tc: N => num, num("s", DefaultValue::Value(CONTACT_VELOCITY_TC),
             closed(1e-4, 1.0, "a time constant (s)"))
             .doc("T_v of the post-impact contact constraint: the pad–box relative twist is driven to its target with this time constant (eq 2.52 cancels it in one step: 0.001 is the thesis's formulation)");
+        #[serde(default = "d_intermediate_timeout")]
+        intermediate_timeout: N => num, num("s", DefaultValue::Value(INTERMEDIATE_TIMEOUT),
+            open(0.0, 10.0, "a duration (s)"))
+            .doc("longest intermediate mode without full surface contact on both pads; then the run gives up (`no_full_contact`) or, with `post_after_timeout`, enters the post-impact mode");
+        #[serde(default = "d_post_after_timeout")]
+        post_after_timeout: bool => copy, FieldSpec::new(Kind::Bool, "–",
+            DefaultValue::Flag(POST_AFTER_TIMEOUT), Allowed::Any)
+            .doc("at `intermediate_timeout` (or the end of the extended ante-impact reference) enter the post-impact mode with the pads in sensed contact instead of giving up (false: the thesis's formulation, sec 3.4.3)");
+        #[serde(default = "d_post_blend")]
+        post_blend: N => num, num("s", DefaultValue::Value(POST_BLEND),
+            closed(0.0, 1.0, "a duration (s)"))
+            .doc("torque blend of the post-impact mode: at its entry, and when a pad joins the sensed contact set, the command goes linearly from the last command before to the post-impact QP's over this window (0: at once, the thesis's formulation)");
     }
 }
 

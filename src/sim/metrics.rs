@@ -71,6 +71,11 @@ metric_table! {
     /// Time spent in the intermediate mode, t_enter_post − t_leave_ante (s; variants with an
     /// intermediate mode only).
     intermediate_duration: "s",
+    /// 1 when the intermediate mode reached `timing.intermediate_timeout` without full surface
+    /// contact (the run then gave up, or entered the post-impact mode with
+    /// `timing.post_after_timeout`), 0 when it ended at full contact (variants with an
+    /// intermediate mode only).
+    intermediate_timed_out: "1",
     /// Impact events of kuka1: contact onsets plus increases of the number of force-carrying
     /// points (point → line → surface).
     impact_events_kuka1: "1",

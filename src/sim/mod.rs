@@ -323,6 +323,9 @@ fn summarize(
     lift.t_enter_post = ev.t_enter_post.unwrap_or(f64::NAN);
     if ctrl.settings().variant.has_intermediate_mode() {
         lift.intermediate_duration = lift.t_enter_post - lift.t_leave_ante;
+        if ev.t_leave_ante.is_some() {
+            lift.intermediate_timed_out = f64::from(u8::from(ev.gave_up || ev.timed_out));
+        }
     }
     let end = RunEnd {
         diverged,

@@ -418,6 +418,9 @@ pub fn controller_settings(
         dt: t.control_period,
         tau: t.tau,
         ante_tf: t.ante_tf,
+        intermediate_timeout: t.intermediate_timeout,
+        post_after_timeout: t.post_after_timeout,
+        post_blend: t.post_blend,
         ante_only: scope == ModeScope::AnteOnly,
         ..ControllerSettings::default()
     }
