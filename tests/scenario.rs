@@ -70,6 +70,46 @@ fn shipped_scenarios_validate() {
             f.display()
         );
     }
+    // the transition study: the four steps from the thesis's formulation to the defaults, on
+    // perturbations.toml's draws, and the blend-window sweep
+    let steps = [
+        ("1-thesis", 0.001, false, 0.0),
+        ("2-contact-law", 0.02, false, 0.0),
+        ("3-timeout", 0.02, true, 0.0),
+        ("4-default", 0.02, true, 0.01),
+    ];
+    let pert = Scenario::load(&root().join("scenarios/perturbations.toml")).unwrap();
+    for (f, tc, after, blend) in steps {
+        let sf =
+            ScenarioFile::load(&root().join(format!("scenarios/transition/{f}.toml"))).unwrap();
+        assert_eq!((sf.points.len(), sf.run_count()), (1, 500), "{f}");
+        let t = &sf.points[0].scenario.timing;
+        assert_eq!(
+            (t.contact_velocity_tc, t.post_after_timeout, t.post_blend),
+            (tc, after, blend),
+            "{f}"
+        );
+        assert_eq!(
+            sf.points[0].scenario.perturbations, pert.perturbations,
+            "{f}"
+        );
+    }
+    let d = Scenario::load(&root().join("scenarios/transition/4-default.toml")).unwrap();
+    let defaults = (
+        refspread::scenario::CONTACT_VELOCITY_TC,
+        refspread::scenario::POST_AFTER_TIMEOUT,
+        refspread::scenario::POST_BLEND,
+    );
+    assert_eq!(
+        (
+            d.timing.contact_velocity_tc,
+            d.timing.post_after_timeout,
+            d.timing.post_blend
+        ),
+        defaults
+    );
+    let w = ScenarioFile::load(&root().join("scenarios/transition/blend-window.toml")).unwrap();
+    assert_eq!((w.points.len(), w.run_count()), (8, 4000));
     let s = Scenario::load(&root().join("scenarios/thesis.toml")).unwrap();
     assert_eq!(s.name, "thesis");
     assert_eq!(s.timing.tau, 1.0);
