@@ -13,9 +13,11 @@
 //! - [`Mode::Intermediate`] (sec 3.4.3; [`modes::intermediate`]), from the first detected impact until full surface
 //!   contact on both pads: the ante-impact QP on the reference joint state (`open-loop`), on
 //!   the measured q with the reference q̇ (`partial-open-loop`), or without feedback
-//!   (`feedforward`, eq 3.80); it gives up after `intermediate_timeout`.
+//!   (`feedforward`, eq 3.80). After `intermediate_timeout` without full contact it enters the
+//!   post-impact mode with the sensed contact set (`post_after_timeout`) or gives up (the thesis).
 //! - [`Mode::Post`] (sec 3.4.4; [`modes::post`]): the multi-robot QP of [`post`] (box as an unactuated robot,
-//!   contact constraints, friction-cone weights, force task) on the post-impact references.
+//!   contact constraints, friction-cone weights, force task) on the post-impact references; its
+//!   command is blended in over `post_blend` at the entry and when a pad joins the contact set.
 //!
 //! The variants ([`variant`]) differ on two axes: [`SwitchPolicy`] and [`IntermediateSource`].
 //! The baselines [`Variant::NoRs`] (switch at the nominal τ whatever the contacts do) and
