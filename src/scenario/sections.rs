@@ -42,9 +42,9 @@ fn d_post_after_timeout() -> bool {
     POST_AFTER_TIMEOUT
 }
 
-/// Default torque blend window of the post-impact mode (s): chosen by the same study (the
-/// shortest window at which the RS variants' torque jump stops falling); the thesis's
-/// formulation (the post-impact command applied at once) is 0.
+/// Default torque blend window of the post-impact mode (s): chosen by the same study (beyond
+/// it the RS variants' torque jump falls by at most 0.5 N m while the pad slip grows 1.5–5×);
+/// the thesis's formulation (the post-impact command applied at once) is 0.
 pub const POST_BLEND: f64 = 0.01;
 
 fn d_post_blend<N: From<f64>>() -> N {
