@@ -47,23 +47,30 @@ impl Table {
     }
 }
 
-/// The temporary file next to `path` used by the atomic writes (its directory is created).
+/// The temporary file next to `path` used by the atomic writes (its directory is created):
+/// `.<name>.tmp-<pid>.<ext>`, keeping `path`'s extension for writers that choose their format
+/// by it (the PNG encoder).
 fn temp_path(path: &Path) -> Result<std::path::PathBuf> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| format!(".{e}"))
+        .unwrap_or_default();
     Ok(dir.join(format!(
-        ".{}.tmp-{}",
+        ".{}.tmp-{}{ext}",
         path.file_name().and_then(|s| s.to_str()).unwrap_or("out"),
         std::process::id()
     )))
 }
 
-/// Writes `path` atomically: `write` fills a temporary file next to it (`.<name>.tmp-<pid>`),
-/// which is then renamed into place; on an error `path` is untouched. Every file the bench
-/// writes goes through here.
+/// Writes `path` atomically: `write` fills a temporary file next to it ([`temp_path`]; given
+/// both as an open file and by path), which is then renamed into place; on an error `path` is
+/// untouched and the temporary file removed. Every file the bench writes goes through here.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(std::fs::File, &Path) -> Result<()>,
@@ -71,9 +78,14 @@ pub fn write_atomic(
     let tmp = temp_path(path)?;
     let f =
         std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    write(f, &tmp)?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    let done = write(f, &tmp).and_then(|()| {
+        std::fs::rename(&tmp, path)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    });
+    if done.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    done
 }
 
 /// Write a frame to `path` (uncompressed Parquet) atomically.

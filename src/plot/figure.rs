@@ -99,22 +99,16 @@ impl Drawing for Figure {
 pub fn render(d: &impl Drawing, dir: &Path, format: Format) -> Result<Vec<PathBuf>> {
     super::register_fonts();
     let mut out = Vec::new();
-    // atomic like every output: drawn to a temporary file (PNG; its extension picks the
-    // encoder) or string (SVG), then moved into place
+    // atomic like every output: the PNG drawn to write_atomic's temporary file (by path: its
+    // `.png` extension picks the encoder), the SVG to a string
     if format.png() {
         let p = dir.join(format!("{}.png", d.name()));
-        let tmp = dir.join(format!(".{}.tmp-{}.png", d.name(), std::process::id()));
-        let drawn = (|| {
-            let root = BitMapBackend::new(&tmp, d.size()).into_drawing_area();
+        crate::output::write_atomic(&p, |f, tmp| {
+            drop(f);
+            let root = BitMapBackend::new(tmp, d.size()).into_drawing_area();
             d.draw_on(&root)?;
             root.present().map_err(|e| anyhow!("{}: {e}", p.display()))
-        })();
-        if let Err(e) = drawn.and_then(|_| {
-            std::fs::rename(&tmp, &p).map_err(|e| anyhow!("cannot move {}: {e}", tmp.display()))
-        }) {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
-        }
+        })?;
         out.push(p);
     }
     if format.svg() {
