@@ -164,9 +164,12 @@ impl Setup {
         let post_spec = scenario.post_spec(&nominal);
         let refs = build(&model, &scenario.ante_spec()?, &post_spec)
             .context("building the reference trajectories")?;
-        let (t1, t_complete, feasible) =
-            simulate_nominal_impact(scenario, &nominal, &model, &refs, trace)?;
-        let (s, relative_angvel, relative_vel) = feasible;
+        let NominalImpact {
+            t_first_contact: t1,
+            t_complete,
+            state,
+        } = simulate_nominal_impact(scenario, &nominal, &model, &refs, trace)?;
+        let s = state.reading;
         let dirs = link4_directions(&model, &refs, &s);
         let spec = post_spec_through(post_spec, &s, dirs);
         let refs = build(&model, &scenario.ante_spec()?, &spec)
@@ -176,8 +179,8 @@ impl Setup {
             t_first_contact: t1,
             t_complete,
             t_state: s.t,
-            relative_angvel,
-            relative_vel,
+            relative_angvel: state.angvel,
+            relative_vel: state.vel,
             box_pos: v3(&s.box_pose.p),
             box_vel: v3(&s.box_linvel),
             box_angvel: v3(&s.box_angvel),
@@ -209,7 +212,7 @@ struct ImpactCompletion<'m> {
     first: Option<f64>,
     prev_v: Option<Vector3<f64>>,
     /// Readings from the completion on, with the relative (angular, linear) velocities.
-    after: Vec<(SensorReading, f64, f64)>,
+    after: Vec<Relative>,
     /// From `trace_from` on: the pads' and the box's angular velocity (Figs 4.9/4.10).
     trace_from: f64,
     trace: Trace,
@@ -256,9 +259,13 @@ impl Observer for ImpactCompletion<'_> {
             }
             return Flow::Continue;
         }
-        let (ang, lin) = self.record(s, true);
-        self.after.push((*s, ang, lin));
-        let end = self.after[0].0.t + FEASIBLE_SEARCH + FEASIBILITY_WINDOW;
+        let (angvel, vel) = self.record(s, true);
+        self.after.push(Relative {
+            reading: *s,
+            angvel,
+            vel,
+        });
+        let end = self.after[0].reading.t + FEASIBLE_SEARCH + FEASIBILITY_WINDOW;
         if s.t > end - 0.5e-6 {
             Flow::Stop
         } else {
@@ -267,34 +274,50 @@ impl Observer for ImpactCompletion<'_> {
     }
 }
 
+/// A reading after the impact's completion and the pads' motion relative to the box there,
+/// max over both pads (or, from [`first_feasible`], over its feasibility window).
+#[derive(Clone, Copy)]
+struct Relative {
+    reading: SensorReading,
+    /// ‖ω_pad − ω_box‖ (rad/s).
+    angvel: f64,
+    /// ‖v_pad − (v_box + ω_box × r)‖ (m/s).
+    vel: f64,
+}
+
 /// The first reading at which the post-impact state is feasible: the pads' relative
 /// velocities stay within the tolerances over the feasibility window from it. Returns the
-/// reading and its window maxima, or the infeasibility (with the best window found).
+/// reading with its window maxima, or the infeasibility (with the best window found).
 fn first_feasible(
-    after: &[(SensorReading, f64, f64)],
+    after: &[Relative],
     dt: f64,
-) -> std::result::Result<(SensorReading, f64, f64), InfeasiblePostState> {
-    let t0 = after[0].0.t;
+) -> std::result::Result<Relative, InfeasiblePostState> {
+    let t0 = after[0].reading.t;
     let mut best = (f64::INFINITY, f64::INFINITY);
-    for (i, (s, ..)) in after.iter().enumerate() {
-        if s.t > t0 + FEASIBLE_SEARCH + 0.5 * dt {
+    for (i, start) in after.iter().enumerate() {
+        let t = start.reading.t;
+        if t > t0 + FEASIBLE_SEARCH + 0.5 * dt {
             break;
         }
-        let window: Vec<_> = after[i..]
+        let window = after[i..]
             .iter()
-            .take_while(|(r, ..)| r.t <= s.t + FEASIBILITY_WINDOW + 0.5 * dt)
-            .collect();
-        let (ang, lin) = window
-            .iter()
-            .fold((0.0f64, 0.0f64), |(a, l), (_, x, y)| (a.max(*x), l.max(*y)));
-        let complete = window
-            .last()
-            .is_some_and(|(r, ..)| r.t >= s.t + FEASIBILITY_WINDOW - 0.5 * dt);
-        if complete && ang <= FEASIBLE_ANGVEL && lin <= FEASIBLE_VEL {
-            return Ok((*s, ang, lin));
+            .take_while(|r| r.reading.t <= t + FEASIBILITY_WINDOW + 0.5 * dt);
+        let (angvel, vel, last) = window.fold((0.0f64, 0.0f64, t), |(a, l, _), r| {
+            (a.max(r.angvel), l.max(r.vel), r.reading.t)
+        });
+        // the window is whole (the run went on long enough after `t`)
+        if last < t + FEASIBILITY_WINDOW - 0.5 * dt {
+            continue;
         }
-        if complete && ang < best.0 {
-            best = (ang, lin);
+        if angvel <= FEASIBLE_ANGVEL && vel <= FEASIBLE_VEL {
+            return Ok(Relative {
+                reading: start.reading,
+                angvel,
+                vel,
+            });
+        }
+        if angvel < best.0 {
+            best = (angvel, vel);
         }
     }
     Err(InfeasiblePostState {
@@ -308,9 +331,13 @@ fn first_feasible(
     })
 }
 
-/// What the calibration's nominal run measured: (first contact time, impact-complete time, the
-/// feasible post-impact reading and its relative angular and linear velocities).
-type NominalImpact = (f64, f64, (SensorReading, f64, f64));
+/// What the calibration's nominal run measured.
+struct NominalImpact {
+    t_first_contact: f64,
+    t_complete: f64,
+    /// The feasible post-impact reading and its window maxima.
+    state: Relative,
+}
 
 /// The nominal configuration tracking the extended ante-impact reference into the box (ante
 /// mode only); `trace` gets the pads' and the box's angular velocity from 50 ms before τ.
@@ -352,11 +379,11 @@ fn simulate_nominal_impact(
     );
     *trace = std::mem::take(&mut watch.trace);
     match (watch.first, watch.after.first()) {
-        (Some(t1), Some((s, ..))) => {
-            let t_complete = s.t;
-            let feasible = first_feasible(&watch.after, scenario.timing.control_period)?;
-            Ok((t1, t_complete, feasible))
-        }
+        (Some(t_first_contact), Some(done)) => Ok(NominalImpact {
+            t_first_contact,
+            t_complete: done.reading.t,
+            state: first_feasible(&watch.after, scenario.timing.control_period)?,
+        }),
         _ => anyhow::bail!(
             "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
             scenario.name,
