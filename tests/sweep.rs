@@ -701,6 +701,40 @@ fn closed_loop_runner_is_thread_count_independent() {
     assert_ne!(e.get(0), e.get(1));
 }
 
+/// Each setup calibrates once however many threads share its runs (issue 16): two box masses
+/// x 3 seeds on 2 threads run 2 calibrations, not one per run or per thread, and the table
+/// equals the 1-thread one.
+#[test]
+fn each_setup_calibrates_once_on_two_threads() {
+    let d = tmpdir("calibrate-once");
+    let p = d.join("two-setups.toml");
+    let text = format!(
+        "base = {:?}\nname = \"two-setups\"\nseed = 5\nseeds = 3\nconfigs = [\"nominal\"]\nvariants = [\"no-rs\"]\n[timing]\npost_tf = 1.05\n[setup]\nbox_mass = [1.5, 2.0]\n[perturbations]\nbox_offset_uniform = [0.0, 0.005, 0.0]\n",
+        root().join("scenarios/thesis.toml").display().to_string()
+    );
+    std::fs::write(&p, text).unwrap();
+    let plan = Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap();
+    assert_eq!(plan.len(), 6);
+    let mut outs = Vec::new();
+    for t in [2, 1] {
+        let runner = sweep::closed_loop::ClosedLoopRunner::default();
+        let out = d.join(format!("t{t}"));
+        let s = sweep::run_sweep(&plan, &runner, &opts(&out, t)).unwrap();
+        assert_eq!(s.ran, 6);
+        assert_eq!(
+            runner.calibrations(),
+            2,
+            "{t} thread(s): one calibration per setup"
+        );
+        assert_eq!(runner.cached_setups(), 2);
+        outs.push(bytes(&out.join("runs.parquet")));
+    }
+    assert!(
+        outs[0] == outs[1],
+        "runs.parquet differs between 2 and 1 threads"
+    );
+}
+
 #[test]
 fn cli_check_against_a_baseline() {
     let d = tmpdir("check");

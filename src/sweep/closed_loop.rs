@@ -9,6 +9,7 @@ use crate::scene::SceneConfig;
 use crate::sim::setup::InfeasiblePostState;
 use crate::sim::{run_with, RunOptions, Setup};
 use anyhow::{anyhow, Result};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// What a calibrated setup depends on: the scene at the nominal box pose, the timing, gains
@@ -64,6 +65,8 @@ pub const SETUP_CACHE: usize = 16;
 pub struct ClosedLoopRunner {
     /// At most [`SETUP_CACHE`] setups, least recently used first: a linear search by value.
     cache: Mutex<Vec<(SetupKey, Calibration)>>,
+    /// Calibrations started so far (each setup's first user runs it; for tests).
+    calibrations: AtomicUsize,
 }
 
 impl ClosedLoopRunner {
@@ -91,6 +94,12 @@ impl ClosedLoopRunner {
         self.cache.lock().map(|c| c.len()).unwrap_or(0)
     }
 
+    /// Calibrations run so far: one per distinct setup while it stays cached (two threads that
+    /// need the same setup share one calibration; distinct setups calibrate in parallel).
+    pub fn calibrations(&self) -> usize {
+        self.calibrations.load(Ordering::Relaxed)
+    }
+
     fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup, CalibrationFailure> {
         let failed = |e: anyhow::Error| match e.downcast::<InfeasiblePostState>() {
             Ok(inf) => CalibrationFailure::Infeasible(inf),
@@ -108,6 +117,7 @@ impl ClosedLoopRunner {
             .map_err(|e| CalibrationFailure::Failed(format!("{e:#}")))?;
         let base = slot
             .get_or_init(|| {
+                self.calibrations.fetch_add(1, Ordering::Relaxed);
                 Setup::calibrated(sc, &nominal)
                     .map(|(s, _)| Arc::new(s))
                     .map_err(failed)
