@@ -658,16 +658,22 @@ print("python check ok")
     );
 }
 
+/// The plan of one scenario file `file` in `dir`: `body` on top of scenarios/thesis.toml.
+fn thesis_plan(dir: &Path, file: &str, body: &str) -> Plan {
+    let p = dir.join(file);
+    let base = root().join("scenarios/thesis.toml").display().to_string();
+    std::fs::write(&p, format!("base = {base:?}\n{body}")).unwrap();
+    Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap()
+}
+
 #[test]
 fn closed_loop_runner_is_thread_count_independent() {
     let d = tmpdir("closed-loop");
-    let p = d.join("cl.toml");
-    let text = format!(
-        "base = {:?}\nname = \"cl\"\nseed = 3\nseeds = 2\nconfigs = [\"nominal\"]\nvariants = [\"no-rs\"]\n[timing]\npost_tf = 1.1\n[perturbations]\njoint_uniform_deg = 0.5\nbox_offset_uniform = [0.0, 0.005, 0.0]\n",
-        root().join("scenarios/thesis.toml").display().to_string()
+    let plan = thesis_plan(
+        &d,
+        "cl.toml",
+        "name = \"cl\"\nseed = 3\nseeds = 2\nconfigs = [\"nominal\"]\nvariants = [\"no-rs\"]\n[timing]\npost_tf = 1.1\n[perturbations]\njoint_uniform_deg = 0.5\nbox_offset_uniform = [0.0, 0.005, 0.0]\n",
     );
-    std::fs::write(&p, text).unwrap();
-    let plan = Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap();
     assert_eq!(plan.len(), 2);
     let runner = sweep::default_runner().unwrap();
     let mut outs = Vec::new();
@@ -707,13 +713,11 @@ fn closed_loop_runner_is_thread_count_independent() {
 #[test]
 fn each_setup_calibrates_once_on_two_threads() {
     let d = tmpdir("calibrate-once");
-    let p = d.join("two-setups.toml");
-    let text = format!(
-        "base = {:?}\nname = \"two-setups\"\nseed = 5\nseeds = 3\nconfigs = [\"nominal\"]\nvariants = [\"no-rs\"]\n[timing]\npost_tf = 1.05\n[setup]\nbox_mass = [1.5, 2.0]\n[perturbations]\nbox_offset_uniform = [0.0, 0.005, 0.0]\n",
-        root().join("scenarios/thesis.toml").display().to_string()
+    let plan = thesis_plan(
+        &d,
+        "two-setups.toml",
+        "name = \"two-setups\"\nseed = 5\nseeds = 3\nconfigs = [\"nominal\"]\nvariants = [\"no-rs\"]\n[timing]\npost_tf = 1.05\n[setup]\nbox_mass = [1.5, 2.0]\n[perturbations]\nbox_offset_uniform = [0.0, 0.005, 0.0]\n",
     );
-    std::fs::write(&p, text).unwrap();
-    let plan = Plan::new(None, vec![ScenarioFile::load(&p).unwrap()]).unwrap();
     assert_eq!(plan.len(), 6);
     let mut outs = Vec::new();
     for t in [2, 1] {
