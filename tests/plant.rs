@@ -15,6 +15,9 @@
 //! 5. Energy of free-swinging arms over 2 s: max |ΔE| 0.87 J (4 iterations), first order in the
 //!    substep.
 //! 6. Determinism: identical runs, and a run after a reset, are bit-identical.
+//! 7. The vendored rapier's skipped step-start kinematics (bench/rapier-forward-kinematics-skip.patch)
+//!    still sees a user's displacement between steps: bit for bit a world built at that state
+//!    (fails when the skip ignores its inputs).
 //!
 //! Step cost: `cargo test --release --test plant -- --ignored --nocapture step_cost`.
 
@@ -874,4 +877,102 @@ fn substeps_follow_the_pads_distance_to_the_box() {
     let (q, _, _) = pads_near_box(&nb, 0.0, 0.0);
     nb.plant.set_state(&q, &[VecJ::zeros(); 2]);
     assert!(!nb.plant.pads_near_box());
+}
+
+/// A two-link pendulum in a bare rapier world (no colliders), built at joint coordinates `q`
+/// at rest, with rapier's default joint damping/armature/friction zeroed as in the plant.
+fn pendulum(
+    q: [f64; 2],
+) -> (
+    rapier3d_f64::prelude::PhysicsWorld,
+    rapier3d_f64::prelude::MultibodyJointHandle,
+) {
+    use rapier3d_f64::math::{Pose as RPose, Vector as RVec};
+    use rapier3d_f64::prelude::*;
+    let mut w = PhysicsWorld::new();
+    w.gravity = RVec::new(0.0, 0.0, -9.81);
+    let mut parent = w.insert_body(RigidBodyBuilder::fixed());
+    let mut root = None;
+    for i in 0..2 {
+        let body = RigidBodyBuilder::dynamic()
+            .additional_mass_properties(MassProperties::new(
+                RVec::new(0.0, 0.2, 0.05),
+                1.0 + i as f64,
+                RVec::new(0.01, 0.02, 0.03),
+            ))
+            .can_sleep(false);
+        let child = w.insert_body(body);
+        let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(RPose::from_translation(RVec::new(0.0, 0.4 * i as f64, 0.0)))
+            .contacts_enabled(false)
+            .build();
+        let h = w
+            .multibody_joints
+            .insert(parent, child, data, true)
+            .unwrap();
+        root.get_or_insert(h);
+        parent = child;
+    }
+    let root = root.unwrap();
+    let (mb, _) = w.multibody_joints.get_mut(root).unwrap();
+    mb.forward_kinematics(&w.bodies, true);
+    mb.damping_mut().fill(0.0);
+    mb.armature_mut().fill(0.0);
+    mb.frictions_mut().fill(0.0);
+    mb.apply_displacements(&q);
+    mb.forward_kinematics(&w.bodies, false);
+    mb.update_rigid_bodies(&mut w.bodies, true);
+    (w, root)
+}
+
+/// The generalized velocity and the last link's pose after one more step.
+fn pendulum_step(
+    w: &mut rapier3d_f64::prelude::PhysicsWorld,
+    root: rapier3d_f64::prelude::MultibodyJointHandle,
+) -> Vec<u64> {
+    w.step();
+    let (mb, _) = w.multibody_joints.get(root).unwrap();
+    let last = w.bodies[mb.link(2).unwrap().rigid_body_handle()].position();
+    let (p, r) = (last.translation, last.rotation);
+    mb.generalized_velocity()
+        .iter()
+        .chain(&[p.x, p.y, p.z, r.x, r.y, r.z, r.w])
+        .map(|x| x.to_bits())
+        .collect()
+}
+
+/// The vendored rapier skips a step's first forward-kinematics pass when none of its inputs
+/// changed since the last pass (bench/rapier-forward-kinematics-skip.patch). A user change in
+/// between must still be seen: a pendulum stepped, then displaced and stopped by hand (no
+/// forward kinematics called) and stepped again moves bit for bit as one built at that state.
+#[test]
+fn rapier_sees_a_user_displacement_between_steps() {
+    let target = [0.3, -0.2];
+    let (mut fresh, h) = pendulum(target);
+    let want = pendulum_step(&mut fresh, h);
+
+    let (mut w, h) = pendulum([0.0, 0.0]);
+    pendulum_step(&mut w, h);
+    let (mb, _) = w.multibody_joints.get_mut(h).unwrap();
+    let moved = (1..3).all(|l| mb.link(l).unwrap().joint().coords()[3] != 0.0);
+    assert!(moved, "the first step moved both joints");
+    let mut links = Vec::new();
+    for l in 1..3 {
+        // a fresh joint (zero coordinate), then a displacement of exactly the target
+        let link = mb.link_mut(l).unwrap();
+        link.joint = rapier3d_f64::prelude::MultibodyJoint::new(link.joint.data, false);
+        links.push(link.rigid_body_handle());
+    }
+    mb.apply_displacements(&target);
+    mb.generalized_velocity_mut().fill(0.0);
+    for b in links {
+        let body = &mut w.bodies[b];
+        body.set_linvel(Default::default(), false);
+        body.set_angvel(Default::default(), false);
+    }
+    let got = pendulum_step(&mut w, h);
+    assert_eq!(
+        got, want,
+        "the step after a user displacement used stale kinematics"
+    );
 }
