@@ -319,13 +319,16 @@ impl Controller {
     /// α = (t − t_start + Δt)/post_blend, from the last command before (τ_from, held) to the
     /// post-impact QP's — a smooth transition into the post-impact mode, as van Steen et al.'s
     /// interim mode "smoothly transitions into the post-impact mode" (arXiv 2411.09870).
-    fn blend(&self, t: f64, command: &mut TorqueCommand) {
+    /// The blend ends (and is dropped) once α reaches 1.
+    fn blend(&mut self, t: f64, command: &mut TorqueCommand) {
         let Some((t0, from)) = &self.blend else {
             return;
         };
         let alpha = (t - t0 + self.settings.dt) / self.settings.post_blend;
         if alpha < 1.0 {
             *command = blended(from, command, alpha);
+        } else {
+            self.blend = None;
         }
     }
 
