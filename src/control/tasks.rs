@@ -58,7 +58,8 @@ pub trait Task {
     fn dim(&self) -> usize;
     /// Task weight w.
     fn weight(&self) -> f64;
-    /// Writes H (`dim × layout.n`, zeroed on entry) and η (`dim`).
+    /// Writes H (`dim × layout.n`, zeroed on entry in the declared [`Task::columns`], which
+    /// are the only ones it may write) and η (`dim`).
     fn fill(
         &self,
         ctx: &TaskContext,

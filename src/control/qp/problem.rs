@@ -73,6 +73,9 @@ pub(super) struct Problem {
     pub g_rows: Vec<f64>,
     pub task_rows: Vec<TaskRows>,
     pub g_overflow: bool,
+    /// The column ranges of the tasks added to P by the last assembly (the next one zeroes
+    /// their squares: P is zero elsewhere but on its diagonal).
+    last_task_cols: Vec<Range<usize>>,
     structure: Structure,
 }
 
@@ -95,6 +98,7 @@ impl Problem {
             g_rows: vec![0.0; G_ROWS * n],
             task_rows: Vec::with_capacity(G_ROWS),
             g_overflow: false,
+            last_task_cols: Vec::with_capacity(32),
             structure: Structure {
                 declared: Vec::with_capacity(32),
                 declared_new: Vec::with_capacity(32),
@@ -138,8 +142,15 @@ impl Problem {
     ) -> bool {
         let n = self.layout.n;
         self.assembly_error = false;
-        // slice fills (memset): nalgebra's `fill` walks a strided iterator element by element
-        self.p.as_mut_slice().fill(0.0);
+        // P holds only its diagonal and the squares of the last assembly's task columns (this
+        // zeroing keeps that so): zero those (slice fills, i.e. memset; nalgebra's `fill`
+        // walks a strided iterator element by element)
+        let pv = self.p.as_mut_slice();
+        for cols in self.last_task_cols.drain(..) {
+            for j in cols.clone() {
+                pv[j * n + cols.start..j * n + cols.end].fill(0.0);
+            }
+        }
         for i in 0..n {
             self.p[(i, i)] = self.eps;
         }
@@ -169,7 +180,18 @@ impl Problem {
             self.assembly_error = true;
             return;
         }
-        self.h.as_mut_slice().fill(0.0);
+        // Only the task's rows of its declared columns are read below, so only they need zeros
+        // (a contiguous run per column); debug builds clear all of H so that the check of
+        // writes outside the declared columns sees this task's writes alone.
+        if cfg!(debug_assertions) {
+            self.h.as_mut_slice().fill(0.0);
+        } else {
+            let hr = self.h.nrows();
+            let hv = self.h.as_mut_slice();
+            for j in cols.clone() {
+                hv[j * hr..j * hr + k].fill(0.0);
+            }
+        }
         self.eta.as_mut_slice().fill(0.0);
         let mut hs = self.h.rows_mut(0, k);
         let mut es = self.eta.rows_mut(0, k);
@@ -200,6 +222,7 @@ impl Problem {
         }
         let hs = self.h.view((0, s), (k, len));
         let es = self.eta.rows(0, k);
+        self.last_task_cols.push(cols.clone());
         self.p
             .view_mut((s, s), (len, len))
             .gemm_tr(w, &hs, &hs, 1.0);
