@@ -296,13 +296,15 @@ impl ActiveSet {
             for q in 0..k {
                 let v = self.nu[q];
                 if v != 0.0 {
-                    for (xj, &yj) in self.x.iter_mut().zip(&y[q * n..(q + 1) * n]) {
+                    // slices: nalgebra's matrix iterator checks its column end at every step
+                    let x = self.x.as_mut_slice();
+                    for (xj, &yj) in x.iter_mut().zip(&y[q * n..(q + 1) * n]) {
                         *xj -= yj * v;
                     }
                 }
             }
         }
-        self.x.iter().all(|v| v.is_finite())
+        self.x.as_slice().iter().all(|v| v.is_finite())
     }
 
     /// The lower triangle of S = A_W Y over the blocks both rows touch.
