@@ -76,6 +76,9 @@ pub(super) struct Problem {
     /// The column ranges of the tasks added to P by the last assembly (the next one zeroes
     /// their squares: P is zero elsewhere but on its diagonal).
     last_task_cols: Vec<Range<usize>>,
+    /// The rows and declared columns of A the last assembly's constraints wrote (the next one
+    /// zeroes them: A is zero elsewhere).
+    last_con_regions: Vec<(Range<usize>, Range<usize>)>,
     structure: Structure,
 }
 
@@ -99,6 +102,7 @@ impl Problem {
             task_rows: Vec::with_capacity(G_ROWS),
             g_overflow: false,
             last_task_cols: Vec::with_capacity(32),
+            last_con_regions: Vec::with_capacity(32),
             structure: Structure {
                 declared: Vec::with_capacity(32),
                 declared_new: Vec::with_capacity(32),
@@ -231,7 +235,20 @@ impl Problem {
 
     /// A and b: each constraint's rows, equalities from row 0, inequalities from `n_eq`.
     fn fill_constraints(&mut self, ctx: &TaskContext, constraints: &[&dyn Constraint]) {
-        self.a.as_mut_slice().fill(0.0);
+        // A is zero outside the rows × declared columns the last assembly's constraints wrote
+        // (this zeroing keeps that so): zero those only (a run per column), or all of A in
+        // debug builds, so that the check below sees this assembly's writes alone.
+        let m = self.m();
+        if cfg!(debug_assertions) {
+            self.a.as_mut_slice().fill(0.0);
+            self.last_con_regions.clear();
+        }
+        let av_all = self.a.as_mut_slice();
+        for (rows, cols) in self.last_con_regions.drain(..) {
+            for j in cols {
+                av_all[j * m + rows.start..j * m + rows.end].fill(0.0);
+            }
+        }
         self.b.as_mut_slice().fill(0.0);
         let (mut row_eq, mut row_in) = (0, self.n_eq);
         for (index, con) in constraints.iter().enumerate() {
@@ -254,6 +271,14 @@ impl Problem {
             let mut av = self.a.rows_mut(*row, k);
             let mut bv = self.b.rows_mut(*row, k);
             con.fill(ctx, &mut av, &mut bv);
+            let cols = con.columns(&self.layout);
+            debug_assert!(
+                (0..self.layout.n)
+                    .filter(|j| !cols.contains(j))
+                    .all(|j| (*row..end).all(|i| self.a[(i, j)] == 0.0)),
+                "constraint {index} wrote outside its declared columns"
+            );
+            self.last_con_regions.push((*row..end, cols));
             *row = end;
         }
         let filled = row_eq == self.n_eq && row_in == self.n_eq + self.n_in;
