@@ -73,12 +73,6 @@ pub(super) struct Problem {
     pub g_rows: Vec<f64>,
     pub task_rows: Vec<TaskRows>,
     pub g_overflow: bool,
-    /// The column ranges of the tasks added to P by the last assembly (the next one zeroes
-    /// their squares: P is zero elsewhere but on its diagonal).
-    last_task_cols: Vec<Range<usize>>,
-    /// The rows and declared columns of A the last assembly's constraints wrote (the next one
-    /// zeroes them: A is zero elsewhere).
-    last_con_regions: Vec<(Range<usize>, Range<usize>)>,
     structure: Structure,
 }
 
@@ -101,8 +95,6 @@ impl Problem {
             g_rows: vec![0.0; G_ROWS * n],
             task_rows: Vec::with_capacity(G_ROWS),
             g_overflow: false,
-            last_task_cols: Vec::with_capacity(32),
-            last_con_regions: Vec::with_capacity(32),
             structure: Structure {
                 declared: Vec::with_capacity(32),
                 declared_new: Vec::with_capacity(32),
@@ -146,14 +138,10 @@ impl Problem {
     ) -> bool {
         let n = self.layout.n;
         self.assembly_error = false;
-        // P holds only its diagonal and the squares of the last assembly's task columns (this
-        // zeroing keeps that so): zero those (slice fills, i.e. memset; nalgebra's `fill`
-        // walks a strided iterator element by element)
-        let pv = self.p.as_mut_slice();
-        for cols in self.last_task_cols.drain(..) {
-            for j in cols.clone() {
-                pv[j * n + cols.start..j * n + cols.end].fill(0.0);
-            }
+        self.clear_last_assembly();
+        if cfg!(debug_assertions) {
+            // so that the check of each constraint's columns sees this assembly's writes alone
+            self.a.as_mut_slice().fill(0.0);
         }
         for i in 0..n {
             self.p[(i, i)] = self.eps;
@@ -166,6 +154,39 @@ impl Problem {
         }
         self.fill_constraints(ctx, constraints);
         self.update_structure(tasks, constraints)
+    }
+
+    /// Zeroes what the last assembly wrote into P and A, read off the declared structure it
+    /// left: its tasks' column squares of P, and its constraints' rows (assigned as
+    /// [`Self::fill_constraints`] does) × declared columns of A. P and A are then zero but on P's
+    /// diagonal (slice fills, i.e. memset; nalgebra's `fill` walks a strided iterator).
+    fn clear_last_assembly(&mut self) {
+        let (n, m, n_eq) = (self.layout.n, self.m(), self.n_eq);
+        let (p, a) = (self.p.as_mut_slice(), self.a.as_mut_slice());
+        let (mut row_eq, mut row_in) = (0, n_eq);
+        for d in &self.structure.declared {
+            match d {
+                Declared::Task { cols } => {
+                    let c = cols.start.min(n)..cols.end.min(n);
+                    for j in c.clone() {
+                        p[j * n + c.start..j * n + c.end].fill(0.0);
+                    }
+                }
+                Declared::Constraint { kind, rows, cols } => {
+                    let (row, limit) = match kind {
+                        ConstraintKind::Equality => (&mut row_eq, n_eq),
+                        ConstraintKind::Inequality => (&mut row_in, m),
+                    };
+                    if *row + rows > limit {
+                        continue; // not filled (an assembly error)
+                    }
+                    for j in cols.clone() {
+                        a[j * m + *row..j * m + *row + rows].fill(0.0);
+                    }
+                    *row += rows;
+                }
+            }
+        }
     }
 
     /// Adds `w Hᵀ H` and `w Hᵀ η` of one task over its declared columns, and keeps √w H.
@@ -226,7 +247,6 @@ impl Problem {
         }
         let hs = self.h.view((0, s), (k, len));
         let es = self.eta.rows(0, k);
-        self.last_task_cols.push(cols.clone());
         self.p
             .view_mut((s, s), (len, len))
             .gemm_tr(w, &hs, &hs, 1.0);
@@ -235,20 +255,6 @@ impl Problem {
 
     /// A and b: each constraint's rows, equalities from row 0, inequalities from `n_eq`.
     fn fill_constraints(&mut self, ctx: &TaskContext, constraints: &[&dyn Constraint]) {
-        // A is zero outside the rows × declared columns the last assembly's constraints wrote
-        // (this zeroing keeps that so): zero those only (a run per column), or all of A in
-        // debug builds, so that the check below sees this assembly's writes alone.
-        let m = self.m();
-        if cfg!(debug_assertions) {
-            self.a.as_mut_slice().fill(0.0);
-            self.last_con_regions.clear();
-        }
-        let av_all = self.a.as_mut_slice();
-        for (rows, cols) in self.last_con_regions.drain(..) {
-            for j in cols {
-                av_all[j * m + rows.start..j * m + rows.end].fill(0.0);
-            }
-        }
         self.b.as_mut_slice().fill(0.0);
         let (mut row_eq, mut row_in) = (0, self.n_eq);
         for (index, con) in constraints.iter().enumerate() {
@@ -278,7 +284,6 @@ impl Problem {
                     .all(|j| (*row..end).all(|i| self.a[(i, j)] == 0.0)),
                 "constraint {index} wrote outside its declared columns"
             );
-            self.last_con_regions.push((*row..end, cols));
             *row = end;
         }
         let filled = row_eq == self.n_eq && row_in == self.n_eq + self.n_in;
