@@ -87,6 +87,17 @@ fn bytes(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+/// Sweeps `plan` with `runner` on `threads` threads into `out`: its summary and runs.parquet.
+fn sweep_table(
+    plan: &Plan,
+    runner: &dyn Runner,
+    out: &Path,
+    threads: usize,
+) -> (sweep::SweepSummary, Vec<u8>) {
+    let s = sweep::run_sweep(plan, runner, &opts(out, threads)).unwrap();
+    (s, bytes(&out.join("runs.parquet")))
+}
+
 fn read(p: &Path) -> DataFrame {
     ParquetReader::new(std::fs::File::open(p).unwrap())
         .finish()
@@ -100,11 +111,10 @@ fn byte_identical_for_any_thread_count_and_across_invocations() {
     assert_eq!(plan.len(), 210);
     let mut outs = Vec::new();
     for (k, t) in [1, 2, 2, 3].into_iter().enumerate() {
-        let out = d.join(format!("out{k}"));
-        let s = sweep::run_sweep(&plan, &TestRunner, &opts(&out, t)).unwrap();
+        let (s, table) = sweep_table(&plan, &TestRunner, &d.join(format!("out{k}")), t);
         assert_eq!((s.runs, s.ran, s.skipped), (210, 210, 0));
         assert!(s.tables_written);
-        outs.push(bytes(&out.join("runs.parquet")));
+        outs.push(table);
     }
     for o in &outs[1..] {
         assert!(
@@ -678,10 +688,9 @@ fn closed_loop_runner_is_thread_count_independent() {
     let runner = sweep::default_runner().unwrap();
     let mut outs = Vec::new();
     for t in [1, 2] {
-        let out = d.join(format!("t{t}"));
-        let s = sweep::run_sweep(&plan, runner.as_ref(), &opts(&out, t)).unwrap();
+        let (s, table) = sweep_table(&plan, runner.as_ref(), &d.join(format!("t{t}")), t);
         assert_eq!(s.ran, 2);
-        outs.push(bytes(&out.join("runs.parquet")));
+        outs.push(table);
     }
     assert!(
         outs[0] == outs[1],
@@ -722,8 +731,7 @@ fn each_setup_calibrates_once_on_two_threads() {
     let mut outs = Vec::new();
     for t in [2, 1] {
         let runner = sweep::closed_loop::ClosedLoopRunner::default();
-        let out = d.join(format!("t{t}"));
-        let s = sweep::run_sweep(&plan, &runner, &opts(&out, t)).unwrap();
+        let (s, table) = sweep_table(&plan, &runner, &d.join(format!("t{t}")), t);
         assert_eq!(s.ran, 6);
         assert_eq!(
             runner.calibrations(),
@@ -731,7 +739,7 @@ fn each_setup_calibrates_once_on_two_threads() {
             "{t} thread(s): one calibration per setup"
         );
         assert_eq!(runner.cached_setups(), 2);
-        outs.push(bytes(&out.join("runs.parquet")));
+        outs.push(table);
     }
     assert!(
         outs[0] == outs[1],
@@ -807,9 +815,7 @@ fn faults_are_deterministic_change_the_run_and_rs_survives_mild_noise() {
     let mut outs = Vec::new();
     for t in [1, 2] {
         let plan = Plan::new(None, vec![ScenarioFile::load(&noisy).unwrap()]).unwrap();
-        let out = d.join(format!("t{t}"));
-        sweep::run_sweep(&plan, runner.as_ref(), &opts(&out, t)).unwrap();
-        outs.push(bytes(&out.join("runs.parquet")));
+        outs.push(sweep_table(&plan, runner.as_ref(), &d.join(format!("t{t}")), t).1);
     }
     assert!(
         outs[0] == outs[1],
