@@ -4,6 +4,8 @@
 #   bench/reproduce.sh --physics  also the three convergence studies        (~+4 min)
 #   bench/reproduce.sh --peer     only the side-by-side comparison with the Python peer
 #                                 (bench/peer/: MuJoCo + Pinocchio + ProxQP; ~1 min, issue 16)
+#   bench/reproduce.sh --two-cores  only the 64-run sweep on 1 and 2 threads, PAIRS (7) interleaved
+#                                 pairs, tables compared (~2.5 min, issue 16)
 # Output: the bench reports, wall times and peak RSS of the sweeps, and (with python3 + polars)
 # the convergence tables. Scratch results go to results/bench/ (ignored by git).
 set -euo pipefail
@@ -18,16 +20,20 @@ rm -rf "$out" && mkdir -p "$out"
 # thesis setup on 1 thread (`refspread run`: the run's own wall time, the setup's calibration and
 # the output files excluded) against the peer's 2.0 s closed-loop run (its `median_wall_s`: set-up
 # excluded), interleaved (refspread, peer, refspread, ...) so that both see the same load;
-# medians of REFSPREAD_RUNS (7) and PEER_RUNS (5) runs. The peer runs from a scratch copy (it
-# writes its generated URDF/XML next to itself); its packages are installed when missing.
+# medians of REFSPREAD_RUNS (7) and PEER_RUNS (5) runs, and the ratio of the two minima (the
+# estimate least moved by this VM's steal time: noise only ever adds time; Chen & Revels 2016,
+# "Robust benchmarking in noisy environments"). PEER_SUBSTEPS=2 runs the peer's MuJoCo at
+# 2 x 0.5 ms per control step (refspread's plant takes 1.66 rapier substeps per step on average).
+# The peer runs from a scratch copy (it writes its generated URDF/XML next to itself); its
+# packages are installed when missing.
 if [ "${1:-}" = "--peer" ]; then
-  nr=${REFSPREAD_RUNS:-7}; np=${PEER_RUNS:-5}
+  nr=${REFSPREAD_RUNS:-7}; np=${PEER_RUNS:-5}; ns=${PEER_SUBSTEPS:-1}
   if ! python3 -c 'import mujoco, pinocchio, proxsuite, numpy' 2>/dev/null; then
     echo "== pip install -r bench/peer/requirements.txt (the peer's packages)"
     python3 -m pip install --quiet -r bench/peer/requirements.txt
   fi
   rm -rf "$out/peer" && cp -r bench/peer "$out/peer"
-  echo "== side by side: refspread open-loop nominal lift ($nr runs) and the peer ($np runs), interleaved"
+  echo "== side by side: refspread open-loop nominal lift ($nr runs) and the peer ($np runs, $ns MuJoCo substep(s) per control step), interleaved"
   echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
   python3 -c 'import platform, mujoco, pinocchio, proxsuite, numpy; print("peer: python", platform.python_version(), "mujoco", mujoco.__version__, "pinocchio", pinocchio.__version__, "proxsuite", proxsuite.__version__, "numpy", numpy.__version__)'
   rs=(); py=()
@@ -37,14 +43,63 @@ if [ "${1:-}" = "--peer" ]; then
       rs+=("$(sed -E 's/.*wall ([0-9.]+) s$/\1/' <<<"$line")")
     fi
     if [ "$i" -le "$np" ]; then
-      py+=("$(cd "$out/peer" && python3 peer_mujoco.py 1 | tail -1 | python3 -c 'import json, sys; print(json.load(sys.stdin)["median_wall_s"])')")
+      py+=("$(cd "$out/peer" && python3 peer_mujoco.py 1 --substeps "$ns" | tail -1 | python3 -c 'import json, sys; print(json.load(sys.stdin)["median_wall_s"])')")
     fi
   done
   median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
   r=$(median "${rs[@]}"); p=$(median "${py[@]}")
+  minimum() { printf '%s\n' "$@" | sort -g | head -1; }
+  rmin=$(minimum "${rs[@]}"); pmin=$(minimum "${py[@]}")
   echo "refspread open-loop lift, 1 thread: median $(awk -v x="$r" 'BEGIN {printf "%.1f", 1e3 * x}') ms over $nr runs (s: ${rs[*]})"
   echo "peer (MuJoCo + Pinocchio + ProxQP): median $(awk -v x="$p" 'BEGIN {printf "%.1f", 1e3 * x}') ms over $np runs (s: ${py[*]})"
-  echo "ratio peer / refspread: $(awk -v r="$r" -v p="$p" 'BEGIN {printf "%.2f", p / r}')x (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+  echo "ratio peer / refspread: $(awk -v r="$r" -v p="$p" 'BEGIN {printf "%.2f", p / r}')x by the medians, $(awk -v r="$rmin" -v p="$pmin" 'BEGIN {printf "%.2f", p / r}')x by the minima ($(awk -v x="$pmin" 'BEGIN {printf "%.1f", 1e3 * x}') / $(awk -v x="$rmin" 'BEGIN {printf "%.1f", 1e3 * x}') ms) (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+  exit 0
+fi
+
+# The two-core speed-up (issue 16): `sweep bench/perturbed-64.toml` (16 seeds x 4 variants, one
+# setup) on --threads 1 and --threads 2, PAIRS (7) pairs interleaved, each pair's runs.parquet
+# compared with cmp. Per pair: both walls and their ratio; then the ratio of the medians. With
+# python3 + polars it also splits the loss: the runs' own walls (timing.parquet's wall_ms, median)
+# on 1 and 2 threads say how much slower a run is while the other core works too (shared L3,
+# the VM), and Σ wall_ms / 2 against the 2-thread wall says what the scheduling loses (the serial
+# calibration, the tail, start-up and writing).
+if [ "${1:-}" = "--two-cores" ]; then
+  pairs=${PAIRS:-7}
+  echo "== two cores: sweep bench/perturbed-64.toml, --threads 1 and 2, $pairs interleaved pairs"
+  echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+  w1=(); w2=()
+  for ((i = 1; i <= pairs; i++)); do
+    for t in 1 2; do
+      s=$(date +%s.%N)
+      "$bin" sweep bench/perturbed-64.toml --threads "$t" --out "$out/two-$t-$i" >"$out/two-$t-$i.log" 2>&1 \
+        || { echo "sweep --threads $t FAILED; its output:" >&2; tail -20 "$out/two-$t-$i.log" >&2; exit 1; }
+      e=$(date +%s.%N)
+      w=$(awk -v s="$s" -v e="$e" 'BEGIN {printf "%.3f", e - s}')
+      if [ "$t" = 1 ]; then w1+=("$w"); else w2+=("$w"); fi
+    done
+    if cmp -s "$out/two-1-$i/runs.parquet" "$out/two-2-$i/runs.parquet"; then same=identical; else same=DIFFERENT; fi
+    echo "pair $i: 1 thread ${w1[-1]} s, 2 threads ${w2[-1]} s, $(awk -v a="${w1[-1]}" -v b="${w2[-1]}" 'BEGIN {printf "%.2f", a / b}')x; runs.parquet $same"
+    [ "$same" = identical ] || exit 1
+  done
+  median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+  m1=$(median "${w1[@]}"); m2=$(median "${w2[@]}")
+  echo "medians: 1 thread $m1 s, 2 threads $m2 s: $(awk -v a="$m1" -v b="$m2" 'BEGIN {printf "%.2f", a / b}')x (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+  if python3 -c 'import polars' 2>/dev/null; then
+    python3 - "$out" "$pairs" <<'PY'
+import sys, statistics, polars as pl
+out, pairs = sys.argv[1], int(sys.argv[2])
+run1, run2, sched = [], [], []
+for i in range(1, pairs + 1):
+    a = pl.read_parquet(f"{out}/two-1-{i}/timing.parquet")["wall_ms"]
+    b = pl.read_parquet(f"{out}/two-2-{i}/timing.parquet")["wall_ms"]
+    run1.append(a.median()); run2.append(b.median()); sched.append(b.sum() / 2e3)
+m1, m2 = statistics.median(run1), statistics.median(run2)
+print(f"a run's own wall (median of the pairs' medians): {m1:.1f} ms on 1 thread, {m2:.1f} ms with both "
+      f"cores busy ({m2 / m1:.3f}x); sum of the 2-thread runs' walls / 2: {statistics.median(sched):.2f} s")
+PY
+  else
+    echo "(python3 with polars not found: the runs' own walls are in $out/two-*/timing.parquet)"
+  fi
   exit 0
 fi
 
