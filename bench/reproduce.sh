@@ -16,6 +16,12 @@ bin="$CARGO_TARGET_DIR/release/refspread"
 out=results/bench
 rm -rf "$out" && mkdir -p "$out"
 
+# The CPU model, core count, time and load, printed before a side-by-side measurement.
+machine() { echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"; }
+# Median and minimum of the numbers given as arguments.
+median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+minimum() { printf '%s\n' "$@" | sort -g | head -1; }
+
 # The side-by-side comparison (issue 16): refspread's one 2.0 s `open-loop` lift of the nominal
 # thesis setup on 1 thread (`refspread run`: the run's own wall time, the setup's calibration and
 # the output files excluded) against the peer's 2.0 s closed-loop run (its `median_wall_s`: set-up
@@ -34,7 +40,7 @@ if [ "${1:-}" = "--peer" ]; then
   fi
   rm -rf "$out/peer" && cp -r bench/peer "$out/peer"
   echo "== side by side: refspread open-loop nominal lift ($nr runs) and the peer ($np runs, $ns MuJoCo substep(s) per control step), interleaved"
-  echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+  machine
   python3 -c 'import platform, mujoco, pinocchio, proxsuite, numpy; print("peer: python", platform.python_version(), "mujoco", mujoco.__version__, "pinocchio", pinocchio.__version__, "proxsuite", proxsuite.__version__, "numpy", numpy.__version__)'
   rs=(); py=()
   for ((i = 1; i <= (nr > np ? nr : np); i++)); do
@@ -46,9 +52,7 @@ if [ "${1:-}" = "--peer" ]; then
       py+=("$(cd "$out/peer" && python3 peer_mujoco.py 1 --substeps "$ns" | tail -1 | python3 -c 'import json, sys; print(json.load(sys.stdin)["median_wall_s"])')")
     fi
   done
-  median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
   r=$(median "${rs[@]}"); p=$(median "${py[@]}")
-  minimum() { printf '%s\n' "$@" | sort -g | head -1; }
   rmin=$(minimum "${rs[@]}"); pmin=$(minimum "${py[@]}")
   echo "refspread open-loop lift, 1 thread: median $(awk -v x="$r" 'BEGIN {printf "%.1f", 1e3 * x}') ms over $nr runs (s: ${rs[*]})"
   echo "peer (MuJoCo + Pinocchio + ProxQP): median $(awk -v x="$p" 'BEGIN {printf "%.1f", 1e3 * x}') ms over $np runs (s: ${py[*]})"
@@ -66,7 +70,7 @@ fi
 if [ "${1:-}" = "--two-cores" ]; then
   pairs=${PAIRS:-7}
   echo "== two cores: sweep bench/perturbed-64.toml, --threads 1 and 2, $pairs interleaved pairs"
-  echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+  machine
   w1=(); w2=()
   for ((i = 1; i <= pairs; i++)); do
     for t in 1 2; do
@@ -81,7 +85,6 @@ if [ "${1:-}" = "--two-cores" ]; then
     echo "pair $i: 1 thread ${w1[-1]} s, 2 threads ${w2[-1]} s, $(awk -v a="${w1[-1]}" -v b="${w2[-1]}" 'BEGIN {printf "%.2f", a / b}')x; runs.parquet $same"
     [ "$same" = identical ] || exit 1
   done
-  median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
   m1=$(median "${w1[@]}"); m2=$(median "${w2[@]}")
   echo "medians: 1 thread $m1 s, 2 threads $m2 s: $(awk -v a="$m1" -v b="$m2" 'BEGIN {printf "%.2f", a / b}')x (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
   if python3 -c 'import polars' 2>/dev/null; then
