@@ -62,11 +62,11 @@ fi
 
 # The two-core speed-up (issue 16): `sweep bench/perturbed-64.toml` (16 seeds x 4 variants, one
 # setup) on --threads 1 and --threads 2, PAIRS (7) pairs interleaved, each pair's runs.parquet
-# compared with cmp. Per pair: both walls and their ratio; then the ratio of the medians. With
-# python3 + polars it also splits the loss: the runs' own walls (timing.parquet's wall_ms, median)
-# on 1 and 2 threads say how much slower a run is while the other core works too (shared L3,
-# the VM), and Σ wall_ms / 2 against the 2-thread wall says what the scheduling loses (the serial
-# calibration, the tail, start-up and writing).
+# compared with cmp. Per pair: both walls and their ratio; then the ratios of the medians and of
+# the minima (see --peer). With python3 + polars it also splits the loss: the runs' own walls
+# (timing.parquet's wall_ms, median) on 1 and 2 threads say how much slower a run is while the
+# other core works too (shared L3, the VM), and Σ wall_ms / 2 against the 2-thread wall says what
+# the scheduling loses (the serial calibration, the tail, start-up and writing).
 if [ "${1:-}" = "--two-cores" ]; then
   pairs=${PAIRS:-7}
   echo "== two cores: sweep bench/perturbed-64.toml, --threads 1 and 2, $pairs interleaved pairs"
@@ -86,7 +86,8 @@ if [ "${1:-}" = "--two-cores" ]; then
     [ "$same" = identical ] || exit 1
   done
   m1=$(median "${w1[@]}"); m2=$(median "${w2[@]}")
-  echo "medians: 1 thread $m1 s, 2 threads $m2 s: $(awk -v a="$m1" -v b="$m2" 'BEGIN {printf "%.2f", a / b}')x (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+  n1=$(minimum "${w1[@]}"); n2=$(minimum "${w2[@]}")
+  echo "medians: 1 thread $m1 s, 2 threads $m2 s: $(awk -v a="$m1" -v b="$m2" 'BEGIN {printf "%.2f", a / b}')x; minima: $n1 s, $n2 s: $(awk -v a="$n1" -v b="$n2" 'BEGIN {printf "%.2f", a / b}')x (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
   if python3 -c 'import polars' 2>/dev/null; then
     python3 - "$out" "$pairs" <<'PY'
 import sys, statistics, polars as pl
