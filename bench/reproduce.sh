@@ -3,7 +3,7 @@
 #   bench/reproduce.sh            benches, sweep speed-up, 1000-run memory   (~6 min on 2 cores)
 #   bench/reproduce.sh --physics  also the three convergence studies        (~+4 min)
 #   bench/reproduce.sh --peer     only the side-by-side comparison with the Python peer
-#                                 (bench/peer/: MuJoCo + Pinocchio + ProxQP; ~1 min, issue 16)
+#                                 (bench/peer/: MuJoCo + Pinocchio + ProxQP; ~1.5 min, issue 16)
 #   bench/reproduce.sh --two-cores  only the 64-run sweep on 1 and 2 threads, PAIRS (7) interleaved
 #                                 pairs, tables compared (~2.5 min, issue 16)
 # Output: the bench reports, wall times and peak RSS of the sweeps, and (with python3 + polars)
@@ -26,14 +26,14 @@ minimum() { printf '%s\n' "$@" | sort -g | head -1; }
 # thesis setup on 1 thread (`refspread run`: the run's own wall time, the setup's calibration and
 # the output files excluded) against the peer's 2.0 s closed-loop run (its `median_wall_s`: set-up
 # excluded), interleaved (refspread, peer, refspread, ...) so that both see the same load;
-# medians of REFSPREAD_RUNS (7) and PEER_RUNS (5) runs, and the ratio of the two minima (the
+# medians of REFSPREAD_RUNS (21) and PEER_RUNS (15) runs, and the ratio of the two minima (the
 # estimate least moved by this VM's steal time: noise only ever adds time; Chen & Revels 2016,
 # "Robust benchmarking in noisy environments"). PEER_SUBSTEPS=2 runs the peer's MuJoCo at
 # 2 x 0.5 ms per control step (refspread's plant takes 1.66 rapier substeps per step on average).
 # The peer runs from a scratch copy (it writes its generated URDF/XML next to itself); its
 # packages are installed when missing.
 if [ "${1:-}" = "--peer" ]; then
-  nr=${REFSPREAD_RUNS:-7}; np=${PEER_RUNS:-5}; ns=${PEER_SUBSTEPS:-1}
+  nr=${REFSPREAD_RUNS:-21}; np=${PEER_RUNS:-15}; ns=${PEER_SUBSTEPS:-1}
   if ! python3 -c 'import mujoco, pinocchio, proxsuite, numpy' 2>/dev/null; then
     echo "== pip install -r bench/peer/requirements.txt (the peer's packages)"
     python3 -m pip install --quiet -r bench/peer/requirements.txt
