@@ -33,6 +33,48 @@ enum Declared {
     },
 }
 
+/// Where each constraint's rows go in A and b: equalities from row 0, inequalities from `n_eq`,
+/// each constraint's rows after the last one's of its kind. Shared by the assembly and the
+/// clearing of its writes, so that both see the same rows.
+struct ConstraintRows {
+    next_eq: usize,
+    next_in: usize,
+    n_eq: usize,
+    m: usize,
+}
+
+impl ConstraintRows {
+    fn new(n_eq: usize, m: usize) -> Self {
+        ConstraintRows {
+            next_eq: 0,
+            next_in: n_eq,
+            n_eq,
+            m,
+        }
+    }
+
+    /// The next `k` rows of `kind`; `Err((end, limit))`, with nothing taken, when they would end
+    /// past that kind's rows (an assembly error).
+    fn take(&mut self, kind: ConstraintKind, k: usize) -> Result<Range<usize>, (usize, usize)> {
+        let (row, limit) = match kind {
+            ConstraintKind::Equality => (&mut self.next_eq, self.n_eq),
+            ConstraintKind::Inequality => (&mut self.next_in, self.m),
+        };
+        let end = *row + k;
+        if end > limit {
+            return Err((end, limit));
+        }
+        let rows = *row..end;
+        *row = end;
+        Ok(rows)
+    }
+
+    /// Whether every row of both kinds was taken.
+    fn filled(&self) -> bool {
+        self.next_eq == self.n_eq && self.next_in == self.m
+    }
+}
+
 /// The declared structure and what is derived from it.
 struct Structure {
     /// The declared structure the masks and blocks were built from (rebuilt only when it
@@ -157,13 +199,13 @@ impl Problem {
     }
 
     /// Zeroes what the last assembly wrote into P and A, read off the declared structure it
-    /// left: its tasks' column squares of P, and its constraints' rows (assigned as
-    /// [`Self::fill_constraints`] does) × declared columns of A. P and A are then zero but on P's
-    /// diagonal (slice fills, i.e. memset; nalgebra's `fill` walks a strided iterator).
+    /// left: its tasks' column squares of P, and its constraints' rows ([`ConstraintRows`], as
+    /// [`Self::fill_constraints`] placed them) × declared columns of A. P and A are then zero but
+    /// on P's diagonal (slice fills, i.e. memset; nalgebra's `fill` walks a strided iterator).
     fn clear_last_assembly(&mut self) {
-        let (n, m, n_eq) = (self.layout.n, self.m(), self.n_eq);
+        let (n, m) = (self.layout.n, self.m());
         let (p, a) = (self.p.as_mut_slice(), self.a.as_mut_slice());
-        let (mut row_eq, mut row_in) = (0, n_eq);
+        let mut placed = ConstraintRows::new(self.n_eq, m);
         for d in &self.structure.declared {
             match d {
                 Declared::Task { cols } => {
@@ -173,17 +215,12 @@ impl Problem {
                     }
                 }
                 Declared::Constraint { kind, rows, cols } => {
-                    let (row, limit) = match kind {
-                        ConstraintKind::Equality => (&mut row_eq, n_eq),
-                        ConstraintKind::Inequality => (&mut row_in, m),
-                    };
-                    if *row + rows > limit {
-                        continue; // not filled (an assembly error)
+                    // a constraint that did not fit was not filled (an assembly error)
+                    if let Ok(r) = placed.take(*kind, *rows) {
+                        for j in cols.clone() {
+                            a[j * m + r.start..j * m + r.end].fill(0.0);
+                        }
                     }
-                    for j in cols.clone() {
-                        a[j * m + *row..j * m + *row + rows].fill(0.0);
-                    }
-                    *row += rows;
                 }
             }
         }
@@ -256,42 +293,40 @@ impl Problem {
     /// A and b: each constraint's rows, equalities from row 0, inequalities from `n_eq`.
     fn fill_constraints(&mut self, ctx: &TaskContext, constraints: &[&dyn Constraint]) {
         self.b.as_mut_slice().fill(0.0);
-        let (mut row_eq, mut row_in) = (0, self.n_eq);
+        let mut placed = ConstraintRows::new(self.n_eq, self.m());
         for (index, con) in constraints.iter().enumerate() {
             let k = con.dim();
-            let (row, limit) = match con.kind() {
-                ConstraintKind::Equality => (&mut row_eq, self.n_eq),
-                ConstraintKind::Inequality => (&mut row_in, self.n_eq + self.n_in),
+            let rows = match placed.take(con.kind(), k) {
+                Ok(rows) => rows,
+                Err((end, limit)) => {
+                    debug_assert!(
+                        false,
+                        "constraint {index} ({:?}, {k} rows) ends at row {end} past {limit} \
+                         (size the QP with QpDims::of its constraints)",
+                        con.kind()
+                    );
+                    self.assembly_error = true;
+                    continue;
+                }
             };
-            let end = *row + k;
-            debug_assert!(
-                end <= limit,
-                "constraint {index} ({:?}, {k} rows) ends at row {end} past {limit} (size \
-                     the QP with QpDims::of its constraints)",
-                con.kind()
-            );
-            if end > limit {
-                self.assembly_error = true;
-                continue;
-            }
-            let mut av = self.a.rows_mut(*row, k);
-            let mut bv = self.b.rows_mut(*row, k);
+            let mut av = self.a.rows_mut(rows.start, k);
+            let mut bv = self.b.rows_mut(rows.start, k);
             con.fill(ctx, &mut av, &mut bv);
             let cols = con.columns(&self.layout);
             debug_assert!(
                 (0..self.layout.n)
                     .filter(|j| !cols.contains(j))
-                    .all(|j| (*row..end).all(|i| self.a[(i, j)] == 0.0)),
+                    .all(|j| rows.clone().all(|i| self.a[(i, j)] == 0.0)),
                 "constraint {index} wrote outside its declared columns"
             );
-            *row = end;
         }
-        let filled = row_eq == self.n_eq && row_in == self.n_eq + self.n_in;
+        let filled = placed.filled();
         debug_assert!(
             filled,
-            "the constraints fill {row_eq} equality and {} inequality rows, the QP has {} \
-                 and {} (size the QP with QpDims::of its constraints)",
-            row_in - self.n_eq,
+            "the constraints fill {} equality and {} inequality rows, the QP has {} and {} \
+                 (size the QP with QpDims::of its constraints)",
+            placed.next_eq,
+            placed.next_in - self.n_eq,
             self.n_eq,
             self.n_in
         );
