@@ -49,7 +49,7 @@ fn main() {
                 ..RunOptions::default()
             };
             let st = controller_settings(&sc, &s2.scene, &opts, ModeScope::AllModes);
-            let mut ctrl = Controller::new(s2.model.clone(), s2.refs.clone(), &sc.gains, st);
+            let mut ctrl = Controller::new(s2.model.clone(), s2.refs.clone(), st);
             let mut plant = Plant::new(&s2.desc, &s2.scene, s2.bases).unwrap();
             plant.set_state(&q0, &[refspread::model::VecJ::zeros(); 2]);
             let (mut tp, mut tc, mut ts) = (0.0, 0.0, 0.0);

@@ -17,6 +17,18 @@ fn scenario() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml")).unwrap()
 }
 
+/// The `open-loop` controller's settings for the scenario's timing and gains and the setup's
+/// pads.
+fn settings(sc: &Scenario, setup: &Setup) -> refspread::control::ControllerSettings {
+    refspread::control::ControllerSettings::new(
+        refspread::control::Variant::OpenLoop,
+        sc.timing,
+        sc.gains.clone(),
+        setup.scene.pad_side,
+        setup.scene.friction,
+    )
+}
+
 /// Runs every configuration with and without the direction task, two threads.
 fn run_all(sc: &Scenario, setup: &Setup) -> Vec<(String, bool, RunResult)> {
     let mut jobs = Vec::new();
@@ -491,9 +503,9 @@ fn a_failed_solve_is_recorded_and_falls_back_to_gravity_compensation() {
             fast_path: false,
             ..QpConfig::default()
         },
-        ..ControllerSettings::default()
+        ..settings(&sc, &setup)
     };
-    let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, settings);
+    let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), settings);
     let q = sc.initial_q("p1").unwrap();
     let s = SensorReading {
         q,
@@ -547,15 +559,14 @@ static ALLOC: alloc_count::Counting = alloc_count::Counting;
 /// the one allocation inside Clarabel's `solve`.
 #[test]
 fn controller_step_does_not_allocate_after_setup() {
-    use refspread::control::{Controller, ControllerSettings};
+    use refspread::control::Controller;
     use refspread::interface::SensorReading;
     let sc = scenario();
     let setup = Setup::new(&sc, false).unwrap();
     let mut ctrl = Controller::new(
         setup.model.clone(),
         setup.refs.clone(),
-        &sc.gains,
-        ControllerSettings::default(),
+        settings(&sc, &setup),
     );
     let q = sc.initial_q("p2").unwrap();
     let mut s = SensorReading {
@@ -613,8 +624,8 @@ fn controller_step_does_not_allocate_after_setup() {
 #[test]
 fn task_rows_match_finite_differences() {
     use refspread::control::tasks::{DirectionTask, OrientationTask, PositionTask};
+    use refspread::control::TaskGains;
     use refspread::model::{LINK4, PAD_LINK};
-    use refspread::scenario::TaskGains;
     use refspread::trajectory::{R3Sample, S2Sample, So3Sample};
     let sc = scenario();
     let setup = Setup::new(&sc, false).unwrap();

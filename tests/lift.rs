@@ -283,8 +283,8 @@ fn shadow_run(
         max_iter: 200,
         ..st.qp.clone()
     };
-    let mut fast = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, st);
-    let mut slow = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, slow_st);
+    let mut fast = Controller::new(setup.model.clone(), setup.refs.clone(), st);
+    let mut slow = Controller::new(setup.model.clone(), setup.refs.clone(), slow_st);
     let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases).unwrap();
     let mut q0 = sc.initial_q("nominal").unwrap();
     for (a, q) in q0.iter_mut().enumerate() {

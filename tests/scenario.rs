@@ -1,6 +1,7 @@
 //! Scenario files: validation messages (file, field path, expectation), expansion order, seeds.
 
-use refspread::scenario::fields::{self, DefaultValue, FieldSpec, Value};
+use refspread::fields::{DefaultValue, FieldSpec, Value};
+use refspread::scenario::field_reference;
 use refspread::scenario::{Scenario, ScenarioFile};
 use refspread::sweep::{rng, Plan};
 use std::path::{Path, PathBuf};
@@ -96,9 +97,9 @@ fn shipped_scenarios_validate() {
     }
     let d = Scenario::load(&root().join("scenarios/transition/4-default.toml")).unwrap();
     let defaults = (
-        refspread::scenario::CONTACT_VELOCITY_TC,
-        refspread::scenario::POST_AFTER_TIMEOUT,
-        refspread::scenario::POST_BLEND,
+        refspread::control::settings::CONTACT_VELOCITY_TC,
+        refspread::control::settings::POST_AFTER_TIMEOUT,
+        refspread::control::settings::POST_BLEND,
     );
     assert_eq!(
         (
@@ -865,15 +866,15 @@ fn readme_field_reference_matches_the_table() {
     let b = text.find(BEGIN).expect("README has a fields:begin marker");
     let b = b + text[b..].find('\n').unwrap() + 1;
     let e = text.find(END).expect("README has a fields:end marker");
-    let generated = format!("\n{}", fields::markdown());
+    let generated = format!("\n{}", field_reference::markdown());
     if std::env::var_os("REFSPREAD_UPDATE_README").is_some() {
         std::fs::write(&path, format!("{}{generated}{}", &text[..b], &text[e..])).unwrap();
         return;
     }
     assert!(
         text[b..e] == generated,
-        "scenarios/README.md's field reference differs from the field table \
-         (src/scenario/sections.rs); regenerate it with \
+        "scenarios/README.md's field reference differs from the field tables \
+         (src/control/settings.rs, src/control/tasks.rs, src/scenario/sections.rs); regenerate it with \
          REFSPREAD_UPDATE_README=1 cargo test --release --test scenario readme"
     );
 }

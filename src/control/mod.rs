@@ -15,7 +15,7 @@
 //!   the measured q with the reference q̇ (`partial-open-loop`), or without feedback
 //!   (`feedforward`, eq 3.80). After `intermediate_timeout` without full contact it enters the
 //!   post-impact mode with the sensed contact set (`post_after_timeout`) or gives up (the thesis).
-//! - [`Mode::Post`] (sec 3.4.4; [`modes::post`]): the multi-robot QP of [`post`] (box as an unactuated robot,
+//! - [`Mode::Post`] (sec 3.4.4; [`modes::post`]): the multi-robot QP of [`post_tasks`] (box as an unactuated robot,
 //!   contact constraints, friction-cone weights, force task) on the post-impact references; its
 //!   command is blended in over `post_blend` at the entry and when a pad joins the contact set.
 //!
@@ -27,28 +27,28 @@
 
 pub mod detect;
 pub mod modes;
-pub mod post;
+pub mod post_tasks;
 pub mod qp;
+pub mod settings;
 pub mod tasks;
 pub mod telemetry;
 pub mod variant;
 
 pub use modes::ante::Feedback;
 pub use modes::StepTiming;
+pub use settings::{ControllerSettings, Gains, PostSettings, Timing};
+pub use tasks::TaskGains;
 pub use telemetry::{ArmTelemetry, BoxTelemetry, FeedbackTelemetry, TaskFeedback};
 pub use variant::{IntermediateSource, SwitchPolicy, UnknownVariant, Variant};
 
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{Data, Model, VecJ};
-use crate::scenario::Gains;
 use crate::trajectory::reference::References;
-use detect::ContactCriteria;
 use modes::ante::AnteMode;
 use modes::intermediate::IntermediateMode;
 use modes::post::PostMode;
 use modes::timed_update;
-use post::PostSettings;
-use qp::{QpConfig, QpReport};
+use qp::QpReport;
 
 /// Controller mode (sec 3.4.1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -65,64 +65,6 @@ impl Mode {
             Mode::Ante => "ante",
             Mode::Intermediate => "intermediate",
             Mode::Post => "post",
-        }
-    }
-}
-
-/// Controller options.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerSettings {
-    /// Use the link-4 direction task (off: thesis Fig D.2).
-    pub use_direction_task: bool,
-    pub variant: Variant,
-    /// Post-impact QP settings.
-    pub post: PostSettings,
-    /// Contact classification thresholds (impact and full-surface-contact detection).
-    pub contact: ContactCriteria,
-    /// Pad side (m) of the controller's contact model.
-    pub pad_side: f64,
-    /// Control period Δt (s).
-    pub dt: f64,
-    /// Nominal impact time τ (s): the `no-rs` switch time.
-    pub tau: f64,
-    /// End of the extended ante-impact reference (s): the intermediate mode gives up there.
-    pub ante_tf: f64,
-    /// Longest intermediate mode without full surface contact (s).
-    pub intermediate_timeout: f64,
-    /// At the timeout (or `ante_tf`) enter the post-impact mode with the sensed contact set
-    /// instead of giving up (false: the thesis, sec 3.4.3).
-    pub post_after_timeout: bool,
-    /// Torque blend window of the post-impact mode (s): at its entry, and when a pad joins the
-    /// contact set, the command goes linearly from the last command before to the post-impact
-    /// QP's (0: at once, the thesis).
-    pub post_blend: f64,
-    /// Full surface contact must hold this many consecutive steps to end the intermediate mode.
-    pub full_contact_steps: u32,
-    /// Never leave the ante-impact mode (the nominal run that measures the impact).
-    pub ante_only: bool,
-    /// Fraction of the joint torque limits the QP may use.
-    pub torque_limit_scale: f64,
-    pub qp: QpConfig,
-}
-
-impl Default for ControllerSettings {
-    fn default() -> Self {
-        Self {
-            use_direction_task: true,
-            variant: Variant::OpenLoop,
-            post: PostSettings::default(),
-            contact: ContactCriteria::default(),
-            pad_side: 0.20,
-            dt: 1e-3,
-            tau: 1.0,
-            ante_tf: 1.33,
-            intermediate_timeout: crate::scenario::INTERMEDIATE_TIMEOUT,
-            post_after_timeout: crate::scenario::POST_AFTER_TIMEOUT,
-            post_blend: crate::scenario::POST_BLEND,
-            full_contact_steps: 1,
-            ante_only: false,
-            torque_limit_scale: 1.0,
-            qp: QpConfig::default(),
         }
     }
 }
@@ -193,19 +135,14 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(
-        model: Model,
-        references: References,
-        gains: &Gains,
-        settings: ControllerSettings,
-    ) -> Controller {
+    pub fn new(model: Model, references: References, settings: ControllerSettings) -> Controller {
         let ante = AnteMode::new(
             &references,
-            gains,
+            &settings.gains,
             settings.torque_limit_scale,
             &settings.qp,
         );
-        let post = PostMode::new(&references, gains, &settings);
+        let post = PostMode::new(&references, &settings);
         Controller {
             data: model.data(),
             intermediate: IntermediateMode::new(&model),
@@ -226,6 +163,7 @@ impl Controller {
     /// Mode switching (sec 3.4.1) from the sensor reading only.
     fn switch_modes(&mut self, s: &SensorReading) {
         let st = &self.settings;
+        let t = &st.timing;
         match self.mode {
             Mode::Ante => {
                 if st.ante_only {
@@ -233,7 +171,7 @@ impl Controller {
                 }
                 let policy = st.variant.switch_policy();
                 let leave = match policy {
-                    SwitchPolicy::AtNominalTau => s.t >= st.tau - 0.5 * st.dt,
+                    SwitchPolicy::AtNominalTau => s.t >= t.tau - 0.5 * t.control_period,
                     SwitchPolicy::AtFirstImpact | SwitchPolicy::ViaIntermediate => {
                         st.contact.in_contact(&s.pads[0]) || st.contact.in_contact(&s.pads[1])
                     }
@@ -261,8 +199,8 @@ impl Controller {
                     self.enter_post(s);
                 } else {
                     let t0 = self.events.t_leave_ante.unwrap_or(s.t);
-                    if s.t - t0 > st.intermediate_timeout || s.t > st.ante_tf {
-                        if st.post_after_timeout {
+                    if s.t - t0 > t.intermediate_timeout || s.t > t.ante_tf {
+                        if t.post_after_timeout {
                             self.events.timed_out = true;
                             self.enter_post(s);
                         } else {
@@ -326,7 +264,8 @@ impl Controller {
         let Some((t0, from)) = &self.blend else {
             return;
         };
-        let alpha = (t - t0 + self.settings.dt) / self.settings.post_blend;
+        let timing = &self.settings.timing;
+        let alpha = (t - t0 + timing.control_period) / timing.post_blend;
         if alpha < 1.0 {
             *command = blended(from, command, alpha);
         } else {
@@ -377,7 +316,7 @@ impl Controller {
         let out = self.ante.solve(&self.model, &im.data_ref, use_dir, timing);
         let fed_back = intermediate_feedback(&self.model, &self.ante, &im.data_ref, source);
         self.telemetry.feedback.pads = fed_back;
-        im.integrate(&self.ante.ddq, self.settings.dt);
+        im.integrate(&self.ante.ddq, self.settings.timing.control_period);
         // telemetry shows the measured arm
         self.update_measured(s, timing);
         self.ante_telemetry();
@@ -416,7 +355,7 @@ impl Controller {
             &r.box_pos,
             &s.box_pose.p,
             &s.box_linvel,
-            &self.settings.post.box_position,
+            &self.settings.gains.position,
         );
         let bt = &mut self.telemetry.boxt;
         bt.active = true;

@@ -9,16 +9,32 @@
 //! `ÿ = J q̈ + J̇q̇`, target `ÿ* = ÿ_ref + kd (ẏ_ref − ẏ) + kp (y_ref − y)`, so
 //! `H = J` and `η = J̇q̇ − ÿ*` (the rows the task would like to be zero).
 //!
-//! The post-impact mode adds more implementations ([`super::post`]: a force task, contact
+//! The post-impact mode adds more implementations ([`super::post_tasks`]: a force task, contact
 //! constraints, box tasks) that act on further decision variables (box acceleration,
 //! contact-force weights) declared in [`VarLayout`]; the assembly in [`super::qp`] is the same.
 
+use crate::fields::{closed, section, DefaultValue, FieldSpec};
 use crate::math::so3;
 use crate::model::{Data, Jac, Model, LINK4, NJ, PAD_LINK};
-use crate::scenario::TaskGains;
 use crate::trajectory::{R3Sample, S2Sample, So3Sample};
 use nalgebra::{DMatrixViewMut, DVectorViewMut, Vector3};
 use std::ops::Range;
+
+section! {
+    /// One task's PD gains and weight (table 4.3).
+    #[derive(Copy)]
+    pub struct TaskGains {
+        kp: N => num, FieldSpec::num("1/s²", DefaultValue::Required,
+            closed(0.0, 1e6, "a stiffness (1/s²)"))
+            .doc("stiffness of the task's PD law");
+        kd: N => num, FieldSpec::num("1/s", DefaultValue::Required,
+            closed(0.0, 1e4, "a damping (1/s)"))
+            .doc("damping of the task's PD law (thesis: 2√kp)");
+        weight: N => num, FieldSpec::num("–", DefaultValue::Required,
+            closed(0.0, 1e9, "a task weight"))
+            .doc("task weight in the QP objective");
+    }
+}
 
 /// Where each arm's joint accelerations sit in the decision vector χ.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

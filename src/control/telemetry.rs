@@ -2,9 +2,9 @@
 //! quantities, their references and errors; the box quantities of the post-impact mode; the
 //! errors its position tasks fed back.
 
+use crate::control::tasks::TaskGains;
 use crate::math::so3;
 use crate::model::{ArmData, ArmModel, LINK4, PAD_LINK};
-use crate::scenario::TaskGains;
 use crate::trajectory::{R3Sample, S2Sample, So3Sample};
 use nalgebra::{Matrix3, Vector3};
 

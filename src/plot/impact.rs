@@ -242,7 +242,7 @@ pub fn contact_forces(inp: &Inputs) -> Built {
         .flatten()
         .fold(t1, f64::max);
     let (a, b) = (t1 - 0.02, end + 0.1);
-    let squeeze = crate::control::post::PostSettings::default().squeeze;
+    let squeeze = crate::control::PostSettings::default().squeeze;
     let mut force_panels = Vec::new();
     let mut point_panels = Vec::new();
     let mut f_max: f64 = 1.0;

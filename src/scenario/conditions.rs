@@ -2,9 +2,7 @@
 //! not sweepable (but for the numeric `ante.impact_speed_scale`, [`ANTE_FIELDS`]), and their checks: every vector finite, every direction vector non-zero (it is
 //! normalised), every rotation matrix orthonormal with det > 0 (within [`ORTHONORMAL_TOL`]).
 
-use super::check::{fe, FieldError};
-use super::fields::{closed, DefaultValue, FieldSpec, Kind, Value};
-use super::source::join;
+use crate::fields::{closed, fe, join, DefaultValue, FieldError, FieldSpec, Kind, MapFn, Value};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -92,7 +90,7 @@ pub const ANTE_FIELDS: &[FieldSpec] = &[FieldSpec::new(
 
 impl<N> Ante<N> {
     /// Map the numeric fields (paths under `p`) to another number type.
-    pub(super) fn map<M>(&self, p: &str, f: super::F<N, M>) -> Ante<M> {
+    pub(super) fn map<M>(&self, p: &str, f: MapFn<N, M>) -> Ante<M> {
         Ante {
             position: self.position.clone(),
             orientation: self.orientation.clone(),

@@ -6,40 +6,40 @@
 //! [`ScenarioFile`] that expands into the Cartesian product of its axes ([`ScenarioFile::points`]),
 //! each point a concrete [`Scenario`]. Unknown fields are errors; every error names the file, the
 //! line, the field path and what was expected. The format is documented in `scenarios/README.md`,
-//! whose field reference is generated from the field table ([`fields::markdown`]).
+//! whose field reference is generated from the field tables ([`field_reference::markdown`]).
 //!
-//! Modules: [`fields`] (the field spec type and the `section!` macro), `sections` (the numeric
-//! sections and their tables, [`SECTIONS`]), `conditions` (`[ante]`, `[post]`), `check`
-//! (validation), `file` (reading and expanding a file), [`source`] (TOML, bases, locations).
+//! The controller's sections (`[timing]`, `[gains]`) are its settings types
+//! ([`crate::control::settings`]); the scene's, the perturbations' and the faults' are declared
+//! here. Modules: `sections` (the scenario's numeric sections and their tables, [`SECTIONS`]),
+//! `conditions` (`[ante]`, `[post]`), `validate` (validation), `file` (reading and expanding a
+//! file), [`source`] (TOML, bases, locations), [`field_reference`] (the README's field tables).
 
-mod check;
 mod conditions;
-pub mod fields;
+pub mod field_reference;
 mod file;
 mod num;
 mod sections;
 pub mod source;
+mod validate;
 
-pub use check::FieldError;
+pub use crate::fields::FieldError;
 pub use conditions::{
     AccAtState, AccAtTau, Ante, AntePosition, Direction, PerArm, Post, PostBoxOrientation,
     PostBoxPosition, PostDirection, StateKnots, ThreeKnots, MIN_DIRECTION_NORM, ORTHONORMAL_TOL,
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
 pub use num::Num;
-pub use sections::{
-    Actuators, Gains, Perturbations, Sensors, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC,
-    INTERMEDIATE_TIMEOUT, POST_AFTER_TIMEOUT, POST_BLEND, SECTIONS,
-};
+pub use sections::{Actuators, Perturbations, Sensors, Setup, SECTIONS};
 
+use crate::control::settings::{Gains, Timing};
 use crate::control::Variant;
+use crate::fields::{MapFn, Value};
 use crate::model::mounting::MountingSpec;
 use crate::model::{Pose, VecJ, NJ};
 use crate::scene::SceneConfig;
 use crate::trajectory::reference::{AnteSpec, Knots, PostSpec, PostState};
 use anyhow::{bail, Context, Result};
 use conditions::{m3, v3};
-use fields::Value;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -99,13 +99,10 @@ pub type Scenario = ScenarioT<f64>;
 /// A scenario as written in a file.
 pub type RawScenario = ScenarioT<Num>;
 
-/// A function of a numeric field (its path and value), mapped over a scenario.
-type F<'a, N, M> = &'a mut dyn FnMut(&str, &N) -> M;
-
 impl<N> ScenarioT<N> {
     /// Map every numeric leaf (with its field path) to another number type, in field-table
     /// order (the axis order).
-    pub fn map<M>(&self, f: F<N, M>) -> ScenarioT<M> {
+    pub fn map<M>(&self, f: MapFn<N, M>) -> ScenarioT<M> {
         ScenarioT {
             name: self.name.clone(),
             seed: self.seed,

@@ -1,143 +1,19 @@
-//! The numeric sections of a scenario file and their field tables (one `section!` list
-//! each): `[timing]`, `[gains]` (table 4.3), `[setup]` (sec 4.1–4.2) and `[perturbations]`.
+//! The numeric sections of a scenario file that the scenario owns, and their field tables (one
+//! `section!` list each): `[setup]` (sec 4.1–4.2, mapped onto [`crate::scene::SceneConfig`]),
+//! `[perturbations]`, `[sensors]` and `[actuators]`; and [`SECTIONS`], every numeric section in
+//! file order (with the controller's `[timing]` and `[gains]`, [`crate::control::settings`]).
 
-use super::fields::{
-    closed, open, section, Allowed, DefaultValue, FieldSpec, Kind, SceneLink, Section, Value,
+use super::field_reference::Section;
+use crate::control::{TaskGains, Timing};
+use crate::fields::{
+    closed, open, section, Allowed, DefaultValue, FieldSpec, Kind, SceneLink, Value,
 };
-use super::source::join;
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 
 type V3 = [f64; 3];
 
-/// Default control period (s).
-pub const CONTROL_PERIOD: f64 = 1e-3;
-
-fn d_period<N: From<f64>>() -> N {
-    N::from(CONTROL_PERIOD)
-}
-
-/// Default time constant T_v of the contact constraint's relative-velocity law (s): chosen by
-/// the A/B study in bench/README.md ("Reference spreading without input peaks"); the thesis's
-/// formulation (the velocity cancelled in one step) is `CONTROL_PERIOD`.
-pub const CONTACT_VELOCITY_TC: f64 = 0.02;
-
-fn d_contact_tc<N: From<f64>>() -> N {
-    N::from(CONTACT_VELOCITY_TC)
-}
-
-/// Default longest intermediate mode (s).
-pub const INTERMEDIATE_TIMEOUT: f64 = 0.2;
-
-fn d_intermediate_timeout<N: From<f64>>() -> N {
-    N::from(INTERMEDIATE_TIMEOUT)
-}
-
-/// Default of `timing.post_after_timeout`: chosen by the A/B study in bench/README.md
-/// ("Reference spreading without input peaks"); the thesis's formulation is `false` (the
-/// intermediate mode lasts until full surface contact, sec 3.4.3).
-pub const POST_AFTER_TIMEOUT: bool = true;
-
-fn d_post_after_timeout() -> bool {
-    POST_AFTER_TIMEOUT
-}
-
-/// Default torque blend window of the post-impact mode (s): chosen by the same study (beyond
-/// it the RS variants' torque jump falls by at most 0.5 N m while the pad slip grows 1.5–5×);
-/// the thesis's formulation (the post-impact command applied at once) is 0.
-pub const POST_BLEND: f64 = 0.01;
-
-fn d_post_blend<N: From<f64>>() -> N {
-    N::from(POST_BLEND)
-}
-
 const fn num(unit: &'static str, default: DefaultValue, allowed: Allowed) -> FieldSpec {
-    FieldSpec::new(Kind::Num, unit, default, allowed)
-}
-
-const fn time(doc: &'static str) -> FieldSpec {
-    num("s", DefaultValue::Required, closed(0.0, 60.0, "a time (s)")).doc(doc)
-}
-
-section! {
-    /// Timing (s). Generic over the number type: `Timing<Num>` in a file, `Timing<f64>` resolved.
-    pub struct Timing {
-        tau: N => num, num("s", DefaultValue::Required,
-            Allowed::Rule("`ante_t0 < tau < ante_tf`, and `tau ≤ post_state_time`"))
-            .doc("nominal impact time τ");
-        ante_t0: N => num, time("start of the ante-impact reference");
-        ante_tf: N => num, time("end of the extended ante-impact reference");
-        post_t0: N => num, time("start of the backward-extended post-impact reference");
-        post_state_time: N => num, num("s", DefaultValue::Required,
-            Allowed::Rule("`post_t0 < post_state_time < post_tf`"))
-            .doc("time of the post-impact state (thesis: τ + 10 ms)");
-        post_tf: N => num, time("end of the post-impact reference (and of a closed-loop run)");
-        #[serde(default = "d_period")]
-        control_period: N => num, num("s", DefaultValue::Value(CONTROL_PERIOD),
-            open(0.0, 0.01, "a control period (s)")).doc("control period = plant step");
-        #[serde(default = "d_contact_tc")]
-        contact_velocity_tc: N => num, num("s", DefaultValue::Value(CONTACT_VELOCITY_TC),
-            closed(1e-4, 1.0, "a time constant (s)"))
-            .doc("T_v of the post-impact contact constraint: the pad–box relative twist is driven to its target with this time constant (eq 2.52 cancels it in one step: 0.001 is the thesis's formulation)");
-        #[serde(default = "d_intermediate_timeout")]
-        intermediate_timeout: N => num, num("s", DefaultValue::Value(INTERMEDIATE_TIMEOUT),
-            open(0.0, 10.0, "a duration (s)"))
-            .doc("longest intermediate mode without full surface contact on both pads; then the run gives up (`no_full_contact`) or, with `post_after_timeout`, enters the post-impact mode");
-        #[serde(default = "d_post_after_timeout")]
-        post_after_timeout: bool => copy, FieldSpec::new(Kind::Bool, "–",
-            DefaultValue::Flag(POST_AFTER_TIMEOUT), Allowed::Any)
-            .doc("at `intermediate_timeout` (or the end of the extended ante-impact reference) enter the post-impact mode with the pads in sensed contact instead of giving up (false: the thesis's formulation, sec 3.4.3)");
-        #[serde(default = "d_post_blend")]
-        post_blend: N => num, num("s", DefaultValue::Value(POST_BLEND),
-            closed(0.0, 1.0, "a duration (s)"))
-            .doc("torque blend of the post-impact mode: at its entry, and when a pad joins the sensed contact set, the command goes linearly from the last command before to the post-impact QP's over this window (0: at once, the thesis's formulation)");
-    }
-}
-
-section! {
-    /// One task's PD gains and weight (table 4.3).
-    #[derive(Copy)]
-    pub struct TaskGains {
-        kp: N => num, num("1/s²", DefaultValue::Required, closed(0.0, 1e6, "a stiffness (1/s²)"))
-            .doc("stiffness of the task's PD law");
-        kd: N => num, num("1/s", DefaultValue::Required, closed(0.0, 1e4, "a damping (1/s)"))
-            .doc("damping of the task's PD law (thesis: 2√kp)");
-        weight: N => num, num("–", DefaultValue::Required, closed(0.0, 1e9, "a task weight"))
-            .doc("task weight in the QP objective");
-    }
-}
-
-/// The gains of the three ante-impact tasks (the post-impact box tasks reuse them).
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(
-    deny_unknown_fields,
-    bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
-)]
-pub struct Gains<N = f64> {
-    pub position: TaskGains<N>,
-    pub orientation: TaskGains<N>,
-    pub direction: TaskGains<N>,
-}
-
-impl<N> Gains<N> {
-    pub(super) fn map<M>(&self, p: &str, f: super::F<N, M>) -> Gains<M> {
-        Gains {
-            position: self.position.map(&join(p, "position"), f),
-            orientation: self.orientation.map(&join(p, "orientation"), f),
-            direction: self.direction.map(&join(p, "direction"), f),
-        }
-    }
-}
-
-impl Gains<f64> {
-    /// The tasks with their names (the `<task>` of `gains.<task>.kp`).
-    pub fn tasks(&self) -> [(&'static str, &TaskGains); 3] {
-        [
-            ("position", &self.position),
-            ("orientation", &self.orientation),
-            ("direction", &self.direction),
-        ]
-    }
+    FieldSpec::num(unit, default, allowed)
 }
 
 /// A `[setup]` field linked to its [`crate::scene::SceneConfig`] field (`num`: f64, `int`:

@@ -1,6 +1,7 @@
 //! Reading scenario files: TOML syntax checks with line/column, `base = "..."` inheritance
 //! (deep merge), and mapping byte spans to field paths and field paths back to file locations.
 
+use crate::fields::join;
 use anyhow::{anyhow, bail, Result};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -164,14 +165,6 @@ impl Document {
         };
         let at = at.unwrap_or_else(|| self.where_is(&path));
         anyhow!("{at} field `{path}`: {msg}")
-    }
-}
-
-pub fn join(prefix: &str, key: &str) -> String {
-    if prefix.is_empty() {
-        key.to_string()
-    } else {
-        format!("{prefix}.{key}")
     }
 }
 

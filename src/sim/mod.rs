@@ -223,12 +223,7 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         recorder: TraceRecorder::with_capacity(n_steps),
         last: LastReading::default(),
     };
-    let mut ctrl = Controller::new(
-        setup.model.clone(),
-        setup.refs.clone(),
-        &scenario.gains,
-        settings,
-    );
+    let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), settings);
     let start = Instant::now();
     {
         let mut list: Vec<&mut dyn Observer> = vec![

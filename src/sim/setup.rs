@@ -368,7 +368,7 @@ fn simulate_nominal_impact(
         trace_from: scenario.timing.tau - 0.05,
         trace: Trace::with_capacity(200),
     };
-    let mut ctrl = Controller::new(model.clone(), refs.clone(), &scenario.gains, settings);
+    let mut ctrl = Controller::new(model.clone(), refs.clone(), settings);
     let n = (scenario.timing.ante_tf / scenario.timing.control_period).round() as usize;
     // the nominal run that calibrates the post-impact reference: a perfect boundary
     drive(
@@ -429,27 +429,16 @@ pub fn controller_settings(
     opts: &RunOptions,
     scope: ModeScope,
 ) -> ControllerSettings {
-    let t = &scenario.timing;
-    let post = crate::control::post::PostSettings {
-        friction: scene.friction,
-        box_position: scenario.gains.position,
-        box_orientation: scenario.gains.orientation,
-        contact_velocity_time_constant: t.contact_velocity_tc,
-        ..Default::default()
-    };
     ControllerSettings {
         use_direction_task: opts.use_direction_task,
-        variant: opts.variant,
         qp: opts.qp.clone(),
-        post,
-        pad_side: scene.pad_side,
-        dt: t.control_period,
-        tau: t.tau,
-        ante_tf: t.ante_tf,
-        intermediate_timeout: t.intermediate_timeout,
-        post_after_timeout: t.post_after_timeout,
-        post_blend: t.post_blend,
         ante_only: scope == ModeScope::AnteOnly,
-        ..ControllerSettings::default()
+        ..ControllerSettings::new(
+            opts.variant,
+            scenario.timing,
+            scenario.gains.clone(),
+            scene.pad_side,
+            scene.friction,
+        )
     }
 }

@@ -3,8 +3,9 @@
 //! [`crate::sim::LiftMetrics`] (null where the driver reports NaN).
 
 use super::{RunRecord, RunSpec, Runner};
+use crate::control::{Gains, Timing};
 use crate::outcome::Outcome;
-use crate::scenario::{Ante, Gains, Post, Scenario, Timing};
+use crate::scenario::{Ante, Post, Scenario};
 use crate::scene::SceneConfig;
 use crate::sim::setup::InfeasiblePostState;
 use crate::sim::{run_with, RunOptions, Setup};

@@ -4,13 +4,14 @@
 
 use super::StepTiming;
 use crate::control::qp::{Qp, QpConfig, QpDims, QpReport};
+use crate::control::settings::Gains;
+use crate::control::tasks::TaskGains;
 use crate::control::tasks::{
     Constraint, DirectionTask, OrientationTask, PositionTask, Task, TaskContext, TorqueLimits,
     VarLayout,
 };
 use crate::interface::TorqueCommand;
 use crate::model::{Data, Model, VecJ, NJ};
-use crate::scenario::{Gains, TaskGains};
 use crate::trajectory::reference::References;
 
 /// Whether the tasks keep their PD feedback terms.

@@ -1,9 +1,9 @@
-//! The post-impact mode (sec 3.4.4): the multi-robot QP of [`crate::control::post`] (box as an
+//! The post-impact mode (sec 3.4.4): the multi-robot QP of [`crate::control::post_tasks`] (box as an
 //! unactuated robot, contact constraints, friction-cone weights, force task) on the
 //! post-impact references (eq 2.54 with the cost of eq 3.82).
 
 use super::StepTiming;
-use crate::control::post::{
+use crate::control::post_tasks::{
     post_layout, BoxDynamics, BoxOrientationTask, BoxPositionTask, ContactConstraint, ForceTask,
     LambdaNonNegative, LambdaZero, PostFrame, PostTorqueLimits, BOX_COL, LAMBDA_COL, N_CORNERS,
     N_EDGES, N_LAMBDA, N_POST,
@@ -16,7 +16,6 @@ use crate::control::telemetry::BoxTelemetry;
 use crate::control::ControllerSettings;
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{ArmData, Data, Model, Pose, VecJ, NJ};
-use crate::scenario::Gains;
 use crate::trajectory::reference::{PostSample, References};
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{Matrix3, Vector3};
@@ -55,7 +54,10 @@ struct PostConstraints<'f> {
 
 impl<'f> PostConstraints<'f> {
     fn new(frame: &'f PostFrame, settings: &ControllerSettings) -> PostConstraints<'f> {
-        let dt = settings.post.contact_time_constant.unwrap_or(settings.dt);
+        let dt = settings
+            .post
+            .contact_time_constant
+            .unwrap_or(settings.timing.control_period);
         let err_gain = settings.post.contact_err_gain;
         let scale = settings.torque_limit_scale;
         PostConstraints {
@@ -65,7 +67,7 @@ impl<'f> PostConstraints<'f> {
                 frame,
                 dt,
                 err_gain,
-                vel_tc: settings.post.contact_velocity_time_constant,
+                vel_tc: settings.timing.contact_velocity_tc,
             }),
             torque: [0, 1].map(|arm| PostTorqueLimits { arm, frame, scale }),
             zero: [0, 1].map(|arm| LambdaZero { arm }),
@@ -88,9 +90,9 @@ impl<'f> PostConstraints<'f> {
 }
 
 impl PostMode {
-    pub fn new(refs: &References, gains: &Gains, settings: &ControllerSettings) -> PostMode {
+    pub fn new(refs: &References, settings: &ControllerSettings) -> PostMode {
         let r = refs.post_at(0.0);
-        let post = &settings.post;
+        let (gains, post) = (&settings.gains, &settings.post);
         let dir = [0, 1].map(|a| DirectionTask {
             arm: a,
             gains: gains.direction,
@@ -98,13 +100,13 @@ impl PostMode {
             reference: r.dir[a],
         });
         let box_pos = BoxPositionTask {
-            gains: post.box_position,
+            gains: gains.position,
             reference: r.box_pos,
             p: Vector3::zeros(),
             v: Vector3::zeros(),
         };
         let box_ori = BoxOrientationTask {
-            gains: post.box_orientation,
+            gains: gains.orientation,
             reference: r.box_ori,
             r: Matrix3::identity(),
             w: Vector3::zeros(),
@@ -276,7 +278,7 @@ impl PostMode {
 
     /// The gains of arm a's pad position task: `Some` for a pad outside I_C (which keeps
     /// approaching on its extended ante-impact reference), `None` in I_C (no pad task).
-    pub fn pad_position_gains(&self, a: usize) -> Option<crate::scenario::TaskGains> {
+    pub fn pad_position_gains(&self, a: usize) -> Option<crate::control::tasks::TaskGains> {
         (!self.in_set[a]).then_some(self.pad_pos[a].gains)
     }
 

@@ -1,4 +1,5 @@
-//! The post-impact mode (sec 3.4.4): one multi-robot QP over both arms' q̈, the box
+//! The tasks and constraints of the post-impact mode (sec 3.4.4; the mode itself is
+//! [`super::modes::post`]): one multi-robot QP over both arms' q̈, the box
 //! acceleration ν̇ (the box is an unactuated robot, sec 2.4) and the linearised friction-cone
 //! weights λ ≥ 0 of the pad–box contact points (eqs 2.31, 2.42–2.54, 3.81, 3.82).
 //!
@@ -15,10 +16,10 @@
 //! - tasks: direction tasks of both arms, box position and orientation tasks, force task;
 //! - torque limits and λ ≥ 0.
 
+use super::tasks::TaskGains;
 use super::tasks::{Constraint, ConstraintKind, Task, TaskContext, VarLayout};
 use crate::math::so3;
 use crate::model::{pose_error, ArmData, ArmModel, BoxModel, Jac, Pose, NJ, PAD_LINK};
-use crate::scenario::TaskGains;
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{DMatrixViewMut, DVectorViewMut, Matrix3, Matrix6, SMatrix, Vector3, Vector6};
 use std::ops::Range;
@@ -146,51 +147,6 @@ impl Default for BoxFrame {
 pub struct PostFrame {
     pub pads: [PadFrame; 2],
     pub boxf: BoxFrame,
-}
-
-/// Settings of the post-impact QP.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PostSettings {
-    /// Friction coefficient of the controller's contact model (linearised cone).
-    pub friction: f64,
-    /// Normal force each pad should hold on the box (force task, N).
-    pub squeeze: f64,
-    /// Weight of the force task.
-    pub force_weight: f64,
-    /// Fraction of the contact pose error corrected per step (the thesis's Err/Δt is 1).
-    pub contact_err_gain: f64,
-    /// Time constant used in place of Δt in the contact stabilisation (eq 2.52's Δt and Err/Δt):
-    /// `None` is the thesis's per-step law (it changes with the control period); `Some(T)`
-    /// keeps the same physical law at any period (equal to the thesis's at Δt = T).
-    pub contact_time_constant: Option<f64>,
-    /// Time constant T_v in which the contact constraint drives the pad–box relative twist to
-    /// its target (s; scenario field `timing.contact_velocity_tc`, same default). The thesis
-    /// (eq 2.52) does it in one step: T_v = the stabilisation time constant above (1 ms). Longer keeps the QP from commanding the impulse that cancels the
-    /// impact's residual sliding in one step (the torque peaks at the switch into post).
-    pub contact_velocity_time_constant: f64,
-    /// Box position / orientation task gains and weights.
-    pub box_position: TaskGains,
-    pub box_orientation: TaskGains,
-}
-
-impl Default for PostSettings {
-    fn default() -> Self {
-        let g = TaskGains {
-            kp: 200.0,
-            kd: 28.3,
-            weight: 5000.0,
-        };
-        Self {
-            friction: 0.8,
-            squeeze: 30.0,
-            force_weight: 10.0,
-            contact_err_gain: 0.002,
-            contact_time_constant: Some(1e-3),
-            contact_velocity_time_constant: crate::scenario::CONTACT_VELOCITY_TC,
-            box_position: g,
-            box_orientation: g,
-        }
-    }
 }
 
 impl PostFrame {

@@ -1,14 +1,16 @@
-//! The scenario field table: one [`FieldSpec`] (type, unit, default, allowed range, doc line)
-//! per field of the numeric sections `[timing]`, `[setup]`, `[gains]` and `[perturbations]`.
+//! The field table: one [`FieldSpec`] (type, unit, default, allowed range, doc line) per
+//! numeric settings field, and the `section!` macro that declares a settings struct together
+//! with its table.
 //!
-//! The `section!` macro declares a section's struct and its table from one list, so the
-//! serde schema, the axis list ([`ScenarioT::map`](super::ScenarioT::map) visits the fields in
-//! table order), the range checks ([`FieldSpec::check`]), the `[setup]` → [`SceneConfig`]
-//! mapping ([`SceneLink`]) and the field reference of `scenarios/README.md` ([`markdown`]) all
-//! come from it. Rules that relate several fields are checked in `check.rs`; their text is the
-//! spec's [`Allowed::Rule`] or `note`.
+//! A settings struct is generic over its number type: `Timing<Num>` as a scenario file writes
+//! it (a number or a sweep axis), `Timing<f64>` resolved. Its owner declares it with `section!`
+//! (the controller's in [`crate::control::settings`], the scene's, the perturbations' and the
+//! faults' in [`crate::scenario`]), so that the serde schema, the axis list (`map` visits the
+//! fields in table order), the range checks ([`FieldSpec::check`]), the `[setup]` →
+//! [`SceneConfig`] mapping ([`SceneLink`]) and the field reference of `scenarios/README.md`
+//! all come from one list. Rules that relate several fields are checked in
+//! `scenario/validate.rs`; their text is the spec's [`Allowed::Rule`] or `note`.
 
-use super::check::{fe, FieldError};
 use crate::scene::SceneConfig;
 
 /// The type of a field as a file writes it.
@@ -25,7 +27,8 @@ pub enum Kind {
 }
 
 impl Kind {
-    fn name(self) -> &'static str {
+    /// The type name in the field reference (`num`, `int`, `vec3`, `bool`).
+    pub fn name(self) -> &'static str {
         match self {
             Kind::Num => "num",
             Kind::Int => "int",
@@ -47,7 +50,7 @@ pub enum Allowed {
     },
     /// An integer in `[lo, hi]`.
     Int { lo: f64, hi: f64 },
-    /// A finite number; its relation to other fields (this text) is checked in `check.rs`.
+    /// A finite number; its relation to other fields (this text) is checked in `scenario/validate.rs`.
     Rule(&'static str),
     /// Anything of the type (`bool`).
     Any,
@@ -115,7 +118,7 @@ pub struct FieldSpec {
     pub unit: &'static str,
     pub default: DefaultValue,
     pub allowed: Allowed,
-    /// A further rule (checked in `check.rs`) for the README's allowed column.
+    /// A further rule (checked in `scenario/validate.rs`) for the README's allowed column.
     pub note: &'static str,
     /// One-line meaning.
     pub doc: &'static str,
@@ -141,6 +144,11 @@ impl FieldSpec {
             doc: "",
             scene: None,
         }
+    }
+
+    /// A number field (a sweep axis when a file gives a list).
+    pub const fn num(unit: &'static str, default: DefaultValue, allowed: Allowed) -> Self {
+        Self::new(Kind::Num, unit, default, allowed)
     }
 
     pub const fn doc(mut self, doc: &'static str) -> Self {
@@ -233,10 +241,10 @@ macro_rules! section {
         }
     ) => {
         $(#[$smeta])*
-        #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+        #[derive(Debug, Clone, serde::Deserialize, serde::Serialize, PartialEq)]
         #[serde(
             deny_unknown_fields,
-            bound(deserialize = "N: Deserialize<'de> + From<f64> + Default")
+            bound(deserialize = "N: serde::Deserialize<'de> + From<f64> + Default")
         )]
         pub struct $name<N = f64> {
             $( $(#[$fmeta])* pub $field: $ty, )*
@@ -244,21 +252,23 @@ macro_rules! section {
 
         impl $name<f64> {
             /// The field table of this section, in declaration (= axis) order.
-            pub const FIELDS: &'static [FieldSpec] = &[ $( $spec.key(stringify!($field)) ),* ];
+            pub const FIELDS: &'static [$crate::fields::FieldSpec] = &[ $( $spec.key(stringify!($field)) ),* ];
 
             /// Every field's spec and value, in table order.
-            pub fn values(&self) -> impl Iterator<Item = (&'static FieldSpec, Value)> {
+            pub fn values(
+                &self,
+            ) -> impl Iterator<Item = (&'static $crate::fields::FieldSpec, $crate::fields::Value)> {
                 Self::FIELDS
                     .iter()
-                    .zip([ $( section!(@value $leaf, self.$field) ),* ])
+                    .zip([ $( $crate::fields::section!(@value $leaf, self.$field) ),* ])
             }
         }
 
         impl<N> $name<N> {
             /// Map every numeric field (with its path under `p`) to another number type.
-            pub(super) fn map<M>(&self, p: &str, f: super::F<N, M>) -> $name<M> {
+            pub fn map<M>(&self, p: &str, f: $crate::fields::MapFn<N, M>) -> $name<M> {
                 $name {
-                    $( $field: section!(@map $leaf, self.$field, join(p, stringify!($field)), f), )*
+                    $( $field: $crate::fields::section!(@map $leaf, self.$field, $crate::fields::join(p, stringify!($field)), f), )*
                 }
             }
         }
@@ -266,9 +276,9 @@ macro_rules! section {
     (@map num, $v:expr, $p:expr, $f:ident) => { $f(&$p, &$v) };
     (@map opt, $v:expr, $p:expr, $f:ident) => { $v.as_ref().map(|x| $f(&$p, x)) };
     (@map copy, $v:expr, $p:expr, $f:ident) => { $v.clone() };
-    (@value num, $v:expr) => { Value::Num($v) };
-    (@value opt, $v:expr) => { $v.map_or(Value::Absent, Value::Num) };
-    (@value copy, $v:expr) => { $crate::scenario::fields::IntoValue::value(&$v) };
+    (@value num, $v:expr) => { $crate::fields::Value::Num($v) };
+    (@value opt, $v:expr) => { $v.map_or($crate::fields::Value::Absent, $crate::fields::Value::Num) };
+    (@value copy, $v:expr) => { $crate::fields::IntoValue::value(&$v) };
 }
 pub(crate) use section;
 
@@ -295,103 +305,29 @@ impl IntoValue for bool {
     }
 }
 
-/// One numeric section of a scenario file.
-#[derive(Clone, Copy, Debug)]
-pub struct Section {
-    /// Path prefix of its fields (`setup`; `gains.<task>` for the gains).
-    pub path: &'static str,
-    /// Heading of its README table.
-    pub title: &'static str,
-    /// Text under the heading.
-    pub intro: &'static str,
-    pub fields: &'static [FieldSpec],
+/// A validation failure: the field path and what was expected (with the value found).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    pub path: String,
+    pub expected: String,
 }
 
-/// A number for the README: `−` for minus, powers of ten from 10⁴ on as `10ⁿ`.
-fn num(x: f64) -> String {
-    const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
-    let e = x.abs().log10();
-    if x < 0.0 {
-        format!("−{}", num(-x))
-    } else if e >= 4.0 && e.fract() == 0.0 {
-        let digits: String = (e as u32)
-            .to_string()
-            .bytes()
-            .map(|d| SUP[(d - b'0') as usize])
-            .collect();
-        format!("10{digits}")
+/// A [`FieldError`] at `path`.
+pub fn fe(path: &str, expected: String) -> FieldError {
+    FieldError {
+        path: path.to_string(),
+        expected,
+    }
+}
+
+/// `prefix.key` (`key` alone under the empty prefix): a field path.
+pub fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_string()
     } else {
-        format!("{x}")
+        format!("{prefix}.{key}")
     }
 }
 
-fn show(v: Value) -> String {
-    match v {
-        Value::Num(x) => num(x),
-        Value::Vec3(a) => format!("[{}, {}, {}]", num(a[0]), num(a[1]), num(a[2])),
-        Value::Bool(b) => b.to_string(),
-        Value::Absent => "none".into(),
-    }
-}
-
-fn default_text(s: &FieldSpec) -> String {
-    match s.default {
-        DefaultValue::Required => "required".into(),
-        DefaultValue::Value(x) if s.kind == Kind::Vec3 => show(Value::Vec3([x; 3])),
-        DefaultValue::Value(x) => num(x),
-        DefaultValue::Flag(b) => b.to_string(),
-        DefaultValue::Derived(t) => t.into(),
-        DefaultValue::Scene => match s.scene {
-            Some(l) => show((l.get)(&SceneConfig::default())),
-            None => "–".into(),
-        },
-    }
-}
-
-fn allowed_text(s: &FieldSpec) -> String {
-    let each = if s.kind == Kind::Vec3 { "each " } else { "" };
-    let base = match s.allowed {
-        Allowed::Range {
-            lo, hi, lo_open, ..
-        } => format!(
-            "{each}{}{}, {}]",
-            if lo_open { "(" } else { "[" },
-            num(lo),
-            num(hi)
-        ),
-        Allowed::Int { lo, hi } => format!("integer in [{}, {}]", num(lo), num(hi)),
-        Allowed::Rule(t) => t.into(),
-        Allowed::Any => "–".into(),
-    };
-    match s.note {
-        "" => base,
-        n => format!("{base}; {n}"),
-    }
-}
-
-/// The markdown field reference of the numeric sections (the part of `scenarios/README.md`
-/// between the `fields:begin` and `fields:end` markers).
-pub fn markdown() -> String {
-    let mut out = String::new();
-    for sec in super::SECTIONS {
-        out += &format!("### {}\n\n", sec.title);
-        if !sec.intro.is_empty() {
-            out += &format!("{}\n\n", sec.intro);
-        }
-        out += "| field | type | meaning | unit | default | allowed |\n";
-        out += "|---|---|---|---|---|---|\n";
-        for s in sec.fields {
-            out += &format!(
-                "| `{}` | {} | {} | {} | {} | {} |\n",
-                s.key,
-                s.kind.name(),
-                s.doc,
-                s.unit,
-                default_text(s),
-                allowed_text(s)
-            );
-        }
-        out += "\n";
-    }
-    out
-}
+/// A function of a numeric field (its path and value), mapped over a settings struct.
+pub type MapFn<'a, N, M> = &'a mut dyn FnMut(&str, &N) -> M;

@@ -1,27 +1,12 @@
 //! Validation of a resolved scenario (one sweep point): the top-level fields, every field of the
-//! numeric sections against its [`FieldSpec`](super::fields::FieldSpec), the rules that relate
+//! numeric sections against its [`FieldSpec`], the rules that relate
 //! several fields, the reference conditions and the initial configurations. Each failure names
 //! the field path and what was expected (with the value found); [`super::ScenarioFile`] adds
 //! the file, line and sweep point.
 
-use super::fields::{range, FieldSpec, Value};
-use super::source::join;
 use super::Scenario;
 use crate::control::Variant;
-
-/// A validation failure: the field path and what was expected (with the value found).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FieldError {
-    pub path: String,
-    pub expected: String,
-}
-
-pub(crate) fn fe(path: &str, expected: String) -> FieldError {
-    FieldError {
-        path: path.to_string(),
-        expected,
-    }
-}
+use crate::fields::{fe, join, range, FieldError, FieldSpec, Value};
 
 /// A name of letters, digits, `-`, `_` or `.` (not starting with `.`).
 fn name_ok(s: &str) -> bool {
