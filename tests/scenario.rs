@@ -633,7 +633,7 @@ fn cartesian_product_count_and_order() {
                 plan.axis_values(i)[0].unwrap(),
                 c,
                 plan.key(i).seed_index,
-                v,
+                v.as_str(),
             )
         })
         .collect();

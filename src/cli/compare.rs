@@ -1,5 +1,6 @@
 //! `refspread compare`: paired comparison of a sweep's variants against a baseline variant.
 
+use crate::control::Variant;
 use crate::sweep::compare::{self, CompareOptions};
 use anyhow::Result;
 use clap::Args;
@@ -10,8 +11,8 @@ pub struct CompareArgs {
     /// Results folder of a sweep (its runs.parquet); compare.parquet is written there.
     pub results: PathBuf,
     /// Variant the others are compared with (paired differences: variant − baseline).
-    #[arg(long, default_value = compare::DEFAULT_BASELINE)]
-    pub baseline: String,
+    #[arg(long, value_enum, default_value_t = compare::DEFAULT_BASELINE)]
+    pub baseline: Variant,
     /// Seed of the bootstrap resampling.
     #[arg(long, default_value_t = compare::DEFAULT_SEED)]
     pub seed: u64,
@@ -22,7 +23,7 @@ pub struct CompareArgs {
 
 pub fn main(args: &CompareArgs) -> Result<()> {
     let opts = CompareOptions {
-        baseline: args.baseline.clone(),
+        baseline: args.baseline,
         seed: args.seed,
         resamples: args.resamples,
     };

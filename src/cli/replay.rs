@@ -2,6 +2,7 @@
 //! `refspread replay <sweep dir> --run <run_index> [--compare-variant V] --out replay.html`:
 //! a 3D replay of a run as one self-contained HTML page (see [`crate::replay`]).
 
+use crate::control::Variant;
 use crate::replay::{
     default_scenario_dirs, load_run_dir, load_sweep_run, sweep_pair, write_page, RunSource,
 };
@@ -22,8 +23,8 @@ pub struct ReplayArgs {
     pub compare: Option<PathBuf>,
     /// With --run: the ghost is the paired run (same point, configuration and seed) of this
     /// variant.
-    #[arg(long)]
-    pub compare_variant: Option<String>,
+    #[arg(long, value_enum)]
+    pub compare_variant: Option<Variant>,
     /// Scenario file of a run folder (default: the file under scenarios/ named in its
     /// summary.json).
     #[arg(long)]
@@ -54,9 +55,10 @@ pub fn main(args: &ReplayArgs) -> Result<()> {
         } else {
             load_run_dir(dir, args.scenario.as_deref(), &dirs)?
         }),
-        (None, Some(v), Some(r)) => {
-            Some(load_sweep_run(&args.input, sweep_pair(&args.input, r, v)?)?)
-        }
+        (None, Some(v), Some(r)) => Some(load_sweep_run(
+            &args.input,
+            sweep_pair(&args.input, r, *v)?,
+        )?),
         _ => None,
     };
     let bytes = write_page(&args.out, &main, ghost.as_ref())?;

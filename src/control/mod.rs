@@ -19,7 +19,7 @@
 //!   contact constraints, friction-cone weights, force task) on the post-impact references; its
 //!   command is blended in over `post_blend` at the entry and when a pad joins the contact set.
 //!
-//! The variants ([`variant`]) differ on two axes: [`SwitchPolicy`] and [`IntermediateSource`].
+//! The variants (the rows of the controller registry, [`registry`]) differ on two axes: [`SwitchPolicy`] and [`IntermediateSource`].
 //! The baselines [`Variant::NoRs`] (switch at the nominal τ whatever the contacts do) and
 //! [`Variant::RsNoIntermediate`] (straight to post at the first impact) use the same QPs;
 //! [`ControllerSettings::ante_only`] keeps the ante-impact mode throughout (the nominal run
@@ -29,17 +29,17 @@ pub mod detect;
 pub mod modes;
 pub mod post_tasks;
 pub mod qp;
+pub mod registry;
 pub mod settings;
 pub mod tasks;
 pub mod telemetry;
-pub mod variant;
 
 pub use modes::ante::Feedback;
 pub use modes::StepTiming;
+pub use registry::{IntermediateSource, SwitchPolicy, UnknownVariant, Variant, CONTROLLERS};
 pub use settings::{ControllerSettings, Gains, PostSettings, Timing};
 pub use tasks::TaskGains;
 pub use telemetry::{ArmTelemetry, BoxTelemetry, FeedbackTelemetry, TaskFeedback};
-pub use variant::{IntermediateSource, SwitchPolicy, UnknownVariant, Variant};
 
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{Data, Model, VecJ};
@@ -50,8 +50,9 @@ use modes::post::PostMode;
 use modes::timed_update;
 use qp::QpReport;
 
-/// Controller mode (sec 3.4.1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// Controller mode (sec 3.4.1), written to the trace's `mode` column by [`Mode::as_str`] and
+/// read back by [`FromStr`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum Mode {
     #[default]
     Ante,
@@ -60,12 +61,41 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The modes in the order a run passes through them.
+    pub const ALL: [Mode; 3] = [Mode::Ante, Mode::Intermediate, Mode::Post];
+
     pub fn as_str(self) -> &'static str {
         match self {
             Mode::Ante => "ante",
             Mode::Intermediate => "intermediate",
             Mode::Post => "post",
         }
+    }
+
+    /// Position in [`Mode::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.as_str())
+    }
+}
+
+/// A name that is not one of [`Mode::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown controller mode `{0}`: expected one of ante, intermediate, post")]
+pub struct UnknownMode(pub String);
+
+impl std::str::FromStr for Mode {
+    type Err = UnknownMode;
+    fn from_str(s: &str) -> Result<Mode, UnknownMode> {
+        Mode::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| UnknownMode(s.to_string()))
     }
 }
 

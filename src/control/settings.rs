@@ -5,8 +5,8 @@
 
 use super::detect::ContactCriteria;
 use super::qp::QpConfig;
+use super::registry::Variant;
 use super::tasks::TaskGains;
-use super::variant::Variant;
 use crate::fields::{closed, open, section, Allowed, DefaultValue, FieldSpec, Kind, MapFn};
 
 /// Default control period (s).

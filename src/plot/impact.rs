@@ -367,7 +367,10 @@ pub fn paired_difference(inp: &Inputs) -> Built {
         .str("variant")
         .ok_or("runs.parquet has no `variant` column")?;
     let variants = order_variants(variant.clone());
-    let baseline = if variants.iter().any(|v| v == compare::DEFAULT_BASELINE) {
+    let baseline = if variants
+        .iter()
+        .any(|v| v == compare::DEFAULT_BASELINE.as_str())
+    {
         compare::DEFAULT_BASELINE.to_string()
     } else {
         variants.first().cloned().ok_or("runs.parquet is empty")?
@@ -381,12 +384,12 @@ pub fn paired_difference(inp: &Inputs) -> Built {
         return Err(format!("only one variant ({baseline}): nothing to pair"));
     }
     let opts = CompareOptions {
-        baseline: baseline.clone(),
+        baseline: baseline.parse().map_err(|e| format!("{e}"))?,
         ..CompareOptions::default()
     };
     let cmp = compare::compare_frame(table.df(), &opts).map_err(|e| format!("{e:#}"))?;
     let partner =
-        compare::baseline_partners(table.df(), &baseline).map_err(|e| format!("{e:#}"))?;
+        compare::baseline_partners(table.df(), opts.baseline).map_err(|e| format!("{e:#}"))?;
     let outc = outcomes(table);
     let success =
         |o: Option<Outcome>| o.is_some_and(|o| o.class() == crate::outcome::OutcomeClass::Success);
@@ -428,7 +431,7 @@ pub fn paired_difference(inp: &Inputs) -> Built {
             let diff = cmp
                 .variants
                 .iter()
-                .find(|x| &x.variant == v)
+                .find(|x| x.variant.as_str() == v)
                 .and_then(|x| x.metrics.iter().find(|s| s.metric == m))
                 .and_then(|s| s.diff);
             intervals.push(diff.map(|d| (d.median * scale, d.lo * scale, d.hi * scale)));

@@ -15,7 +15,8 @@
 //! tangential arrow's direction is estimated (opposite the box's slip on the pad, or, when it
 //! sticks, along the tangential part of m (a − g) of the box).
 
-use crate::model::{ArmData, ArmModel, Pose, VecJ, ARM_NAMES, NJ};
+use crate::control::Mode;
+use crate::model::{ArmData, ArmModel, Model, Pose, VecJ, ARM_NAMES, NJ};
 use crate::plot::data::Frame;
 use crate::scenario::Scenario;
 use crate::scene::SceneConfig;
@@ -170,68 +171,131 @@ fn contact_points(
     pts.into_iter().take(n.min(4)).map(|x| x.1).collect()
 }
 
-/// The frame data of one run: `{ "t": [...µs], "mode": [...], "f": [[ints], ...] }`, the
-/// layout of a frame row in [`layout`].
-pub fn frames(src: &RunSource, keep_all: &dyn Fn(f64) -> bool) -> Result<(Value, Value)> {
-    let path = &src.trace_path;
-    let tr = Frame::read(path)?;
-    let n = tr.height();
-    if n == 0 {
-        bail!("{}: the trace has no rows", path.display());
-    }
-    let scene: SceneConfig = src.scene.clone();
-    let model = scene
-        .model()
-        .map_err(|e| anyhow::anyhow!("scene of {}: {e}", src.label))?;
-    let t = col(&tr, "t", path)?;
-    let mode = tr
-        .str("mode")
-        .with_context(|| format!("{}: trace column `mode` missing", path.display()))?;
-    let box_p = vec3_cols(&tr, "box_pos", path)?;
-    let box_v = vec3_cols(&tr, "box_vel", path)?;
-    let box_w = vec3_cols(&tr, "box_angvel", path)?;
-    let mut box_r = Vec::new();
-    for i in 0..3 {
-        for j in 0..3 {
-            box_r.push(col(&tr, &format!("box_rot_{i}{j}"), path)?);
-        }
-    }
-    struct ArmCols {
-        q: Vec<Vec<f64>>,
-        tau: Vec<Vec<f64>>,
-        pos: [Vec<f64>; 3],
-        vel: [Vec<f64>; 3],
-        angvel: [Vec<f64>; 3],
-        fnorm: Vec<f64>,
-        ftan: Vec<f64>,
-        npts: Vec<f64>,
-    }
-    let mut arms = Vec::new();
-    for arm in ARM_NAMES {
-        let mut qs = Vec::new();
-        let mut taus = Vec::new();
-        for j in 0..NJ {
-            qs.push(col(&tr, &format!("{arm}_q_{j}"), path)?);
-            taus.push(col(&tr, &format!("{arm}_tau_{j}"), path)?);
-        }
-        arms.push(ArmCols {
-            q: qs,
-            tau: taus,
-            pos: vec3_cols(&tr, &format!("{arm}_pos"), path)?,
-            vel: vec3_cols(&tr, &format!("{arm}_vel"), path)?,
-            angvel: vec3_cols(&tr, &format!("{arm}_angvel"), path)?,
-            fnorm: col(&tr, &format!("{arm}_contact_normal_force"), path)?,
-            ftan: col(&tr, &format!("{arm}_contact_tangential_force"), path)?,
-            npts: col(&tr, &format!("{arm}_contact_points"), path)?,
-        });
-    }
-    let qv = |a: &ArmCols, k: usize| VecJ::from_fn(|j, _| a.q[j][k]);
+/// One arm's columns of a trace.
+struct ArmCols {
+    q: Vec<Vec<f64>>,
+    tau: Vec<Vec<f64>>,
+    pos: [Vec<f64>; 3],
+    vel: [Vec<f64>; 3],
+    angvel: [Vec<f64>; 3],
+    fnorm: Vec<f64>,
+    ftan: Vec<f64>,
+    npts: Vec<f64>,
+}
 
-    // the scenario must reproduce the recorded pad positions (same mounting and pad)
+impl ArmCols {
+    fn read(tr: &Frame, arm: &str, path: &Path) -> Result<ArmCols> {
+        let mut q = Vec::new();
+        let mut tau = Vec::new();
+        for j in 0..NJ {
+            q.push(col(tr, &format!("{arm}_q_{j}"), path)?);
+            tau.push(col(tr, &format!("{arm}_tau_{j}"), path)?);
+        }
+        Ok(ArmCols {
+            q,
+            tau,
+            pos: vec3_cols(tr, &format!("{arm}_pos"), path)?,
+            vel: vec3_cols(tr, &format!("{arm}_vel"), path)?,
+            angvel: vec3_cols(tr, &format!("{arm}_angvel"), path)?,
+            fnorm: col(tr, &format!("{arm}_contact_normal_force"), path)?,
+            ftan: col(tr, &format!("{arm}_contact_tangential_force"), path)?,
+            npts: col(tr, &format!("{arm}_contact_points"), path)?,
+        })
+    }
+
+    /// The joint angles at row `k`.
+    fn q_at(&self, k: usize) -> VecJ {
+        VecJ::from_fn(|j, _| self.q[j][k])
+    }
+}
+
+/// The trace columns the page is made of.
+struct TraceCols {
+    t: Vec<f64>,
+    mode: Vec<Mode>,
+    box_p: [Vec<f64>; 3],
+    box_v: [Vec<f64>; 3],
+    box_w: [Vec<f64>; 3],
+    /// `box_rot_{i}{j}`, row-major.
+    box_r: Vec<Vec<f64>>,
+    arms: Vec<ArmCols>,
+}
+
+impl TraceCols {
+    fn read(path: &Path) -> Result<TraceCols> {
+        let tr = Frame::read(path)?;
+        if tr.height() == 0 {
+            bail!("{}: the trace has no rows", path.display());
+        }
+        let mode = tr
+            .str("mode")
+            .with_context(|| format!("{}: trace column `mode` missing", path.display()))?
+            .iter()
+            .map(|m| m.parse::<Mode>())
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}: trace column `mode`", path.display()))?;
+        let mut box_r = Vec::new();
+        for i in 0..3 {
+            for j in 0..3 {
+                box_r.push(col(&tr, &format!("box_rot_{i}{j}"), path)?);
+            }
+        }
+        Ok(TraceCols {
+            t: col(&tr, "t", path)?,
+            mode,
+            box_p: vec3_cols(&tr, "box_pos", path)?,
+            box_v: vec3_cols(&tr, "box_vel", path)?,
+            box_w: vec3_cols(&tr, "box_angvel", path)?,
+            box_r,
+            arms: ARM_NAMES
+                .iter()
+                .map(|arm| ArmCols::read(&tr, arm, path))
+                .collect::<Result<_>>()?,
+        })
+    }
+
+    fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    fn box_pose(&self, k: usize) -> Pose {
+        let r = Matrix3::from_fn(|i, j| self.box_r[3 * i + j][k]);
+        Pose::new(r, v3_at(&self.box_p, k))
+    }
+
+    /// The box acceleration at row `k` (central difference on the full-rate trace).
+    fn box_acc(&self, k: usize) -> Vector3<f64> {
+        let (k0, k1) = (k.saturating_sub(1), (k + 1).min(self.len() - 1));
+        let t = &self.t;
+        if k1 > k0 && t[k1] > t[k0] {
+            (v3_at(&self.box_v, k1) - v3_at(&self.box_v, k0)) / (t[k1] - t[k0])
+        } else {
+            Vector3::zeros()
+        }
+    }
+
+    /// The rows kept: every [`STRIDE`]th, the first and the last, where the mode or a pad's
+    /// contact-point count changes, and where `keep_all`.
+    fn kept(&self, keep_all: &dyn Fn(f64) -> bool) -> Vec<usize> {
+        let n = self.len();
+        (0..n)
+            .filter(|&k| {
+                let changed = k == 0
+                    || k + 1 == n
+                    || self.mode[k] != self.mode[k - 1]
+                    || self.arms.iter().any(|a| a.npts[k] != a.npts[k - 1]);
+                changed || k % STRIDE == 0 || keep_all(self.t[k])
+            })
+            .collect()
+    }
+}
+
+/// The scenario must reproduce the recorded pad positions (same mounting and pad).
+fn check_pads(src: &RunSource, model: &Model, cols: &TraceCols) -> Result<()> {
     let mut d = ArmData::default();
     for (a, am) in model.arms.iter().enumerate() {
-        am.forward_kinematics(&mut d, &qv(&arms[a], 0));
-        let err = (am.pad_pose(&d).p - v3_at(&arms[a].pos, 0)).norm();
+        am.forward_kinematics(&mut d, &cols.arms[a].q_at(0));
+        let err = (am.pad_pose(&d).p - v3_at(&cols.arms[a].pos, 0)).norm();
         if err.is_nan() || err > 1e-6 {
             bail!(
                 "{}: the model of scenario `{}` does not reproduce the recorded pad position of {} \
@@ -242,123 +306,110 @@ pub fn frames(src: &RunSource, keep_all: &dyn Fn(f64) -> bool) -> Result<(Value,
             );
         }
     }
+    Ok(())
+}
 
-    let box_pose_at = |k: usize| {
-        let r = Matrix3::from_fn(|i, j| box_r[3 * i + j][k]);
-        Pose::new(r, v3_at(&box_p, k))
-    };
-    let g = scene.gravity();
-    let mass = scene.box_mass;
-    let side = scene.pad_side;
+/// The box's part of frame row `k`: position and rotation.
+fn push_box(row: &mut Vec<Value>, bp: &Pose) {
+    for c in 0..3 {
+        row.push(q(bp.p[c], POS_SCALE));
+    }
+    for i in 0..3 {
+        for j in 0..3 {
+            row.push(q(bp.r[(i, j)], POS_SCALE));
+        }
+    }
+}
 
-    let mut keep = Vec::new();
-    for k in 0..n {
-        let changed = k == 0
-            || k + 1 == n
-            || mode[k] != mode[k - 1]
-            || arms.iter().any(|a| a.npts[k] != a.npts[k - 1]);
-        if changed || k % STRIDE == 0 || keep_all(t[k]) {
-            keep.push(k);
+/// What an arm's part of a frame row is computed from besides its columns.
+struct ArmFrame<'a> {
+    scene: &'a SceneConfig,
+    cols: &'a TraceCols,
+    k: usize,
+    box_pose: Pose,
+    box_acc: Vector3<f64>,
+}
+
+impl ArmFrame<'_> {
+    /// Arm `a`'s part of the frame row: joint origins, pad centre and half axes, contact
+    /// totals, the torque ratio, the contact points and the tangential force direction.
+    fn push(&self, row: &mut Vec<Value>, am: &ArmModel, a: usize, d: &mut ArmData) {
+        let (ac, k, bp) = (&self.cols.arms[a], self.k, &self.box_pose);
+        let side = self.scene.pad_side;
+        am.forward_kinematics(d, &ac.q_at(k));
+        for j in 0..NJ {
+            for c in 0..3 {
+                row.push(q(d.o_m[j].p[c], POS_SCALE));
+            }
+        }
+        let pad = am.pad_pose(d);
+        for c in 0..3 {
+            row.push(q(pad.p[c], POS_SCALE));
+        }
+        for axis in 0..2 {
+            for c in 0..3 {
+                row.push(q(pad.r[(c, axis)] * 0.5 * side, POS_SCALE));
+            }
+        }
+        let ratio = (0..NJ)
+            .map(|j| (ac.tau[j][k] / am.max_torque[j]).abs())
+            .fold(0.0f64, f64::max);
+        let npts = if ac.npts[k].is_finite() {
+            ac.npts[k].max(0.0) as usize
+        } else {
+            0
+        };
+        row.push(q(ac.fnorm[k], FORCE_SCALE));
+        row.push(q(ac.ftan[k], FORCE_SCALE));
+        row.push(Value::from(npts));
+        row.push(q(ratio, RATIO_SCALE));
+        let pts = if self.scene.box_present {
+            contact_points(&pad, side, bp, &self.scene.plant_box_size(), npts)
+        } else {
+            Vec::new()
+        };
+        for s in 0..4 {
+            let p = pts.get(s).copied().unwrap_or(pad.p);
+            for c in 0..3 {
+                row.push(q(p[c], POS_SCALE));
+            }
+        }
+        let dir = self.tangential_direction(ac, &pad, &pts);
+        for c in 0..3 {
+            row.push(q(dir[c], RATIO_SCALE));
         }
     }
 
-    let mut ts = Vec::new();
-    let mut modes = Vec::new();
-    let mut rows = Vec::new();
-    for &k in &keep {
-        ts.push(Value::from((t[k] * 1e6).round() as i64));
-        modes.push(Value::from(match mode[k].as_str() {
-            "ante" => 0,
-            "intermediate" => 1,
-            "post" => 2,
-            _ => 3,
-        }));
-        let bp = box_pose_at(k);
-        let mut row: Vec<Value> = Vec::with_capacity(120);
-        for c in 0..3 {
-            row.push(q(bp.p[c], POS_SCALE));
-        }
-        for i in 0..3 {
-            for j in 0..3 {
-                row.push(q(bp.r[(i, j)], POS_SCALE));
-            }
-        }
-        // box acceleration (central difference on the full-rate trace)
-        let (k0, k1) = (k.saturating_sub(1), (k + 1).min(n - 1));
-        let acc = if k1 > k0 && t[k1] > t[k0] {
-            (v3_at(&box_v, k1) - v3_at(&box_v, k0)) / (t[k1] - t[k0])
+    /// The tangential direction of the pad's force on the box (estimated): opposite the box's
+    /// slip on the pad, or, when it sticks, along the tangential part of m (a − g).
+    fn tangential_direction(&self, ac: &ArmCols, pad: &Pose, pts: &[Vector3<f64>]) -> Vector3<f64> {
+        let (k, bp, cols) = (self.k, &self.box_pose, self.cols);
+        let normal = pad.r.column(2).into_owned();
+        let tang = |v: Vector3<f64>| v - normal * normal.dot(&v);
+        let centre = if pts.is_empty() {
+            pad.p
+        } else {
+            pts.iter().sum::<Vector3<f64>>() / pts.len() as f64
+        };
+        let v_box = v3_at(&cols.box_v, k) + v3_at(&cols.box_w, k).cross(&(centre - bp.p));
+        let v_pad = v3_at(&ac.vel, k) + v3_at(&ac.angvel, k).cross(&(centre - pad.p));
+        let slip = tang(v_box - v_pad);
+        let dir = if slip.norm() > 2e-3 {
+            -slip
+        } else {
+            tang((self.box_acc - self.scene.gravity()) * self.scene.box_mass)
+        };
+        if dir.norm() > 1e-9 {
+            dir.normalize()
         } else {
             Vector3::zeros()
-        };
-        for (a, am) in model.arms.iter().enumerate() {
-            let ac = &arms[a];
-            am.forward_kinematics(&mut d, &qv(ac, k));
-            for j in 0..NJ {
-                for c in 0..3 {
-                    row.push(q(d.o_m[j].p[c], POS_SCALE));
-                }
-            }
-            let pad = am.pad_pose(&d);
-            for c in 0..3 {
-                row.push(q(pad.p[c], POS_SCALE));
-            }
-            for axis in 0..2 {
-                for c in 0..3 {
-                    row.push(q(pad.r[(c, axis)] * 0.5 * side, POS_SCALE));
-                }
-            }
-            let ratio = (0..NJ)
-                .map(|j| (ac.tau[j][k] / am.max_torque[j]).abs())
-                .fold(0.0f64, f64::max);
-            let npts = if ac.npts[k].is_finite() {
-                ac.npts[k].max(0.0) as usize
-            } else {
-                0
-            };
-            row.push(q(ac.fnorm[k], FORCE_SCALE));
-            row.push(q(ac.ftan[k], FORCE_SCALE));
-            row.push(Value::from(npts));
-            row.push(q(ratio, RATIO_SCALE));
-            let pts = if scene.box_present {
-                contact_points(&pad, side, &bp, &scene.plant_box_size(), npts)
-            } else {
-                Vec::new()
-            };
-            for s in 0..4 {
-                let p = pts.get(s).copied().unwrap_or(pad.p);
-                for c in 0..3 {
-                    row.push(q(p[c], POS_SCALE));
-                }
-            }
-            // tangential direction of the pad's force on the box (estimated)
-            let normal = pad.r.column(2).into_owned();
-            let tang = |v: Vector3<f64>| v - normal * normal.dot(&v);
-            let centre = if pts.is_empty() {
-                pad.p
-            } else {
-                pts.iter().sum::<Vector3<f64>>() / pts.len() as f64
-            };
-            let v_box = v3_at(&box_v, k) + v3_at(&box_w, k).cross(&(centre - bp.p));
-            let v_pad = v3_at(&ac.vel, k) + v3_at(&ac.angvel, k).cross(&(centre - pad.p));
-            let slip = tang(v_box - v_pad);
-            let dir = if slip.norm() > 2e-3 {
-                -slip
-            } else {
-                tang((acc - g) * mass)
-            };
-            let dir = if dir.norm() > 1e-9 {
-                dir.normalize()
-            } else {
-                Vector3::zeros()
-            };
-            for c in 0..3 {
-                row.push(q(dir[c], RATIO_SCALE));
-            }
         }
-        rows.push(Value::Array(row));
     }
-    let data = json!({ "t": ts, "mode": modes, "f": rows });
-    let static_scene = json!({
+}
+
+/// The page's static scene: bases, torque limits, box, platform and pads.
+fn static_scene(model: &Model, scene: &SceneConfig, steps: usize, frames: usize) -> Value {
+    json!({
         "bases": model.arms.iter().map(|a: &ArmModel| [a.base.p.x, a.base.p.y, a.base.p.z]).collect::<Vec<_>>(),
         "max_torque": model.arms.iter().map(|a| a.max_torque.to_vec()).collect::<Vec<_>>(),
         "box_size": scene.plant_box_size().as_slice(),
@@ -369,11 +420,45 @@ pub fn frames(src: &RunSource, keep_all: &dyn Fn(f64) -> bool) -> Result<(Value,
             "size": scene.platform_size_xy,
             "top": scene.platform_top(),
         },
-        "pad_side": side,
-        "steps": n,
-        "frames": keep.len(),
-    });
-    Ok((data, static_scene))
+        "pad_side": scene.pad_side,
+        "steps": steps,
+        "frames": frames,
+    })
+}
+
+/// The frame data of one run: `{ "t": [...µs], "mode": [...], "f": [[ints], ...] }`, the
+/// layout of a frame row in [`layout`] (the mode as its [`Mode::index`]).
+pub fn frames(src: &RunSource, keep_all: &dyn Fn(f64) -> bool) -> Result<(Value, Value)> {
+    let cols = TraceCols::read(&src.trace_path)?;
+    let scene = &src.scene;
+    let model = scene
+        .model()
+        .map_err(|e| anyhow::anyhow!("scene of {}: {e}", src.label))?;
+    check_pads(src, &model, &cols)?;
+    let keep = cols.kept(keep_all);
+    let mut d = ArmData::default();
+    let mut ts = Vec::new();
+    let mut modes = Vec::new();
+    let mut rows = Vec::new();
+    for &k in &keep {
+        ts.push(Value::from((cols.t[k] * 1e6).round() as i64));
+        modes.push(Value::from(cols.mode[k].index()));
+        let arm = ArmFrame {
+            scene,
+            cols: &cols,
+            k,
+            box_pose: cols.box_pose(k),
+            box_acc: cols.box_acc(k),
+        };
+        let mut row: Vec<Value> = Vec::with_capacity(120);
+        push_box(&mut row, &arm.box_pose);
+        for (a, am) in model.arms.iter().enumerate() {
+            arm.push(&mut row, am, a, &mut d);
+        }
+        rows.push(Value::Array(row));
+    }
+    let data = json!({ "t": ts, "mode": modes, "f": rows });
+    Ok((data, static_scene(&model, scene, cols.len(), keep.len())))
 }
 
 /// The layout of a frame row (documented in the page too).

@@ -2,6 +2,8 @@
 //! folder recorded with `--traces`.
 
 use super::{find_scenario, Markers};
+use crate::control::Variant;
+use crate::outcome::Outcome;
 use crate::plot::data::Frame;
 use crate::scenario::Scenario;
 use crate::scene::SceneConfig;
@@ -11,13 +13,13 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
 /// Who a run is.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Identity {
     pub scenario: String,
     pub config: String,
     pub seed: Option<String>,
-    pub variant: String,
-    pub outcome: String,
+    pub variant: Variant,
+    pub outcome: Outcome,
     /// The folder (and run index) it was read from.
     pub source: String,
 }
@@ -28,8 +30,8 @@ impl Identity {
             "scenario": self.scenario,
             "config": self.config,
             "seed": self.seed,
-            "variant": self.variant,
-            "outcome": self.outcome,
+            "variant": self.variant.as_str(),
+            "outcome": self.outcome.as_str(),
             "source": self.source,
         })
     }
@@ -73,6 +75,15 @@ fn no_sweep_trace(dir: &Path, what: &str) -> anyhow::Error {
 
 fn num(v: &Value, key: &str) -> f64 {
     v.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+/// A variant or outcome name (`key` of `what`), typed.
+fn named<T: std::str::FromStr>(text: &str, key: &str, what: &str) -> Result<T>
+where
+    T::Err: std::fmt::Display,
+{
+    text.parse()
+        .map_err(|e| anyhow::anyhow!("{what}: `{key}`: {e}"))
 }
 
 fn text(v: &Value, key: &str) -> String {
@@ -120,8 +131,16 @@ pub fn load_run_dir(
             scenario: name,
             config: text(&summary, "config"),
             seed: None,
-            variant: text(&summary, "variant"),
-            outcome: text(&summary, "outcome"),
+            variant: named(
+                &text(&summary, "variant"),
+                "variant",
+                &sp.display().to_string(),
+            )?,
+            outcome: named(
+                &text(&summary, "outcome"),
+                "outcome",
+                &sp.display().to_string(),
+            )?,
             source: dir.display().to_string(),
         },
         markers: Markers {
@@ -216,6 +235,7 @@ pub fn load_sweep_run(dir: &Path, run: usize) -> Result<RunSource> {
     let scene = scene_of(&sc, None)?;
     let seed = runs.str("seed", row);
     let seed_index = runs.str("seed_index", row);
+    let what = format!("{} run {run}", dir.join("runs.parquet").display());
     Ok(RunSource {
         label: format!("{} run {run}", dir.display()),
         trace_path,
@@ -223,8 +243,8 @@ pub fn load_sweep_run(dir: &Path, run: usize) -> Result<RunSource> {
             scenario: scenario_name,
             config: runs.str("config", row),
             seed: Some(format!("{seed} (index {seed_index})")),
-            variant: runs.str("variant", row),
-            outcome: runs.str("outcome", row),
+            variant: named(&runs.str("variant", row), "variant", &what)?,
+            outcome: named(&runs.str("outcome", row), "outcome", &what)?,
             source: format!("{} run {run}", dir.display()),
         },
         markers: Markers {
@@ -278,7 +298,7 @@ fn manifest_scenario(
 
 /// The run paired with `run` in variant `variant` (same scenario, point, configuration and
 /// seed).
-pub fn sweep_pair(dir: &Path, run: usize, variant: &str) -> Result<usize> {
+pub fn sweep_pair(dir: &Path, run: usize, variant: Variant) -> Result<usize> {
     let runs = Runs::read(dir)?;
     let row = runs
         .row(run)
@@ -291,6 +311,7 @@ pub fn sweep_pair(dir: &Path, run: usize, variant: &str) -> Result<usize> {
         .map(|k| runs.frame.str(k).unwrap_or_default())
         .collect();
     let variants = runs.frame.str("variant").unwrap_or_default();
+    let variant = variant.as_str();
     let mut seen: Vec<String> = Vec::new();
     for r in 0..runs.index.len() {
         let same = cols.iter().all(|c| c.get(r) == c.get(row));

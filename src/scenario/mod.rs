@@ -49,11 +49,8 @@ fn d_seeds() -> u64 {
     1
 }
 
-fn d_variants() -> Vec<String> {
-    Variant::ALL
-        .iter()
-        .map(|v| v.as_str().to_string())
-        .collect()
+fn d_variants() -> Vec<Variant> {
+    Variant::ALL.to_vec()
 }
 
 /// A scenario: `ScenarioT<Num>` as written in a file (may hold sweep axes),
@@ -71,9 +68,10 @@ pub struct ScenarioT<N = f64> {
     /// Number of seeds (random draws) per axis point, configuration and variant.
     #[serde(default = "d_seeds")]
     pub seeds: u64,
-    /// Controller variants to run (default: all of [`Variant::ALL`], by [`Variant::as_str`]).
+    /// Controller variants to run, by name (default: every row of the controller registry,
+    /// [`Variant::ALL`]).
     #[serde(default = "d_variants")]
-    pub variants: Vec<String>,
+    pub variants: Vec<Variant>,
     /// Initial configurations to run (default: all, `nominal` first).
     #[serde(default)]
     pub configs: Option<Vec<String>>,

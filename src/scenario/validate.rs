@@ -5,7 +5,6 @@
 //! the file, line and sweep point.
 
 use super::Scenario;
-use crate::control::Variant;
 use crate::fields::{fe, join, range, FieldError, FieldSpec, Value};
 
 /// A name of letters, digits, `-`, `_` or `.` (not starting with `.`).
@@ -27,12 +26,16 @@ fn check_section(
 }
 
 /// Each element of a list once.
-fn once(path: &str, list: &[String], what: &str) -> Result<(), FieldError> {
+fn once<T: PartialEq + std::fmt::Display>(
+    path: &str,
+    list: &[T],
+    what: &str,
+) -> Result<(), FieldError> {
     for (i, n) in list.iter().enumerate() {
         if list[..i].contains(n) {
             return Err(fe(
                 &format!("{path}[{i}]"),
-                format!("expected each {what} once, got {n:?} twice"),
+                format!("expected each {what} once, got {:?} twice", n.to_string()),
             ));
         }
     }
@@ -80,15 +83,7 @@ impl Scenario {
                 "expected a non-empty list of controller variants".into(),
             ));
         }
-        for (i, v) in self.variants.iter().enumerate() {
-            if Variant::parse(v).is_none() {
-                let names = Variant::ALL.map(Variant::as_str);
-                return Err(fe(
-                    &format!("variants[{i}]"),
-                    format!("expected one of {names:?}, got {v:?}"),
-                ));
-            }
-        }
+        // the names themselves are checked when the file is read (`Variant`'s Deserialize)
         once("variants", &self.variants, "variant")
     }
 

@@ -1,6 +1,6 @@
 //! Variant comparison of a sweep (`refspread compare <results dir>`): runs that differ only in
 //! the controller variant are paired, and every variant is summarised against a baseline
-//! variant (default `open-loop`).
+//! variant (default [`DEFAULT_BASELINE`], `open-loop`).
 //!
 //! **Pairing.** The pairing key of a run is every column of `runs.parquet` except `run_index`,
 //! `variant`, `run_seed`, `outcome`, `error`, the metric columns ([`METRICS`]), the QP
@@ -33,6 +33,7 @@
 //! gives a byte-identical file.
 
 use super::METRICS;
+use crate::control::Variant;
 use crate::output::write_frame_atomic;
 use crate::polars::prelude::*;
 use anyhow::{anyhow, bail, Context, Result};
@@ -41,7 +42,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Default baseline variant.
-pub const DEFAULT_BASELINE: &str = "open-loop";
+pub const DEFAULT_BASELINE: Variant = Variant::OpenLoop;
 /// Default number of bootstrap resamples.
 pub const DEFAULT_RESAMPLES: usize = 2000;
 /// Default bootstrap seed.
@@ -71,7 +72,7 @@ const NOT_KEY: [&str; 10] = [
 /// Options of a comparison.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompareOptions {
-    pub baseline: String,
+    pub baseline: Variant,
     pub seed: u64,
     pub resamples: usize,
 }
@@ -79,7 +80,7 @@ pub struct CompareOptions {
 impl Default for CompareOptions {
     fn default() -> Self {
         CompareOptions {
-            baseline: DEFAULT_BASELINE.into(),
+            baseline: DEFAULT_BASELINE,
             seed: DEFAULT_SEED,
             resamples: DEFAULT_RESAMPLES,
         }
@@ -111,7 +112,7 @@ pub struct MetricStats {
 /// One variant.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VariantSummary {
-    pub variant: String,
+    pub variant: Variant,
     pub runs: usize,
     /// Rate of every outcome of the table (in [`Comparison::outcomes`] order).
     pub rates: Vec<f64>,
@@ -122,7 +123,7 @@ pub struct VariantSummary {
 /// A whole comparison.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Comparison {
-    pub baseline: String,
+    pub baseline: Variant,
     /// Pairing key columns.
     pub key_columns: Vec<String>,
     /// Outcome values present in the table, sorted.
@@ -236,12 +237,25 @@ fn string_column(df: &DataFrame, name: &str) -> Result<Vec<String>> {
         .collect())
 }
 
+/// The `variant` column, by name.
+fn variant_column(df: &DataFrame) -> Result<Vec<Variant>> {
+    strings(df, "variant")?
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let v = v.unwrap_or_default();
+            v.parse()
+                .map_err(|e| anyhow!("runs table row {i}, column `variant`: {e}"))
+        })
+        .collect()
+}
+
 /// Distinct values in order of first appearance.
-fn first_seen(values: &[String]) -> Vec<String> {
-    let mut out: Vec<String> = Vec::new();
+fn first_seen(values: &[Variant]) -> Vec<Variant> {
+    let mut out: Vec<Variant> = Vec::new();
     for v in values {
         if !out.contains(v) {
-            out.push(v.clone());
+            out.push(*v);
         }
     }
     out
@@ -251,8 +265,8 @@ fn first_seen(values: &[String]) -> Vec<String> {
 /// statistics) and, per row, the baseline row with the same key.
 fn pair_rows(
     df: &DataFrame,
-    variant: &[String],
-    baseline: &str,
+    variant: &[Variant],
+    baseline: Variant,
 ) -> Result<(Vec<String>, Vec<Option<usize>>)> {
     let key_columns: Vec<String> = df
         .get_column_names()
@@ -273,9 +287,9 @@ fn pair_rows(
                 .join("\u{1f}")
         })
         .collect();
-    let mut by_key: HashMap<(&str, &str), usize> = HashMap::new();
+    let mut by_key: HashMap<(Variant, &str), usize> = HashMap::new();
     for i in 0..df.height() {
-        if let Some(j) = by_key.insert((variant[i].as_str(), keys[i].as_str()), i) {
+        if let Some(j) = by_key.insert((variant[i], keys[i].as_str()), i) {
             bail!(
                 "runs table rows {j} and {i} (variant `{}`) differ only in columns outside the pairing key ({}): cannot pair them",
                 variant[i],
@@ -292,9 +306,8 @@ fn pair_rows(
 /// For each row of a runs table, the row of the `baseline` variant it is paired with (the
 /// pairing of [`compare_frame`]; `None` where the baseline has no such run). Used by the
 /// `paired_difference` figure.
-pub fn baseline_partners(df: &DataFrame, baseline: &str) -> Result<Vec<Option<usize>>> {
-    let variant = string_column(df, "variant")?;
-    Ok(pair_rows(df, &variant, baseline)?.1)
+pub fn baseline_partners(df: &DataFrame, baseline: Variant) -> Result<Vec<Option<usize>>> {
+    Ok(pair_rows(df, &variant_column(df)?, baseline)?.1)
 }
 
 /// Per metric column, its values (null where missing or not finite).
@@ -356,24 +369,25 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
     if height == 0 {
         bail!("runs table is empty: nothing to compare");
     }
-    let variant = string_column(df, "variant")?;
+    let variant = variant_column(df)?;
     let outcome = string_column(df, "outcome")?;
     let variants = first_seen(&variant);
     if !variants.contains(&opts.baseline) {
+        let present: Vec<&str> = variants.iter().map(|v| v.as_str()).collect();
         bail!(
             "baseline variant `{}` is not in the runs table; variants present: {} (choose one with --baseline)",
             opts.baseline,
-            variants.join(", ")
+            present.join(", ")
         );
     }
     let mut outcomes: Vec<String> = outcome.clone();
     outcomes.sort();
     outcomes.dedup();
-    let (key_columns, partner) = pair_rows(df, &variant, &opts.baseline)?;
+    let (key_columns, partner) = pair_rows(df, &variant, opts.baseline)?;
     let (metric_names, metric_values) = metric_columns(df)?;
     let mut summaries = Vec::new();
     for v in &variants {
-        let rows: Vec<usize> = (0..height).filter(|&i| &variant[i] == v).collect();
+        let rows: Vec<usize> = (0..height).filter(|&i| variant[i] == *v).collect();
         let runs = rows.len();
         let rates = outcomes
             .iter()
@@ -383,19 +397,19 @@ pub fn compare_frame(df: &DataFrame, opts: &CompareOptions) -> Result<Comparison
             .par_iter()
             .zip(metric_values.par_iter())
             .map(|(m, vals)| {
-                let seed = super::rng::mix(super::rng::mix(opts.seed, fnv1a(v)), fnv1a(m));
+                let seed = super::rng::mix(super::rng::mix(opts.seed, fnv1a(v.as_str())), fnv1a(m));
                 metric_stats(m, vals, &rows, &partner, seed, opts.resamples)
             })
             .collect();
         summaries.push(VariantSummary {
-            variant: v.clone(),
+            variant: *v,
             runs,
             rates,
             metrics,
         });
     }
     Ok(Comparison {
-        baseline: opts.baseline.clone(),
+        baseline: opts.baseline,
         key_columns,
         outcomes,
         variants: summaries,
@@ -422,7 +436,7 @@ impl Comparison {
         let base = self.baseline_summary();
         for s in &self.variants {
             for (k, o) in self.outcomes.iter().enumerate() {
-                variant.push(s.variant.clone());
+                variant.push(s.variant.as_str());
                 metric.push(format!("rate_{o}"));
                 n.push(s.runs as u64);
                 median.push(Some(s.rates[k]));
@@ -433,7 +447,7 @@ impl Comparison {
                 dhi.push(None);
             }
             for m in &s.metrics {
-                variant.push(s.variant.clone());
+                variant.push(s.variant.as_str());
                 metric.push(m.metric.clone());
                 n.push(m.n as u64);
                 median.push(m.median);
@@ -472,7 +486,7 @@ impl Comparison {
         let w = self
             .variants
             .iter()
-            .map(|v| v.variant.len())
+            .map(|v| v.variant.as_str().len())
             .max()
             .unwrap_or(7)
             .max(7);

@@ -240,13 +240,13 @@ impl Plan {
     }
 
     /// Scenario name, configuration and variant of run `i`.
-    pub fn labels(&self, i: usize) -> (&str, &str, &str) {
+    pub fn labels(&self, i: usize) -> (&str, &str, Variant) {
         let k = self.key(i);
         let s = &self.scenarios[k.file][k.point];
         (
             &s.name,
             &self.configs[k.file][k.config],
-            &s.variants[k.variant],
+            s.variants[k.variant],
         )
     }
 
@@ -274,9 +274,7 @@ impl Plan {
             seed_index: k.seed_index,
             seed,
             run_seed,
-            variant: Variant::parse(&resolved.variants[k.variant]).ok_or_else(|| {
-                anyhow::anyhow!("unknown variant `{}`", resolved.variants[k.variant])
-            })?,
+            variant: resolved.variants[k.variant],
             resolved,
             q0,
             scene,

@@ -3,7 +3,7 @@
 //! (`open-loop`), on the measured q with that reference q̇ (`partial-open-loop`), or on the
 //! measured state without feedback (`feedforward`, eq 3.80).
 
-use crate::control::variant::IntermediateSource;
+use crate::control::registry::IntermediateSource;
 use crate::model::{Data, Model, VecJ};
 
 /// The intermediate mode's own state.
