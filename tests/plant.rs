@@ -1,7 +1,8 @@
 //! Tests of the rapier plant (`src/plant`) against the controller's own model.
 //!
 //! Default scene (dt = 1 ms, 4 solver iterations) unless stated; each test's comment gives
-//! the number it reached and why its bound is what it is:
+//! the number it reached and why its bound is what it is (the tests that read the rapier world
+//! itself — 1, 3 and the push of 4 — are the plant's unit tests, `src/plant/tests.rs`):
 //! 1. FK agreement: link and pad-collider poses = the model's FK to ~1e-15, also after steps.
 //! 2. Actuation: realised q̈ vs M⁻¹(τ − h): round-off with 1 solver iteration; with 4, ≤ 1e-4
 //!    (one joint, from rest), 5e-4 (all joints, gravity, from rest), 3e-3 (moving, against
@@ -204,64 +205,6 @@ fn bits(r: &SensorReading) -> Vec<u64> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// 1. Joint order / sign and FK agreement
-// ---------------------------------------------------------------------------------------------
-
-#[test]
-fn pad_pose_matches_model_fk() {
-    let mut s = setup(SceneConfig {
-        box_present: false,
-        ..SceneConfig::default()
-    });
-    let mut rng = Rng(0x5eed_0001);
-    let mut worst = (0.0f64, 0.0f64);
-    for _ in 0..20 {
-        let q = [
-            random_q(&mut rng, &s.model.arms[0]),
-            random_q(&mut rng, &s.model.arms[1]),
-        ];
-        let dq = [VecJ::zeros(); 2];
-        s.plant.set_state(&q, &dq);
-        let r = s.plant.sense();
-        for a in 0..2 {
-            assert_eq!(r.q[a], q[a], "sensed q is the set q");
-            let mut d = ArmData::default();
-            s.model.arms[a].forward_kinematics(&mut d, &q[a]);
-            let e = pose_error(&s.plant.debug_pad_pose(a), &s.model.arms[a].pad_pose(&d));
-            worst = (worst.0.max(e.0), worst.1.max(e.1));
-            for l in 0..NJ {
-                let e = pose_error(&s.plant.debug_link_pose(a, l), &d.o_m[l]);
-                assert!(e.0 < 1e-9 && e.1 < 1e-9, "arm {a} link {l}: {e:?}");
-            }
-        }
-    }
-    println!(
-        "FK agreement at rest: position {:.2e} m, rotation {:.2e}",
-        worst.0, worst.1
-    );
-    assert!(worst.0 < 1e-9 && worst.1 < 1e-9, "{worst:?}");
-
-    // After stepping (gravity, no torque): the sensed q still explains the body poses.
-    let q = q0(&s.cfg);
-    s.plant.set_state(&q, &[VecJ::zeros(); 2]);
-    for _ in 0..50 {
-        s.plant.step(&TorqueCommand::default());
-    }
-    let r = s.plant.sense();
-    for a in 0..2 {
-        assert!((r.q[a] - q[a]).norm() > 1e-4, "the arm moved");
-        let mut d = ArmData::default();
-        s.model.arms[a].forward_kinematics(&mut d, &r.q[a]);
-        let e = pose_error(&s.plant.debug_pad_pose(a), &s.model.arms[a].pad_pose(&d));
-        println!(
-            "FK agreement after 50 steps, arm {a}: {:.2e} m, {:.2e}",
-            e.0, e.1
-        );
-        assert!(e.0 < 1e-9 && e.1 < 1e-9, "{e:?}");
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
 // 2. Actuation: realised q̈ vs the model's forward dynamics
 // ---------------------------------------------------------------------------------------------
 
@@ -394,53 +337,6 @@ fn full_torque_gives_model_acceleration() {
         );
         assert!(avg < b_avg, "{iters} iterations, moving vs mean: {avg:.3e}");
     }
-}
-
-// ---------------------------------------------------------------------------------------------
-// 3. Box at rest, arms away from it
-// ---------------------------------------------------------------------------------------------
-
-#[test]
-fn box_rests_and_arms_at_q0_do_not_touch_it() {
-    let mut s = setup(SceneConfig::default());
-    let q = q0(&s.cfg);
-    s.plant.set_state(&q, &[VecJ::zeros(); 2]);
-    let p0 = s.cfg.box_pose();
-    let mut max_joint_drift = 0.0f64;
-    for _ in 0..1000 {
-        let r = s.plant.sense();
-        for a in 0..2 {
-            assert_eq!(
-                r.pads[a].n_points, 0,
-                "pad {a} touches the box at t = {}",
-                r.t
-            );
-            assert_eq!(r.pads[a].normal_force, 0.0);
-            max_joint_drift = max_joint_drift.max((r.q[a] - q[a]).amax());
-        }
-        let cmd = gravity_torques(&s.model, &r);
-        s.plant.step(&cmd);
-    }
-    let r = s.plant.sense();
-    assert!((r.t - 1.0).abs() < 1e-9);
-    let drift = (r.box_pose.p - p0.p).norm();
-    let rot = (r.box_pose.r - p0.r).abs().max();
-    println!(
-        "after 1 s: box drift {drift:.2e} m (z {:.2e}), rotation {rot:.2e}, speed {:.2e} m/s; \
-         arm joint drift under gravity compensation {max_joint_drift:.2e} rad",
-        r.box_pose.p.z - p0.p.z,
-        r.box_linvel.norm()
-    );
-    // Reached: 4.7e-5 m, all of it the settling into the soft contact (60 Hz, ζ = 10).
-    assert!(drift < 2e-4, "box drift {drift:.3e} m");
-    assert!(rot < 1e-3, "box rotation {rot:.3e}");
-    assert!(r.box_linvel.norm() < 1e-3);
-    // The platform carries the box's weight.
-    let support = s.plant.debug_box_support_force();
-    let weight = s.cfg.box_mass * -s.cfg.gravity_z;
-    println!("platform support force {support:?} (weight {weight:.4} N)");
-    assert!((support.z - weight).abs() < 1e-3 * weight, "{support:?}");
-    assert!(support.xy().norm() < 1e-3 * weight);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -602,34 +498,6 @@ fn pad_contact_report_with_skin(skin: f64) {
             mean[a]
         );
     }
-}
-
-/// The tangential read-out has the right sign: a horizontal push on the box resting on the
-/// platform is balanced by the friction the platform exerts on the box.
-#[test]
-fn friction_readout_balances_a_push() {
-    let mut s = setup(SceneConfig::default());
-    s.plant.set_state(&q0(&s.cfg), &[VecJ::zeros(); 2]);
-    let weight = s.cfg.box_mass * -s.cfg.gravity_z;
-    let push = Vector3::new(0.3, -0.2, 0.0) * weight; // |push| < μ·weight = 0.8·weight
-    s.plant.debug_push_box(push);
-    for _ in 0..300 {
-        let r = s.plant.sense();
-        let cmd = gravity_torques(&s.model, &r);
-        s.plant.step(&cmd);
-    }
-    let r = s.plant.sense();
-    let f = s.plant.debug_box_support_force();
-    println!(
-        "push {push:?} → platform force {f:?}; box speed {:.2e}",
-        r.box_linvel.norm()
-    );
-    assert!(r.box_linvel.norm() < 1e-3, "the box sticks");
-    assert!(
-        (f.x + push.x).abs() < 1e-3 * weight && (f.y + push.y).abs() < 1e-3 * weight,
-        "{f:?}"
-    );
-    assert!((f.z - weight).abs() < 1e-3 * weight, "{f:?}");
 }
 
 // ---------------------------------------------------------------------------------------------

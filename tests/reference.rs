@@ -3,14 +3,17 @@
 use nalgebra::Vector3;
 use refspread::model::ik::{link4_direction, min_norm_velocity, nearest_on_self_motion, twist};
 use refspread::model::{ArmData, Pose};
-use refspread::scene::SceneConfig;
 use refspread::trajectory::reference::{build, AnteSpec, PostSpec, References};
 
+/// The references of the thesis's conditions (scenarios/thesis.toml: tables 4.1, 4.2,
+/// 4.4–4.6, eqs 4.1/4.2, with the thesis's measured post-impact state).
 fn refs() -> (refspread::model::Model, AnteSpec, PostSpec, References) {
-    let cfg = SceneConfig::default();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml");
+    let sc = refspread::scenario::Scenario::load(&path).unwrap();
+    let cfg = sc.scene().unwrap();
     let model = cfg.model().unwrap();
-    let ante = AnteSpec::thesis();
-    let post = PostSpec::thesis(cfg.box_size.y / 2.0);
+    let ante = sc.ante_spec().unwrap();
+    let post = sc.post_spec(&cfg);
     let r = build(&model, &ante, &post).unwrap();
     (model, ante, post, r)
 }

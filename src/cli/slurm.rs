@@ -158,8 +158,8 @@ fn sbatch(sbatch: &Path, extra: &[String], script: &Path) -> Result<String> {
     Ok(id)
 }
 
-pub fn main(args: &SlurmArgs) -> Result<()> {
-    // Everything is checked before anything is written.
+/// The checks of the arguments that need no scenario: the `#SBATCH` lines of `--sbatch-extra`.
+fn check_args(args: &SlurmArgs) -> Result<Vec<String>> {
     if args.tasks == 0 {
         bail!("--tasks 0: expected at least one task");
     }
@@ -174,24 +174,145 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
             bail!("--partition {p:?}: expected a partition name");
         }
     }
-    let extra: Vec<String> = args
-        .sbatch_extra
-        .iter()
-        .map(|l| extra_line(l))
-        .collect::<Result<_>>()?;
-    let files = load_all(&args.scenarios)?;
-    let plan = Plan::new(
-        args.name.clone().or_else(|| folder_name(&args.scenarios)),
-        files,
-    )?;
-    let (n, runs) = (args.tasks, plan.len());
-    if n > runs {
-        bail!(
-            "--tasks {n}: the sweep `{}` has {runs} run{}: expected at most {runs} tasks (one run each at least); nothing was written",
-            plan.name,
-            plural(runs)
-        );
+    args.sbatch_extra.iter().map(|l| extra_line(l)).collect()
+}
+
+/// The shard folders of `<out>` that hold this sweep already (their tasks resume them); an
+/// error when one holds another sweep.
+fn resumable_shards(out: &Path, n: usize, plan: &Plan) -> Result<usize> {
+    let fp = exec::fingerprint(plan);
+    let mut resumable = 0;
+    for k in 1..=n {
+        let dir = shard_dir(out, k, n);
+        if let Some(m) = exec::read_manifest(&dir)? {
+            if m.fingerprint != fp {
+                bail!(
+                    "{}: holds another sweep (fingerprint {} ≠ {fp}): expected this sweep's shard; use another --out or remove that folder; nothing was written",
+                    dir.display(),
+                    m.fingerprint
+                );
+            }
+            resumable += 1;
+        }
     }
+    Ok(resumable)
+}
+
+fn shard_dir(out: &Path, k: usize, n: usize) -> PathBuf {
+    out.join("shards").join(format!("{k}-of-{n}"))
+}
+
+/// What both scripts are written from.
+struct Job<'a> {
+    args: &'a SlurmArgs,
+    plan: &'a Plan,
+    /// Array tasks and runs.
+    n: usize,
+    runs: usize,
+    /// The binary, the scenario files and the output folder (absolute, UTF-8).
+    exe: String,
+    scenarios: Vec<String>,
+    out: String,
+    logs: String,
+    /// `refspread-<sweep name>`.
+    name: String,
+    /// The `#SBATCH` lines both scripts share (shebang, chdir, partition, extra lines).
+    header: Vec<String>,
+    written_by: String,
+}
+
+impl Job<'_> {
+    /// `sweep.sbatch`: the job array, task K running shard K/N with --resume.
+    fn sweep_script(&self) -> String {
+        let (args, n) = (self.args, self.n);
+        let mut sweep_cmd = vec![sh(&self.exe), "sweep".into()];
+        sweep_cmd.extend(self.scenarios.iter().map(|s| sh(s)));
+        sweep_cmd.extend([
+            "--name".into(),
+            sh(&self.plan.name),
+            "--shard".into(),
+            "\"${K}/${N}\"".into(),
+            "--threads".into(),
+            args.threads_per_task.to_string(),
+            "--resume".into(),
+        ]);
+        if args.traces {
+            sweep_cmd.push("--traces".into());
+        }
+        sweep_cmd.extend([
+            "--out".into(),
+            format!("{}/shards/\"${{K}}-of-${{N}}\"", sh(&self.out)),
+        ]);
+        let mut s = self.header.clone();
+        s.insert(1, self.written_by.clone());
+        s.insert(
+            2,
+            "# Task K runs shard K/N (contiguous runs); --resume: a requeued task skips its finished parts.".into(),
+        );
+        s.extend([
+            format!("#SBATCH --job-name={}", self.name),
+            format!("#SBATCH --array=1-{n}"),
+            "#SBATCH --ntasks=1".into(),
+            format!("#SBATCH --cpus-per-task={}", args.threads_per_task),
+            "#SBATCH --requeue".into(),
+            "#SBATCH --open-mode=append".into(),
+            format!(
+                "#SBATCH --output={}",
+                sh(&format!("{}/sweep-%A_%a.out", self.logs))
+            ),
+        ]);
+        if let Some(t) = &args.time {
+            s.push(format!("#SBATCH --time={t}"));
+        }
+        s.extend([
+            String::new(),
+            "set -euo pipefail".into(),
+            "K=\"${SLURM_ARRAY_TASK_ID:?expected to run as a Slurm array task (sbatch sweep.sbatch)}\"".into(),
+            format!("N={n}"),
+            "echo \"refspread: task ${K}/${N}, attempt $((${SLURM_RESTART_COUNT:-0} + 1)), on $(hostname) at $(date -u +%FT%TZ)\"".into(),
+            format!("exec {}", sweep_cmd.join(" ")),
+            String::new(),
+        ]);
+        s.join("\n")
+    }
+
+    /// `merge.sbatch`: the merge of the N shards into `<out>`.
+    fn merge_script(&self) -> String {
+        let n = self.n;
+        let mut merge_cmd = vec![sh(&self.exe), "merge".into()];
+        merge_cmd.extend((1..=n).map(|k| format!("{}/shards/{k}-of-{n}", sh(&self.out))));
+        merge_cmd.extend(["--out".into(), sh(&self.out)]);
+        let mut m = self.header.clone();
+        m.insert(1, self.written_by.clone());
+        m.insert(
+            2,
+            "# Submitted with --dependency=afterok:<the array job>: merges the shards into the tables of a single sweep.".into(),
+        );
+        m.extend([
+            format!("#SBATCH --job-name={}-merge", self.name),
+            "#SBATCH --ntasks=1".into(),
+            "#SBATCH --cpus-per-task=1".into(),
+            format!(
+                "#SBATCH --output={}",
+                sh(&format!("{}/merge-%j.out", self.logs))
+            ),
+        ]);
+        if let Some(t) = &self.args.time {
+            m.push(format!("#SBATCH --time={t}"));
+        }
+        m.extend([
+            String::new(),
+            "set -euo pipefail".into(),
+            format!("exec {}", merge_cmd.join(" ")),
+            String::new(),
+        ]);
+        m.join("\n")
+    }
+}
+
+/// Resolves the paths and the shared script header; creates `<out>/logs`.
+fn job<'a>(args: &'a SlurmArgs, plan: &'a Plan, extra: &[String]) -> Result<Job<'a>> {
+    let (n, runs) = (args.tasks, plan.len());
     let scenarios: Vec<String> = args
         .scenarios
         .iter()
@@ -205,22 +326,6 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
         .and_then(|e| e.canonicalize())
         .context("cannot find the path of this refspread binary")?;
     let exe = path_text(&exe)?;
-    let fp = exec::fingerprint(&plan);
-    let shard_dir = |k: usize| args.out.join("shards").join(format!("{k}-of-{n}"));
-    let mut resumable = 0;
-    for k in 1..=n {
-        if let Some(m) = exec::read_manifest(&shard_dir(k))? {
-            if m.fingerprint != fp {
-                bail!(
-                    "{}: holds another sweep (fingerprint {} ≠ {fp}): expected this sweep's shard; use another --out or remove that folder; nothing was written",
-                    shard_dir(k).display(),
-                    m.fingerprint
-                );
-            }
-            resumable += 1;
-        }
-    }
-
     std::fs::create_dir_all(args.out.join("logs"))
         .with_context(|| format!("cannot create {}", args.out.join("logs").display()))?;
     let out = args
@@ -229,7 +334,6 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
         .with_context(|| format!("cannot resolve {}", args.out.display()))?;
     let out_s = path_text(&out)?;
     let logs = path_text(&out.join("logs"))?;
-    let name = format!("refspread-{}", job_name(&plan.name));
     let mut header = vec![
         "#!/bin/bash".to_string(),
         String::new(),
@@ -247,91 +351,28 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
         plural(runs),
         plural(n)
     );
+    Ok(Job {
+        args,
+        plan,
+        n,
+        runs,
+        exe,
+        scenarios,
+        out: out_s,
+        logs,
+        name: format!("refspread-{}", job_name(&plan.name)),
+        header,
+        written_by,
+    })
+}
 
-    let mut sweep_cmd = vec![sh(&exe), "sweep".into()];
-    sweep_cmd.extend(scenarios.iter().map(|s| sh(s)));
-    sweep_cmd.extend([
-        "--name".into(),
-        sh(&plan.name),
-        "--shard".into(),
-        "\"${K}/${N}\"".into(),
-        "--threads".into(),
-        args.threads_per_task.to_string(),
-        "--resume".into(),
-    ]);
-    if args.traces {
-        sweep_cmd.push("--traces".into());
-    }
-    sweep_cmd.extend([
-        "--out".into(),
-        format!("{}/shards/\"${{K}}-of-${{N}}\"", sh(&out_s)),
-    ]);
-    let mut s = header.clone();
-    s.insert(1, written_by.clone());
-    s.insert(
-        2,
-        "# Task K runs shard K/N (contiguous runs); --resume: a requeued task skips its finished parts.".into(),
-    );
-    s.extend([
-        format!("#SBATCH --job-name={name}"),
-        format!("#SBATCH --array=1-{n}"),
-        "#SBATCH --ntasks=1".into(),
-        format!("#SBATCH --cpus-per-task={}", args.threads_per_task),
-        "#SBATCH --requeue".into(),
-        "#SBATCH --open-mode=append".into(),
-        format!(
-            "#SBATCH --output={}",
-            sh(&format!("{logs}/sweep-%A_%a.out"))
-        ),
-    ]);
-    if let Some(t) = &args.time {
-        s.push(format!("#SBATCH --time={t}"));
-    }
-    s.extend([
-        String::new(),
-        "set -euo pipefail".into(),
-        "K=\"${SLURM_ARRAY_TASK_ID:?expected to run as a Slurm array task (sbatch sweep.sbatch)}\"".into(),
-        format!("N={n}"),
-        "echo \"refspread: task ${K}/${N}, attempt $((${SLURM_RESTART_COUNT:-0} + 1)), on $(hostname) at $(date -u +%FT%TZ)\"".into(),
-        format!("exec {}", sweep_cmd.join(" ")),
-        String::new(),
-    ]);
-    let sweep_script = s.join("\n");
-
-    let mut merge_cmd = vec![sh(&exe), "merge".into()];
-    merge_cmd.extend((1..=n).map(|k| format!("{}/shards/{k}-of-{n}", sh(&out_s))));
-    merge_cmd.extend(["--out".into(), sh(&out_s)]);
-    let mut m = header;
-    m.insert(1, written_by);
-    m.insert(
-        2,
-        "# Submitted with --dependency=afterok:<the array job>: merges the shards into the tables of a single sweep.".into(),
-    );
-    m.extend([
-        format!("#SBATCH --job-name={name}-merge"),
-        "#SBATCH --ntasks=1".into(),
-        "#SBATCH --cpus-per-task=1".into(),
-        format!("#SBATCH --output={}", sh(&format!("{logs}/merge-%j.out"))),
-    ]);
-    if let Some(t) = &args.time {
-        m.push(format!("#SBATCH --time={t}"));
-    }
-    m.extend([
-        String::new(),
-        "set -euo pipefail".into(),
-        format!("exec {}", merge_cmd.join(" ")),
-        String::new(),
-    ]);
-    let merge_script = m.join("\n");
-
-    let sweep_path = out.join("sweep.sbatch");
-    let merge_path = out.join("merge.sbatch");
-    write_bytes_atomic(&sweep_path, sweep_script.as_bytes())?;
-    write_bytes_atomic(&merge_path, merge_script.as_bytes())?;
+/// What was written, and where the shards go.
+fn print_plan(job: &Job, out: &Path, sweep_path: &Path, merge_path: &Path, resumable: usize) {
+    let (n, runs) = (job.n, job.runs);
     let (lo, hi) = (runs / n, runs.div_ceil(n));
     println!(
         "slurm: sweep `{}`: {runs} run{} in {n} task{} of {}, {} thread{} each",
-        plan.name,
+        job.plan.name,
         plural(runs),
         plural(n),
         if lo == hi {
@@ -339,8 +380,8 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
         } else {
             format!("{lo}–{hi} runs")
         },
-        args.threads_per_task,
-        plural(args.threads_per_task),
+        job.args.threads_per_task,
+        plural(job.args.threads_per_task),
     );
     println!(
         "  {}: job array 1-{n}, task K → {}/shards/K-of-{n}",
@@ -358,22 +399,10 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
             "  {resumable} of the {n} shard folders exist already (this sweep): their tasks resume them"
         );
     }
-    let watch = |a: &str, b: &str| {
-        println!("watch:  squeue -j {a},{b}");
-        println!("after:  sacct -j {a},{b} --format=JobID,JobName,State,Elapsed,ExitCode   (needs Slurm accounting)");
-        println!("logs:   {}/", out.join("logs").display());
-        println!("result: {}", out.join("runs.parquet").display());
-        println!(
-            "a failed task K: `sbatch --array=K {}` (it resumes), then `sbatch --dependency=afterok:<its job id> {}`",
-            sweep_path.display(),
-            merge_path.display()
-        );
-    };
-    if !args.submit {
-        println!("submit: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:${{jid%%;*}} {}   (or add --submit)",
-            sh(&path_text(&sweep_path)?), sh(&path_text(&merge_path)?));
-        return Ok(());
-    }
+}
+
+/// Submits the array and the dependent merge, and says how to watch them.
+fn submit(n: usize, out: &Path, sweep_path: &Path, merge_path: &Path) -> Result<()> {
     let Some(sb) = find_on_path("sbatch") else {
         bail!(
             "--submit: `sbatch` is not on PATH (no Slurm client on this machine): nothing was submitted; the scripts are in {}: submit them from a machine of the cluster with `jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:${{jid%%;*}} {}`",
@@ -382,16 +411,56 @@ pub fn main(args: &SlurmArgs) -> Result<()> {
             merge_path.display()
         );
     };
-    let array = sbatch(&sb, &[], &sweep_path)?;
-    let merge = sbatch(&sb, &[format!("--dependency=afterok:{array}")], &merge_path).map_err(|e| {
+    let array = sbatch(&sb, &[], sweep_path)?;
+    let merge = sbatch(&sb, &[format!("--dependency=afterok:{array}")], merge_path).map_err(|e| {
         anyhow!("{e:#}; the array job {array} is submitted, the merge is not: submit it with `sbatch --dependency=afterok:{array} {}`", merge_path.display())
     })?;
     println!(
         "submitted: array job {array} ({n} task{}), merge job {merge} (starts when every task succeeded)",
         plural(n)
     );
-    watch(&array, &merge);
+    println!("watch:  squeue -j {array},{merge}");
+    println!("after:  sacct -j {array},{merge} --format=JobID,JobName,State,Elapsed,ExitCode   (needs Slurm accounting)");
+    println!("logs:   {}/", out.join("logs").display());
+    println!("result: {}", out.join("runs.parquet").display());
+    println!(
+        "a failed task K: `sbatch --array=K {}` (it resumes), then `sbatch --dependency=afterok:<its job id> {}`",
+        sweep_path.display(),
+        merge_path.display()
+    );
     Ok(())
+}
+
+pub fn main(args: &SlurmArgs) -> Result<()> {
+    // Everything is checked before anything is written.
+    let extra = check_args(args)?;
+    let files = load_all(&args.scenarios)?;
+    let plan = Plan::new(
+        args.name.clone().or_else(|| folder_name(&args.scenarios)),
+        files,
+    )?;
+    let (n, runs) = (args.tasks, plan.len());
+    if n > runs {
+        bail!(
+            "--tasks {n}: the sweep `{}` has {runs} run{}: expected at most {runs} tasks (one run each at least); nothing was written",
+            plan.name,
+            plural(runs)
+        );
+    }
+    let resumable = resumable_shards(&args.out, n, &plan)?;
+    let job = job(args, &plan, &extra)?;
+    let out = PathBuf::from(&job.out);
+    let sweep_path = out.join("sweep.sbatch");
+    let merge_path = out.join("merge.sbatch");
+    write_bytes_atomic(&sweep_path, job.sweep_script().as_bytes())?;
+    write_bytes_atomic(&merge_path, job.merge_script().as_bytes())?;
+    print_plan(&job, &out, &sweep_path, &merge_path, resumable);
+    if !args.submit {
+        println!("submit: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:${{jid%%;*}} {}   (or add --submit)",
+            sh(&path_text(&sweep_path)?), sh(&path_text(&merge_path)?));
+        return Ok(());
+    }
+    submit(n, &out, &sweep_path, &merge_path)
 }
 
 #[cfg(test)]

@@ -334,11 +334,12 @@ pub fn check(args: &CheckArgs) -> Result<()> {
                     base_runs.display()
                 );
             }
-            let tol = sweep::check::Tolerance {
+            let tol = sweep::regression::Tolerance {
                 rtol: args.rtol,
                 atol: args.atol,
             };
-            let diffs = sweep::check::compare_runs(&dir.join("runs.parquet"), &base_runs, tol)?;
+            let diffs =
+                sweep::regression::compare_runs(&dir.join("runs.parquet"), &base_runs, tol)?;
             return report_check(
                 &diffs,
                 &format!("the runs of {}", dir.display()),
@@ -377,11 +378,11 @@ pub fn check(args: &CheckArgs) -> Result<()> {
         eprintln!("check: {} is the new baseline", base_runs.display());
         return Ok(());
     }
-    let tol = sweep::check::Tolerance {
+    let tol = sweep::regression::Tolerance {
         rtol: args.rtol,
         atol: args.atol,
     };
-    let diffs = sweep::check::compare_runs(&runs, &base_runs, tol)?;
+    let diffs = sweep::regression::compare_runs(&runs, &base_runs, tol)?;
     report_check(&diffs, &format!("{} runs", plan.len()), &base_runs, args)
 }
 

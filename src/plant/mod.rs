@@ -61,6 +61,8 @@
 
 mod contact;
 mod convert;
+#[cfg(test)]
+mod tests;
 mod world;
 
 use contact::for_each_contact_force;
@@ -423,52 +425,6 @@ impl Plant {
             contact: self.steps_contact,
             hold: self.steps_hold,
             free: self.steps_free,
-        }
-    }
-
-    /// World pose of arm `arm`'s pad frame, from the pad collider's placement (tests only).
-    #[doc(hidden)]
-    pub fn debug_pad_pose(&self, arm: usize) -> Pose {
-        let w = &self.world.w;
-        let h = self.world.arms[arm].pad;
-        let col = &w.colliders[h];
-        let parent = col.parent().expect("the pad collider has a parent");
-        let rel = col
-            .position_wrt_parent()
-            .copied()
-            .unwrap_or(RPose::IDENTITY);
-        let world_from_collider = from_rpose(&(*w.bodies[parent].position() * rel));
-        world_from_collider.compose(&self.pad_from_collider.inverse())
-    }
-
-    /// World pose of link `link` (0-based) of arm `arm`, from its rigid body (tests only).
-    #[doc(hidden)]
-    pub fn debug_link_pose(&self, arm: usize, link: usize) -> Pose {
-        from_rpose(self.world.w.bodies[self.world.arms[arm].links[link]].position())
-    }
-
-    /// Total force exerted by the platform on the box, world frame (tests only): the same
-    /// read-out as the pad reports, for the box–platform pair.
-    #[doc(hidden)]
-    pub fn debug_box_support_force(&self) -> Vector3<f64> {
-        let (Some((_, bc)), Some(pc)) = (self.world.box_body, self.world.platform) else {
-            return Vector3::zeros();
-        };
-        let Some(pair) = self.world.w.narrow_phase.contact_pair(bc, pc) else {
-            return Vector3::zeros();
-        };
-        let mut total = RVec::ZERO;
-        for_each_contact_force(pair, bc, 1.0 / self.scene.dt, |c| total += c.total);
-        from_rvec(total)
-    }
-
-    /// Adds a constant world force on the box centre for the next steps (tests only).
-    #[doc(hidden)]
-    pub fn debug_push_box(&mut self, force: Vector3<f64>) {
-        if let Some((bh, _)) = self.world.box_body {
-            let b = &mut self.world.w.bodies[bh];
-            b.reset_forces(true);
-            b.add_force(to_rvec(&force), true);
         }
     }
 }

@@ -43,7 +43,8 @@ pub(super) struct World {
     pub(super) arms: [ArmHandles; 2],
     /// Box body and collider.
     pub(super) box_body: Option<(RigidBodyHandle, ColliderHandle)>,
-    /// Platform collider.
+    /// Platform collider (read by the plant's unit tests: the support force on the box).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(super) platform: Option<ColliderHandle>,
 }
 

@@ -41,6 +41,32 @@ fn stream(seed: u64, s: Stream) -> Rng {
     Rng::new(mix(mix(seed, FAULT_DOMAIN), s as u64))
 }
 
+/// The per-step noise streams, one per fault (the torque bias is drawn once, in
+/// [`Faults::new`]).
+struct Streams {
+    joint_position: Rng,
+    joint_velocity: Rng,
+    contact_force: Rng,
+    contact_dropout: Rng,
+    box_position: Rng,
+    box_orientation: Rng,
+    torque_noise: Rng,
+}
+
+impl Streams {
+    fn new(seed: u64) -> Streams {
+        Streams {
+            joint_position: stream(seed, Stream::JointPosition),
+            joint_velocity: stream(seed, Stream::JointVelocity),
+            contact_force: stream(seed, Stream::ContactForce),
+            contact_dropout: stream(seed, Stream::ContactDropout),
+            box_position: stream(seed, Stream::BoxPosition),
+            box_orientation: stream(seed, Stream::BoxOrientation),
+            torque_noise: stream(seed, Stream::TorqueNoise),
+        }
+    }
+}
+
 /// The fault channel of one run: the state of both paths (delay lines, streams, bias, the last
 /// applied torque).
 pub struct Faults {
@@ -49,7 +75,7 @@ pub struct Faults {
     /// Joint torque limits (motor saturation of the applied torque).
     max_tau: [[f64; NJ]; 2],
     dt: f64,
-    rng: [Rng; 7],
+    streams: Streams,
     readings: VecDeque<SensorReading>,
     commands: VecDeque<TorqueCommand>,
     bias: [VecJ; 2],
@@ -86,15 +112,7 @@ impl Faults {
             actuators: actuators.clone(),
             max_tau,
             dt,
-            rng: [
-                stream(seed, Stream::JointPosition),
-                stream(seed, Stream::JointVelocity),
-                stream(seed, Stream::ContactForce),
-                stream(seed, Stream::ContactDropout),
-                stream(seed, Stream::BoxPosition),
-                stream(seed, Stream::BoxOrientation),
-                stream(seed, Stream::TorqueNoise),
-            ],
+            streams: Streams::new(seed),
             readings: VecDeque::new(),
             commands: VecDeque::new(),
             bias,
@@ -119,34 +137,35 @@ impl Faults {
         let s = &self.sensors;
         let mut r = delayed(&mut self.readings, *truth, s.delay_steps as usize);
         r.t = truth.t;
-        let [qr, dqr, fr, dr, pr, orr, _] = &mut self.rng;
+        let st = &mut self.streams;
         let res = s.joint_resolution_deg.to_radians();
         for a in 0..2 {
             for j in 0..NJ {
                 if s.joint_position_noise_deg > 0.0 {
-                    r.q[a][j] += s.joint_position_noise_deg.to_radians() * qr.normal();
+                    r.q[a][j] +=
+                        s.joint_position_noise_deg.to_radians() * st.joint_position.normal();
                 }
                 if res > 0.0 {
                     r.q[a][j] = res * (r.q[a][j] / res).round();
                 }
                 if s.joint_velocity_noise > 0.0 {
-                    r.dq[a][j] += s.joint_velocity_noise * dqr.normal();
+                    r.dq[a][j] += s.joint_velocity_noise * st.joint_velocity.normal();
                 }
             }
         }
         for pad in &mut r.pads {
-            if s.contact_dropout > 0.0 && dr.uniform() < s.contact_dropout {
+            if s.contact_dropout > 0.0 && st.contact_dropout.uniform() < s.contact_dropout {
                 *pad = PadContact::default();
             }
             if s.contact_force_noise > 0.0 {
-                noisy_contact(pad, s.contact_force_noise, fr);
+                noisy_contact(pad, s.contact_force_noise, &mut st.contact_force);
             }
         }
         if s.box_position_noise > 0.0 {
-            r.box_pose.p += s.box_position_noise * normal3(pr);
+            r.box_pose.p += s.box_position_noise * normal3(&mut st.box_position);
         }
         if s.box_orientation_noise_deg > 0.0 {
-            let w = s.box_orientation_noise_deg.to_radians() * normal3(orr);
+            let w = s.box_orientation_noise_deg.to_radians() * normal3(&mut st.box_orientation);
             r.box_pose.r = so3::exp(&w) * r.box_pose.r;
         }
         Cow::Owned(r)
@@ -160,7 +179,7 @@ impl Faults {
         let act = &self.actuators;
         let mut out = delayed(&mut self.commands, *cmd, act.torque_delay_steps as usize);
         let step = act.torque_rate_limit * self.dt;
-        let noise = &mut self.rng[6];
+        let noise = &mut self.streams.torque_noise;
         for a in 0..2 {
             for j in 0..NJ {
                 let mut tau = out.tau[a][j] + self.bias[a][j];

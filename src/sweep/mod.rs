@@ -12,11 +12,11 @@
 //! numbers, so variants are compared on identical perturbations); anything else random inside a
 //! run uses `run_seed = mix(mix(scenario seed, RUN_DOMAIN), run index)`.
 
-pub mod check;
 pub mod closed_loop;
 pub mod compare;
 pub mod exec;
 pub mod progress;
+pub mod regression;
 pub use crate::rng;
 pub mod synthetic;
 pub mod table;
