@@ -93,15 +93,15 @@ fn closed_loop_tracks_and_joint_states_converge_only_with_the_direction_task() {
             e[1].ori_rad,
             e[1].dir,
             s.max_torque_ratio,
-            s.qp_solve_us_median,
-            s.qp_solve_us_max,
+            s.record.qp.solve_us_median,
+            s.record.qp.solve_us_max,
             s.wall_time_s
         );
     }
     for (c, dir, r) in &runs {
         let s = &r.summary;
         assert_eq!(s.n_steps, 1330, "{c}");
-        assert_eq!(s.qp_failures, 0, "{c} dir {dir}: QP failed");
+        assert_eq!(s.record.qp.failures, 0, "{c} dir {dir}: QP failed");
         let almost = r
             .trace
             .str_column("qp_status")
@@ -112,7 +112,7 @@ fn closed_loop_tracks_and_joint_states_converge_only_with_the_direction_task() {
         if almost > 0 {
             println!("{c} dir {dir}: {almost} steps with reduced-accuracy status");
         }
-        assert_eq!(s.outcome, Outcome::Ok);
+        assert_eq!(s.record.outcome, Outcome::Ok);
         assert!(
             s.max_torque_ratio <= 1.0 + 1e-6,
             "{c} dir {dir}: torque ratio {}",

@@ -79,14 +79,20 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
     for s in &out {
         println!(
             "{} {}: {} final box error {:.2e} m / {:.2e} rad, impact {:.3} s, full contact {:.3} s, impact-map energy error {:.4}",
-            s.config, s.variant, s.outcome, s.lift.final_box_pos_err, s.lift.final_box_ori_err,
-            s.lift.t_first_impact, s.lift.t_full_contact, s.lift.impact_map_energy_err
+            s.config, s.variant, s.record.outcome, s.record.metrics.final_box_pos_err, s.record.metrics.final_box_ori_err,
+            s.record.metrics.t_first_impact, s.record.metrics.t_full_contact, s.record.metrics.impact_map_energy_err
         );
-        assert_eq!(s.outcome, Outcome::Lifted, "{} {}", s.config, s.variant);
-        assert_eq!(s.qp_failures, 0);
+        assert_eq!(
+            s.record.outcome,
+            Outcome::Lifted,
+            "{} {}",
+            s.config,
+            s.variant
+        );
+        assert_eq!(s.record.qp.failures, 0);
         assert!(s.max_torque_ratio <= 1.0 + 1e-6);
         // the torque metrics agree with the summary's own ratio and with each other
-        let m = &s.lift;
+        let m = &s.record.metrics;
         assert_eq!(m.peak_tau_ratio, s.max_torque_ratio);
         assert!(m.peak_tau_jump_post_entry <= m.peak_tau_jump);
         assert!((m.peak_tau_rate - m.peak_tau_jump / sc.timing.control_period).abs() < 1e-9);
@@ -99,7 +105,7 @@ fn rs_variants_lift_the_box_from_every_appendix_c_configuration() {
         .iter()
         .find(|s| s.config == "nominal" && s.variant == Variant::OpenLoop)
         .unwrap();
-    let m = &nominal.lift;
+    let m = &nominal.record.metrics;
     assert!(m.impact_spread.abs() < 1e-9, "spread {}", m.impact_spread);
     assert!(m.impact_time_mismatch.abs() < 1e-9);
     assert!(
@@ -153,13 +159,13 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
     for (p, (_, _, name)) in perturbations.iter().enumerate() {
         for v in [Variant::OpenLoop, Variant::PartialOpenLoop] {
             let s = get(0, p, v);
-            let m = &s.lift;
+            let m = &s.record.metrics;
             println!(
                 "{name} {}: {} intermediate {:.1} ms, impact events {}/{}, peak post errors {:.2e} m / {:.2e} rad, peak torque jump {:.1} N m, peak |tau|/limit {:.2}",
-                s.variant, s.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
+                s.variant, s.record.outcome, m.intermediate_duration * 1e3, m.impact_events_kuka1, m.impact_events_kuka2,
                 m.peak_pos_err_post, m.peak_ori_err_post, m.peak_tau_jump, m.peak_tau_ratio
             );
-            assert_eq!(s.outcome, Outcome::Lifted, "{name} {}", s.variant);
+            assert_eq!(s.record.outcome, Outcome::Lifted, "{name} {}", s.variant);
             // the intermediate mode actually happens: non-zero duration, several impacts
             assert!(m.intermediate_duration > 0.0);
             assert!(m.impact_events_kuka1 + m.impact_events_kuka2 >= 3.0);
@@ -167,19 +173,19 @@ fn rs_variants_survive_early_late_and_non_simultaneous_impacts_and_no_rs_peaks()
             assert!(m.peak_tau_ratio <= 0.95, "{name} {}", s.variant);
             let n = get(0, p, Variant::NoRs);
             assert!(
-                m.peak_tau_jump < n.lift.peak_tau_jump,
+                m.peak_tau_jump < n.record.metrics.peak_tau_jump,
                 "{name} {}: {} vs no-rs {}",
                 s.variant,
                 m.peak_tau_jump,
-                n.lift.peak_tau_jump
+                n.record.metrics.peak_tau_jump
             );
         }
         let n = get(1, p, Variant::NoRs);
         let rs = get(1, p, Variant::OpenLoop);
-        let ratio = n.lift.peak_pos_err_post / rs.lift.peak_pos_err_post;
+        let ratio = n.record.metrics.peak_pos_err_post / rs.record.metrics.peak_pos_err_post;
         println!(
             "{name}, thesis contact law: no-rs {} peak post error {:.2e} m ({ratio:.2}x open-loop), peak torque jump {:.1} N m (open-loop {:.1})",
-            n.outcome, n.lift.peak_pos_err_post, n.lift.peak_tau_jump, rs.lift.peak_tau_jump
+            n.record.outcome, n.record.metrics.peak_pos_err_post, n.record.metrics.peak_tau_jump, rs.record.metrics.peak_tau_jump
         );
         ratios.push(ratio);
     }
@@ -213,7 +219,7 @@ fn rs_no_intermediate_models_only_the_pads_in_contact_and_lifts() {
         .collect();
     for (dy, r) in &out {
         let s = &r.summary;
-        let m = &s.lift;
+        let m = &s.record.metrics;
         let col = |name: &str| match r.trace.column(name) {
             Some(ColumnData::F64(v)) => v.clone(),
             other => panic!("{name}: {other:?}"),
@@ -232,7 +238,7 @@ fn rs_no_intermediate_models_only_the_pads_in_contact_and_lifts() {
         let touching: Vec<usize> = (0..2).filter(|&a| sensed[a][k] > 0.0).collect();
         println!(
             "box {dy:+} m: {} post at {:.3} s, sensed {:.0}/{:.0} N, planned {:.1}/{:.1} N, spread {:.1} ms, peak |tau|/limit {:.2}, jump {:.1} N m",
-            s.outcome, m.t_enter_post, sensed[0][k], sensed[1][k], planned[0][k], planned[1][k],
+            s.record.outcome, m.t_enter_post, sensed[0][k], sensed[1][k], planned[0][k], planned[1][k],
             m.impact_spread * 1e3, m.peak_tau_ratio, m.peak_tau_jump
         );
         assert_eq!(
@@ -248,7 +254,7 @@ fn rs_no_intermediate_models_only_the_pads_in_contact_and_lifts() {
         );
         assert!(planned[touching[0]][k] > 0.0);
         assert!((m.t_enter_post - m.t_first_impact).abs() < 1e-9);
-        assert_eq!(s.outcome, Outcome::Lifted, "box {dy}");
+        assert_eq!(s.record.outcome, Outcome::Lifted, "box {dy}");
         assert!(m.peak_tau_ratio <= 0.95, "box {dy}: {}", m.peak_tau_ratio);
     }
 }

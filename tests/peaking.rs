@@ -61,7 +61,7 @@ fn no_rs_feeds_back_the_jump_and_reference_spreading_a_small_error_early_and_lat
     let get = |w: f64, v: Variant| &out.iter().find(|o| o.0 == w && o.1 == v).unwrap().2;
     let tau = sc.timing.tau;
     for (w, case) in [(0.02, "early"), (-0.02, "late")] {
-        let n = &get(w, Variant::NoRs).summary.lift;
+        let n = &get(w, Variant::NoRs).summary.record.metrics;
         let mismatch = n.impact_time_mismatch;
         // the width error moves both faces: both pads early (wider) or late (narrower), together
         let expected_sign = if w > 0.0 { -1.0 } else { 1.0 };
@@ -91,7 +91,7 @@ fn no_rs_feeds_back_the_jump_and_reference_spreading_a_small_error_early_and_lat
         );
         for v in &variants[1..] {
             let r = get(w, *v);
-            let m = &r.summary.lift;
+            let m = &r.summary.record.metrics;
             println!(
                 "  {v}: fed back {:.3} m/s ({:.2} of no-rs), {:.1} mm, {:.2} m/s²; intermediate {:.0} ms",
                 m.peak_feedback_vel_err,
@@ -100,7 +100,7 @@ fn no_rs_feeds_back_the_jump_and_reference_spreading_a_small_error_early_and_lat
                 m.peak_feedback_accel,
                 m.intermediate_duration * 1e3
             );
-            assert_eq!(r.summary.outcome, Outcome::Lifted, "{case} {v}");
+            assert_eq!(r.summary.record.outcome, Outcome::Lifted, "{case} {v}");
             assert_eq!(m.t_first_impact, n.t_first_impact, "{case} {v}: same t1");
             assert!(
                 m.peak_feedback_vel_err < jump / 3.0,
@@ -153,7 +153,7 @@ fn the_fed_back_error_metrics_are_the_trace_maxima_over_the_peaking_window() {
             ..RunOptions::default()
         };
         let r = run_with(&sc, &s, &opts).unwrap();
-        let m = &r.summary.lift;
+        let m = &r.summary.record.metrics;
         let (tau, t1) = (sc.timing.tau, m.t_first_impact);
         let (a, b) = (
             t1.min(tau) - PEAKING_LEAD,

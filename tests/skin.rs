@@ -70,7 +70,11 @@ fn the_skin_keeps_the_pads_turning_against_the_box() {
         let mut setup = base.clone();
         setup.scene.skin_thickness = skin;
         let opts = RunOptions::default(); // nominal, open-loop
-        run_with(&rigid, &setup, &opts).unwrap().summary.lift
+        run_with(&rigid, &setup, &opts)
+            .unwrap()
+            .summary
+            .record
+            .metrics
     };
     let (none, skin) = (lift(0.0), lift(0.002));
     println!(

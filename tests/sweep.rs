@@ -5,7 +5,9 @@ use refspread::outcome::{Outcome, OutcomeClass};
 use refspread::polars::prelude::*;
 use refspread::scenario::ScenarioFile;
 use refspread::sim::LiftMetrics;
-use refspread::sweep::{self, exec, Plan, RunRecord, RunSpec, Runner, SweepOptions, METRICS};
+use refspread::sweep::{
+    self, exec, Plan, QpSummary, RunOutput, RunRecord, RunSpec, Runner, SweepOptions, METRICS,
+};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -40,7 +42,7 @@ fn plan(dir: &Path) -> Plan {
 struct TestRunner;
 
 impl Runner for TestRunner {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunRecord> {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunOutput> {
         if spec.run_index == 17 {
             panic!("test panic in run 17");
         }
@@ -64,14 +66,19 @@ impl Runner for TestRunner {
             ])
             .unwrap()
         });
-        Ok(RunRecord {
-            metrics,
-            qp_failures: spec.run_index as u64 % 2,
-            qp_max_iterations: 12,
-            qp_solve_us_median: 100.0,
-            qp_solve_us_max: 300.0,
+        let qp = QpSummary {
+            failures: spec.run_index as u64 % 2,
+            iterations_max: 12,
+            solve_us_median: 100.0,
+            solve_us_max: 300.0,
+        };
+        Ok(RunOutput {
+            record: RunRecord {
+                metrics,
+                qp,
+                ..RunRecord::new(outcome)
+            },
             trace,
-            ..RunRecord::new(outcome)
         })
     }
 }

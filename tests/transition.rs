@@ -8,8 +8,9 @@ use refspread::interface::TorqueCommand;
 use refspread::model::VecJ;
 use refspread::outcome::Outcome;
 use refspread::scenario::{Scenario, ScenarioFile};
+use refspread::sim::RunRecord;
 use refspread::sim::{run_with, RunOptions, Setup};
-use refspread::sweep::{self, Plan, RunRecord};
+use refspread::sweep::{self, Plan};
 use std::path::PathBuf;
 
 /// A scenario file in a fresh temp folder: `perturbations.toml` (its 100 seeds' draws) with
@@ -31,7 +32,10 @@ fn perturbed_file(name: &str, extra: &str) -> (PathBuf, PathBuf) {
 fn sweep_run(p: &std::path::Path, index: usize) -> RunRecord {
     let plan = Plan::new(None, vec![ScenarioFile::load(p).unwrap()]).unwrap();
     let runner = sweep::default_runner().unwrap();
-    runner.run(&plan.spec(index).unwrap(), false).unwrap()
+    runner
+        .run(&plan.spec(index).unwrap(), false)
+        .unwrap()
+        .record
 }
 
 /// `perturbations.toml` seed 15 under open-loop: the first impact comes ~50 ms early and the
@@ -118,16 +122,18 @@ fn the_torque_blend_spreads_the_switch_and_one_step_is_no_blend() {
     for (w, s) in windows.iter().zip(&runs) {
         println!(
             "post_blend {w} s: {}, jump after post entry {:.2} N m, peak jump {:.2} N m",
-            s.outcome, s.lift.peak_tau_jump_post_entry, s.lift.peak_tau_jump
+            s.record.outcome,
+            s.record.metrics.peak_tau_jump_post_entry,
+            s.record.metrics.peak_tau_jump
         );
-        assert_eq!(s.outcome, Outcome::Lifted);
+        assert_eq!(s.record.outcome, Outcome::Lifted);
     }
     assert_eq!(
-        runs[0].lift.values().map(f64::to_bits),
-        runs[1].lift.values().map(f64::to_bits),
+        runs[0].record.metrics.values().map(f64::to_bits),
+        runs[1].record.metrics.values().map(f64::to_bits),
         "a one-step window must be no blend"
     );
-    let (at_once, blended) = (&runs[0].lift, &runs[2].lift);
+    let (at_once, blended) = (&runs[0].record.metrics, &runs[2].record.metrics);
     assert!(at_once.peak_tau_jump_post_entry > 10.0);
     assert!(
         blended.peak_tau_jump_post_entry < 0.3 * at_once.peak_tau_jump_post_entry,

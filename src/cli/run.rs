@@ -102,7 +102,7 @@ pub fn main(args: &RunArgs) -> Result<()> {
         s.box_present,
         s.direction_task,
         s.n_steps,
-        s.outcome,
+        s.record.outcome,
         s.t_check,
         s.errors_at_check[0].pos_m,
         s.errors_at_check[0].ori_rad,
@@ -111,8 +111,8 @@ pub fn main(args: &RunArgs) -> Result<()> {
         s.errors_at_check[1].ori_rad,
         s.errors_at_check[1].dir,
         s.max_torque_ratio,
-        s.qp_solve_us_median,
-        s.qp_solve_us_max,
+        s.record.qp.solve_us_median,
+        s.record.qp.solve_us_max,
         s.wall_time_s
     );
     Ok(())

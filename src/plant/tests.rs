@@ -56,25 +56,11 @@ impl Plant {
     }
 }
 
-struct Setup {
-    cfg: SceneConfig,
-    model: Model,
-    plant: Plant,
-}
-
-fn setup(cfg: SceneConfig) -> Setup {
+/// The plant of a scene and the controller's model of the same scene.
+fn plant_and_model(cfg: &SceneConfig) -> (Plant, Model) {
     let desc = cfg.arm_description().expect("description");
-    let bases = cfg.mounting.bases(&desc);
-    let model = cfg.model().expect("model");
-    let plant = Plant::new(&desc, &cfg, bases).expect("plant");
-    Setup { cfg, model, plant }
-}
-
-fn q0(cfg: &SceneConfig) -> [VecJ; 2] {
-    [
-        VecJ::from(cfg.mounting.q0[0]),
-        VecJ::from(cfg.mounting.q0[1]),
-    ]
+    let plant = Plant::new(&desc, cfg, cfg.mounting.bases(&desc)).expect("plant");
+    (plant, cfg.model().expect("model"))
 }
 
 /// Joint angles uniform in 80 % of the joint ranges, from a SplitMix64 sequence.
@@ -92,42 +78,40 @@ fn pose_error(a: &Pose, b: &Pose) -> (f64, f64) {
     ((a.p - b.p).norm(), (a.r - b.r).abs().max())
 }
 
-/// Gravity-compensation torques of both arms at the sensed state.
+/// Gravity-compensation torques of both arms at the sensed joint angles (the model's G(q)).
 fn gravity_torques(model: &Model, r: &SensorReading) -> TorqueCommand {
-    let mut cmd = TorqueCommand::default();
-    for a in 0..2 {
-        let mut d = ArmData::default();
-        model.arms[a].forward_kinematics(&mut d, &r.q[a]);
-        let zero = VecJ::zeros();
-        cmd.tau[a] = model.arms[a].rnea(&d, &zero, &zero, true);
+    let mut d = model.data();
+    model.update(&mut d, &r.q, &[VecJ::zeros(); 2]);
+    TorqueCommand {
+        tau: [d.arms[0].gravity, d.arms[1].gravity],
     }
-    cmd
 }
 
 #[test]
 fn pad_pose_matches_model_fk() {
-    let mut s = setup(SceneConfig {
+    let cfg = SceneConfig {
         box_present: false,
         ..SceneConfig::default()
-    });
+    };
+    let (mut plant, model) = plant_and_model(&cfg);
     let mut rng = 0x5eed_0001u64;
     let mut worst = (0.0f64, 0.0f64);
     for _ in 0..20 {
         let q = [
-            random_q(&mut rng, &s.model.arms[0]),
-            random_q(&mut rng, &s.model.arms[1]),
+            random_q(&mut rng, &model.arms[0]),
+            random_q(&mut rng, &model.arms[1]),
         ];
         let dq = [VecJ::zeros(); 2];
-        s.plant.set_state(&q, &dq);
-        let r = s.plant.sense();
+        plant.set_state(&q, &dq);
+        let r = plant.sense();
         for a in 0..2 {
             assert_eq!(r.q[a], q[a], "sensed q is the set q");
             let mut d = ArmData::default();
-            s.model.arms[a].forward_kinematics(&mut d, &q[a]);
-            let e = pose_error(&s.plant.pad_pose(a), &s.model.arms[a].pad_pose(&d));
+            model.arms[a].forward_kinematics(&mut d, &q[a]);
+            let e = pose_error(&plant.pad_pose(a), &model.arms[a].pad_pose(&d));
             worst = (worst.0.max(e.0), worst.1.max(e.1));
             for l in 0..NJ {
-                let e = pose_error(&s.plant.link_pose(a, l), &d.o_m[l]);
+                let e = pose_error(&plant.link_pose(a, l), &d.o_m[l]);
                 assert!(e.0 < 1e-9 && e.1 < 1e-9, "arm {a} link {l}: {e:?}");
             }
         }
@@ -139,17 +123,17 @@ fn pad_pose_matches_model_fk() {
     assert!(worst.0 < 1e-9 && worst.1 < 1e-9, "{worst:?}");
 
     // After stepping (gravity, no torque): the sensed q still explains the body poses.
-    let q = q0(&s.cfg);
-    s.plant.set_state(&q, &[VecJ::zeros(); 2]);
+    let q = cfg.mounting.q0.map(VecJ::from);
+    plant.set_state(&q, &[VecJ::zeros(); 2]);
     for _ in 0..50 {
-        s.plant.step(&TorqueCommand::default());
+        plant.step(&TorqueCommand::default());
     }
-    let r = s.plant.sense();
+    let r = plant.sense();
     for a in 0..2 {
         assert!((r.q[a] - q[a]).norm() > 1e-4, "the arm moved");
         let mut d = ArmData::default();
-        s.model.arms[a].forward_kinematics(&mut d, &r.q[a]);
-        let e = pose_error(&s.plant.pad_pose(a), &s.model.arms[a].pad_pose(&d));
+        model.arms[a].forward_kinematics(&mut d, &r.q[a]);
+        let e = pose_error(&plant.pad_pose(a), &model.arms[a].pad_pose(&d));
         println!(
             "FK agreement after 50 steps, arm {a}: {:.2e} m, {:.2e}",
             e.0, e.1
@@ -160,13 +144,14 @@ fn pad_pose_matches_model_fk() {
 
 #[test]
 fn box_rests_and_arms_at_q0_do_not_touch_it() {
-    let mut s = setup(SceneConfig::default());
-    let q = q0(&s.cfg);
-    s.plant.set_state(&q, &[VecJ::zeros(); 2]);
-    let p0 = s.cfg.box_pose();
+    let cfg = SceneConfig::default();
+    let (mut plant, model) = plant_and_model(&cfg);
+    let q = cfg.mounting.q0.map(VecJ::from);
+    plant.set_state(&q, &[VecJ::zeros(); 2]);
+    let p0 = cfg.box_pose();
     let mut max_joint_drift = 0.0f64;
     for _ in 0..1000 {
-        let r = s.plant.sense();
+        let r = plant.sense();
         for a in 0..2 {
             assert_eq!(
                 r.pads[a].n_points, 0,
@@ -176,10 +161,10 @@ fn box_rests_and_arms_at_q0_do_not_touch_it() {
             assert_eq!(r.pads[a].normal_force, 0.0);
             max_joint_drift = max_joint_drift.max((r.q[a] - q[a]).amax());
         }
-        let cmd = gravity_torques(&s.model, &r);
-        s.plant.step(&cmd);
+        let cmd = gravity_torques(&model, &r);
+        plant.step(&cmd);
     }
-    let r = s.plant.sense();
+    let r = plant.sense();
     assert!((r.t - 1.0).abs() < 1e-9);
     let drift = (r.box_pose.p - p0.p).norm();
     let rot = (r.box_pose.r - p0.r).abs().max();
@@ -194,8 +179,8 @@ fn box_rests_and_arms_at_q0_do_not_touch_it() {
     assert!(rot < 1e-3, "box rotation {rot:.3e}");
     assert!(r.box_linvel.norm() < 1e-3);
     // The platform carries the box's weight.
-    let support = s.plant.box_support_force();
-    let weight = s.cfg.box_mass * -s.cfg.gravity_z;
+    let support = plant.box_support_force();
+    let weight = cfg.box_mass * -cfg.gravity_z;
     println!("platform support force {support:?} (weight {weight:.4} N)");
     assert!((support.z - weight).abs() < 1e-3 * weight, "{support:?}");
     assert!(support.xy().norm() < 1e-3 * weight);
@@ -205,18 +190,19 @@ fn box_rests_and_arms_at_q0_do_not_touch_it() {
 /// platform is balanced by the friction the platform exerts on the box.
 #[test]
 fn friction_readout_balances_a_push() {
-    let mut s = setup(SceneConfig::default());
-    s.plant.set_state(&q0(&s.cfg), &[VecJ::zeros(); 2]);
-    let weight = s.cfg.box_mass * -s.cfg.gravity_z;
+    let cfg = SceneConfig::default();
+    let (mut plant, model) = plant_and_model(&cfg);
+    plant.set_state(&cfg.mounting.q0.map(VecJ::from), &[VecJ::zeros(); 2]);
+    let weight = cfg.box_mass * -cfg.gravity_z;
     let push = Vector3::new(0.3, -0.2, 0.0) * weight; // |push| < μ·weight = 0.8·weight
-    s.plant.push_box(push);
+    plant.push_box(push);
     for _ in 0..300 {
-        let r = s.plant.sense();
-        let cmd = gravity_torques(&s.model, &r);
-        s.plant.step(&cmd);
+        let r = plant.sense();
+        let cmd = gravity_torques(&model, &r);
+        plant.step(&cmd);
     }
-    let r = s.plant.sense();
-    let f = s.plant.box_support_force();
+    let r = plant.sense();
+    let f = plant.box_support_force();
     println!(
         "push {push:?} → platform force {f:?}; box speed {:.2e}",
         r.box_linvel.norm()

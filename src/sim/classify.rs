@@ -1,7 +1,8 @@
-//! The outcome of a run as a pure function of what the run measured
-//! ([`Outcome::classify`]); the definitions are in the README ("Outcomes and metrics").
+//! The outcome of a run as a pure function of what the run measured ([`RunEnd::outcome`]); the
+//! definitions are in the README ("Outcomes and metrics").
 
 use super::metrics::LiftMetrics;
+use super::tracker::{LiftEnd, LiftState};
 use crate::outcome::Outcome;
 
 /// The lift tolerances of the outcome definitions.
@@ -25,17 +26,6 @@ impl Default for LiftTolerances {
     }
 }
 
-/// How a box-lift run ended, besides its metrics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LiftEnd {
-    /// The controller gave up (the intermediate mode timed out).
-    pub gave_up: bool,
-    /// Both pads in full surface contact at the last step.
-    pub full_contact: bool,
-    /// Both pads in contact at the last step.
-    pub held: bool,
-}
-
 /// What the driver observed that decides the outcome.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunEnd {
@@ -45,41 +35,41 @@ pub struct RunEnd {
     pub qp_failed: bool,
     /// Failed solves below that bar.
     pub qp_failures: usize,
-    /// `None`: free motion (no box). `Some(None)`: a box run that recorded no step.
-    pub lift: Option<Option<LiftEnd>>,
+    pub lift: LiftState,
 }
 
-impl Outcome {
-    /// The outcome of a run (pure).
-    pub fn classify(end: &RunEnd, m: &LiftMetrics, tol: &LiftTolerances) -> Outcome {
-        if end.diverged {
+impl RunEnd {
+    /// The outcome of the run (pure).
+    pub fn outcome(&self, m: &LiftMetrics, tol: &LiftTolerances) -> Outcome {
+        if self.diverged {
             return Outcome::Diverged;
         }
-        if end.qp_failed {
+        if self.qp_failed {
             return Outcome::QpFailed;
         }
-        match end.lift {
-            None if end.qp_failures > 0 => Outcome::QpFailures,
-            None => Outcome::Ok,
-            Some(None) => Outcome::Diverged,
-            Some(Some(l)) => Outcome::classify_lift(&l, m, tol),
+        match self.lift {
+            LiftState::NoBox if self.qp_failures > 0 => Outcome::QpFailures,
+            LiftState::NoBox => Outcome::Ok,
+            LiftState::NoLastStep => Outcome::Diverged,
+            LiftState::Ended(l) => lift_outcome(&l, m, tol),
         }
     }
+}
 
-    fn classify_lift(l: &LiftEnd, m: &LiftMetrics, tol: &LiftTolerances) -> Outcome {
-        if l.gave_up || m.t_full_contact.is_nan() {
-            Outcome::NoFullContact
-        } else if m.final_box_pos_err <= tol.box_pos
-            && m.final_box_ori_err <= tol.box_ori
-            && l.full_contact
-        {
-            Outcome::Lifted
-        } else if m.max_pad_slip > tol.slip {
-            Outcome::Slipped
-        } else if !l.held {
-            Outcome::Dropped
-        } else {
-            Outcome::OffTarget
-        }
+/// The outcome of a box run that ended at a last step.
+fn lift_outcome(l: &LiftEnd, m: &LiftMetrics, tol: &LiftTolerances) -> Outcome {
+    if l.gave_up || m.t_full_contact.is_nan() {
+        Outcome::NoFullContact
+    } else if m.final_box_pos_err <= tol.box_pos
+        && m.final_box_ori_err <= tol.box_ori
+        && l.full_contact
+    {
+        Outcome::Lifted
+    } else if m.max_pad_slip > tol.slip {
+        Outcome::Slipped
+    } else if !l.held {
+        Outcome::Dropped
+    } else {
+        Outcome::OffTarget
     }
 }

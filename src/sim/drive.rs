@@ -128,6 +128,44 @@ impl QpStats {
         let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
         (median, sorted.last().copied().unwrap_or(0.0))
     }
+
+    /// What the run record keeps of them.
+    pub fn summary(&self) -> QpSummary {
+        let (median, max) = self.solve_time_median_max();
+        QpSummary {
+            failures: self.failures as u64,
+            iterations_max: u64::from(self.iterations_max),
+            solve_us_median: median,
+            solve_us_max: max,
+        }
+    }
+}
+
+/// A run's QP statistics as its record keeps them (`runs.parquet`: `qp_failures`,
+/// `qp_max_iterations`; `timing.parquet`: the solve times; `summary.json`: all four).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct QpSummary {
+    /// Failed solves.
+    #[serde(rename = "qp_failures")]
+    pub failures: u64,
+    /// Most iterations of one solve.
+    #[serde(rename = "qp_iterations_max")]
+    pub iterations_max: u64,
+    /// Median and largest solve time (µs; wall-clock: never in runs.parquet).
+    #[serde(rename = "qp_solve_us_median")]
+    pub solve_us_median: f64,
+    #[serde(rename = "qp_solve_us_max")]
+    pub solve_us_max: f64,
+}
+
+impl QpSummary {
+    /// No solve (a run that was not simulated): no failures, no iterations, no times (NaN).
+    pub const NONE: QpSummary = QpSummary {
+        failures: 0,
+        iterations_max: 0,
+        solve_us_median: f64::NAN,
+        solve_us_max: f64::NAN,
+    };
 }
 
 impl Observer for QpStats {
@@ -142,32 +180,6 @@ impl Observer for QpStats {
         }
         self.iterations_max = self.iterations_max.max(rep.iterations);
         self.solve_us.push(rep.solve_us);
-        Flow::Continue
-    }
-}
-
-/// max over steps, arms and joints of |τ| / τ_max.
-pub struct TorqueRatio {
-    max_tau: [[f64; NJ]; 2],
-    pub max_ratio: f64,
-}
-
-impl TorqueRatio {
-    pub fn new(model: &Model) -> Self {
-        TorqueRatio {
-            max_tau: [model.arms[0].max_torque, model.arms[1].max_torque],
-            max_ratio: 0.0,
-        }
-    }
-}
-
-impl Observer for TorqueRatio {
-    fn after(&mut self, _s: &SensorReading, out: &StepOutput, _ctrl: &Controller) -> Flow {
-        for (tau, lim) in out.command.tau.iter().zip(&self.max_tau) {
-            for (t, l) in tau.iter().zip(lim) {
-                self.max_ratio = self.max_ratio.max(t.abs() / l);
-            }
-        }
         Flow::Continue
     }
 }

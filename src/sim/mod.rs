@@ -3,7 +3,8 @@
 //!
 //! - [`setup`]: the scene, model and references runs share, and the impact calibration;
 //! - [`drive`]: the one closed-loop driver and its small observers;
-//! - [`metrics`]: the metric table and the lift tracker;
+//! - [`metrics`]: the metric table and the definitions' constants;
+//! - [`tracker`]: the lift tracker that computes every metric;
 //! - [`classify`]: the outcome as a pure function of what was measured;
 //! - [`record`]: the trace recorder.
 //!
@@ -17,10 +18,13 @@ pub mod faults;
 pub mod metrics;
 pub mod record;
 pub mod setup;
+pub mod tracker;
 
-pub use classify::{LiftEnd, LiftTolerances, RunEnd};
+pub use classify::{LiftTolerances, RunEnd};
+pub use drive::QpSummary;
 pub use metrics::{LiftMetrics, MetricDef, IMPACT_SETTLED_DV, METRIC_NAMES, METRIC_TABLE};
 pub use setup::{controller_settings, ImpactCalibration, ModeScope, Setup};
+pub use tracker::{LiftEnd, LiftState};
 
 use crate::control::qp::QpConfig;
 use crate::control::{Controller, StepOutput, Variant};
@@ -31,14 +35,12 @@ use crate::plant::Plant;
 use crate::scenario::Scenario;
 use crate::trace::Trace;
 use anyhow::Result;
-use drive::{
-    drive, DivergenceGuard, Flow, LastReading, Observer, QpStats, StopWhenGaveUp, TorqueRatio,
-};
+use drive::{drive, DivergenceGuard, Flow, LastReading, Observer, QpStats, StopWhenGaveUp};
 use faults::Faults;
-use metrics::{LiftTracker, TrackerSettings};
 use record::TraceRecorder;
 use serde::Serialize;
 use std::time::Instant;
+use tracker::{LiftTracker, Perturbation, RunClose, TrackerSettings};
 
 /// The controller side of a run.
 #[derive(Clone, Debug, PartialEq)]
@@ -98,7 +100,44 @@ pub struct ArmErrors {
     pub dir: f64,
 }
 
-/// Metrics of one run (`summary.json`).
+/// What one run produced, as the tables keep it: ONE record from the simulation to
+/// `runs.parquet` (outcome, `error`, metrics, QP columns), `timing.parquet` (the QP times) and
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct RunRecord {
+    pub outcome: Outcome,
+    /// Why a run ended without a result of its simulation (the `error` column): the runner's
+    /// error, the panic, or the measurement behind `infeasible_post_state`.
+    #[serde(skip)]
+    pub note: Option<String>,
+    #[serde(flatten)]
+    pub qp: QpSummary,
+    /// The metrics (NaN where not applicable, e.g. without the box; null in the tables).
+    #[serde(flatten)]
+    pub metrics: LiftMetrics,
+}
+
+impl RunRecord {
+    /// A run that was not simulated: this outcome, NaN metrics, no QP statistics.
+    pub fn new(outcome: Outcome) -> Self {
+        RunRecord {
+            outcome,
+            note: None,
+            qp: QpSummary::NONE,
+            metrics: LiftMetrics::nan(),
+        }
+    }
+
+    /// A run that ended so, for this reason (the `error` column).
+    pub fn noted(outcome: Outcome, note: String) -> Self {
+        RunRecord {
+            note: Some(note),
+            ..RunRecord::new(outcome)
+        }
+    }
+}
+
+/// A run's `summary.json`: who it is, what it measured at `t_check`, and its record.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Summary {
     /// Scenario name.
@@ -107,7 +146,6 @@ pub struct Summary {
     pub variant: Variant,
     pub box_present: bool,
     pub direction_task: bool,
-    pub outcome: Outcome,
     pub t_end: f64,
     pub control_period: f64,
     pub n_steps: usize,
@@ -116,17 +154,13 @@ pub struct Summary {
     pub errors_at_check: [ArmErrors; 2],
     /// Joint angles at `t_check` (rad), per arm.
     pub q_at_check: [[f64; NJ]; 2],
-    /// max over steps, arms and joints of |τ| / τ_max.
+    /// max over steps, arms and joints of |τ| / τ_max (`peak_tau_ratio`, also without the box).
     pub max_torque_ratio: f64,
-    pub qp_failures: usize,
-    pub qp_solve_us_median: f64,
-    pub qp_solve_us_max: f64,
-    pub qp_iterations_max: u32,
     /// Wall time of the closed loop (s), without the setup.
     pub wall_time_s: f64,
-    /// Box-lift metrics (NaN where not applicable, e.g. without the box).
+    /// The outcome, the QP statistics and the metrics.
     #[serde(flatten)]
-    pub lift: LiftMetrics,
+    pub record: RunRecord,
 }
 
 /// A finished run.
@@ -177,9 +211,9 @@ impl Observer for CheckSampler {
 struct RunObservers {
     guard: DivergenceGuard,
     qp: QpStats,
-    ratio: TorqueRatio,
     check: CheckSampler,
-    lift: Option<LiftTracker>,
+    /// Every run's metrics (a free-motion run keeps only the torque ratio of them).
+    lift: LiftTracker,
     recorder: TraceRecorder,
     last: LastReading,
 }
@@ -202,23 +236,19 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
     let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases)?;
     plant.set_state(&q0, &[VecJ::zeros(); 2]);
     let settings = controller_settings(scenario, &setup.scene, opts, ModeScope::AllModes);
+    let max_tau = [0, 1].map(|a| setup.model.arms[a].max_torque);
     let mut o = RunObservers {
         guard: DivergenceGuard::new(&setup.model),
         qp: QpStats::with_capacity(n_steps),
-        ratio: TorqueRatio::new(&setup.model),
         check: CheckSampler {
             t_check: opts.t_check,
             best: None,
         },
-        lift: box_run.then(|| {
-            LiftTracker::new(TrackerSettings {
-                crit: settings.contact,
-                pad_side: setup.scene.pad_side,
-                max_tau: [0, 1].map(|a| setup.model.arms[a].max_torque),
-                dt,
-                tau: scenario.timing.tau,
-                intermediate_timeout: scenario.timing.intermediate_timeout,
-            })
+        lift: LiftTracker::new(TrackerSettings {
+            crit: settings.contact,
+            pad_side: setup.scene.pad_side,
+            max_tau,
+            timing: settings.timing,
         }),
         recorder: TraceRecorder::with_capacity(n_steps),
         last: LastReading::default(),
@@ -226,83 +256,59 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
     let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), settings);
     let start = Instant::now();
     {
-        let mut list: Vec<&mut dyn Observer> = vec![
+        let mut give_up = StopWhenGaveUp;
+        let mut list: [&mut dyn Observer; 7] = [
             &mut o.guard,
             &mut o.qp,
-            &mut o.ratio,
             &mut o.check,
             &mut o.recorder,
             &mut o.last,
+            &mut o.lift,
+            &mut give_up,
         ];
-        if let Some(l) = o.lift.as_mut() {
-            list.push(l);
-        }
-        let mut give_up = StopWhenGaveUp;
-        list.push(&mut give_up);
         let mut faults = Faults::new(
             &scenario.sensors,
             &scenario.actuators,
-            [0, 1].map(|a| setup.model.arms[a].max_torque),
+            max_tau,
             dt,
             opts.fault_seed,
         );
         drive(&mut plant, &mut ctrl, n_steps, &mut faults, &mut list);
     }
     let wall = start.elapsed().as_secs_f64();
-    let mut r = summarize(scenario, opts, &ctrl, o, t_end, wall);
-    if box_run {
-        record_perturbation(&mut r.summary.lift, scenario, setup, opts, &q0);
-    }
-    Ok(r)
+    let perturbation = box_run.then(|| perturbation(scenario, setup, opts, &q0));
+    Ok(summarize(
+        scenario,
+        opts,
+        &ctrl,
+        o,
+        t_end,
+        wall,
+        perturbation,
+    ))
 }
 
-/// The perturbation the run got: the box pose offset from the nominal pose and the largest
-/// initial joint offset from the named configuration (0 when it has no name).
-fn record_perturbation(
-    m: &mut LiftMetrics,
+/// The perturbation a box run got: the box pose offset from the nominal pose and the largest
+/// initial joint offset from the named configuration (NaN when it has no name).
+fn perturbation(
     scenario: &Scenario,
     setup: &Setup,
     opts: &RunOptions,
     q0: &[VecJ; 2],
-) {
-    m.box_offset_x = setup.scene.box_offset.x;
-    m.box_offset_y = setup.scene.box_offset.y;
-    m.box_yaw_deg = setup.scene.box_yaw.to_degrees();
-    m.joint_perturbation_max_deg = scenario.initial_q(&opts.config).map_or(f64::NAN, |q| {
-        (0..2)
-            .map(|a| (q0[a] - q[a]).amax().to_degrees())
-            .fold(0.0, f64::max)
-    });
-}
-
-/// The lift metrics of a run and how it ended (`None`: free motion; `Some(None)`: no step
-/// recorded). The final box error is taken for runs that neither diverged nor failed the QP.
-fn lift_result(
-    tracker: Option<LiftTracker>,
-    last: Option<SensorReading>,
-    ctrl: &Controller,
-    t_end: f64,
-    failed: bool,
-) -> (LiftMetrics, Option<Option<LiftEnd>>) {
-    let Some(mut tr) = tracker else {
-        return (LiftMetrics::nan(), None);
-    };
-    if failed {
-        return (tr.m, None);
+) -> Perturbation {
+    Perturbation {
+        box_offset: setup.scene.box_offset,
+        box_yaw_deg: setup.scene.box_yaw.to_degrees(),
+        joint_max_deg: scenario.initial_q(&opts.config).map_or(f64::NAN, |q| {
+            (0..2)
+                .map(|a| (q0[a] - q[a]).amax().to_degrees())
+                .fold(0.0, f64::max)
+        }),
     }
-    let end = last.map(|s| {
-        tr.finish(&s, ctrl.references(), t_end);
-        let (full_contact, held) = tr.contact_state(&s);
-        LiftEnd {
-            gave_up: ctrl.gave_up(),
-            full_contact,
-            held,
-        }
-    });
-    (tr.m, Some(end))
 }
 
-/// The summary of a finished run: metrics, outcome, statistics.
+/// The summary of a finished run: its record (metrics, outcome, QP statistics) and what it
+/// measured at `t_check`.
 fn summarize(
     scenario: &Scenario,
     opts: &RunOptions,
@@ -310,52 +316,50 @@ fn summarize(
     o: RunObservers,
     t_end: f64,
     wall: f64,
+    perturbation: Option<Perturbation>,
 ) -> RunResult {
-    let box_run = o.lift.is_some();
     let (diverged, qp_failed) = (o.guard.diverged, o.qp.failed());
-    let (mut lift, lift_end) = lift_result(o.lift, o.last.0, ctrl, t_end, diverged || qp_failed);
-    let ev = ctrl.events();
-    lift.t_leave_ante = ev.t_leave_ante.unwrap_or(f64::NAN);
-    lift.t_enter_post = ev.t_enter_post.unwrap_or(f64::NAN);
-    if ctrl.settings().variant.has_intermediate_mode() {
-        lift.intermediate_duration = lift.t_enter_post - lift.t_leave_ante;
-        if ev.t_leave_ante.is_some() {
-            lift.intermediate_timed_out = f64::from(u8::from(ev.gave_up || ev.timed_out));
-        }
-    }
+    let max_torque_ratio = o.lift.torque_ratio();
+    // the final box error is taken for runs that neither diverged nor failed the QP
+    let last = o.last.0.filter(|_| !(diverged || qp_failed));
+    let (metrics, lift) = o.lift.finish(&RunClose {
+        ctrl,
+        last: last.as_ref(),
+        t_end,
+        perturbation,
+    });
     let end = RunEnd {
         diverged,
         qp_failed,
         qp_failures: o.qp.failures,
-        lift: lift_end,
+        lift,
     };
-    let outcome = Outcome::classify(&end, &lift, &LiftTolerances::default());
+    let record = RunRecord {
+        outcome: end.outcome(&metrics, &LiftTolerances::default()),
+        note: None,
+        qp: o.qp.summary(),
+        metrics,
+    };
     let (_, errors, q_at) =
         o.check
             .best
             .unwrap_or((0.0, [ArmErrors::default(); 2], [[0.0; NJ]; 2]));
-    let (median, max) = o.qp.solve_time_median_max();
     let trace = o.recorder.trace;
     let summary = Summary {
         scenario: scenario.name.clone(),
         config: opts.config.clone(),
         variant: opts.variant,
-        box_present: box_run,
+        box_present: perturbation.is_some(),
         direction_task: opts.use_direction_task,
-        outcome,
         t_end,
         control_period: scenario.timing.control_period,
         n_steps: trace.n_rows(),
         t_check: opts.t_check,
         errors_at_check: errors,
         q_at_check: q_at,
-        max_torque_ratio: o.ratio.max_ratio,
-        qp_failures: o.qp.failures,
-        qp_solve_us_median: median,
-        qp_solve_us_max: max,
-        qp_iterations_max: o.qp.iterations_max,
+        max_torque_ratio,
         wall_time_s: wall,
-        lift,
+        record,
     };
     RunResult { trace, summary }
 }

@@ -1,14 +1,14 @@
 //! The closed-loop runner: one [`RunSpec`] through [`crate::sim::run_with`] (plant + QP
-//! controller) until the scenario's `timing.post_tf`; the metrics are the driver's
-//! [`crate::sim::LiftMetrics`] (null where the driver reports NaN).
+//! controller) until the scenario's `timing.post_tf`; its record is the simulation's
+//! [`crate::sim::RunRecord`].
 
-use super::{RunRecord, RunSpec, Runner};
+use super::{RunOutput, RunSpec, Runner};
 use crate::control::{Gains, Timing};
 use crate::outcome::Outcome;
 use crate::scenario::{Ante, Post, Scenario};
 use crate::scene::SceneConfig;
 use crate::sim::setup::InfeasiblePostState;
-use crate::sim::{run_with, RunOptions, Setup};
+use crate::sim::{run_with, RunOptions, RunRecord, Setup};
 use anyhow::{anyhow, Result};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -131,16 +131,15 @@ impl ClosedLoopRunner {
 }
 
 impl Runner for ClosedLoopRunner {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord> {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput> {
         let sc = &*spec.resolved;
         let setup = match self.setup(sc, &spec.scene) {
             Ok(s) => s,
             // no feasible post-impact state: an outcome of the setup's physics, not a software
             // failure; the row's message says what the calibration measured
             Err(CalibrationFailure::Infeasible(inf)) => {
-                let mut rec = RunRecord::new(Outcome::InfeasiblePostState);
-                rec.note = Some(inf.to_string());
-                return Ok(rec);
+                let rec = RunRecord::noted(Outcome::InfeasiblePostState, inf.to_string());
+                return Ok(rec.into());
             }
             Err(CalibrationFailure::Failed(e)) => return Err(anyhow!(e)),
         };
@@ -153,21 +152,13 @@ impl Runner for ClosedLoopRunner {
             ..RunOptions::default()
         };
         let r = run_with(sc, &setup, &opts)?;
-        let s = &r.summary;
-        Ok(RunRecord {
-            outcome: s.outcome,
-            metrics: s.lift.clone(),
-            qp_failures: s.qp_failures as u64,
-            qp_max_iterations: s.qp_iterations_max as u64,
-            qp_solve_us_median: s.qp_solve_us_median,
-            qp_solve_us_max: s.qp_solve_us_max,
+        Ok(RunOutput {
             trace: if want_trace {
                 Some(r.trace.to_frame()?)
             } else {
                 None
             },
-            wall_ms: f64::NAN,
-            note: None,
+            record: r.summary.record,
         })
     }
 }

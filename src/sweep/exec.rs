@@ -386,40 +386,20 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     }));
     IN_RUN.with(|c| c.set(false));
     let wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    let out = match res {
+        Ok(Ok(out)) => out,
+        Ok(Err(e)) => RunRecord::noted(Outcome::Error, format!("{e:#}")).into(),
+        Err(p) => RunRecord::noted(Outcome::Panicked, panic_message(p.as_ref())).into(),
+    };
     let mut row = Row {
         run_index: i,
-        outcome: Outcome::Error,
-        error: None,
-        metrics: [None; METRICS.len()],
-        qp_failures: 0,
-        qp_max_iterations: 0,
+        record: out.record,
         wall_ms,
-        qp_solve_us_median: f64::NAN,
-        qp_solve_us_max: f64::NAN,
     };
-    let rec: RunRecord = match res {
-        Ok(Ok(r)) => r,
-        Ok(Err(e)) => {
-            row.error = Some(format!("{e:#}"));
-            return row;
-        }
-        Err(p) => {
-            row.outcome = Outcome::Panicked;
-            row.error = Some(panic_message(p.as_ref()));
-            return row;
-        }
-    };
-    row.outcome = rec.outcome;
-    row.error = rec.note;
-    row.qp_failures = rec.qp_failures;
-    row.qp_max_iterations = rec.qp_max_iterations;
-    row.qp_solve_us_median = rec.qp_solve_us_median;
-    row.qp_solve_us_max = rec.qp_solve_us_max;
-    row.metrics = rec.metrics.values().map(|x| (!x.is_nan()).then_some(x));
-    if let (Some(dir), Some(mut t)) = (traces, rec.trace) {
+    if let (Some(dir), Some(mut t)) = (traces, out.trace) {
         let p = dir.join(format!("run-{i:06}.parquet"));
         if let Err(e) = write_frame_atomic(&mut t, &p) {
-            row.error = Some(format!("trace not written: {e:#}"));
+            row.record.note = Some(format!("trace not written: {e:#}"));
         }
     }
     row
@@ -683,7 +663,7 @@ fn execute_chunks(
             idx.par_iter()
                 .map(|&i| {
                     let r = execute(plan, runner, i, traces.as_deref());
-                    progress.tick(r.outcome);
+                    progress.tick(r.record.outcome);
                     r
                 })
                 .collect()
@@ -693,7 +673,7 @@ fn execute_chunks(
             let rs = &rows[off..off + p.runs.len()];
             off += rs.len();
             done.ran += rs.len();
-            rs.iter().for_each(|r| done.outcomes.add(r.outcome));
+            rs.iter().for_each(|r| done.outcomes.add(r.record.outcome));
             let total = plan.len();
             write_part(&part(out, "timing", p, total), timing_frame(plan, rs)?)?;
             write_part(&part(out, "runs", p, total), runs_frame(plan, rs)?)?;

@@ -23,14 +23,13 @@ pub mod table;
 
 use crate::control::Variant;
 use crate::model::{VecJ, NJ};
-use crate::outcome::Outcome;
 use crate::scenario::{Scenario, ScenarioFile};
 use crate::scene::SceneConfig;
-use crate::sim::LiftMetrics;
 use anyhow::{bail, Result};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
+pub use crate::sim::{QpSummary, RunRecord};
 pub use exec::{merge, run_sweep, SweepOptions, SweepSummary};
 
 /// The metric columns of `runs.parquet`, in order (fixed whatever the outcomes; null where a
@@ -64,41 +63,22 @@ pub struct RunSpec {
     pub scene: SceneConfig,
 }
 
-/// What a run produced.
+/// What a run produced: its record (the tables' outcome, `error`, metrics and QP columns) and,
+/// when asked, its trace (written to `traces/run-<index>.parquet` with `--traces`). The sweep
+/// itself records [`crate::outcome::Outcome::Error`] (the runner returned an error) and
+/// [`crate::outcome::Outcome::Panicked`], and measures the wall time around [`Runner::run`].
 #[derive(Debug)]
-pub struct RunRecord {
-    /// How the run ended. The sweep itself records [`Outcome::Error`] (the runner returned an
-    /// error) and [`Outcome::Panicked`].
-    pub outcome: Outcome,
-    /// The metrics (NaN → null in the tables).
-    pub metrics: LiftMetrics,
-    pub qp_failures: u64,
-    pub qp_max_iterations: u64,
-    /// Wall time (ms): measured by the sweep around [`Runner::run`] (the runner's value is
-    /// ignored).
-    pub wall_ms: f64,
-    pub qp_solve_us_median: f64,
-    pub qp_solve_us_max: f64,
-    /// One trace table (written to `traces/run-<index>.parquet` with `--traces`).
+pub struct RunOutput {
+    pub record: RunRecord,
     pub trace: Option<crate::polars::prelude::DataFrame>,
-    /// Why a run that completed without a simulation ended so (the `error` column), e.g. the
-    /// measurement behind `infeasible_post_state`.
-    pub note: Option<String>,
 }
 
-impl RunRecord {
-    /// A record with this outcome, NaN metrics and no QP statistics.
-    pub fn new(outcome: Outcome) -> Self {
-        RunRecord {
-            outcome,
-            metrics: LiftMetrics::nan(),
-            qp_failures: 0,
-            qp_max_iterations: 0,
-            wall_ms: f64::NAN,
-            qp_solve_us_median: f64::NAN,
-            qp_solve_us_max: f64::NAN,
+impl From<RunRecord> for RunOutput {
+    /// A record without a trace.
+    fn from(record: RunRecord) -> Self {
+        RunOutput {
+            record,
             trace: None,
-            note: None,
         }
     }
 }
@@ -106,7 +86,7 @@ impl RunRecord {
 /// One run. Must be a deterministic function of the spec (no clock, no thread identity) and
 /// single-threaded; the sweep runs many at once. Panics are caught.
 pub trait Runner: Sync {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord>;
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput>;
 }
 
 /// The runner `refspread sweep` uses: the closed loop of `src/sim/`

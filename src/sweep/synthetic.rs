@@ -3,11 +3,11 @@
 //! while the closed-loop runner is not plugged in. Configurations named `panic`, `error` and
 //! `nan` make it panic, return an error and return non-finite metrics (outcome `diverged`).
 
-use super::{RunRecord, RunSpec, Runner};
+use super::{RunOutput, RunSpec, Runner};
 use crate::control::Variant;
 use crate::outcome::Outcome;
 use crate::polars::prelude::*;
-use crate::sim::LiftMetrics;
+use crate::sim::{LiftMetrics, QpSummary, RunRecord};
 use anyhow::{bail, Result};
 
 #[derive(Clone, Debug, Default)]
@@ -17,7 +17,7 @@ pub struct SyntheticRunner {
 }
 
 impl Runner for SyntheticRunner {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord> {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput> {
         match spec.config.as_str() {
             "panic" => panic!("synthetic panic in run {}", spec.run_index),
             "error" => bail!("synthetic error in run {}", spec.run_index),
@@ -70,14 +70,19 @@ impl Runner for SyntheticRunner {
         } else {
             None
         };
-        Ok(RunRecord {
-            metrics: m,
-            qp_failures: (spec.run_index % 3 == 2) as u64,
-            qp_max_iterations: 10 + (spec.run_index % 7) as u64,
-            qp_solve_us_median: 250.0,
-            qp_solve_us_max: 900.0,
+        let qp = QpSummary {
+            failures: (spec.run_index % 3 == 2) as u64,
+            iterations_max: 10 + (spec.run_index % 7) as u64,
+            solve_us_median: 250.0,
+            solve_us_max: 900.0,
+        };
+        Ok(RunOutput {
+            record: RunRecord {
+                metrics: m,
+                qp,
+                ..RunRecord::new(outcome)
+            },
             trace,
-            ..RunRecord::new(outcome)
         })
     }
 }

@@ -1,7 +1,6 @@
 //! The rows of `runs.parquet` and `timing.parquet` and their fixed schema.
 
-use super::{Plan, METRICS};
-use crate::outcome::Outcome;
+use super::{Plan, RunRecord, METRICS};
 use crate::polars::prelude::*;
 use anyhow::Result;
 
@@ -18,18 +17,13 @@ pub const KEY_COLUMNS: [&str; 7] = [
 /// Columns of `timing.parquet` after the keys (wall-clock figures: never in runs.parquet).
 pub const TIMING_COLUMNS: [&str; 3] = ["wall_ms", "qp_solve_us_median", "qp_solve_us_max"];
 
-/// One finished run, ready for the tables.
+/// One finished run, ready for the tables: its record (its `note` is the `error` column) and
+/// the wall time the sweep measured around it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     pub run_index: usize,
-    pub outcome: Outcome,
-    pub error: Option<String>,
-    pub metrics: [Option<f64>; METRICS.len()],
-    pub qp_failures: u64,
-    pub qp_max_iterations: u64,
+    pub record: RunRecord,
     pub wall_ms: f64,
-    pub qp_solve_us_median: f64,
-    pub qp_solve_us_max: f64,
 }
 
 fn keys(plan: &Plan, rows: &[Row]) -> Vec<Column> {
@@ -78,36 +72,41 @@ pub fn runs_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
     cols.push(Column::new(
         "outcome".into(),
         rows.iter()
-            .map(|r| r.outcome.as_str())
+            .map(|r| r.record.outcome.as_str())
             .collect::<Vec<&str>>(),
     ));
     cols.push(Column::new(
         "error".into(),
         rows.iter()
-            .map(|r| r.error.clone())
+            .map(|r| r.record.note.clone())
             .collect::<Vec<Option<String>>>(),
     ));
+    let metrics: Vec<_> = rows.iter().map(|r| r.record.metrics.values()).collect();
     for (m, name) in METRICS.iter().enumerate() {
         cols.push(Column::new(
             (*name).into(),
-            rows.iter()
-                .map(|r| r.metrics[m])
+            metrics
+                .iter()
+                .map(|v| opt(v[m]))
                 .collect::<Vec<Option<f64>>>(),
         ));
     }
     cols.push(Column::new(
         "qp_failures".into(),
-        rows.iter().map(|r| r.qp_failures).collect::<Vec<u64>>(),
+        rows.iter()
+            .map(|r| r.record.qp.failures)
+            .collect::<Vec<u64>>(),
     ));
     cols.push(Column::new(
         "qp_max_iterations".into(),
         rows.iter()
-            .map(|r| r.qp_max_iterations)
+            .map(|r| r.record.qp.iterations_max)
             .collect::<Vec<u64>>(),
     ));
     Ok(DataFrame::new_infer_height(cols)?)
 }
 
+/// NaN (not applicable, not measured) as null.
 fn opt(x: f64) -> Option<f64> {
     if x.is_nan() {
         None
@@ -126,13 +125,13 @@ pub fn timing_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
     cols.push(Column::new(
         "qp_solve_us_median".into(),
         rows.iter()
-            .map(|r| opt(r.qp_solve_us_median))
+            .map(|r| opt(r.record.qp.solve_us_median))
             .collect::<Vec<Option<f64>>>(),
     ));
     cols.push(Column::new(
         "qp_solve_us_max".into(),
         rows.iter()
-            .map(|r| opt(r.qp_solve_us_max))
+            .map(|r| opt(r.record.qp.solve_us_max))
             .collect::<Vec<Option<f64>>>(),
     ));
     Ok(DataFrame::new_infer_height(cols)?)
