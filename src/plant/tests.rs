@@ -2,6 +2,9 @@
 //! against the controller model's FK, the platform's support force on the resting box, and the
 //! friction read-out under a push (the rest of the plant's tests are in tests/plant.rs).
 
+// Joint/arm indices read more clearly than zipped iterators in this kinematics code.
+#![allow(clippy::needless_range_loop)]
+
 use super::contact::for_each_contact_force;
 use super::convert::{from_rpose, from_rvec, to_rvec};
 use super::Plant;

@@ -29,7 +29,7 @@ impl SetupKey {
     pub fn new(sc: &Scenario, scene: &SceneConfig) -> Self {
         SetupKey {
             nominal: crate::sim::setup::nominal_scene(scene),
-            timing: sc.timing.clone(),
+            timing: sc.timing,
             gains: sc.gains.clone(),
             ante: sc.ante.clone(),
             post: sc.post.clone(),
