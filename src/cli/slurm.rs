@@ -222,6 +222,23 @@ struct Job<'a> {
 }
 
 impl Job<'_> {
+    /// A script's first lines: the shared header with the `Written by` line and `about` after
+    /// the shebang.
+    fn head(&self, about: &str) -> Vec<String> {
+        let mut s = self.header.clone();
+        s.insert(1, self.written_by.clone());
+        s.insert(2, about.to_string());
+        s
+    }
+
+    /// `#SBATCH --time`, when given.
+    fn time_line(&self) -> Option<String> {
+        self.args
+            .time
+            .as_ref()
+            .map(|t| format!("#SBATCH --time={t}"))
+    }
+
     /// `sweep.sbatch`: the job array, task K running shard K/N with --resume.
     fn sweep_script(&self) -> String {
         let (args, n) = (self.args, self.n);
@@ -243,11 +260,8 @@ impl Job<'_> {
             "--out".into(),
             format!("{}/shards/\"${{K}}-of-${{N}}\"", sh(&self.out)),
         ]);
-        let mut s = self.header.clone();
-        s.insert(1, self.written_by.clone());
-        s.insert(
-            2,
-            "# Task K runs shard K/N (contiguous runs); --resume: a requeued task skips its finished parts.".into(),
+        let mut s = self.head(
+            "# Task K runs shard K/N (contiguous runs); --resume: a requeued task skips its finished parts.",
         );
         s.extend([
             format!("#SBATCH --job-name={}", self.name),
@@ -261,9 +275,7 @@ impl Job<'_> {
                 sh(&format!("{}/sweep-%A_%a.out", self.logs))
             ),
         ]);
-        if let Some(t) = &args.time {
-            s.push(format!("#SBATCH --time={t}"));
-        }
+        s.extend(self.time_line());
         s.extend([
             String::new(),
             "set -euo pipefail".into(),
@@ -282,11 +294,8 @@ impl Job<'_> {
         let mut merge_cmd = vec![sh(&self.exe), "merge".into()];
         merge_cmd.extend((1..=n).map(|k| format!("{}/shards/{k}-of-{n}", sh(&self.out))));
         merge_cmd.extend(["--out".into(), sh(&self.out)]);
-        let mut m = self.header.clone();
-        m.insert(1, self.written_by.clone());
-        m.insert(
-            2,
-            "# Submitted with --dependency=afterok:<the array job>: merges the shards into the tables of a single sweep.".into(),
+        let mut m = self.head(
+            "# Submitted with --dependency=afterok:<the array job>: merges the shards into the tables of a single sweep.",
         );
         m.extend([
             format!("#SBATCH --job-name={}-merge", self.name),
@@ -297,9 +306,7 @@ impl Job<'_> {
                 sh(&format!("{}/merge-%j.out", self.logs))
             ),
         ]);
-        if let Some(t) = &self.args.time {
-            m.push(format!("#SBATCH --time={t}"));
-        }
+        m.extend(self.time_line());
         m.extend([
             String::new(),
             "set -euo pipefail".into(),
