@@ -10,6 +10,7 @@
 pub mod cli;
 pub mod control;
 pub mod fields;
+pub mod host;
 pub mod interface;
 pub mod math;
 pub mod model;

@@ -2,7 +2,7 @@
 
 use super::sweep::{folder_name, load_all, plural};
 use crate::output::write_bytes_atomic;
-use crate::sweep::{exec, Plan};
+use crate::sweep::{self, Plan};
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -180,11 +180,11 @@ fn check_args(args: &SlurmArgs) -> Result<Vec<String>> {
 /// The shard folders of `<out>` that hold this sweep already (their tasks resume them); an
 /// error when one holds another sweep.
 fn resumable_shards(out: &Path, n: usize, plan: &Plan) -> Result<usize> {
-    let fp = exec::fingerprint(plan);
+    let fp = sweep::fingerprint(plan);
     let mut resumable = 0;
     for k in 1..=n {
         let dir = shard_dir(out, k, n);
-        if let Some(m) = exec::read_manifest(&dir)? {
+        if let Some(m) = sweep::read_manifest(&dir)? {
             if m.fingerprint != fp {
                 bail!(
                     "{}: holds another sweep (fingerprint {} ≠ {fp}): expected this sweep's shard; use another --out or remove that folder; nothing was written",

@@ -7,7 +7,7 @@ use crate::outcome::Outcome;
 use crate::plot::data::Frame;
 use crate::scenario::Scenario;
 use crate::scene::SceneConfig;
-use crate::sweep::exec::read_manifest;
+use crate::sweep::read_manifest;
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};

@@ -18,6 +18,7 @@ mod conditions;
 pub mod field_reference;
 mod file;
 mod num;
+pub mod renamed;
 mod sections;
 pub mod source;
 mod validate;
