@@ -15,7 +15,7 @@ use super::parts::{
 use super::progress::Progress;
 use super::resume::{plan_work, prepare_folder, trace_path, Todo, Work};
 use super::table::{runs_frame, timing_frame, Row};
-use super::{Plan, RunRecord, Runner, METRICS};
+use super::{Plan, RunRecord, Runner};
 use crate::host::{now_utc, release_free_memory};
 use crate::outcome::{Outcome, OutcomeCounts};
 use crate::output::write_frame_unsynced;
@@ -171,38 +171,18 @@ fn execute(
     }));
     IN_RUN.with(|c| c.set(false));
     let wall_ms = start.elapsed().as_secs_f64() * 1e3;
-    let mut row = Row {
+    let out = match res {
+        Ok(Ok(out)) => out,
+        Ok(Err(e)) => RunRecord::noted(Outcome::Error, format!("{e:#}")).into(),
+        Err(p) => RunRecord::noted(Outcome::Panicked, panic_message(p.as_ref())).into(),
+    };
+    let row = Row {
         run_index: i,
-        outcome: Outcome::Error,
-        error: None,
-        metrics: [None; METRICS.len()],
-        qp_failures: 0,
-        qp_max_iterations: 0,
+        record: out.record,
         wall_ms,
-        qp_solve_us_median: f64::NAN,
-        qp_solve_us_max: f64::NAN,
     };
-    let rec: RunRecord = match res {
-        Ok(Ok(r)) => r,
-        Ok(Err(e)) => {
-            row.error = Some(format!("{e:#}"));
-            return (row, None);
-        }
-        Err(p) => {
-            row.outcome = Outcome::Panicked;
-            row.error = Some(panic_message(p.as_ref()));
-            return (row, None);
-        }
-    };
-    row.outcome = rec.outcome;
-    row.error = rec.note;
-    row.qp_failures = rec.qp_failures;
-    row.qp_max_iterations = rec.qp_max_iterations;
-    row.qp_solve_us_median = rec.qp_solve_us_median;
-    row.qp_solve_us_max = rec.qp_solve_us_max;
-    row.metrics = rec.metrics.values().map(|x| (!x.is_nan()).then_some(x));
     let mut failed = None;
-    if let (Some(dir), Some(mut t)) = (traces, rec.trace) {
+    if let (Some(dir), Some(mut t)) = (traces, out.trace) {
         let p = trace_path(dir, i);
         if let Err(e) = write_frame_unsynced(&mut t, &p) {
             failed = Some(WriteFailure {
@@ -284,7 +264,7 @@ impl Workers<'_> {
 
     fn retrace(&self, i: usize) {
         let (row, failed) = execute(self.ctx.plan, self.ctx.runner, i, self.trace_dir());
-        self.ctx.progress.tick(row.outcome);
+        self.ctx.progress.tick(row.record.outcome);
         match failed {
             Some(f) => self.fail(f.path, &anyhow!(f.error)),
             None => {
@@ -301,7 +281,7 @@ impl Workers<'_> {
         let mut began = Instant::now();
         for i in runs.clone() {
             let (row, failed) = execute(self.ctx.plan, self.ctx.runner, i, self.trace_dir());
-            self.ctx.progress.tick(row.outcome);
+            self.ctx.progress.tick(row.record.outcome);
             rows.push(row);
             if let Some(f) = failed {
                 self.fail(f.path, &anyhow!(f.error));
@@ -347,7 +327,7 @@ impl Workers<'_> {
         }
         self.ran.fetch_add(rows.len(), Ordering::Relaxed);
         let mut o = self.outcomes.lock().unwrap_or_else(|e| e.into_inner());
-        rows.iter().for_each(|r| o.add(r.outcome));
+        rows.iter().for_each(|r| o.add(r.record.outcome));
         drop(o);
         let mut w = self.written[t].lock().unwrap_or_else(|e| e.into_inner());
         w.push(piece.clone());

@@ -1,27 +1,11 @@
 //! Validation of a resolved scenario (one sweep point): the top-level fields, every field of the
-//! numeric sections against its [`FieldSpec`](super::fields::FieldSpec), the rules that relate
+//! numeric sections against its [`FieldSpec`], the rules that relate
 //! several fields, the reference conditions and the initial configurations. Each failure names
 //! the field path and what was expected (with the value found); [`super::ScenarioFile`] adds
 //! the file, line and sweep point.
 
-use super::fields::{range, FieldSpec, Value};
-use super::source::join;
 use super::Scenario;
-use crate::control::Variant;
-
-/// A validation failure: the field path and what was expected (with the value found).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FieldError {
-    pub path: String,
-    pub expected: String,
-}
-
-pub(crate) fn fe(path: &str, expected: String) -> FieldError {
-    FieldError {
-        path: path.to_string(),
-        expected,
-    }
-}
+use crate::fields::{fe, join, range, FieldError, FieldSpec, Value};
 
 /// A name of letters, digits, `-`, `_` or `.` (not starting with `.`).
 fn name_ok(s: &str) -> bool {
@@ -42,12 +26,16 @@ fn check_section(
 }
 
 /// Each element of a list once.
-fn once(path: &str, list: &[String], what: &str) -> Result<(), FieldError> {
+fn once<T: PartialEq + std::fmt::Display>(
+    path: &str,
+    list: &[T],
+    what: &str,
+) -> Result<(), FieldError> {
     for (i, n) in list.iter().enumerate() {
         if list[..i].contains(n) {
             return Err(fe(
                 &format!("{path}[{i}]"),
-                format!("expected each {what} once, got {n:?} twice"),
+                format!("expected each {what} once, got {:?} twice", n.to_string()),
             ));
         }
     }
@@ -95,15 +83,7 @@ impl Scenario {
                 "expected a non-empty list of controller variants".into(),
             ));
         }
-        for (i, v) in self.variants.iter().enumerate() {
-            if Variant::parse(v).is_none() {
-                let names = Variant::ALL.map(Variant::as_str);
-                return Err(fe(
-                    &format!("variants[{i}]"),
-                    format!("expected one of {names:?}, got {v:?}"),
-                ));
-            }
-        }
+        // the names themselves are checked when the file is read (`Variant`'s Deserialize)
         once("variants", &self.variants, "variant")
     }
 
