@@ -92,7 +92,7 @@ sweep2=("$bin" sweep scenarios/perturbations.toml --runner synthetic --synthetic
 run_loop_kills traces "$KILLS_TRACES" 0 1 sweep2
 
 echo "== 3. table assembly (synthetic robustness map, 10 080 runs, 315 parts)"
-sweep3=("$bin" sweep scenarios/robustness-map.toml --runner synthetic --threads 2 --out)
+sweep3=("$bin" sweep studies/robustness-map.toml --runner synthetic --threads 2 --out)
 "${sweep3[@]}" "$w/asm" >/dev/null 2>&1
 cp "$w/asm/runs.parquet" "$w/asm-runs.parquet"
 cp "$w/asm/timing.parquet" "$w/asm-timing.parquet"
@@ -128,7 +128,7 @@ done
 
 echo "== 4. merge (4 shards of the synthetic robustness map with traces)"
 for s in 1 2 3 4; do
-  "$bin" sweep scenarios/robustness-map.toml --runner synthetic --traces --threads 2 --shard "$s/4" --out "$w/shard-$s" >/dev/null 2>&1
+  "$bin" sweep studies/robustness-map.toml --runner synthetic --traces --threads 2 --shard "$s/4" --out "$w/shard-$s" >/dev/null 2>&1
 done
 shards=("$w/shard-1" "$w/shard-2" "$w/shard-3" "$w/shard-4")
 merge=("$bin" merge "${shards[@]}" --out)

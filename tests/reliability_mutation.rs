@@ -35,7 +35,7 @@ fn env_usize(name: &str, default: usize) -> usize {
     }
 }
 
-/// Every shipped scenario file (relative path, text), sorted.
+/// Every shipped scenario file (scenarios/ and studies/: relative path, text), sorted.
 fn shipped() -> Vec<(String, String)> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap().flatten() {
@@ -49,6 +49,7 @@ fn shipped() -> Vec<(String, String)> {
     }
     let mut v = Vec::new();
     walk(&root().join("scenarios"), &mut v);
+    walk(&root().join("studies"), &mut v);
     v.sort();
     v.into_iter()
         .map(|p| {

@@ -53,9 +53,9 @@ fn shipped_scenarios_validate() {
             ("ci", 2, 4)
         ]
     );
-    let map = ScenarioFile::load(&root().join("scenarios/robustness-map.toml")).unwrap();
+    let map = ScenarioFile::load(&root().join("studies/robustness-map.toml")).unwrap();
     assert_eq!((map.points.len(), map.run_count()), (420, 10080));
-    let dir = root().join("scenarios/faults");
+    let dir = root().join("studies/faults");
     let mut faults: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -82,7 +82,7 @@ fn shipped_scenarios_validate() {
     let pert = Scenario::load(&root().join("scenarios/perturbations.toml")).unwrap();
     for (f, tc, after, blend) in steps {
         let sf =
-            ScenarioFile::load(&root().join(format!("scenarios/transition/{f}.toml"))).unwrap();
+            ScenarioFile::load(&root().join(format!("studies/transition/{f}.toml"))).unwrap();
         assert_eq!((sf.points.len(), sf.run_count()), (1, 500), "{f}");
         let t = &sf.points[0].scenario.timing;
         assert_eq!(
@@ -95,7 +95,7 @@ fn shipped_scenarios_validate() {
             "{f}"
         );
     }
-    let d = Scenario::load(&root().join("scenarios/transition/4-default.toml")).unwrap();
+    let d = Scenario::load(&root().join("studies/transition/4-default.toml")).unwrap();
     let defaults = (
         refspread::control::settings::CONTACT_VELOCITY_TC,
         refspread::control::settings::POST_AFTER_TIMEOUT,
@@ -109,7 +109,7 @@ fn shipped_scenarios_validate() {
         ),
         defaults
     );
-    let w = ScenarioFile::load(&root().join("scenarios/transition/blend-window.toml")).unwrap();
+    let w = ScenarioFile::load(&root().join("studies/transition/blend-window.toml")).unwrap();
     assert_eq!((w.points.len(), w.run_count()), (8, 4000));
     let s = Scenario::load(&root().join("scenarios/thesis.toml")).unwrap();
     assert_eq!(s.name, "thesis");
@@ -858,7 +858,7 @@ const BEGIN: &str = "<!-- fields:begin";
 const END: &str = "<!-- fields:end -->";
 
 /// `scenarios/README.md`'s field reference of the numeric sections is the table's markdown.
-/// Regenerate it with `REFSPREAD_UPDATE_README=1 cargo test --release --test scenario readme`.
+/// Regenerate it with `REFSPREAD_UPDATE_DOCS=1 cargo test --release --test scenario readme`.
 #[test]
 fn readme_field_reference_matches_the_table() {
     let path = root().join("scenarios/README.md");
@@ -867,7 +867,7 @@ fn readme_field_reference_matches_the_table() {
     let b = b + text[b..].find('\n').unwrap() + 1;
     let e = text.find(END).expect("README has a fields:end marker");
     let generated = format!("\n{}", field_reference::markdown());
-    if std::env::var_os("REFSPREAD_UPDATE_README").is_some() {
+    if std::env::var_os("REFSPREAD_UPDATE_DOCS").is_some() {
         std::fs::write(&path, format!("{}{generated}{}", &text[..b], &text[e..])).unwrap();
         return;
     }
@@ -875,7 +875,7 @@ fn readme_field_reference_matches_the_table() {
         text[b..e] == generated,
         "scenarios/README.md's field reference differs from the field tables \
          (src/control/settings.rs, src/control/tasks.rs, src/scenario/sections.rs); regenerate it with \
-         REFSPREAD_UPDATE_README=1 cargo test --release --test scenario readme"
+         REFSPREAD_UPDATE_DOCS=1 cargo test --release --test scenario readme"
     );
 }
 

@@ -4,7 +4,7 @@ use crate::scenario::ScenarioFile;
 use crate::sweep::{self, synthetic::SyntheticRunner, Plan, Runner, SweepOptions};
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct ValidateArgs {
@@ -113,19 +113,15 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((k, n))
 }
 
-/// Scenario paths with every directory replaced by the `*.toml` files in it (sorted by name),
-/// so that `refspread sweep scenarios/` runs the whole folder.
+/// Scenario paths with every directory replaced by the `*.toml` files in it and in its
+/// subfolders (sorted by path), so that `refspread sweep scenarios/` runs the whole folder and
+/// `refspread sweep studies/` every full-size study.
 pub fn expand_paths(paths: &[PathBuf]) -> Vec<PathBuf> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .map(|rd| {
-                    rd.filter_map(|e| e.ok().map(|e| e.path()))
-                        .filter(|f| f.extension().is_some_and(|x| x == "toml"))
-                        .collect()
-                })
-                .unwrap_or_default();
+            let mut v = Vec::new();
+            toml_files_below(p, &mut v);
             v.sort();
             if v.is_empty() {
                 out.push(p.clone()); // reported as unreadable below
@@ -136,6 +132,21 @@ pub fn expand_paths(paths: &[PathBuf]) -> Vec<PathBuf> {
         }
     }
     out
+}
+
+/// The `*.toml` files in `dir` and its subfolders.
+fn toml_files_below(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.filter_map(|e| e.ok()) {
+        let f = e.path();
+        if f.is_dir() {
+            toml_files_below(&f, out);
+        } else if f.extension().is_some_and(|x| x == "toml") {
+            out.push(f);
+        }
+    }
 }
 
 /// The default sweep name for a single folder argument: the folder's name
