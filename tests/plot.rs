@@ -5,7 +5,7 @@
 
 use refspread::outcome::Outcome;
 use refspread::output::Table;
-use refspread::plot::figure::outcome_color;
+use refspread::plot::palette::outcome_color;
 use refspread::plot::{plot_dir_report, Format, FIGURES};
 use std::path::{Path, PathBuf};
 

@@ -68,6 +68,31 @@ impl Frame {
     }
 }
 
+/// The arms: trace column prefix and label.
+pub const ARMS: [(&str, &str); 2] = [("kuka1", "KUKA 1"), ("kuka2", "KUKA 2")];
+/// The world axes of the `_x`/`_y`/`_z` columns.
+pub const XYZ: [&str; 3] = ["x", "y", "z"];
+/// The time axis label.
+pub const T_LABEL: &str = "t (s)";
+
+/// The `outcome` column of a runs table, typed (None where a name is unknown or the column
+/// missing).
+pub fn outcomes(table: &Frame) -> Vec<Option<crate::outcome::Outcome>> {
+    table
+        .str("outcome")
+        .map(|v| v.iter().map(|s| s.parse().ok()).collect())
+        .unwrap_or_else(|| vec![None; table.height()])
+}
+
+/// The joint torque limits τ_max of the arm model (URDF effort), per joint.
+pub fn torque_limits() -> Vec<f64> {
+    crate::model::description::ArmDescription::default_arm()
+        .joints
+        .iter()
+        .map(|j| j.max_torque)
+        .collect()
+}
+
 /// Values at the given row indices.
 pub fn pick(v: &[f64], idx: &[usize]) -> Vec<f64> {
     idx.iter().map(|&i| v[i]).collect()

@@ -2,79 +2,44 @@
 //! and sweep summaries), drawn with plotters from the Parquet outputs only (never running the
 //! simulator).
 //!
-//! - [`data`]: reading `reference.parquet`, run folders (`trace.parquet` + `summary.json`),
-//!   folders of run folders, and sweep folders (`runs.parquet`, `traces/`, `manifest.json`);
-//! - [`figure`]: a small figure description (panels of solid/dashed series, τ markers, shaded
-//!   mode bands, a mode bar, stacked bars, box plots, a legend strip) rendered to PNG and SVG;
-//! - [`catalog`]: the figure kinds (file stem, thesis figure, caption) in one table;
-//! - [`figures`]: one builder per figure kind.
+//! Layers, each using only those above it (no import cycle):
 //!
-//! Text in PNGs uses DejaVu Sans, compiled into the binary from `assets/fonts/` (see
-//! `assets/fonts/LICENSE-DejaVu.txt`), so no system font is needed. SVGs name the
-//! `sans-serif` family and leave the font to the viewer.
+//! - [`canvas`]: the drawing library (figures of panels, lines, bars, boxes, intervals, marker
+//!   lines, a legend strip and a mode bar) rendered to PNG and SVG, with the bundled font;
+//! - [`catalog`]: the figure kinds (file stem, thesis figure, caption) in one table;
+//! - [`palette`]: the fixed colours of outcomes, variants and modes;
+//! - [`data`]: reading the outputs (`reference.parquet`, run folders, sweep folders);
+//! - [`select`]: which runs a figure draws; [`markers`]: the impact instants every impact
+//!   figure marks;
+//! - one module per figure family ([`reference`], [`tracking`], [`velocity`], [`modes`],
+//!   [`peaking`], [`summary`], [`torques`], [`contact`], [`paired`], [`mismatch`],
+//!   [`robustness`], [`skin`]), and [`build`], the dispatch from a kind to its builder.
 
+pub mod build;
+pub mod canvas;
 pub mod catalog;
+pub mod contact;
 pub mod data;
-pub mod figure;
-pub mod figures;
-pub mod impact;
+pub mod markers;
+pub mod mismatch;
+pub mod modes;
+pub mod paired;
+pub mod palette;
+pub mod peaking;
+pub mod reference;
 pub mod robustness;
+pub mod select;
+pub mod skin;
+pub mod summary;
+pub mod torques;
+pub mod tracking;
+pub mod velocity;
 
+pub use canvas::{register_fonts, Format, FONT_BYTES};
 pub use catalog::{FigureKind, FIGURES};
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
-
-/// The bundled font (DejaVu Sans, Bitstream Vera licence).
-pub static FONT_BYTES: &[u8] = include_bytes!(concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/assets/fonts/DejaVuSans.ttf"
-));
-
-/// Registers the bundled font as plotters' `sans-serif` family (once).
-pub fn register_fonts() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        use plotters::style::FontStyle;
-        for style in [
-            FontStyle::Normal,
-            FontStyle::Bold,
-            FontStyle::Italic,
-            FontStyle::Oblique,
-        ] {
-            if plotters::style::register_font("sans-serif", style, FONT_BYTES).is_err() {
-                panic!("the bundled font assets/fonts/DejaVuSans.ttf is not a valid font");
-            }
-        }
-    });
-}
-
-/// Output formats.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    Png,
-    Svg,
-    Both,
-}
-
-impl Format {
-    pub fn parse(s: &str) -> Result<Format> {
-        Ok(match s {
-            "png" => Format::Png,
-            "svg" => Format::Svg,
-            "both" => Format::Both,
-            _ => bail!("--format {s:?}: expected png, svg or both"),
-        })
-    }
-
-    pub fn png(self) -> bool {
-        matches!(self, Format::Png | Format::Both)
-    }
-
-    pub fn svg(self) -> bool {
-        matches!(self, Format::Svg | Format::Both)
-    }
-}
 
 /// What [`plot_dir_report`] did.
 #[derive(Debug, Default)]
@@ -166,7 +131,7 @@ pub fn plot_dir_report_with(
             }
             continue;
         }
-        match figures::build(spec.kind, &inp) {
+        match build::build(spec.kind, &inp) {
             Ok(figs) => {
                 for f in figs {
                     report.files.extend(f.render(out, format)?);

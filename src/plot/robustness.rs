@@ -3,9 +3,8 @@
 //! the seeds marginalised), with the 95 %-success boundary drawn between cells, and the
 //! difference map of each variant against a baseline variant (default `no-rs`).
 
+use super::canvas::{render as render_drawing, Drawing, Format};
 use super::data::{axis_columns, Frame};
-use super::figure::{render as render_drawing, Drawing};
-use super::Format;
 use crate::outcome::Outcome;
 use anyhow::{anyhow, bail, Result};
 use plotters::coord::Shift;
@@ -154,7 +153,7 @@ fn cell_label(values: &[f64], v: f64) -> String {
     if (v - i).abs() > 1e-6 || i < 0.0 || i as usize >= values.len() {
         return String::new();
     }
-    super::figure::fmt_tick(values[i as usize])
+    super::canvas::fmt_tick(values[i as usize])
 }
 
 /// One heat-map panel: cells coloured by `value(ix, iy)`, labelled with `label(ix, iy)`, and the

@@ -1,0 +1,60 @@
+//! The dispatch from a figure kind of [`super::catalog::FIGURES`] to its builder.
+
+use super::canvas::Built;
+use super::catalog::FigureKind;
+use super::data::{Inputs, ARMS};
+use super::{
+    contact, mismatch, modes, paired, peaking, reference, skin, summary, torques, tracking,
+    velocity,
+};
+
+/// Draws one figure kind from the inputs (or says why it cannot).
+pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
+    use FigureKind as K;
+    const BOX: [(&str, &str); 1] = [("box", "box")];
+    const DIR_LABEL: &str = "direction component (-)";
+    match kind {
+        K::RefAntePosition => {
+            reference::reference_figure(inp, kind, "ante", &ARMS, "pos", "position (m)", "p")
+        }
+        K::RefAnteDirection => {
+            reference::reference_figure(inp, kind, "ante", &ARMS, "dir", DIR_LABEL, "u")
+        }
+        K::RefPostBoxPosition => {
+            reference::reference_figure(inp, kind, "post", &BOX, "pos", "position (m)", "p")
+        }
+        K::RefPostBoxOrientation => reference::box_rpy_figure(inp),
+        K::RefPostDirection => {
+            reference::reference_figure(inp, kind, "post", &ARMS, "dir", DIR_LABEL, "u")
+        }
+        K::TrackingPosition => tracking::tracking_xyz(inp, kind, "pos", "m", "p"),
+        K::TrackingOrientation => {
+            tracking::tracking_error(inp, kind, "ori_err", "orientation error (rad)")
+        }
+        K::TrackingDirection => tracking::tracking_xyz(inp, kind, "dir", "-", "u"),
+        K::Joints => tracking::joints_figure(inp, true),
+        K::JointsNoDirection => tracking::joints_figure(inp, false),
+        K::ImpactLinearVelocity => velocity::impact_velocity(inp, kind, &velocity::IMPACT_LINEAR),
+        K::ImpactAngularVelocity => velocity::impact_velocity(inp, kind, &velocity::IMPACT_ANGULAR),
+        K::ImpactDirectionVelocity => {
+            velocity::impact_velocity(inp, kind, &velocity::IMPACT_DIRECTION)
+        }
+        K::ErrorPeaking => peaking::error_peaking(inp),
+        K::ModeBar => modes::mode_bar(inp),
+        K::SweepOutcomes => summary::sweep_outcomes(inp),
+        K::SweepPeakPosErr => summary::sweep_peak_pos_err(inp),
+        K::SweepIntermediateDuration => {
+            let y_label = "intermediate duration (ms)";
+            summary::sweep_metric(inp, kind, "intermediate_duration", y_label, 1e3)
+        }
+        K::SweepPeakTauJump => {
+            summary::sweep_metric(inp, kind, "peak_tau_jump", "peak torque jump (N·m)", 1.0)
+        }
+        K::TorqueImpact => torques::torque_impact(inp),
+        K::ContactForces => contact::contact_forces(inp),
+        K::PairedDifference => paired::paired_difference(inp),
+        K::OutcomeVsMismatch => mismatch::outcome_vs_mismatch(inp),
+        K::RobustnessMap => Err("drawn by plot::robustness (not a panel figure)".into()),
+        K::SkinFeasibility => skin::skin_feasibility(inp),
+    }
+}

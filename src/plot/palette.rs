@@ -1,0 +1,171 @@
+//! The colours of `refspread plot`, in one place: outcomes (fixed, by class), controller
+//! variants (fixed, by name, disjoint from the outcome palette), modes and components.
+
+use super::canvas::LegendEntry;
+use crate::outcome::Outcome;
+use plotters::style::RGBColor;
+
+pub use super::canvas::{palette, BLACK_, GREY, PALETTE, XYZ_COLORS};
+
+pub const RED: RGBColor = RGBColor(214, 39, 40);
+
+/// One colour per controller by name, the same in every figure whatever the sweep holds: the
+/// five variants of `src/control/variant.rs` and the four planned controllers of
+/// `docs/controllers/`. Dark, saturated hues kept apart from every [`outcome_color`] (CIELAB
+/// ΔE ≥ 25) and from each other (ΔE ≥ 20), checked by the test below, so a variant's box or
+/// line never reads as an outcome.
+///
+/// This is the one table of plot colours per controller: when the controller registry of
+/// `src/control/` carries a colour column, point [`variant_color`] at it and drop this table.
+pub const VARIANT_COLORS: [(&str, RGBColor); 9] = [
+    ("open-loop", RGBColor(31, 119, 180)),
+    ("partial-open-loop", RGBColor(0, 63, 125)),
+    ("feedforward", RGBColor(0, 128, 128)),
+    ("no-rs", RGBColor(165, 0, 75)),
+    ("rs-no-intermediate", RGBColor(128, 128, 0)),
+    ("qp-rs-interim", RGBColor(0, 0, 240)),
+    ("time-invariant-rs", RGBColor(240, 0, 240)),
+    ("jump-aware-qp", RGBColor(0, 90, 240)),
+    ("blend-at-impact", RGBColor(120, 0, 180)),
+];
+
+/// The colour of a controller not in [`VARIANT_COLORS`] (dark grey; the legend names it).
+pub const UNKNOWN_VARIANT: RGBColor = RGBColor(70, 70, 70);
+
+/// The fixed colour of a variant ([`VARIANT_COLORS`]).
+pub fn variant_color(variant: &str) -> RGBColor {
+    VARIANT_COLORS
+        .iter()
+        .find(|(n, _)| *n == variant)
+        .map_or(UNKNOWN_VARIANT, |(_, c)| *c)
+}
+
+/// The ring drawn around the markers of runs that reached the post-impact mode only through
+/// the intermediate timeout (`intermediate_timed_out` = 1), in every outcome chart.
+pub const TIMEOUT_RING: RGBColor = RGBColor(0, 0, 0);
+
+/// Colour of a controller mode.
+pub fn mode_color(mode: &str) -> RGBColor {
+    match mode {
+        "ante" => RGBColor(31, 119, 180),
+        "intermediate" => RGBColor(255, 165, 0),
+        "post" => RGBColor(44, 160, 44),
+        _ => RGBColor(150, 150, 150),
+    }
+}
+
+/// The colour of an outcome, the same in every figure (README "Outcomes and metrics"):
+/// successes ([`crate::outcome::OutcomeClass::Success`]) in greens, task failures in warm and other hues,
+/// software failures grey and black (checked by the test below).
+pub fn outcome_color(o: Outcome) -> RGBColor {
+    match o {
+        Outcome::Lifted => RGBColor(44, 160, 44),
+        Outcome::Ok => RGBColor(152, 223, 138),
+        Outcome::OffTarget => RGBColor(255, 187, 120),
+        Outcome::Slipped => RGBColor(255, 127, 14),
+        Outcome::Dropped => RGBColor(214, 39, 40),
+        Outcome::NoFullContact => RGBColor(148, 103, 189),
+        Outcome::InfeasiblePostState => RGBColor(23, 190, 207),
+        Outcome::QpFailures => RGBColor(205, 165, 0),
+        Outcome::QpFailed => RGBColor(140, 86, 75),
+        Outcome::Diverged => RGBColor(227, 119, 194),
+        Outcome::Error => RGBColor(127, 127, 127),
+        Outcome::Panicked => RGBColor(0, 0, 0),
+    }
+}
+
+/// The colour of an outcome, grey when unknown.
+pub fn outcome_rgb(o: Option<Outcome>) -> RGBColor {
+    o.map(outcome_color).unwrap_or(GREY)
+}
+
+/// Legend entries of the outcomes present (in [`Outcome::ALL`] order).
+pub fn outcome_legend(present: &[Option<Outcome>]) -> Vec<LegendEntry> {
+    Outcome::ALL
+        .into_iter()
+        .filter(|o| present.contains(&Some(*o)))
+        .map(|o| LegendEntry::filled(o.as_str(), outcome_color(o)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{outcome_color, VARIANT_COLORS};
+    use crate::control::Variant;
+    use crate::outcome::{Outcome, OutcomeClass};
+    use plotters::style::RGBColor;
+
+    /// CIELAB (D65) of an sRGB colour.
+    fn lab(c: RGBColor) -> [f64; 3] {
+        let lin = |u: u8| {
+            let u = f64::from(u) / 255.0;
+            if u > 0.04045 {
+                ((u + 0.055) / 1.055).powf(2.4)
+            } else {
+                u / 12.92
+            }
+        };
+        let (r, g, b) = (lin(c.0), lin(c.1), lin(c.2));
+        let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.95047;
+        let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+        let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.08883;
+        let f = |t: f64| {
+            if t > 0.008856 {
+                t.cbrt()
+            } else {
+                7.787 * t + 16.0 / 116.0
+            }
+        };
+        let (fx, fy, fz) = (f(x), f(y), f(z));
+        [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
+    }
+
+    fn delta_e(a: RGBColor, b: RGBColor) -> f64 {
+        let (a, b) = (lab(a), lab(b));
+        (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+    }
+
+    /// Every variant of the controller has a colour; the variant colours stay apart from the
+    /// outcome colours (ΔE ≥ 25) and from each other (ΔE ≥ 20).
+    #[test]
+    fn variant_colours_are_fixed_and_disjoint_from_the_outcomes() {
+        for v in Variant::ALL {
+            assert!(
+                VARIANT_COLORS.iter().any(|(n, _)| *n == v.as_str()),
+                "{v} has no colour"
+            );
+        }
+        for (i, (n, c)) in VARIANT_COLORS.iter().enumerate() {
+            for o in Outcome::ALL {
+                let d = delta_e(*c, outcome_color(o));
+                assert!(d >= 25.0, "{n} vs outcome {o}: ΔE {d:.1}");
+            }
+            for (m, e) in &VARIANT_COLORS[i + 1..] {
+                let d = delta_e(*c, *e);
+                assert!(d >= 20.0, "{n} vs {m}: ΔE {d:.1}");
+            }
+        }
+    }
+
+    /// Success: green is the largest channel; software failure: grey (r = g = b); task
+    /// failure: not green-dominant and not grey; every outcome its own colour.
+    #[test]
+    fn outcome_colours_follow_the_class() {
+        for o in Outcome::ALL {
+            let c = outcome_color(o);
+            let (r, g, b) = (c.0, c.1, c.2);
+            let green = g > r && g > b;
+            let grey = r == g && g == b;
+            match o.class() {
+                OutcomeClass::Success => assert!(green, "{o}"),
+                OutcomeClass::SoftwareFailure => assert!(grey, "{o}"),
+                OutcomeClass::TaskFailure => assert!(!green && !grey, "{o}"),
+            }
+            let same = Outcome::ALL
+                .iter()
+                .filter(|p| outcome_color(**p) == c)
+                .count();
+            assert_eq!(same, 1, "{o} shares its colour");
+        }
+    }
+}
