@@ -116,6 +116,21 @@ impl Trace {
         }
     }
 
+    /// Appends a whole column after the last row (one value per row): for quantities known
+    /// only once the run has ended, such as the impact maps of its impact events.
+    pub fn push_column(&mut self, name: &str, values: ColumnData) -> Result<()> {
+        if values.len() != self.rows {
+            bail!(
+                "trace column `{name}` has {} values for {} rows",
+                values.len(),
+                self.rows
+            );
+        }
+        self.names.push(name.to_string());
+        self.cols.push(values);
+        Ok(())
+    }
+
     pub fn n_rows(&self) -> usize {
         self.rows
     }

@@ -1,4 +1,6 @@
-//! `refspread reference <scenario.toml> --out <dir>`: the extended references sampled at 1 kHz.
+//! `refspread reference <scenario.toml> --out <dir>`: the extended references sampled at 1 kHz
+//! (`reference.parquet`), and `reference.json`: the scenario's name, timing and the direction
+//! values its file states, which the derived reference may depart from.
 
 use crate::model::ARM_NAMES;
 use crate::output::Table;
@@ -129,16 +131,56 @@ pub fn reference_table(r: &References, ante_t: (f64, f64), post_t: (f64, f64), d
     table
 }
 
+/// `reference.json`: the scenario, its timing, and per arm the direction values the scenario
+/// file states (the thesis's table 4.2 / 4.6 values) at the knots, next to the derived ones'
+/// distance to them: what the figures print where the reference departs from the table.
+fn reference_about(
+    sc: &Scenario,
+    ante: &reference::AnteSpec,
+    post: &reference::PostSpec,
+    refs: &References,
+) -> serde_json::Value {
+    let v = |x: &Vector3<f64>| [x.x, x.y, x.z];
+    let mut dirs = serde_json::Map::new();
+    for (a, arm) in ARM_NAMES.iter().enumerate() {
+        let (d, p, g) = (
+            &ante.dir_thesis[a],
+            &post.dir_thesis[a],
+            refs.knot_dir_gap[a],
+        );
+        dirs.insert(
+            arm.to_string(),
+            serde_json::json!({
+                "ante": { "t0": v(&d.t0), "tau": v(&d.tau), "tf": v(&d.tf) },
+                "post": { "t0": v(&p.t0), "t_state": v(&p.tau), "tf": v(&p.tf) },
+                "derived_gap": { "ante_tau": g[0], "ante_tf": g[1], "post_t0": g[2], "post_tf": g[3] },
+            }),
+        );
+    }
+    let t = &sc.timing;
+    serde_json::json!({
+        "scenario": sc.name,
+        "timing": {
+            "tau": t.tau, "ante_t0": t.ante_t0, "ante_tf": t.ante_tf,
+            "post_t0": t.post_t0, "post_state_time": t.post_state_time, "post_tf": t.post_tf,
+        },
+        "stated_direction": dirs,
+    })
+}
+
 pub fn run(scenario: &Path, out: &Path) -> Result<()> {
     let sc = Scenario::load(scenario)?;
     let scene = sc.scene()?;
     let model = scene.model()?;
-    let refs = reference::build(&model, &sc.ante_spec()?, &sc.post_spec(&scene))?;
+    let (ante, post) = (sc.ante_spec()?, sc.post_spec(&scene));
+    let refs = reference::build(&model, &ante, &post)?;
     let t = &sc.timing;
     let table = reference_table(&refs, (t.ante_t0, t.ante_tf), (t.post_t0, t.post_tf), 1e-3);
     let path = out.join("reference.parquet");
     table.write_parquet(&path)?;
     eprintln!("wrote {}", path.display());
+    let about = reference_about(&sc, &ante, &post, &refs);
+    crate::trace::write_json(&out.join("reference.json"), &about)?;
     for (a, name) in ARM_NAMES.iter().enumerate() {
         eprintln!(
             "{}: derived direction conditions differ from the thesis's by {:.3} (ante tau), {:.3} (ante tf), {:.3} (post t0), {:.3} (post tf)",

@@ -13,8 +13,8 @@
 //!
 //! With the box, `<dir>/calibration.parquet` and `<dir>/calibration.json` hold the setup's
 //! calibration: its nominal run's pad and box angular velocities around the impact (thesis Figs
-//! 4.9/4.10; `refspread plot` draws `skin_feasibility` from them) and the calibrated impact, or
-//! why the post-impact state was infeasible (then the run stops with that error, the two
+//! 4.9/4.10; `refspread plot` draws `skin_feasibility` from them), the feasibility tolerances,
+//! and the calibrated impact, or why the post-impact state was infeasible (then the run stops with that error, the two
 //! calibration files written).
 //!
 //! The trace has one row per control step; its columns (joint states and torques, the task
@@ -132,13 +132,20 @@ fn calibrate(scenario: &Scenario, scene: &crate::scene::SceneConfig, dir: &Path)
         "skin_thickness": scene.skin_thickness,
         "tau": scenario.timing.tau,
     });
+    // what a feasible post-impact state is (the figures draw these lines)
+    let tolerances = serde_json::json!({
+        "relative_angvel": crate::sim::setup::FEASIBLE_ANGVEL,
+        "relative_vel": crate::sim::setup::FEASIBLE_VEL,
+        "window": crate::sim::metrics::FEASIBILITY_WINDOW,
+        "search": crate::sim::setup::FEASIBLE_SEARCH,
+    });
     let (json, out) = match res {
         Ok((setup, cal)) => (
-            serde_json::json!({ "setup": about, "feasible": true, "calibration": cal }),
+            serde_json::json!({ "setup": about, "tolerances": tolerances, "feasible": true, "calibration": cal }),
             Ok(setup),
         ),
         Err(e) => (
-            serde_json::json!({ "setup": about, "feasible": false, "error": format!("{e:#}") }),
+            serde_json::json!({ "setup": about, "tolerances": tolerances, "feasible": false, "error": format!("{e:#}") }),
             Err(e),
         ),
     };

@@ -277,6 +277,21 @@ struct ImpactMaps {
     done: bool,
 }
 
+/// One impact event's torque-compensated impact map compared with the simulation where the
+/// event ends (the reading before the next event starts, or the impact's completion): what
+/// `plot`'s `impact_map` draws (the trace's `impact_map_*` columns).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpactMapEvent {
+    /// Index of the control step (trace row) at which the map is compared.
+    pub step: usize,
+    /// Time of the reading the map starts from (just before the event; s).
+    pub t_start: f64,
+    /// The map's generalised velocity ν = [q̇₁; q̇₂; v_box; ω_box] at `step`.
+    pub predicted: VecV,
+    /// ‖ν_sim − ν_map‖_M / ‖ν_sim‖_M at `step`.
+    pub energy_err: f64,
+}
+
 /// Running computation of the lift metrics from the sensor readings and the controller's
 /// telemetry (the simulator's internals are not needed).
 pub struct LiftTracker {
@@ -292,6 +307,12 @@ pub struct LiftTracker {
     slip_ref: Option<[Vector3<f64>; 2]>,
     /// The last [`SUSTAIN_WINDOW`] of relative angular velocities after the impact.
     relative_window: std::collections::VecDeque<f64>,
+    /// Every impact event's map at its end, in order.
+    pub map_events: Vec<ImpactMapEvent>,
+    /// Readings seen so far (the index of the current one while it is processed).
+    steps: usize,
+    /// Time of the reading the current event's map starts from.
+    map_start: f64,
 }
 
 impl LiftTracker {
@@ -310,6 +331,9 @@ impl LiftTracker {
             maps: ImpactMaps::default(),
             slip_ref: None,
             relative_window: std::collections::VecDeque::new(),
+            map_events: Vec::new(),
+            steps: 0,
+            map_start: f64::NAN,
         }
     }
 
@@ -379,16 +403,26 @@ impl LiftTracker {
             .unwrap_or_else(|| ImpactSystem::at(model, &p.q, &p.dq, &p.box_pose, &p.box_angvel));
         if event {
             let nu_p = generalized_velocity(&p.dq, &p.box_linvel, &p.box_angvel);
+            if let Some(f) = maps.last {
+                // a new event ends the previous one at the previous reading
+                let err = relative_energy_err(&sys_p, &nu_p, &f);
+                self.map_events.push(ImpactMapEvent {
+                    step: self.steps.saturating_sub(1),
+                    t_start: self.map_start,
+                    predicted: f,
+                    energy_err: err,
+                });
+            }
             match maps.last {
-                // a second event ends the first one at the previous reading
-                Some(f) if maps.first_open => {
-                    self.m.impact_map_first_event_err = relative_energy_err(&sys_p, &nu_p, &f);
+                Some(_) if maps.first_open => {
+                    self.m.impact_map_first_event_err = self.map_events.last().unwrap().energy_err;
                     maps.first_open = false;
                 }
                 None => maps.first_open = self.m.impact_map_first_event_err.is_nan(),
                 Some(_) => {}
             }
             maps.last = Some(nu_p);
+            self.map_start = p.t;
         }
         let sys_s = ImpactSystem::at(model, &s.q, &s.dq, &s.box_pose, &s.box_angvel);
         let (contact, dt) = (self.in_contact, self.set.dt);
@@ -401,6 +435,12 @@ impl LiftTracker {
             if let Some(l) = maps.last {
                 let nu_s = generalized_velocity(&s.dq, &s.box_linvel, &s.box_angvel);
                 self.m.impact_map_energy_err = relative_energy_err(&sys_s, &nu_s, &l);
+                self.map_events.push(ImpactMapEvent {
+                    step: self.steps,
+                    t_start: self.map_start,
+                    predicted: l,
+                    energy_err: self.m.impact_map_energy_err,
+                });
                 if maps.first_open {
                     self.m.impact_map_first_event_err = self.m.impact_map_energy_err;
                 }
@@ -574,6 +614,7 @@ impl Observer for LiftTracker {
         self.task_errors(ctrl);
         self.torques(s, cmd, ctrl);
         self.prev_state = Some(*s);
+        self.steps += 1;
         Flow::Continue
     }
 }

@@ -311,11 +311,16 @@ fn summarize(
     scenario: &Scenario,
     opts: &RunOptions,
     ctrl: &Controller,
-    o: RunObservers,
+    mut o: RunObservers,
     t_end: f64,
     wall: f64,
 ) -> RunResult {
     let box_run = o.lift.is_some();
+    let map_events = o
+        .lift
+        .as_mut()
+        .map(|l| std::mem::take(&mut l.map_events))
+        .unwrap_or_default();
     let (diverged, qp_failed) = (o.guard.diverged, o.qp.failed());
     let (mut lift, lift_end) = lift_result(o.lift, o.last.0, ctrl, t_end, diverged || qp_failed);
     let ev = ctrl.events();
@@ -339,7 +344,9 @@ fn summarize(
             .best
             .unwrap_or((0.0, [ArmErrors::default(); 2], [[0.0; NJ]; 2]));
     let (median, max) = o.qp.solve_time_median_max();
-    let trace = o.recorder.trace;
+    let mut trace = o.recorder.trace;
+    record::impact_map_columns(&mut trace, &map_events)
+        .expect("the impact-map columns have one value per trace row");
     let summary = Summary {
         scenario: scenario.name.clone(),
         config: opts.config.clone(),

@@ -2,10 +2,11 @@
 //! controller's task quantities and its QP report). Column names: see [`crate::trace`].
 
 use super::drive::{Flow, Observer};
+use super::metrics::ImpactMapEvent;
 use crate::control::{Controller, StepOutput};
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{ARM_NAMES, NJ};
-use crate::trace::Trace;
+use crate::trace::{ColumnData, Trace};
 use nalgebra::{Matrix3, Vector3};
 
 /// Records every step into a [`Trace`].
@@ -123,6 +124,11 @@ fn contacts(tr: &mut Trace, s: &SensorReading, ctrl: &Controller) {
                 f64::NAN
             },
         );
+        let target = ctrl.settings().post.squeeze;
+        tr.put_f64(
+            || format!("{arm}_force_target"),
+            if bt.active { target } else { f64::NAN },
+        );
     }
 }
 
@@ -154,4 +160,42 @@ fn qp(tr: &mut Trace, out: &StepOutput) {
     tr.put_str(|| "qp_status".into(), rep.status.as_str());
     tr.put_u32(|| "qp_iterations".into(), rep.iterations);
     tr.put_f64(|| "qp_solve_us".into(), rep.solve_us);
+}
+
+/// The impact maps of the run's impact events (`impact_map_*`, one row per control step, NaN
+/// except at the step where an event's map is compared with the simulation), appended after
+/// the run: `impact_map_event` (the event's number from 1, 0 elsewhere),
+/// `impact_map_t_start`, `impact_map_energy_err` and the map's generalised velocity
+/// (`impact_map_{arm}_dq_{j}`, `impact_map_box_vel_{c}`, `impact_map_box_angvel_{c}`).
+pub fn impact_map_columns(tr: &mut Trace, events: &[ImpactMapEvent]) -> anyhow::Result<()> {
+    let n = tr.n_rows();
+    let mut number = vec![0u32; n];
+    let mut t_start = vec![f64::NAN; n];
+    let mut err = vec![f64::NAN; n];
+    let mut nu = vec![vec![f64::NAN; n]; crate::model::impact::NV];
+    for (k, e) in events.iter().enumerate().filter(|(_, e)| e.step < n) {
+        number[e.step] = k as u32 + 1;
+        t_start[e.step] = e.t_start;
+        err[e.step] = e.energy_err;
+        for (i, v) in nu.iter_mut().enumerate() {
+            v[e.step] = e.predicted[i];
+        }
+    }
+    tr.push_column("impact_map_event", ColumnData::U32(number))?;
+    tr.push_column("impact_map_t_start", ColumnData::F64(t_start))?;
+    tr.push_column("impact_map_energy_err", ColumnData::F64(err))?;
+    let mut nu = nu.into_iter();
+    for arm in ARM_NAMES {
+        for j in 0..NJ {
+            let v = nu.next().expect("ν has 20 entries");
+            tr.push_column(&format!("impact_map_{arm}_dq_{j}"), ColumnData::F64(v))?;
+        }
+    }
+    for q in ["vel", "angvel"] {
+        for c in ["x", "y", "z"] {
+            let v = nu.next().expect("ν has 20 entries");
+            tr.push_column(&format!("impact_map_box_{q}_{c}"), ColumnData::F64(v))?;
+        }
+    }
+    Ok(())
 }
