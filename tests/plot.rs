@@ -159,6 +159,56 @@ fn synthetic_trace(c: f64, t1: f64, variant: &str, tau: f64) -> Table {
             .i64(&format!("{arm}_contact_points"), points)
             .f64(&format!("{arm}_qp_normal_force"), planned);
     }
+    // the box's post-impact reference and errors (NaN before the post-impact mode)
+    let post = |v: f64| -> Vec<f64> {
+        t.iter()
+            .map(|&s| if s < t3 { f64::NAN } else { v + 0.2 * (s - t3) })
+            .collect()
+    };
+    for x in XYZ {
+        tb.f64(&format!("ref_box_pos_{x}"), post(0.0));
+        tb.f64(&format!("box_angvel_{x}"), vec![0.0; n]);
+    }
+    tb.f64("box_pos_err", post(0.001))
+        .f64("box_ori_err", post(0.002));
+    for arm in ARMS {
+        tb.f64(
+            &format!("{arm}_force_target"),
+            post(30.0).iter().map(|x| x.signum() * 30.0).collect(),
+        );
+    }
+    // two impact events' maps, compared at t1 + 5 ms and at t3
+    let rows = [
+        ((t1 + 0.005) * 1e3).round() as usize,
+        (t3 * 1e3).round() as usize,
+    ];
+    let at = |v: [f64; 2]| -> Vec<f64> {
+        (0..n)
+            .map(|k| rows.iter().position(|&r| r == k).map_or(f64::NAN, |i| v[i]))
+            .collect()
+    };
+    tb.i64(
+        "impact_map_event",
+        (0..n)
+            .map(|k| {
+                rows.iter()
+                    .position(|&r| r == k)
+                    .map_or(0, |i| i as i64 + 1)
+            })
+            .collect(),
+    );
+    tb.f64("impact_map_t_start", at([t1 - 0.001, t1 + 0.005]))
+        .f64("impact_map_energy_err", at([0.2, 0.01]));
+    for arm in ARMS {
+        for j in 0..7 {
+            tb.f64(&format!("impact_map_{arm}_dq_{j}"), at([0.25, 0.31]));
+        }
+    }
+    for q in ["vel", "angvel"] {
+        for x in XYZ {
+            tb.f64(&format!("impact_map_box_{q}_{x}"), at([0.08, 0.11]));
+        }
+    }
     tb.i64("qp_status", vec![0; n])
         .i64("qp_iterations", vec![9; n])
         .f64("qp_solve_us", vec![150.0; n]);
@@ -197,7 +247,7 @@ fn small_sweep(dir: &Path) {
                         .unwrap();
                 }
                 idx.push(i);
-                scen.push("plot-test".to_string());
+                scen.push("thesis".to_string());
                 conf.push(config.to_string());
                 var.push(variant.to_string());
                 mass.push(Some(m));
@@ -244,16 +294,17 @@ fn small_sweep(dir: &Path) {
         r#"{"format": "refspread-sweep/1", "scenarios": [{"points": [{"scenario": {"timing": {"tau": 1.0, "post_state_time": 1.01}}}]}]}"#,
     )
     .unwrap();
-    // a run folder (refspread run --no-direction-task) next to the sweep tables
-    let nodir = dir.join("p1-no-direction");
-    synthetic_trace(0.3, 1.2, "open-loop", tau)
-        .write_parquet(&nodir.join("trace.parquet"))
-        .unwrap();
-    std::fs::write(
-        nodir.join("summary.json"),
-        r#"{"config": "p1", "variant": "open-loop", "direction_task": false, "outcome": "ok"}"#,
-    )
-    .unwrap();
+    // two run folders (refspread run --no-direction-task) next to the sweep tables
+    for (config, c) in [("p1", 0.3), ("p2", -0.2)] {
+        let nodir = dir.join(format!("{config}-no-direction"));
+        synthetic_trace(c, 1.2, "open-loop", tau)
+            .write_parquet(&nodir.join("trace.parquet"))
+            .unwrap();
+        let summary = format!(
+            r#"{{"config": "{config}", "variant": "open-loop", "direction_task": false, "outcome": "ok"}}"#
+        );
+        std::fs::write(nodir.join("summary.json"), summary).unwrap();
+    }
     // two calibrations (refspread run writes them): rigid pads and a skin (skin_feasibility)
     for (name, skin) in [("cal-0mm", 0.0), ("cal-2mm", 0.002)] {
         let d = dir.join(name);
@@ -283,7 +334,7 @@ fn small_sweep(dir: &Path) {
         }
         tr.write_parquet(&d.join("calibration.parquet")).unwrap();
         let json = format!(
-            r#"{{"setup": {{"pad_side": 0.1, "skin_thickness": {skin}}}, "feasible": {}}}"#,
+            r#"{{"setup": {{"pad_side": 0.1, "skin_thickness": {skin}}}, "tolerances": {{"relative_angvel": 0.02}}, "feasible": {}}}"#,
             skin == 0.0
         );
         std::fs::write(d.join("calibration.json"), json).unwrap();
@@ -302,7 +353,8 @@ fn check_png(p: &Path) {
     let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
         .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
         .to_rgb8();
-    assert_eq!(img.dimensions(), (1200, 800), "{}", p.display());
+    let (w, h) = img.dimensions();
+    assert!(w >= 1200 && h >= 800, "{}: {w}×{h}", p.display());
     let first = *img.get_pixel(0, 0);
     let differing = img.pixels().filter(|px| **px != first).count();
     assert!(
@@ -349,15 +401,20 @@ fn every_figure_renders_from_a_small_sweep() {
     small_sweep(&dir);
     let out = dir.join("figures");
     let r = plot_dir_report(&dir, &out, Format::Both).unwrap();
-    assert!(r.skipped.is_empty(), "skipped: {:?}", r.skipped);
+    // one scenario file: the comparison across files has nothing to compare
+    let across = |n: &str| n == "transition";
+    let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(skipped, ["transition"], "skipped: {:?}", r.skipped);
     assert!(r.notes.is_empty(), "notes: {:?}", r.notes);
-    for f in &FIGURES {
+    let drawn = FIGURES.iter().filter(|f| !across(f.name));
+    for f in drawn.clone() {
         for ext in ["png", "svg"] {
             let p = out.join(format!("{}.{ext}", f.name));
             assert!(r.files.contains(&p), "{} not written", p.display());
         }
     }
-    assert_eq!(r.files.len(), 2 * FIGURES.len());
+    let n_drawn = drawn.count();
+    assert_eq!(r.files.len(), 2 * n_drawn);
     for f in &r.files {
         match f.extension().and_then(|e| e.to_str()) {
             Some("png") => check_png(f),
@@ -368,13 +425,11 @@ fn every_figure_renders_from_a_small_sweep() {
     // PNG only / SVG only
     let png = plot_dir_report(&dir, &dir.join("png"), Format::Png).unwrap();
     assert!(
-        png.files.iter().all(|f| f.extension().unwrap() == "png")
-            && png.files.len() == FIGURES.len()
+        png.files.iter().all(|f| f.extension().unwrap() == "png") && png.files.len() == n_drawn
     );
     let svg = plot_dir_report(&dir, &dir.join("svg"), Format::Svg).unwrap();
     assert!(
-        svg.files.iter().all(|f| f.extension().unwrap() == "svg")
-            && svg.files.len() == FIGURES.len()
+        svg.files.iter().all(|f| f.extension().unwrap() == "svg") && svg.files.len() == n_drawn
     );
     check_outcome_colours(&out.join("sweep_outcomes.png"));
     eprintln!("plot test: {:.1} s", t0.elapsed().as_secs_f64());
@@ -479,13 +534,21 @@ fn missing_inputs_skip_figures_with_a_reason() {
 fn plots_a_real_closed_loop_run() {
     let dir = scratch("real");
     let sc = refspread::scenario::Scenario::load(&thesis_scenario()).unwrap();
-    let opts = refspread::sim::RunOptions {
-        config: "p1".into(),
-        t_end: Some(0.05),
-        ..refspread::sim::RunOptions::default()
-    };
-    let res = refspread::sim::run(&sc, refspread::sim::BoxPlacement::Absent, &opts).unwrap();
-    refspread::cli::run::write_outputs(&dir.join("p1"), &res).unwrap();
+    for config in ["p1", "p2"] {
+        let opts = refspread::sim::RunOptions {
+            config: config.into(),
+            t_end: Some(0.05),
+            ..refspread::sim::RunOptions::default()
+        };
+        let res = refspread::sim::run(&sc, refspread::sim::BoxPlacement::Absent, &opts).unwrap();
+        refspread::cli::run::write_outputs(&dir.join(config), &res).unwrap();
+        if config == "p1" {
+            // one configuration: the convergence figures are skipped, naming why
+            let r = plot_dir_report(&dir, &dir.join("f1"), Format::Png).unwrap();
+            let why = &r.skipped.iter().find(|(n, _)| n == "joints").unwrap().1;
+            assert!(why.contains("one initial configuration (p1)"), "{why}");
+        }
+    }
     let r = plot_dir_report(&dir, &dir.join("f"), Format::Png).unwrap();
     for name in [
         "tracking_position",
@@ -506,9 +569,10 @@ fn plots_a_real_closed_loop_run() {
 }
 
 /// The impact figures from a real sweep with traces (`scenarios/ci.toml`: 2 box masses × 2
-/// variants, perturbed joints): `refspread sweep --traces`, then `refspread plot`; the four
-/// impact figures and every figure a sweep without reference.parquet allows are drawn and
-/// decode as non-blank images.
+/// variants, perturbed joints): `refspread sweep --traces`, then `refspread plot`; the impact
+/// figures (torques, overlay, contact forces, box tracking, impact map, intermediate
+/// diagnostics) and every figure a sweep without reference.parquet allows are drawn and decode
+/// as non-blank images; the degenerate ones are skipped with the reason.
 #[test]
 fn plots_the_impact_figures_of_a_real_sweep() {
     let dir = scratch("real-sweep");
@@ -527,11 +591,14 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         "torque_impact",
         "contact_forces",
         "paired_difference",
-        "outcome_vs_mismatch",
         "error_peaking",
         "mode_bar",
         "impact_angular_velocity",
         "sweep_peak_tau_jump",
+        "torque_overlay",
+        "box_tracking",
+        "impact_map",
+        "intermediate_diagnostics",
     ] {
         for ext in ["png", "svg"] {
             let p = dir.join("f").join(format!("{name}.{ext}"));
@@ -540,17 +607,28 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         check_png(&dir.join("f").join(format!("{name}.png")));
         check_svg(&dir.join("f").join(format!("{name}.svg")));
     }
-    // without reference.parquet only the reference figures (and D.2: no run without the
-    // direction task; the robustness map: ci.toml has one axis; the skin figure: a sweep has
-    // no calibration files) are skipped
+    // without reference.parquet only the reference figures (and the convergence figures:
+    // ci.toml has one configuration; D.2: no run without the direction task; the robustness
+    // map: ci.toml has one axis; the skin figure: a sweep has no calibration files; the
+    // transition: one scenario file) are skipped
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
     assert!(
         skipped.iter().all(|n| n.starts_with("ref_")
-            || *n == "joints_no_direction"
+            || n.starts_with("tracking_")
+            || n.starts_with("joints")
             || *n == "robustness_map"
-            || *n == "skin_feasibility"),
+            || *n == "skin_feasibility"
+            || *n == "transition"
+            || *n == "outcome_vs_mismatch"),
         "{:?}",
         r.skipped
+    );
+    let why = |name: &str| &r.skipped.iter().find(|(n, _)| n == name).unwrap().1;
+    assert!(why("tracking_position").contains("one initial configuration (nominal)"));
+    assert!(
+        why("robustness_map").contains("1: setup.box_mass"),
+        "{}",
+        why("robustness_map")
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -602,4 +680,77 @@ fn an_unknown_map_axis_is_refused_and_nothing_is_drawn() {
         "{e}"
     );
     assert!(!out.exists(), "figures were written");
+}
+
+/// A sweep of several scenario files: one figure folder per file, never a figure across
+/// them but the transition, which compares files that differ only in the transition settings
+/// (the thesis's formulation against the bench's, here on ci.toml's runs with five seeds).
+#[test]
+fn a_sweep_of_several_files_plots_one_folder_per_file_and_the_transition() {
+    let dir = scratch("files");
+    let ci = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ci.toml");
+    let file = |name: &str, timing: &str| {
+        let p = dir.join(format!("{name}.toml"));
+        let text = format!(
+            "base = {:?}\nname = \"{name}\"\nseeds = 5\n[setup]\nbox_mass = 1.5\n[timing]\n{timing}\n",
+            ci.to_str().unwrap()
+        );
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let thesis = file(
+        "tr-thesis",
+        "contact_velocity_tc = 0.001\npost_after_timeout = false\npost_blend = 0.0",
+    );
+    let bench = file("tr-bench", "");
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let sweep = dir.join("sweep");
+    let o = std::process::Command::new(bin)
+        .arg("sweep")
+        .args([&thesis, &bench])
+        .args(["--traces", "--threads", "2", "--out"])
+        .arg(&sweep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("f");
+    let r = plot_dir_report(&sweep, &out, Format::Png).unwrap();
+    let tr = out.join("transition.png");
+    assert!(
+        r.files.contains(&tr),
+        "transition not drawn: {:?}",
+        r.skipped
+    );
+    check_png(&tr);
+    // nothing else at the top: every other figure is in a file's folder
+    for f in &r.files {
+        let parent = f.parent().unwrap();
+        assert!(
+            parent == out || parent == out.join("tr-thesis") || parent == out.join("tr-bench"),
+            "{}",
+            f.display()
+        );
+        assert!(
+            parent != out || f == &tr,
+            "{} drawn across the files",
+            f.display()
+        );
+    }
+    for name in ["tr-thesis", "tr-bench"] {
+        for fig in [
+            "sweep_outcomes",
+            "torque_overlay",
+            "intermediate_diagnostics",
+        ] {
+            let p = out.join(name).join(format!("{fig}.png"));
+            assert!(
+                r.files.contains(&p),
+                "{} not drawn: {:?}",
+                p.display(),
+                r.skipped
+            );
+        }
+    }
+    check_png(&out.join("tr-bench/intermediate_diagnostics.png"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

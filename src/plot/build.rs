@@ -4,8 +4,8 @@ use super::canvas::Built;
 use super::catalog::FigureKind;
 use super::data::{Inputs, ARMS};
 use super::{
-    contact, mismatch, modes, paired, peaking, reference, skin, summary, torques, tracking,
-    velocity,
+    box_tracking, contact, impact_map, intermediate, mismatch, modes, paired, peaking, reference,
+    skin, summary, torques, tracking, transition, velocity,
 };
 
 /// Draws one figure kind from the inputs (or says why it cannot).
@@ -51,10 +51,15 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
             summary::sweep_metric(inp, kind, "peak_tau_jump", "peak torque jump (N·m)", 1.0)
         }
         K::TorqueImpact => torques::torque_impact(inp),
+        K::TorqueOverlay => torques::torque_overlay(inp),
         K::ContactForces => contact::contact_forces(inp),
+        K::BoxTracking => box_tracking::box_tracking(inp),
+        K::ImpactMap => impact_map::impact_map(inp),
+        K::IntermediateDiagnostics => intermediate::intermediate_diagnostics(inp),
         K::PairedDifference => paired::paired_difference(inp),
         K::OutcomeVsMismatch => mismatch::outcome_vs_mismatch(inp),
         K::RobustnessMap => Err("drawn by plot::robustness (not a panel figure)".into()),
         K::SkinFeasibility => skin::skin_feasibility(inp),
+        K::Transition => transition::transition(inp),
     }
 }

@@ -24,11 +24,16 @@ pub enum FigureKind {
     SweepIntermediateDuration,
     SweepPeakTauJump,
     TorqueImpact,
+    TorqueOverlay,
     ContactForces,
+    BoxTracking,
+    ImpactMap,
+    IntermediateDiagnostics,
     PairedDifference,
     OutcomeVsMismatch,
     RobustnessMap,
     SkinFeasibility,
+    Transition,
 }
 
 /// A row of [`FIGURES`].
@@ -41,6 +46,9 @@ pub struct FigureSpec {
     pub thesis: &'static str,
     /// What it shows (the figure title without the thesis reference).
     pub caption: &'static str,
+    /// Drawn across the scenario files of a folder (a comparison of files by design), not
+    /// once per file.
+    pub across_files: bool,
 }
 
 const fn spec(
@@ -54,12 +62,26 @@ const fn spec(
         name,
         thesis,
         caption,
+        across_files: false,
+    }
+}
+
+/// A row of a figure drawn across the scenario files of a folder.
+const fn across(
+    kind: FigureKind,
+    name: &'static str,
+    thesis: &'static str,
+    caption: &'static str,
+) -> FigureSpec {
+    FigureSpec {
+        across_files: true,
+        ..spec(kind, name, thesis, caption)
     }
 }
 
 /// Every figure kind, in drawing order (the row of a kind is `kind as usize`).
 #[rustfmt::skip]
-pub const FIGURES: [FigureSpec; 25] = {
+pub const FIGURES: [FigureSpec; 30] = {
     use FigureKind::*;
     [
         spec(RefAntePosition, "ref_ante_position", "Fig 4.3", "Extended ante-impact reference: end-effector position"),
@@ -82,11 +104,16 @@ pub const FIGURES: [FigureSpec; 25] = {
         spec(SweepIntermediateDuration, "sweep_intermediate_duration", "", "Duration of the intermediate mode per variant"),
         spec(SweepPeakTauJump, "sweep_peak_tau_jump", "", "Peak joint-torque jump per variant"),
         spec(TorqueImpact, "torque_impact", "", "Joint torques around the impact, normalised by their limits, per variant"),
+        spec(TorqueOverlay, "torque_overlay", "", "Joint torques of the variants around the first impact (N m) and the torque step per control step"),
         spec(ContactForces, "contact_forces", "", "Contact forces per pad: measured normal and tangential, force-carrying points, QP-planned normal force"),
+        spec(BoxTracking, "box_tracking", "", "Box pose against its post-impact reference during the lift, per variant"),
+        spec(ImpactMap, "impact_map", "", "Impact-map validation: the rigid impact map's velocities against the simulated ones after each impact event"),
+        spec(IntermediateDiagnostics, "intermediate_diagnostics", "", "Intermediate mode: timeout rate against the perturbation, pad–box relative twist at full contact"),
         spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
         spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
         spec(RobustnessMap, "robustness_map", "", "Lifted rate over two sweep axes (`--map-x`, `--map-y`) per variant with the 95 % boundary, and the difference to `--map-baseline`"),
-        spec(SkinFeasibility, "skin_feasibility", "Figs 4.9, 4.10", "Pads' and box's angular velocity around the impact in the calibration's nominal run, with and without skin"),
+        across(SkinFeasibility, "skin_feasibility", "Figs 4.9, 4.10", "Pads' and box's angular velocity around the impact in the calibration's nominal run, with and without skin"),
+        across(Transition, "transition", "", "The transition into the post-impact mode: the thesis's formulation against the bench's, per variant, on the same runs"),
     ]
 };
 
@@ -94,6 +121,11 @@ impl FigureKind {
     /// Its row of [`FIGURES`].
     pub fn spec(self) -> &'static FigureSpec {
         &FIGURES[self as usize]
+    }
+
+    /// Whether it is drawn across the scenario files of a folder ([`FigureSpec::across_files`]).
+    pub fn across_files(self) -> bool {
+        self.spec().across_files
     }
 
     /// The file stem.

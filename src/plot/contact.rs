@@ -39,7 +39,12 @@ pub fn contact_forces(inp: &Inputs) -> Built {
         .flatten()
         .fold(t1, f64::max);
     let (a, b) = (t1 - 0.02, end + 0.1);
-    let squeeze = crate::control::post::PostSettings::default().squeeze;
+    // the force task's target, as the controller recorded it (post-impact mode only)
+    let target = |arm: &str| run.trace().f64(&format!("{arm}_force_target"));
+    let squeeze = ARMS
+        .iter()
+        .filter_map(|(arm, _)| target(arm)?.into_iter().find(|x| x.is_finite()))
+        .next();
     let mut force_panels = Vec::new();
     let mut point_panels = Vec::new();
     let mut f_max: f64 = 1.0;
@@ -56,9 +61,11 @@ pub fn contact_forces(inp: &Inputs) -> Built {
                 f_max = f_max.max(fn_[k]);
             }
         }
-        // the force task acts in the post-impact mode only
-        let from = times.post.unwrap_or(a).max(a);
-        let mut series = vec![Series::hline(from, b, squeeze, TARGET_TEAL).width(6)];
+        // the force task acts in the post-impact mode only (NaN before)
+        let mut series = Vec::new();
+        if let Some(y) = target(arm) {
+            series.push(Series::new(t.clone(), y, TARGET_TEAL).width(6));
+        }
         series.push(Series::new(t.clone(), fn_, palette(0)).width(2));
         if let Some(ft) = ft {
             series.push(Series::new(t.clone(), ft, palette(1)));
@@ -102,12 +109,15 @@ pub fn contact_forces(inp: &Inputs) -> Built {
         LegendEntry::line("measured tangential", palette(1)),
         LegendEntry::dashed("QP planned normal", BLACK_),
         LegendEntry::line(
-            &format!("force-task target {squeeze:.0} N (post-impact mode)"),
+            &match squeeze {
+                Some(f) => format!("force-task target {f:.0} N (post-impact mode)"),
+                None => "force-task target (not in this trace)".into(),
+            },
             TARGET_TEAL,
         ),
         LegendEntry::line("points (1 point, 2 line, ≥3 surface)", palette(4)),
     ];
-    legend.extend(ImpactTimes::legend());
+    legend.extend(times.legend_of());
     let subtitle = format!(
         "{} · {} · log force axis from 0.1 N (zero force: no contact)",
         run.identity_with_variant(),

@@ -6,6 +6,7 @@ use anyhow::{anyhow, Context, Result};
 use std::path::{Path, PathBuf};
 
 /// One Parquet table.
+#[derive(Clone)]
 pub struct Frame {
     df: DataFrame,
 }
@@ -59,6 +60,14 @@ impl Frame {
         let c = c.cast(&DataType::String).ok()?;
         let ca = c.str().ok()?;
         Some(ca.iter().map(|v| v.unwrap_or("").to_string()).collect())
+    }
+
+    /// The rows where `keep` is true.
+    pub fn filter_rows(&self, keep: &[bool]) -> Frame {
+        let mask = BooleanChunked::from_slice("keep".into(), keep);
+        Frame {
+            df: self.df.filter(&mask).unwrap_or_else(|_| DataFrame::empty()),
+        }
     }
 
     /// Whether the column exists and has at least one finite value.
@@ -220,6 +229,13 @@ pub struct Inputs {
     pub metric: Option<String>,
     /// Setup calibrations (`calibration.parquet` + `calibration.json` of run folders).
     pub calibrations: Vec<CalibrationData>,
+    /// The scenario file these inputs are the part of, when `plot` split a folder by file.
+    pub scenario: Option<String>,
+    /// A sweep's `manifest.json` (the resolved scenario points of every file).
+    pub manifest: Option<serde_json::Value>,
+    /// `reference.json` next to `reference.parquet`: scenario, timing, the stated direction
+    /// values.
+    pub reference_about: Option<serde_json::Value>,
 }
 
 /// A setup's calibration, as `refspread run` writes it: the nominal run's pad and box angular
@@ -231,6 +247,11 @@ pub struct CalibrationData {
     pub skin_thickness: f64,
     pub feasible: bool,
     pub frame: Frame,
+    /// The scenario's name (`calibration.json`), empty if unknown.
+    pub scenario: String,
+    /// The feasibility tolerance on ‖ω_pad − ω_box‖ (rad/s) the calibration applied, if
+    /// `calibration.json` states it.
+    pub tolerance_angvel: Option<f64>,
 }
 
 /// The calibration of a run folder, if it has one.
@@ -259,12 +280,24 @@ fn read_calibration(dir: &Path) -> Option<Result<CalibrationData>> {
             fmt_value(skin_thickness * 1e3),
             if feasible { "" } else { " (infeasible)" }
         );
+        let scenario = setup
+            .and_then(|s| s.get("scenario"))
+            .and_then(|x| x.as_str())
+            .unwrap_or_default()
+            .to_string();
+        let tolerance_angvel = json
+            .as_ref()
+            .and_then(|v| v.get("tolerances"))
+            .and_then(|t| t.get("relative_angvel"))
+            .and_then(|x| x.as_f64());
         Ok(CalibrationData {
             label,
             pad_side,
             skin_thickness,
             feasible,
             frame,
+            scenario,
+            tolerance_angvel,
         })
     })())
 }
@@ -519,13 +552,14 @@ pub fn discover(input: &Path) -> Result<Inputs> {
     let mut runs = Vec::new();
     let mut table = None;
     let mut calibrations = Vec::new();
+    let mut reference_about = None;
     let mut subdirs: Vec<PathBuf> = std::fs::read_dir(input)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir())
         .collect();
     subdirs.sort();
     for dir in std::iter::once(input.to_path_buf()).chain(subdirs.iter().cloned()) {
-        for name in ["manifest.json", "summary.json"] {
+        for name in ["manifest.json", "summary.json", "calibration.json"] {
             if let Some(v) = read_json(&dir.join(name)) {
                 jsons.push(v);
             }
@@ -533,7 +567,10 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         let rp = dir.join("reference.parquet");
         if reference.is_none() && rp.is_file() {
             match Frame::read(&rp) {
-                Ok(f) => reference = Some(f),
+                Ok(f) => {
+                    reference = Some(f);
+                    reference_about = read_json(&dir.join("reference.json"));
+                }
                 Err(e) => notes.push(format!("{e:#}")),
             }
         }
@@ -557,6 +594,10 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         }
     }
     runs.extend(read_sweep_traces(&input.join("traces"), table.as_ref()));
+    // the reference's own timing first, then a manifest's or a calibration's
+    if let Some(v) = &reference_about {
+        jsons.insert(0, v.clone());
+    }
     let tau = jsons
         .iter()
         .find_map(|v| find_number(v, "tau"))
@@ -565,6 +606,7 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         .iter()
         .find_map(|v| find_number(v, "post_state_time"))
         .unwrap_or(tau + 0.01);
+    let manifest = read_json(&input.join("manifest.json"));
     Ok(Inputs {
         reference,
         runs,
@@ -574,5 +616,156 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         notes,
         metric: None,
         calibrations,
+        scenario: None,
+        manifest,
+        reference_about,
     })
+}
+
+/// The scenario files a folder's inputs come from, in first-seen order: the runs table's
+/// `scenario` column, the runs, the calibrations and the reference (names as the outputs
+/// record them; unnamed inputs count as none).
+pub fn scenario_names(inp: &Inputs) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    let mut add = |n: &str| {
+        if !n.is_empty() && !names.iter().any(|x| x == n) {
+            names.push(n.to_string());
+        }
+    };
+    if let Some(t) = &inp.table {
+        for n in t.str("scenario").unwrap_or_default() {
+            add(&n);
+        }
+    }
+    for r in &inp.runs {
+        add(&r.scenario);
+    }
+    for c in &inp.calibrations {
+        add(&c.scenario);
+    }
+    if let Some(n) = reference_scenario(inp) {
+        add(&n);
+    }
+    names
+}
+
+fn reference_scenario(inp: &Inputs) -> Option<String> {
+    inp.reference.as_ref()?;
+    let v = inp.reference_about.as_ref()?.get("scenario")?.as_str()?;
+    Some(v.to_string())
+}
+
+/// The resolved points of one scenario file in a manifest.
+pub fn manifest_points<'a>(
+    manifest: &'a serde_json::Value,
+    scenario: &str,
+) -> Option<&'a Vec<serde_json::Value>> {
+    manifest
+        .get("scenarios")?
+        .as_array()?
+        .iter()
+        .find(|s| s.get("name").and_then(|n| n.as_str()) == Some(scenario))?
+        .get("points")?
+        .as_array()
+}
+
+/// A timing field of a resolved scenario point (`timing.tau`, …).
+pub fn point_timing<'a>(
+    point: &'a serde_json::Value,
+    field: &str,
+) -> Option<&'a serde_json::Value> {
+    point.get("scenario")?.get("timing")?.get(field)
+}
+
+/// A folder's inputs split by scenario file: `(everything but the runs, one part per file)`,
+/// each part with its file's rows of the runs table, its runs, calibrations and reference and
+/// its own τ; no parts when the inputs come from one file (or do not say).
+pub fn split_by_scenario(mut inp: Inputs) -> (Inputs, Vec<(String, Inputs)>) {
+    let names = scenario_names(&inp);
+    if names.len() <= 1 {
+        inp.scenario = names.into_iter().next();
+        return (inp, Vec::new());
+    }
+    let ref_scenario = reference_scenario(&inp);
+    let mut runs = std::mem::take(&mut inp.runs);
+    let column = inp.table.as_ref().and_then(|t| t.str("scenario"));
+    let mut parts = Vec::new();
+    for name in names {
+        let table = match (&inp.table, &column) {
+            (Some(t), Some(c)) if c.iter().any(|x| *x == name) => {
+                let keep: Vec<bool> = c.iter().map(|x| *x == name).collect();
+                Some(t.filter_rows(&keep))
+            }
+            _ => None,
+        };
+        let (mine, rest): (Vec<RunData>, Vec<RunData>) =
+            runs.into_iter().partition(|r| r.scenario == name);
+        runs = rest;
+        let timing = |field: &str| {
+            let points = manifest_points(inp.manifest.as_ref()?, &name)?;
+            point_timing(points.first()?, field)?.as_f64()
+        };
+        let own_reference = ref_scenario.as_deref() == Some(name.as_str());
+        let tau = timing("tau").unwrap_or(inp.tau);
+        parts.push((
+            name.clone(),
+            Inputs {
+                reference: own_reference.then(|| inp.reference.clone()).flatten(),
+                runs: mine,
+                table,
+                tau,
+                t_post_state: timing("post_state_time").unwrap_or(tau + 0.01),
+                notes: Vec::new(),
+                metric: inp.metric.clone(),
+                calibrations: Vec::new(),
+                scenario: Some(name),
+                manifest: inp.manifest.clone(),
+                reference_about: own_reference.then(|| inp.reference_about.clone()).flatten(),
+            },
+        ));
+    }
+    // runs without a scenario name stay with the whole folder
+    inp.runs = runs;
+    (inp, parts)
+}
+
+/// The unit of a sweep-axis column (`perturbations.box_offset_y` → `m`) from the scenario
+/// field table the runs table's axis columns are named after (its schema, like the metric
+/// table for the metric columns); `None` for a dimensionless or unknown field.
+pub fn axis_unit(column: &str) -> Option<&'static str> {
+    let (section, key) = column.rsplit_once('.')?;
+    let sec = crate::scenario::SECTIONS.iter().find(|s| {
+        s.path == section
+            || s.path
+                .strip_suffix("<task>")
+                .is_some_and(|p| section.starts_with(p))
+    })?;
+    let unit = sec.fields.iter().find(|f| f.key == key)?.unit;
+    (!matches!(unit, "" | "–" | "-")).then_some(unit)
+}
+
+/// The short name of a sweep axis: the field name (`box_offset_y`), with the task for the
+/// gains (`direction weight`).
+pub fn axis_short(column: &str) -> String {
+    match column.strip_prefix("gains.") {
+        Some(rest) => rest.replace('.', " "),
+        None => column.rsplit('.').next().unwrap_or(column).to_string(),
+    }
+}
+
+/// A sweep axis for a figure: its field name and unit (`box_offset_y (m)`).
+pub fn axis_label(column: &str) -> String {
+    let short = axis_short(column);
+    match axis_unit(column) {
+        Some(u) => format!("{short} ({u})"),
+        None => short.to_string(),
+    }
+}
+
+/// The distinct finite values of a column, sorted.
+pub fn distinct(v: &[f64]) -> Vec<f64> {
+    let mut d: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    d.sort_by(|a, b| a.total_cmp(b));
+    d.dedup();
+    d
 }

@@ -15,11 +15,14 @@
 //!   [`peaking`], [`summary`], [`torques`], [`contact`], [`paired`], [`mismatch`],
 //!   [`robustness`], [`skin`]), and [`build`], the dispatch from a kind to its builder.
 
+pub mod box_tracking;
 pub mod build;
 pub mod canvas;
 pub mod catalog;
 pub mod contact;
 pub mod data;
+pub mod impact_map;
+pub mod intermediate;
 pub mod markers;
 pub mod mismatch;
 pub mod modes;
@@ -33,6 +36,7 @@ pub mod skin;
 pub mod summary;
 pub mod torques;
 pub mod tracking;
+pub mod transition;
 pub mod velocity;
 
 pub use canvas::{register_fonts, Format, FONT_BYTES};
@@ -118,27 +122,99 @@ pub fn plot_dir_report_with(
             input.display()
         );
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut report = Report {
         notes: inp.notes.clone(),
         ..Report::default()
     };
-    for spec in &FIGURES {
-        if spec.kind == catalog::FigureKind::RobustnessMap {
-            match robustness::from_inputs(&inp, opts, out, format) {
+    let (whole, files) = data::split_by_scenario(inp);
+    if files.is_empty() {
+        draw_kinds(&whole, opts, out, format, "", |_| true, &mut report)?;
+        return Ok(report);
+    }
+    // several scenario files: one folder per file, never a figure across them, except the
+    // comparisons that are across files by design
+    for (name, part) in &files {
+        if part.reference.is_none() && part.runs.is_empty() && part.table.is_none() {
+            report.notes.push(format!(
+                "{name}: only a calibration (drawn across the files, in skin_feasibility)"
+            ));
+            continue;
+        }
+        let dir = out.join(folder_name(name));
+        let prefix = format!("{}/", folder_name(name));
+        draw_kinds(
+            part,
+            opts,
+            &dir,
+            format,
+            &prefix,
+            |k| !k.across_files(),
+            &mut report,
+        )?;
+    }
+    draw_kinds(
+        &whole,
+        opts,
+        out,
+        format,
+        "",
+        |k| k.across_files(),
+        &mut report,
+    )?;
+    Ok(report)
+}
+
+/// The folder of a scenario file's figures: its name, with anything but letters, digits, `-`,
+/// `_` and `.` replaced.
+pub fn folder_name(scenario: &str) -> String {
+    scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Draws the kinds `which` selects into `out` (created on the first figure); skipped kinds are
+/// reported as `<prefix><name>`.
+fn draw_kinds(
+    inp: &data::Inputs,
+    opts: &Options,
+    out: &Path,
+    format: Format,
+    prefix: &str,
+    which: impl Fn(FigureKind) -> bool,
+    report: &mut Report,
+) -> Result<()> {
+    let mkdir =
+        || std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()));
+    for spec in FIGURES.iter().filter(|s| which(s.kind)) {
+        let skipped = |why: String| (format!("{prefix}{}", spec.name), why);
+        if spec.kind == FigureKind::RobustnessMap {
+            mkdir()?;
+            match robustness::from_inputs(inp, opts, out, format) {
                 Ok(files) => report.files.extend(files),
-                Err(why) => report.skipped.push((spec.name.to_string(), why)),
+                Err(why) => report.skipped.push(skipped(why)),
             }
             continue;
         }
-        match build::build(spec.kind, &inp) {
+        match build::build(spec.kind, inp) {
             Ok(figs) => {
+                mkdir()?;
                 for f in figs {
                     report.files.extend(f.render(out, format)?);
                 }
             }
-            Err(why) => report.skipped.push((spec.name.to_string(), why)),
+            Err(why) => report.skipped.push(skipped(why)),
         }
     }
-    Ok(report)
+    // a folder the map's check created but nothing was drawn into
+    if std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_none()) {
+        let _ = std::fs::remove_dir(out);
+    }
+    Ok(())
 }

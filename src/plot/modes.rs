@@ -124,7 +124,7 @@ pub fn mode_bar(inp: &Inputs) -> Built {
     for m in ["ante", "intermediate", "post"] {
         legend.push(LegendEntry::filled(m, mode_color(m)));
     }
-    legend.extend(ImpactTimes::legend());
+    legend.extend(times.legend_of());
     let n = panels.len();
     let dur = run
         .number("intermediate_duration")

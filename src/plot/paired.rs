@@ -3,12 +3,11 @@
 
 use super::canvas::{Built, Content, Figure, LegendEntry, Panel};
 use super::catalog::FigureKind;
-use super::data::{outcomes, Inputs};
-use super::palette::{outcome_legend, outcome_rgb, BLACK_};
-use super::select::order_variants;
+use super::data::Inputs;
+use super::palette::{outcome_legend, outcome_rgb, BLACK_, TIMEOUT_RING};
+use super::select::Study;
 use crate::outcome::Outcome;
-use crate::sweep::compare::{self, CompareOptions};
-use plotters::style::RGBColor;
+use crate::sweep::compare::{self, CompareOptions, Comparison};
 
 /// The metrics of `paired_difference`: (column, label, unit, scale).
 const PAIRED_METRICS: [(&str, &str, &str, f64); 3] = [
@@ -22,21 +21,119 @@ const PAIRED_METRICS: [(&str, &str, &str, f64); 3] = [
     ("final_box_pos_err", "final box position error", "mm", 1e3),
 ];
 
+/// What the panels of the figure drew (for the legend and the caption).
+#[derive(Default)]
+struct Drawn {
+    outcomes: Vec<Option<Outcome>>,
+    pairs: usize,
+    /// Pairs with a run through the intermediate timeout, with a failed baseline run.
+    timeouts: usize,
+    baseline_failed: usize,
+}
+
+/// The pairing of a study: the baseline variant, the others, and each row's baseline partner.
+struct Pairing<'a> {
+    st: Study<'a>,
+    baseline: String,
+    others: Vec<String>,
+    partner: Vec<Option<usize>>,
+    cmp: Comparison,
+}
+
+/// One panel: per variant, its runs minus their baseline pair (dots by the run's outcome,
+/// failures on top, ringed where either run of the pair went through the timeout, squared where
+/// the baseline run failed) and `compare`'s median with its bootstrap interval.
+fn metric_panel(
+    pr: &Pairing,
+    m: &str,
+    label: &str,
+    unit: &str,
+    scale: f64,
+    d: &mut Drawn,
+) -> Option<Panel> {
+    let st = &pr.st;
+    let vals = st.table.f64(m)?;
+    let (mut samples, mut colors, mut rings, mut squares, mut intervals) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut dropped = 0;
+    for v in &pr.others {
+        let mut rows: Vec<(usize, usize)> = Vec::new();
+        for i in (0..vals.len()).filter(|&i| &st.variant[i] == v) {
+            match pr.partner[i].filter(|&j| (vals[i] - vals[j]).is_finite()) {
+                Some(j) => rows.push((i, j)),
+                None => dropped += 1,
+            }
+        }
+        rows.sort_by_key(|&(i, _)| st.failed(i));
+        samples.push(
+            rows.iter()
+                .map(|&(i, j)| (vals[i] - vals[j]) * scale)
+                .collect::<Vec<_>>(),
+        );
+        colors.push(
+            rows.iter()
+                .map(|&(i, _)| outcome_rgb(st.outcomes[i]))
+                .collect(),
+        );
+        let ring: Vec<bool> = rows
+            .iter()
+            .map(|&(i, j)| st.via_timeout[i] || st.via_timeout[j])
+            .collect();
+        let square: Vec<bool> = rows.iter().map(|&(_, j)| st.failed(j)).collect();
+        d.timeouts = d.timeouts.max(ring.iter().filter(|r| **r).count());
+        d.baseline_failed = d.baseline_failed.max(square.iter().filter(|r| **r).count());
+        d.pairs = d.pairs.max(rows.len());
+        d.outcomes.extend(rows.iter().map(|&(i, _)| st.outcomes[i]));
+        rings.push(ring);
+        squares.push(square);
+        let diff = pr
+            .cmp
+            .variants
+            .iter()
+            .find(|x| &x.variant == v)
+            .and_then(|x| x.metrics.iter().find(|s| s.metric == m))
+            .and_then(|s| s.diff);
+        intervals.push(diff.map(|d| (d.median * scale, d.lo * scale, d.hi * scale)));
+    }
+    if samples.iter().all(|s| s.is_empty()) {
+        return None;
+    }
+    let caption = if dropped > 0 {
+        format!("{label} ({dropped} runs without a pair or a value not shown)")
+    } else {
+        label.to_string()
+    };
+    let content = Content::Intervals {
+        categories: pr.others.clone(),
+        samples,
+        sample_colors: colors,
+        sample_rings: rings,
+        sample_squares: squares,
+        intervals,
+    };
+    Some(Panel::with_content(
+        &caption,
+        "",
+        &format!("Δ ({unit})"),
+        content,
+    ))
+}
+
 /// Per run pair (same scenario, axis point, configuration and seed), the difference of a
 /// metric between each variant and the baseline variant, with `compare`'s median and bootstrap
 /// 95 % interval; dots coloured by the variant run's outcome.
 pub fn paired_difference(inp: &Inputs) -> Built {
-    let table = inp.table.as_ref().ok_or("no runs.parquet")?;
-    let variant = table
-        .str("variant")
-        .ok_or("runs.parquet has no `variant` column")?;
-    let variants = order_variants(variant.clone());
-    let baseline = if variants.iter().any(|v| v == compare::DEFAULT_BASELINE) {
+    let st = Study::of(inp)?;
+    let baseline = if st.variants.iter().any(|v| v == compare::DEFAULT_BASELINE) {
         compare::DEFAULT_BASELINE.to_string()
     } else {
-        variants.first().cloned().ok_or("runs.parquet is empty")?
+        st.variants
+            .first()
+            .cloned()
+            .ok_or("runs.parquet is empty")?
     };
-    let others: Vec<String> = variants
+    let others: Vec<String> = st
+        .variants
         .iter()
         .filter(|v| **v != baseline)
         .cloned()
@@ -48,106 +145,61 @@ pub fn paired_difference(inp: &Inputs) -> Built {
         baseline: baseline.clone(),
         ..CompareOptions::default()
     };
-    let cmp = compare::compare_frame(table.df(), &opts).map_err(|e| format!("{e:#}"))?;
+    let cmp = compare::compare_frame(st.table.df(), &opts).map_err(|e| format!("{e:#}"))?;
     let partner =
-        compare::baseline_partners(table.df(), &baseline).map_err(|e| format!("{e:#}"))?;
-    let outc = outcomes(table);
-    let success =
-        |o: Option<Outcome>| o.is_some_and(|o| o.class() == crate::outcome::OutcomeClass::Success);
-    let mut panels = Vec::new();
-    let mut n_pairs = 0;
-    let mut drawn: Vec<Option<Outcome>> = Vec::new();
-    let mut any_ring = false;
-    for (m, label, unit, scale) in PAIRED_METRICS {
-        let Some(vals) = table.f64(m) else { continue };
-        let mut samples = Vec::new();
-        let mut colors = Vec::new();
-        let mut intervals = Vec::new();
-        let mut rings = Vec::new();
-        let mut dropped = 0;
-        for v in &others {
-            let mut s = Vec::new();
-            let mut c = Vec::new();
-            let mut ring = Vec::new();
-            for i in (0..vals.len()).filter(|&i| &variant[i] == v) {
-                let d = partner[i]
-                    .map(|j| vals[i] - vals[j])
-                    .filter(|d| d.is_finite());
-                match d {
-                    Some(d) => {
-                        s.push(d * scale);
-                        c.push(outcome_rgb(outc[i]));
-                        drawn.push(outc[i]);
-                        let failed = partner[i].is_some_and(|j| !success(outc[j]));
-                        any_ring |= failed;
-                        ring.push(failed);
-                    }
-                    None => dropped += 1,
-                }
-            }
-            n_pairs = n_pairs.max(s.len());
-            samples.push(s);
-            colors.push(c);
-            rings.push(ring);
-            let diff = cmp
-                .variants
-                .iter()
-                .find(|x| &x.variant == v)
-                .and_then(|x| x.metrics.iter().find(|s| s.metric == m))
-                .and_then(|s| s.diff);
-            intervals.push(diff.map(|d| (d.median * scale, d.lo * scale, d.hi * scale)));
-        }
-        if samples.iter().all(|s| s.is_empty()) {
-            continue;
-        }
-        let caption = if dropped > 0 {
-            format!("{label} ({dropped} runs without a pair or a value not shown)")
-        } else {
-            label.to_string()
-        };
-        let content = Content::Intervals {
-            categories: others.clone(),
-            samples,
-            sample_colors: colors,
-            sample_rings: rings,
-            intervals,
-        };
-        let x_label = "";
-        panels.push(Panel::with_content(
-            &caption,
-            x_label,
-            &format!("Δ ({unit})"),
-            content,
-        ));
-    }
+        compare::baseline_partners(st.table.df(), &baseline).map_err(|e| format!("{e:#}"))?;
+    let pr = Pairing {
+        st,
+        baseline,
+        others,
+        partner,
+        cmp,
+    };
+    let mut d = Drawn::default();
+    let panels: Vec<Panel> = PAIRED_METRICS
+        .iter()
+        .filter_map(|(m, label, unit, scale)| metric_panel(&pr, m, label, unit, *scale, &mut d))
+        .collect();
     if panels.is_empty() {
         return Err("runs.parquet has no values of the paired metrics".into());
     }
+    let baseline = &pr.baseline;
     let mut legend = vec![LegendEntry::line(
         "median difference and bootstrap 95 % interval (compare)",
         BLACK_,
     )];
-    legend.extend(outcome_legend(&drawn));
-    if any_ring {
-        legend.push(LegendEntry::line(
-            &format!("ring: the `{baseline}` run of the pair failed"),
-            RGBColor(60, 60, 60),
+    legend.extend(outcome_legend(&d.outcomes));
+    let mut parts = vec![
+        pr.st.scenarios(),
+        format!("each dot: one run minus its `{baseline}` pair (same seed, configuration and axis point), coloured by the run's outcome"),
+        format!("up to {} pairs", d.pairs),
+    ];
+    if d.timeouts > 0 {
+        legend.push(LegendEntry::timeout(
+            "ring: either run entered the post-impact mode at the intermediate timeout",
+            TIMEOUT_RING,
+            false,
+        ));
+        parts.push(format!(
+            "up to {} ringed pairs per variant with a run through the intermediate timeout",
+            d.timeouts
         ));
     }
-    let scen: Vec<String> = {
-        let mut s = table.str("scenario").unwrap_or_default();
-        s.sort();
-        s.dedup();
-        s
-    };
-    let subtitle = format!(
-        "{} · each dot: one run minus its `{baseline}` pair (same seed, configuration and axis point), coloured by the run's outcome · up to {n_pairs} pairs",
-        if scen.is_empty() { "sweep".to_string() } else { scen.join(", ") },
-    );
+    if d.baseline_failed > 0 {
+        legend.push(LegendEntry::marker(
+            &format!("square: the `{baseline}` run failed"),
+            BLACK_,
+            super::canvas::Marker::Square,
+        ));
+    }
+    let axes = pr.st.pooled_note();
+    if !axes.is_empty() {
+        parts.push(axes);
+    }
     let n = panels.len();
     let kind = FigureKind::PairedDifference;
     let title = format!("{}: variant − {baseline}", kind.title());
     Ok(vec![Figure::new(kind.name(), &title, panels, (n, 1))
         .legend(legend)
-        .subtitle(&subtitle)])
+        .subtitle(&parts.join(" · "))])
 }

@@ -162,16 +162,7 @@ pub fn error_peaking(inp: &Inputs) -> Built {
                 p = p.x_range(a, b);
             }
             if let Some(r) = runs.iter().find(|r| &r.group == group) {
-                p = with_impact_markers(
-                    p,
-                    &ImpactTimes {
-                        t1: *t1,
-                        t2: None,
-                        t3: None,
-                        post: None,
-                    },
-                    inp.tau,
-                );
+                p = with_impact_markers(p, &ImpactTimes::first_impact(*t1), inp.tau);
                 if row == 0 {
                     let short = what.split(',').next().unwrap_or(what);
                     idents.push(format!("{short}: {}", r.identity().replace(" · ", ", ")));

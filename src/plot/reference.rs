@@ -3,7 +3,7 @@
 
 use super::canvas::{Built, Figure, LegendEntry, Panel, Series};
 use super::catalog::FigureKind;
-use super::data::{pick, Frame, Inputs, RunData, T_LABEL, XYZ};
+use super::data::{pick, Frame, Inputs, RunData, ARMS, T_LABEL, XYZ};
 use super::markers::tau_line;
 use super::palette::{GREY, XYZ_COLORS};
 use super::select::impact_run;
@@ -138,9 +138,112 @@ pub fn reference_figure(
         }
         subtitle.push_str(&tracked_note(shown));
     }
+    if quantity == "dir" {
+        let mut parts: Vec<String> = vec![subtitle.clone()];
+        parts.retain(|p| !p.is_empty());
+        parts.extend(departures(inp, r, branch));
+        subtitle = parts.join(" · ");
+    }
     Ok(vec![Figure::of(kind, panels, (1, n))
         .legend(legend)
         .subtitle(&subtitle)])
+}
+
+/// The reference's link-4 direction of an arm at the sample nearest `t` of a branch.
+fn direction_at(r: &Frame, branch: &str, arm: &str, t: f64) -> Option<[f64; 3]> {
+    let (idx, ts) = branch_rows(r, branch)?;
+    let k = (0..ts.len()).min_by(|&a, &b| (ts[a] - t).abs().total_cmp(&(ts[b] - t).abs()))?;
+    let mut u = [0.0; 3];
+    for (i, c) in XYZ.iter().enumerate() {
+        u[i] = r.f64(&format!("{arm}_dir_{c}"))?[idx[k]];
+    }
+    Some(u)
+}
+
+fn stated(v: &serde_json::Value) -> Option<[f64; 3]> {
+    let a = v.as_array()?;
+    let u = [
+        a.first()?.as_f64()?,
+        a.get(1)?.as_f64()?,
+        a.get(2)?.as_f64()?,
+    ];
+    let n = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+    (n > 1e-9).then(|| u.map(|x| x / n))
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+}
+
+fn show(u: [f64; 3]) -> String {
+    format!("({:.2}, {:.2}, {:.2})", u[0], u[1], u[2])
+}
+
+/// Where the drawn direction reference departs from the values the scenario file states (the
+/// thesis's tables 4.2 and 4.6, `reference.json`) by more than 0.02: one caption line per
+/// departure. The bench derives the direction conditions away from t0 from the kinematics (the
+/// table's values are not reachable by this arm model; they only pick the self-motion
+/// configuration).
+fn departures(inp: &Inputs, r: &Frame, branch: &str) -> Vec<String> {
+    let Some(about) = &inp.reference_about else {
+        return vec!["the directions the scenario file states are not in this folder (reference.json): departures from the thesis's table not checked".into()];
+    };
+    let timing = |k: &str| about.get("timing")?.get(k)?.as_f64();
+    let mut out = Vec::new();
+    for (arm, label) in ARMS {
+        let Some(s) = about
+            .get("stated_direction")
+            .and_then(|d| d.get(arm))
+            .and_then(|d| d.get(branch))
+        else {
+            continue;
+        };
+        let knots: &[(&str, &str, &str)] = if branch == "ante" {
+            &[("tau", "tau", "τ"), ("tf", "ante_tf", "t_f")]
+        } else {
+            &[
+                ("t_state", "post_state_time", "t_state"),
+                ("tf", "post_tf", "t_f"),
+            ]
+        };
+        let mut derived = Vec::new();
+        let mut gaps = Vec::new();
+        for (key, time, name) in knots {
+            let (Some(want), Some(t)) = (s.get(*key).and_then(stated), timing(time)) else {
+                continue;
+            };
+            let Some(got) = direction_at(r, branch, arm, t) else {
+                continue;
+            };
+            derived.push((name, got, want));
+            if dist(got, want) > 0.02 {
+                gaps.push(format!("u({name}) {} against {}", show(got), show(want)));
+            }
+        }
+        if !gaps.is_empty() {
+            out.push(format!(
+                "departs from the thesis: {label} {}",
+                gaps.join(", ")
+            ));
+        }
+        // the thesis holds the post-impact direction from t_state on; the bench's moves
+        if let [(_, a, wa), (_, b, wb)] = derived.as_slice() {
+            if branch == "post" && dist(*wa, *wb) < 1e-9 && dist(*a, *b) > 0.02 {
+                out.push(format!(
+                    "departs from the thesis: {label} u moves after t_state from {} to {}, the thesis holds it",
+                    show(*a),
+                    show(*b)
+                ));
+            }
+        }
+    }
+    if !out.is_empty() {
+        out.push(format!(
+            "drawn: derived from the kinematics; against: the scenario file's (thesis table {}), not reachable by this arm model",
+            if branch == "ante" { "4.2" } else { "4.6" }
+        ));
+    }
+    out
 }
 
 /// Darker x/y/z colours for the tracked (calibrated) reference over the planned one.

@@ -1,10 +1,11 @@
 //! `robustness_map`: where each variant stops lifting. From a sweep's `runs.parquet` with two
 //! chosen axis columns: per variant, the lifted rate in each (x, y) cell (every other axis and
-//! the seeds marginalised), with the 95 %-success boundary drawn between cells, and the
-//! difference map of each variant against a baseline variant (default `no-rs`).
+//! the seeds marginalised), with the 95 %-success boundary drawn between cells, the lifted runs
+//! that went through the intermediate timeout counted per cell, and the difference map of each
+//! variant against a baseline variant (default `no-rs`); colour bars for both scales.
 
 use super::canvas::{render as render_drawing, Drawing, Format};
-use super::data::{axis_columns, Frame};
+use super::data::{axis_columns, axis_label, distinct, Frame};
 use crate::outcome::Outcome;
 use anyhow::{anyhow, bail, Result};
 use plotters::coord::Shift;
@@ -16,14 +17,18 @@ use std::path::{Path, PathBuf};
 pub const SUCCESS_LEVEL: f64 = 0.95;
 
 const FONT: &str = "sans-serif";
+/// Width of the colour-bar strip at the right (px).
+const BAR_STRIP: u32 = 150;
 
 /// The lifted counts of one variant on the (x, y) grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RateGrid {
     pub variant: String,
-    /// `lifted[iy][ix]`, `runs[iy][ix]`.
+    /// `lifted[iy][ix]`, `runs[iy][ix]`, and the lifted runs that entered the post-impact mode
+    /// at the intermediate timeout `timeout[iy][ix]`.
     pub lifted: Vec<Vec<usize>>,
     pub runs: Vec<Vec<usize>>,
+    pub timeout: Vec<Vec<usize>>,
 }
 
 impl RateGrid {
@@ -35,6 +40,10 @@ impl RateGrid {
         } else {
             self.lifted[iy][ix] as f64 / n as f64
         }
+    }
+
+    fn total(v: &[Vec<usize>]) -> usize {
+        v.iter().flatten().sum()
     }
 }
 
@@ -48,14 +57,16 @@ pub struct MapData {
     pub grids: Vec<RateGrid>,
 }
 
-fn distinct(v: &[f64]) -> Vec<f64> {
-    let mut d: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    d.sort_by(|a, b| a.total_cmp(b));
-    d.dedup();
-    d
+/// The axis columns of a runs table that vary (two or more values).
+pub fn varying_axes(runs: &Frame) -> Vec<String> {
+    axis_columns(runs)
+        .into_iter()
+        .filter(|c| runs.f64(c).is_some_and(|v| distinct(&v).len() >= 2))
+        .collect()
 }
 
-/// Counts lifted runs per variant and (x, y) cell.
+/// Counts lifted runs per variant and (x, y) cell; refuses axes the table lacks, a constant
+/// axis and axes that never vary together.
 pub fn map_data(runs: &Frame, x_axis: &str, y_axis: &str) -> Result<MapData> {
     let axes = axis_columns(runs);
     for a in [x_axis, y_axis] {
@@ -85,7 +96,29 @@ pub fn map_data(runs: &Frame, x_axis: &str, y_axis: &str) -> Result<MapData> {
     let outcome = runs
         .str("outcome")
         .ok_or_else(|| anyhow!("runs.parquet has no `outcome` column"))?;
-    let (xs, ys) = (distinct(&x), distinct(&y));
+    // only rows where both axes have a value: axes of different files never co-occur
+    let both: Vec<usize> = (0..runs.height())
+        .filter(|&i| x[i].is_finite() && y[i].is_finite())
+        .collect();
+    let (xs, ys) = (
+        distinct(&both.iter().map(|&i| x[i]).collect::<Vec<_>>()),
+        distinct(&both.iter().map(|&i| y[i]).collect::<Vec<_>>()),
+    );
+    if both.is_empty() {
+        bail!("robustness_map: `{x_axis}` and `{y_axis}` never have values in the same run (axes of different scenario files)");
+    }
+    for (a, v) in [(x_axis, &xs), (y_axis, &ys)] {
+        if v.len() < 2 {
+            bail!(
+                "robustness_map: `{a}` is constant where both axes have values ({})",
+                v.len()
+            );
+        }
+    }
+    let n = runs.height();
+    let timed = runs
+        .f64("intermediate_timed_out")
+        .unwrap_or_else(|| vec![f64::NAN; n]);
     let mut order: Vec<String> = Vec::new();
     for v in &variant {
         if !order.contains(v) {
@@ -99,9 +132,10 @@ pub fn map_data(runs: &Frame, x_axis: &str, y_axis: &str) -> Result<MapData> {
             variant: v.clone(),
             lifted: empty(),
             runs: empty(),
+            timeout: empty(),
         })
         .collect();
-    for i in 0..runs.height() {
+    for &i in &both {
         let (Some(ix), Some(iy)) = (
             xs.iter().position(|v| *v == x[i]),
             ys.iter().position(|v| *v == y[i]),
@@ -112,6 +146,9 @@ pub fn map_data(runs: &Frame, x_axis: &str, y_axis: &str) -> Result<MapData> {
         grids[g].runs[iy][ix] += 1;
         if outcome[i].parse::<Outcome>().ok() == Some(Outcome::Lifted) {
             grids[g].lifted[iy][ix] += 1;
+            if timed[i] == 1.0 {
+                grids[g].timeout[iy][ix] += 1;
+            }
         }
     }
     Ok(MapData {
@@ -156,21 +193,38 @@ fn cell_label(values: &[f64], v: f64) -> String {
     super::canvas::fmt_tick(values[i as usize])
 }
 
-/// One heat-map panel: cells coloured by `value(ix, iy)`, labelled with `label(ix, iy)`, and the
-/// segments between cells where `inside` changes (the success boundary), if given.
-#[allow(clippy::too_many_arguments)]
+/// What a heat-map panel draws per cell: its colour, its label, a second smaller line (the
+/// timeouts), and whether it is inside the success region (the boundary is drawn where that
+/// changes).
+struct Cells<'a> {
+    color: &'a dyn Fn(usize, usize) -> RGBColor,
+    label: &'a dyn Fn(usize, usize) -> String,
+    note: &'a dyn Fn(usize, usize) -> String,
+    inside: Option<&'a dyn Fn(usize, usize) -> bool>,
+}
+
+/// One heat-map panel: cells coloured and labelled by `cells`, with the segments between cells
+/// where `inside` changes (the success boundary), if given.
 fn heat_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
     m: &MapData,
-    color: &dyn Fn(usize, usize) -> RGBColor,
-    label: &dyn Fn(usize, usize) -> String,
-    inside: Option<&dyn Fn(usize, usize) -> bool>,
+    cells: &Cells,
 ) -> Result<()> {
     let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
     let (nx, ny) = (m.xs.len(), m.ys.len());
+    // the title shrunk (not below 12 px) until it fits the panel
+    let aw = area.dim_in_pixel().0;
+    let mut size = 20;
+    while size > 12 {
+        let font: TextStyle = (FONT, size).into_font().into();
+        match area.estimate_text_size(title, &font) {
+            Ok((tw, _)) if tw + 16 > aw => size -= 1,
+            _ => break,
+        }
+    }
     let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 20))
+        .caption(title, (FONT, size))
         .margin(10)
         .x_label_area_size(45)
         .y_label_area_size(60)
@@ -178,6 +232,7 @@ fn heat_panel<DB: DrawingBackend>(
         .map_err(pe)?;
     let xs = m.xs.clone();
     let ys = m.ys.clone();
+    let (x_desc, y_desc) = (axis_label(&m.x_axis), axis_label(&m.y_axis));
     chart
         .configure_mesh()
         .disable_mesh()
@@ -185,8 +240,8 @@ fn heat_panel<DB: DrawingBackend>(
         .y_labels(ny)
         .x_label_formatter(&|v| cell_label(&xs, *v))
         .y_label_formatter(&|v| cell_label(&ys, *v))
-        .x_desc(m.x_axis.as_str())
-        .y_desc(m.y_axis.as_str())
+        .x_desc(x_desc.as_str())
+        .y_desc(y_desc.as_str())
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 16))
         .draw()
@@ -197,22 +252,33 @@ fn heat_panel<DB: DrawingBackend>(
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(x0, y0), (x0 + 1.0, y0 + 1.0)],
-                    color(ix, iy).filled(),
+                    (cells.color)(ix, iy).filled(),
                 )))
                 .map_err(pe)?;
+            let note = (cells.note)(ix, iy);
+            let at = |dy: f64| (x0 + 0.5, y0 + 0.5 + dy);
+            let dy = if note.is_empty() { 0.0 } else { 0.12 };
+            let font = |size: u32| {
+                (FONT, size)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Center, VPos::Center))
+            };
             chart
                 .draw_series(std::iter::once(Text::new(
-                    label(ix, iy),
-                    (x0 + 0.5, y0 + 0.5),
-                    (FONT, 14)
-                        .into_font()
-                        .color(&BLACK)
-                        .pos(Pos::new(HPos::Center, VPos::Center)),
+                    (cells.label)(ix, iy),
+                    at(dy),
+                    font(14),
                 )))
                 .map_err(pe)?;
+            if !note.is_empty() {
+                chart
+                    .draw_series(std::iter::once(Text::new(note, at(-0.18), font(11))))
+                    .map_err(pe)?;
+            }
         }
     }
-    if let Some(inside) = inside {
+    if let Some(inside) = cells.inside {
         let edge = |a: (f64, f64), b: (f64, f64)| {
             PathElement::new(vec![a, b], ShapeStyle::from(&BLACK).stroke_width(4))
         };
@@ -234,8 +300,59 @@ fn heat_panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// A vertical colour bar: `color(v)` for v from `lo` (bottom) to `hi` (top), ticks labelled
+/// with `label`.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    (lo, hi): (f64, f64),
+    color: &dyn Fn(f64) -> RGBColor,
+    label: &dyn Fn(f64) -> String,
+) -> Result<()> {
+    let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
+    let (_, h) = area.dim_in_pixel();
+    let (x0, x1) = (20, 45);
+    let (y0, y1) = (40i32, h as i32 - 30);
+    let steps = 100;
+    for k in 0..steps {
+        let f = k as f64 / steps as f64;
+        let ya = y1 - ((y1 - y0) as f64 * f) as i32;
+        let yb = y1 - ((y1 - y0) as f64 * (f + 1.0 / steps as f64)) as i32;
+        area.draw(&Rectangle::new(
+            [(x0, yb), (x1, ya)],
+            color(lo + f * (hi - lo)).filled(),
+        ))
+        .map_err(pe)?;
+    }
+    area.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))
+        .map_err(pe)?;
+    let font = (FONT, 14).into_font().color(&BLACK);
+    for k in 0..=4 {
+        let v = lo + (hi - lo) * k as f64 / 4.0;
+        let y = y1 - ((y1 - y0) as f64 * k as f64 / 4.0) as i32;
+        area.draw(&PathElement::new(
+            vec![(x1, y), (x1 + 5, y)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(pe)?;
+        area.draw(&Text::new(
+            label(v),
+            (x1 + 8, y),
+            font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+        ))
+        .map_err(pe)?;
+    }
+    area.draw(&Text::new(
+        title.to_string(),
+        (5, 12),
+        (FONT, 14).into_font().color(&BLACK),
+    ))
+    .map_err(pe)?;
+    Ok(())
+}
+
 /// Draws the map on any backend: one rate panel per variant (top row), one difference panel
-/// per variant against `baseline` (bottom row).
+/// per variant against `baseline` (bottom row), the colour bars at the right.
 pub fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     m: &MapData,
@@ -247,21 +364,30 @@ pub fn draw<DB: DrawingBackend>(
     let root = root
         .titled(
             &format!(
-                "Robustness map: lifted rate per cell (%), black line at {:.0} %; {caption}",
+                "Robustness map: lifted rate per cell (%), black line at {:.0} %",
                 100.0 * SUCCESS_LEVEL
             ),
             (FONT, 24),
         )
         .map_err(pe)?;
+    let (block, root) = root.split_vertically(26);
+    block
+        .draw(&Text::new(
+            caption.to_string(),
+            (block.dim_in_pixel().0 as i32 / 2, 2),
+            (FONT, 16)
+                .into_font()
+                .color(&RGBColor(60, 60, 60))
+                .pos(Pos::new(HPos::Center, VPos::Top)),
+        ))
+        .map_err(pe)?;
+    let (w, _) = root.dim_in_pixel();
+    let (root, bars) = root.split_horizontally(w.saturating_sub(BAR_STRIP));
     let base = m.grids.iter().find(|g| g.variant == baseline);
     let others: Vec<&RateGrid> = m.grids.iter().filter(|g| g.variant != baseline).collect();
     let cols = m.grids.len().max(1);
-    let rows = if base.is_some() && !others.is_empty() {
-        2
-    } else {
-        1
-    };
-    let (top, bottom) = if rows == 2 {
+    let two_rows = base.is_some() && !others.is_empty();
+    let (top, bottom) = if two_rows {
         let (_, h) = root.dim_in_pixel();
         root.split_vertically(h / 2)
     } else {
@@ -270,46 +396,80 @@ pub fn draw<DB: DrawingBackend>(
     };
     let top_cells = top.split_evenly((1, cols));
     for (g, area) in m.grids.iter().zip(&top_cells) {
-        let n: usize = g.runs.iter().flatten().sum();
-        let l: usize = g.lifted.iter().flatten().sum();
-        let title = format!("{}: {l}/{n} lifted", g.variant);
+        let (n, l, t) = (
+            RateGrid::total(&g.runs),
+            RateGrid::total(&g.lifted),
+            RateGrid::total(&g.timeout),
+        );
+        let via = if t > 0 {
+            format!(" ({t} via timeout)")
+        } else {
+            String::new()
+        };
+        let title = format!("{}: {l}/{n} lifted{via}", g.variant);
         let inside = |ix: usize, iy: usize| g.rate(ix, iy) >= SUCCESS_LEVEL;
-        heat_panel(
-            area,
-            &title,
-            m,
-            &|ix, iy| rate_color(g.rate(ix, iy)),
-            &|ix, iy| {
-                let r = g.rate(ix, iy);
-                if r.is_finite() {
-                    format!("{:.0}", 100.0 * r)
+        let label = |ix: usize, iy: usize| {
+            let r = g.rate(ix, iy);
+            if r.is_finite() {
+                format!("{:.0}", 100.0 * r)
+            } else {
+                "–".into()
+            }
+        };
+        let note = |ix: usize, iy: usize| match g.timeout[iy][ix] {
+            0 => String::new(),
+            k => format!("{k} t/o"),
+        };
+        let cells = Cells {
+            color: &|ix, iy| rate_color(g.rate(ix, iy)),
+            label: &label,
+            note: &note,
+            inside: Some(&inside),
+        };
+        heat_panel(area, &title, m, &cells)?;
+    }
+    let (bar_top, bar_bottom) = if two_rows {
+        let (_, h) = bars.dim_in_pixel();
+        bars.split_vertically(h / 2)
+    } else {
+        let (w, h) = bars.dim_in_pixel();
+        (bars.clone(), bars.clone().shrink((0, 0), (w, h)))
+    };
+    colour_bar(&bar_top, "lifted (%)", (0.0, 1.0), &rate_color, &|v| {
+        format!("{:.0}", 100.0 * v)
+    })?;
+    if let (true, Some(b)) = (two_rows, base) {
+        let cells_area = bottom.split_evenly((1, cols));
+        for (g, area) in others.iter().zip(&cells_area) {
+            let d = |ix: usize, iy: usize| g.rate(ix, iy) - b.rate(ix, iy);
+            let label = |ix: usize, iy: usize| {
+                let v = d(ix, iy);
+                if v.is_finite() {
+                    format!("{:+.0}", 100.0 * v)
                 } else {
                     "–".into()
                 }
-            },
-            Some(&inside),
-        )?;
-    }
-    if let (2, Some(b)) = (rows, base) {
-        let cells = bottom.split_evenly((1, cols));
-        for (g, area) in others.iter().zip(&cells) {
-            let d = |ix: usize, iy: usize| g.rate(ix, iy) - b.rate(ix, iy);
+            };
+            let cells = Cells {
+                color: &|ix, iy| diff_color(d(ix, iy)),
+                label: &label,
+                note: &|_, _| String::new(),
+                inside: None,
+            };
             heat_panel(
                 area,
                 &format!("{} − {} (points)", g.variant, b.variant),
                 m,
-                &|ix, iy| diff_color(d(ix, iy)),
-                &|ix, iy| {
-                    let v = d(ix, iy);
-                    if v.is_finite() {
-                        format!("{:+.0}", 100.0 * v)
-                    } else {
-                        "–".into()
-                    }
-                },
-                None,
+                &cells,
             )?;
         }
+        colour_bar(
+            &bar_bottom,
+            &format!("− {baseline} (points)"),
+            (-1.0, 1.0),
+            &diff_color,
+            &|v| format!("{:+.0}", 100.0 * v),
+        )?;
     }
     Ok(())
 }
@@ -327,7 +487,7 @@ impl Drawing for MapFigure<'_> {
     }
     /// The other figures' 1200 × 800, wider for more than three variants.
     fn size(&self) -> (u32, u32) {
-        ((400 * self.m.grids.len()).max(1200) as u32, 800)
+        ((400 * self.m.grids.len() as u32 + BAR_STRIP).max(1200), 800)
     }
     fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         draw(root, self.m, self.baseline, self.caption)
@@ -369,8 +529,8 @@ pub fn check_axes(
 }
 
 /// The map of a sweep's runs table over the axes of `opts` (default: the first two axis
-/// columns); `Err(reason)` when the inputs cannot give one (the figure is then skipped with that
-/// reason, or, for axes the user asked for, the reason names them).
+/// columns that vary); `Err(reason)` when the inputs cannot give one (the figure is then
+/// skipped with that reason, or, for axes the user asked for, the reason names them).
 pub fn from_inputs(
     inp: &super::data::Inputs,
     opts: &super::Options,
@@ -380,29 +540,50 @@ pub fn from_inputs(
     let Some(runs) = &inp.table else {
         return Err("needs a sweep's runs.parquet".into());
     };
-    let axes = axis_columns(runs);
+    let axes = varying_axes(runs);
     let (x, y) = match (&opts.map_x, &opts.map_y) {
         (Some(x), Some(y)) => (x.clone(), y.clone()),
         (None, None) if axes.len() >= 2 => (axes[0].clone(), axes[1].clone()),
         (None, None) => {
             return Err(format!(
-                "needs a sweep with two or more axes (this one has {})",
-                axes.len()
+                "needs a sweep with two or more axes that vary (this one has {}{})",
+                axes.len(),
+                if axes.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", axes.join(", "))
+                }
             ))
         }
         _ => return Err("give both --map-x and --map-y".into()),
     };
     let m = map_data(runs, &x, &y).map_err(|e| e.to_string())?;
-    let rest: Vec<&str> = axes
+    let rest: Vec<String> = axes
         .iter()
         .filter(|a| **a != x && **a != y)
-        .map(|s| s.as_str())
+        .map(|s| axis_label(s))
         .collect();
-    let caption = if rest.is_empty() {
-        "over the seeds".to_string()
+    let mut scen = runs.str("scenario").unwrap_or_default();
+    scen.sort();
+    scen.dedup();
+    let mut caption = format!(
+        "{} · {} runs",
+        if scen.is_empty() {
+            "sweep".into()
+        } else {
+            scen.join(", ")
+        },
+        runs.height()
+    );
+    caption.push_str(&if rest.is_empty() {
+        " · over the seeds".to_string()
     } else {
-        format!("marginalised over the seeds and {}", rest.join(", "))
-    };
+        format!(" · marginalised over the seeds and {}", rest.join(", "))
+    });
+    let t: usize = m.grids.iter().map(|g| RateGrid::total(&g.timeout)).sum();
+    if t > 0 {
+        caption.push_str(&format!(" · \"n t/o\": lifted after entering the post-impact mode at the intermediate timeout ({t} runs)"));
+    }
     let baseline = opts.map_baseline.as_deref().unwrap_or("no-rs");
     render(&m, baseline, &caption, out, format).map_err(|e| e.to_string())
 }

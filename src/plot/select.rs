@@ -2,8 +2,9 @@
 //! configuration, the run groups that differ only in the variant, the most perturbed group,
 //! and the caption line that names the runs drawn.
 
-use super::data::{Inputs, RunData};
+use super::data::{distinct, outcomes, Frame, Inputs, RunData};
 use crate::control::Variant;
+use crate::outcome::Outcome;
 
 /// The variant the ante-impact figures use (the variants only differ after an impact).
 pub fn preferred_variant<'a>(runs: &[&'a RunData]) -> Option<&'a str> {
@@ -151,4 +152,156 @@ pub fn impact_group(inp: &Inputs) -> Result<Vec<&RunData>, String> {
     }
     best.map(|b| b.1)
         .ok_or_else(|| "no run with an impact (t_first_impact)".into())
+}
+
+/// The most axis values a one-axis study is faceted by (one panel each); more are pooled.
+pub const MAX_FACETS: usize = 8;
+
+/// A sweep's runs table read for the per-variant figures: the variants in the thesis's order,
+/// each row's variant, outcome and whether it reached the post-impact mode only through the
+/// intermediate timeout, and the axes that vary in it.
+pub struct Study<'a> {
+    pub table: &'a Frame,
+    /// The `variant` column.
+    pub variant: Vec<String>,
+    /// The variants, in the thesis's order.
+    pub variants: Vec<String>,
+    pub outcomes: Vec<Option<Outcome>>,
+    /// The run's intermediate mode timed out and the controller entered the post-impact mode
+    /// there (`intermediate_timed_out` = 1 with a `t_enter_post`).
+    pub via_timeout: Vec<bool>,
+    /// The axis columns with at least two values, with their distinct values.
+    pub axes: Vec<(String, Vec<f64>)>,
+}
+
+impl<'a> Study<'a> {
+    pub fn of(inp: &'a Inputs) -> Result<Study<'a>, String> {
+        let table = inp.table.as_ref().ok_or("no runs.parquet")?;
+        let variant = table
+            .str("variant")
+            .ok_or("runs.parquet has no `variant` column")?;
+        let variants = order_variants(variant.clone());
+        let n = table.height();
+        let timed = table
+            .f64("intermediate_timed_out")
+            .unwrap_or_else(|| vec![f64::NAN; n]);
+        let post = table
+            .f64("t_enter_post")
+            .unwrap_or_else(|| vec![f64::NAN; n]);
+        let via_timeout = (0..n)
+            .map(|i| timed[i] == 1.0 && post[i].is_finite())
+            .collect();
+        let axes = super::data::axis_columns(table)
+            .into_iter()
+            .filter_map(|c| {
+                let d = distinct(&table.f64(&c)?);
+                (d.len() >= 2).then_some((c, d))
+            })
+            .collect();
+        Ok(Study {
+            table,
+            outcomes: outcomes(table),
+            variant,
+            variants,
+            via_timeout,
+            axes,
+        })
+    }
+
+    /// The axis a one-axis study is faceted by (with its values), if it has one axis with at
+    /// most [`MAX_FACETS`] values.
+    pub fn facet(&self) -> Option<&(String, Vec<f64>)> {
+        match self.axes.as_slice() {
+            [a] if a.1.len() <= MAX_FACETS => Some(a),
+            _ => None,
+        }
+    }
+
+    /// The row groups of the panels: one per facet value (`(caption, rows)`), or all rows.
+    pub fn panels(&self) -> Vec<(String, Vec<usize>)> {
+        let all: Vec<usize> = (0..self.table.height()).collect();
+        let Some((col, values)) = self.facet() else {
+            return vec![(String::new(), all)];
+        };
+        let x = self.table.f64(col).unwrap_or_default();
+        values
+            .iter()
+            .map(|v| {
+                let rows = all.iter().copied().filter(|&i| x[i] == *v).collect();
+                let short = super::data::axis_short(col);
+                let unit = super::data::axis_unit(col).map_or(String::new(), |u| format!(" {u}"));
+                (
+                    format!("{short} = {}{unit}", super::data::fmt_value(*v)),
+                    rows,
+                )
+            })
+            .collect()
+    }
+
+    /// The scenario names of the table (sorted, `sweep` if none).
+    pub fn scenarios(&self) -> String {
+        let mut s = self.table.str("scenario").unwrap_or_default();
+        s.sort();
+        s.dedup();
+        s.retain(|x| !x.is_empty());
+        if s.is_empty() {
+            "sweep".into()
+        } else {
+            s.join(", ")
+        }
+    }
+
+    /// The caption part that says how the axes enter: faceted by the one axis, or pooled over
+    /// the axes (each with its number of values); empty without axes.
+    pub fn axes_note(&self) -> String {
+        if let Some((c, v)) = self.facet() {
+            return format!(
+                "one panel per {} ({} values)",
+                super::data::axis_label(c),
+                v.len()
+            );
+        }
+        self.pooled_note()
+    }
+
+    /// The caption part naming the axes a figure pools over (each with its number of
+    /// values); empty without axes.
+    pub fn pooled_note(&self) -> String {
+        if self.axes.is_empty() {
+            return String::new();
+        }
+        let list: Vec<String> = self
+            .axes
+            .iter()
+            .map(|(c, v)| format!("{} ({} values)", super::data::axis_label(c), v.len()))
+            .collect();
+        format!("pooled over {}", list.join(", "))
+    }
+
+    /// How many runs reached the post-impact mode through the intermediate timeout, and how
+    /// many of those were lifted: the caption's count.
+    pub fn timeout_note(&self, rows: &[usize]) -> Option<String> {
+        let via: Vec<usize> = rows
+            .iter()
+            .copied()
+            .filter(|&i| self.via_timeout[i])
+            .collect();
+        if via.is_empty() {
+            return None;
+        }
+        let lifted = via
+            .iter()
+            .filter(|&&i| self.outcomes[i] == Some(Outcome::Lifted))
+            .count();
+        let n = via.len();
+        Some(format!(
+            "{n} run{} entered the post-impact mode at the intermediate timeout (not at full contact), {lifted} of them lifted",
+            if n == 1 { "" } else { "s" }
+        ))
+    }
+
+    /// Whether an outcome is a failure (drawn on top of the successes).
+    pub fn failed(&self, i: usize) -> bool {
+        !self.outcomes[i].is_some_and(|o| o.class() == crate::outcome::OutcomeClass::Success)
+    }
 }

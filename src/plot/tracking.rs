@@ -20,6 +20,21 @@ fn config_legend(runs: &[&RunData], reference: bool) -> Vec<LegendEntry> {
     l
 }
 
+/// One run per initial configuration for a convergence figure (Figs 4.6–4.8, D.1, D.2): at
+/// least two configurations, else why not.
+fn convergence_runs(inp: &Inputs, direction_task: bool) -> Result<Vec<&RunData>, String> {
+    let runs = one_per_config(inp, direction_task);
+    match runs.as_slice() {
+        [] if direction_task => Err("no run traces".into()),
+        [] => Err("no runs without the direction task (`refspread run --no-direction-task`, or `sweep scenarios/direction-task.toml --traces`)".into()),
+        [r] => Err(format!(
+            "one initial configuration ({}): the figure shows the convergence from several (`sweep scenarios/thesis.toml --traces`, or run folders of several `--config`)",
+            r.config
+        )),
+        _ => Ok(runs),
+    }
+}
+
 /// Per-configuration tracking of x/y/z components of `<arm>_<quantity>_*` (Figs 4.6, 4.8).
 pub fn tracking_xyz(
     inp: &Inputs,
@@ -28,10 +43,7 @@ pub fn tracking_xyz(
     unit: &str,
     symbol: &str,
 ) -> Built {
-    let runs = one_per_config(inp, true);
-    if runs.is_empty() {
-        return Err("no run traces".into());
-    }
+    let runs = convergence_runs(inp, true)?;
     let mut panels = Vec::new();
     let mut any = false;
     for (k, c) in XYZ.iter().enumerate() {
@@ -72,10 +84,7 @@ pub fn tracking_xyz(
 
 /// Per-configuration error norms `<arm>_<err>` (Fig 4.7 shows orientation tracking).
 pub fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) -> Built {
-    let runs = one_per_config(inp, true);
-    if runs.is_empty() {
-        return Err("no run traces".into());
-    }
+    let runs = convergence_runs(inp, true)?;
     let mut panels = Vec::new();
     for (arm, label) in ARMS {
         let col = format!("{arm}_{err}");
@@ -108,14 +117,7 @@ pub fn tracking_error(inp: &Inputs, kind: FigureKind, err: &str, y_label: &str) 
 /// Joint positions of KUKA 1, one line per configuration (Fig D.1; D.2 without the direction
 /// task).
 pub fn joints_figure(inp: &Inputs, direction_task: bool) -> Built {
-    let runs = one_per_config(inp, direction_task);
-    if runs.is_empty() {
-        return Err(if direction_task {
-            "no run traces".into()
-        } else {
-            "no runs without the direction task (`refspread run --no-direction-task`, or `sweep scenarios/direction-task.toml --traces`)".into()
-        });
-    }
+    let runs = convergence_runs(inp, direction_task)?;
     let mut panels = Vec::new();
     for j in 0..7 {
         let col = format!("kuka1_q_{j}");

@@ -109,7 +109,7 @@ pub fn impact_velocity(inp: &Inputs, kind: FigureKind, spec: &ImpactSpec) -> Bui
             legend.push(LegendEntry::dashed(label, *color));
         }
     }
-    legend.extend(ImpactTimes::legend());
+    legend.extend(ImpactTimes::of(run).legend_of());
     let n = panels.len();
     let mut subtitle = run.identity_with_variant();
     if drawn.refs.iter().all(|d| !d) {

@@ -45,7 +45,24 @@ impl Figure {
                         l.push_str(" · ");
                         l.push_str(part);
                     }
-                    _ => lines.push(part.to_string()),
+                    _ if fits(part) => lines.push(part.to_string()),
+                    // a part longer than the width: wrapped at its spaces
+                    _ => {
+                        let mut cur = String::new();
+                        for word in part.split(' ') {
+                            let next = if cur.is_empty() {
+                                word.to_string()
+                            } else {
+                                format!("{cur} {word}")
+                            };
+                            if fits(&next) || cur.is_empty() {
+                                cur = next;
+                            } else {
+                                lines.push(std::mem::replace(&mut cur, word.to_string()));
+                            }
+                        }
+                        lines.push(cur);
+                    }
                 }
             }
             let line_h = size + 4;
@@ -138,13 +155,40 @@ impl Figure {
                 let e = &self.legend[i];
                 let x = x + shift;
                 if let Some(m) = e.marker {
-                    draw_marker(area, (x + 15, y), m, e.color)?;
+                    // a ringed entry: the ring on a light marker
+                    let fill = if e.hatched {
+                        RGBColor(200, 200, 200)
+                    } else {
+                        e.color
+                    };
+                    draw_marker(area, (x + 15, y), m, fill)?;
+                    if e.hatched {
+                        area.draw(&Circle::new((x + 15, y), 11, BLACK.stroke_width(2)))
+                            .map_err(pe)?;
+                    }
                 } else if e.filled {
                     area.draw(&Rectangle::new(
                         [(x, y - 9), (x + 30, y + 9)],
                         e.color.mix(0.7).filled(),
                     ))
                     .map_err(pe)?;
+                    if e.hatched {
+                        for k in 0..4 {
+                            let x0 = x + k * 10 - 9;
+                            let seg = [
+                                (x0.max(x), y + 9 - (x0.max(x) - x0)),
+                                (
+                                    (x0 + 18).min(x + 30),
+                                    y - 9 + ((x0 + 18) - (x0 + 18).min(x + 30)),
+                                ),
+                            ];
+                            area.draw(&PathElement::new(
+                                seg.to_vec(),
+                                BLACK.mix(0.7).stroke_width(2),
+                            ))
+                            .map_err(pe)?;
+                        }
+                    }
                 } else if e.dashed {
                     for k in 0..3 {
                         let x0 = x + k * 12;

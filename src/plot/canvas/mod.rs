@@ -128,6 +128,9 @@ impl Drawing for Figure {
     fn name(&self) -> &str {
         &self.name
     }
+    fn size(&self) -> (u32, u32) {
+        (WIDTH, self.height)
+    }
     fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         self.draw(root)
     }
@@ -174,6 +177,9 @@ pub struct Series {
     pub width: u32,
     /// Draw each point as this marker, without a line.
     pub marker: Option<Marker>,
+    /// With `marker`: a black ring around each marker (runs that reached the post-impact mode
+    /// through the intermediate timeout).
+    pub ring: bool,
 }
 
 /// A point marker shape.
@@ -206,7 +212,14 @@ impl Series {
             dashed: false,
             width: 2,
             marker: None,
+            ring: false,
         }
+    }
+
+    /// Markers with a black ring around each.
+    pub fn ringed(mut self) -> Series {
+        self.ring = true;
+        self
     }
 
     /// Points drawn as markers (a scatter), not joined.
@@ -258,6 +271,15 @@ pub struct VLine {
     pub color: RGBColor,
 }
 
+/// One layer of stacked bars: a count per category, filled with `color`, hatched if asked
+/// (lifted runs that went through the intermediate timeout).
+#[derive(Clone, Debug)]
+pub struct BarLayer {
+    pub color: RGBColor,
+    pub counts: Vec<f64>,
+    pub hatched: bool,
+}
+
 /// A shaded x interval.
 #[derive(Clone, Debug)]
 pub struct Band {
@@ -270,10 +292,10 @@ pub struct Band {
 #[derive(Clone, Debug)]
 pub enum Content {
     Lines(Vec<Series>),
-    /// Stacked bars: one bar per category, one stack layer per `(colour, counts)`.
+    /// Stacked bars: one bar per category, one stack layer per [`BarLayer`].
     Bars {
         categories: Vec<String>,
-        layers: Vec<(RGBColor, Vec<f64>)>,
+        layers: Vec<BarLayer>,
     },
     /// One box (quartiles, 1.5 IQR whiskers, outliers) per category, with the samples jittered.
     Boxes {
@@ -282,6 +304,8 @@ pub enum Content {
         colors: Vec<RGBColor>,
         /// Per-sample dot colours (e.g. by outcome); the box colour if empty.
         sample_colors: Vec<Vec<RGBColor>>,
+        /// Samples drawn with a black ring (runs through the intermediate timeout).
+        sample_rings: Vec<Vec<bool>>,
         /// A horizontal ceiling line `(y, label)` (e.g. the largest possible value).
         ceiling: Option<(f64, String)>,
     },
@@ -291,8 +315,10 @@ pub enum Content {
         categories: Vec<String>,
         samples: Vec<Vec<f64>>,
         sample_colors: Vec<Vec<RGBColor>>,
-        /// Samples drawn with a black ring (e.g. the pair's baseline run failed).
+        /// Samples drawn with a black ring (runs through the intermediate timeout).
         sample_rings: Vec<Vec<bool>>,
+        /// Samples drawn with a black square (e.g. the pair's baseline run failed).
+        sample_squares: Vec<Vec<bool>>,
         intervals: Vec<Option<(f64, f64, f64)>>,
     },
 }
@@ -309,6 +335,8 @@ pub struct Panel {
     pub y_range: Option<(f64, f64)>,
     /// Logarithmic y axis (values ≤ 0 are not drawn; `y_range` is in data units).
     pub log_y: bool,
+    /// Category names of a line panel's x axis (the points sit at 0, 1, …); empty: numeric.
+    pub x_ticks: Vec<String>,
 }
 
 impl Panel {
@@ -323,7 +351,14 @@ impl Panel {
             x_range: None,
             y_range: None,
             log_y: false,
+            x_ticks: Vec::new(),
         }
+    }
+
+    /// A categorical x axis for a line panel: the points at x = 0, 1, … are these categories.
+    pub fn x_ticks(mut self, names: Vec<String>) -> Panel {
+        self.x_ticks = names;
+        self
     }
 
     pub fn log_y(mut self) -> Panel {
@@ -368,6 +403,9 @@ pub struct LegendEntry {
     pub filled: bool,
     /// A point marker instead of a line (scatters).
     pub marker: Option<Marker>,
+    /// The marker (or filled square) hatched or ringed, as the runs through the intermediate
+    /// timeout are drawn.
+    pub hatched: bool,
 }
 
 impl LegendEntry {
@@ -378,6 +416,18 @@ impl LegendEntry {
             dashed: false,
             filled: false,
             marker: None,
+            hatched: false,
+        }
+    }
+
+    /// The entry of the runs through the intermediate timeout: a ringed circle (scatters) or
+    /// a hatched square (bars).
+    pub fn timeout(label: &str, color: RGBColor, bars: bool) -> LegendEntry {
+        LegendEntry {
+            hatched: true,
+            filled: bars,
+            marker: (!bars).then_some(Marker::Circle),
+            ..LegendEntry::line(label, color)
         }
     }
 
@@ -424,6 +474,8 @@ pub struct Figure {
     pub mode_bar: Option<ModeBar>,
     /// A caption line under the title: the run identity, dropped runs.
     pub subtitle: String,
+    /// Image height (px; [`HEIGHT`] unless a figure of many panel rows asks for more).
+    pub height: u32,
 }
 
 impl Figure {
@@ -436,7 +488,14 @@ impl Figure {
             legend: Vec::new(),
             mode_bar: None,
             subtitle: String::new(),
+            height: HEIGHT,
         }
+    }
+
+    /// A taller image (px), for figures of many panel rows.
+    pub fn height(mut self, h: u32) -> Figure {
+        self.height = h;
+        self
     }
 
     /// Sets the caption line under the title.

@@ -44,7 +44,7 @@ impl Panel {
                 for i in 0..categories.len() {
                     let total: f64 = layers
                         .iter()
-                        .map(|l| l.1.get(i).copied().unwrap_or(0.0))
+                        .map(|l| l.counts.get(i).copied().unwrap_or(0.0))
                         .sum();
                     yr.1 = yr.1.max(total);
                 }
@@ -95,6 +95,9 @@ impl Panel {
         if let Some(r) = self.x_range {
             let i = (r.0.max(xr.0), r.1.min(xr.1));
             xr = if i.1 > i.0 { i } else { r };
+        }
+        if !self.x_ticks.is_empty() {
+            xr = (-0.5, self.x_ticks.len() as f64 - 0.5);
         }
         (pad_x(xr), pad(yr))
     }
@@ -216,6 +219,55 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
     } else {
         p
     };
+    let (xr, yr) = panel_ranges(p);
+    let body = draw_caption(area, &p.caption)?;
+    let area = &body;
+    let labels = label_rows(area, p, xr);
+    let rows = labels.iter().map(|l| l.1 + 1).max().unwrap_or(0);
+    let mut chart = draw_axes(area, p, xr, yr, MARKER_ROW * rows as u32)?;
+    for b in &p.bands {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(b.x0.max(xr.0), yr.0), (b.x1.min(xr.1), yr.1)],
+                b.color.mix(0.15).filled(),
+            )))
+            .map_err(pe)?;
+    }
+    draw_content(&mut chart, p, xr, yr)?;
+    draw_vlines(area, &mut chart, &p.vlines, &labels, xr, yr)
+}
+
+/// The panel's caption centred at its top, shrunk (not below 16 px) until it fits; the area
+/// below it.
+fn draw_caption<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+) -> Result<DrawingArea<DB, Shift>> {
+    if caption.is_empty() {
+        return Ok(area.clone());
+    }
+    let aw = area.dim_in_pixel().0;
+    let mut size = CAPTION_SIZE;
+    while size > 16 {
+        let font: TextStyle = (FONT, size).into_font().into();
+        match area.estimate_text_size(caption, &font) {
+            Ok((tw, _)) if tw + 40 > aw => size -= 1,
+            _ => break,
+        }
+    }
+    let (top, rest) = area.split_vertically(size + 10);
+    let font = (FONT, size).into_font().color(&BLACK);
+    top.draw(&Text::new(
+        caption.to_string(),
+        (aw as i32 / 2, 4),
+        font.pos(Pos::new(HPos::Center, VPos::Top)),
+    ))
+    .map_err(pe)?;
+    Ok(rest)
+}
+
+/// The x and y ranges a panel is drawn over (y in log10 units on a log axis).
+fn panel_ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
     let (xr, mut yr) = p.data_ranges();
     if let Some(r) = p
         .y_range
@@ -231,61 +283,96 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
         }
         yr = log_range(yr);
     }
-    let mut chart = draw_axes(area, p, xr, yr)?;
-    for b in &p.bands {
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(b.x0.max(xr.0), yr.0), (b.x1.min(xr.1), yr.1)],
-                b.color.mix(0.15).filled(),
-            )))
-            .map_err(pe)?;
-    }
+    (xr, yr)
+}
+
+/// What the panel holds, drawn on its chart.
+fn draw_content<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    p: &Panel,
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> Result<()> {
+    let row = |v: &Vec<Vec<bool>>, i: usize| v.get(i).cloned().unwrap_or_default();
     match &p.content {
-        Content::Lines(series) => draw_lines(&mut chart, series, xr, yr)?,
-        Content::Bars { categories, layers } => draw_bars(&mut chart, categories.len(), layers)?,
+        Content::Lines(series) => draw_lines(chart, series, xr, yr)?,
+        Content::Bars { categories, layers } => draw_bars(chart, categories.len(), layers)?,
         Content::Boxes {
             samples,
             colors,
             sample_colors,
+            sample_rings,
             ceiling,
             ..
         } => {
             if let Some((c, label)) = ceiling {
-                draw_hline(&mut chart, *c, label, xr, RGBColor(150, 0, 0))?;
+                draw_hline(chart, *c, label, xr, RGBColor(150, 0, 0))?;
             }
             for (i, s) in samples.iter().enumerate() {
-                draw_box(
-                    &mut chart,
-                    i as f64,
-                    s,
-                    colors.get(i).copied().unwrap_or(PALETTE[0]),
-                    sample_colors.get(i).map(|v| v.as_slice()).unwrap_or(&[]),
-                )?;
+                let color = colors.get(i).copied().unwrap_or(PALETTE[0]);
+                let dots = sample_colors.get(i).map(|v| v.as_slice()).unwrap_or(&[]);
+                draw_box(chart, i as f64, s, color, dots, &row(sample_rings, i))?;
             }
         }
         Content::Intervals {
             samples,
             sample_colors,
             sample_rings,
+            sample_squares,
             intervals,
             ..
         } => {
-            if p.log_y {
-                // no zero on a log axis
-            } else {
-                draw_hline(&mut chart, 0.0, "", xr, GREY)?;
+            if !p.log_y {
+                draw_hline(chart, 0.0, "", xr, GREY)?;
             }
             for (i, s) in samples.iter().enumerate() {
                 let cols = sample_colors.get(i).map(|v| v.as_slice()).unwrap_or(&[]);
-                let rings = sample_rings.get(i).map(|v| v.as_slice()).unwrap_or(&[]);
-                draw_dots(&mut chart, i as f64, 0.3, s, cols, rings, PALETTE[0])?;
+                let (rings, squares) = (row(sample_rings, i), row(sample_squares, i));
+                draw_dots(chart, i as f64, 0.3, s, cols, &rings, &squares, PALETTE[0])?;
                 if let Some(Some(iv)) = intervals.get(i) {
-                    draw_interval(&mut chart, i as f64, *iv)?;
+                    draw_interval(chart, i as f64, *iv)?;
                 }
             }
         }
     }
-    draw_vlines(&mut chart, &p.vlines, xr, yr)
+    Ok(())
+}
+
+/// Height of one row of marker labels above the plot (px).
+const MARKER_ROW: u32 = 22;
+/// Left margin plus y label area of a panel's chart (px), as [`draw_axes`] builds it.
+const PLOT_LEFT: i32 = 10 + 95;
+/// Right margin of a panel's chart (px).
+const PLOT_RIGHT: i32 = 20;
+
+/// The labelled marker lines inside the x range with the row (from 0, nearest the plot) of
+/// their label in the strip above the plot: each label centred on its line, in the first row
+/// where it does not overlap a label already placed (at most three rows).
+fn label_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    xr: (f64, f64),
+) -> Vec<(usize, usize)> {
+    let font: TextStyle = (FONT, LABEL_SIZE - 2).into_font().into();
+    let width = area.dim_in_pixel().0 as i32 - PLOT_LEFT - PLOT_RIGHT;
+    let mut placed: Vec<Vec<(i32, i32)>> = vec![Vec::new(); 3];
+    let mut out = Vec::new();
+    for (i, v) in p.vlines.iter().enumerate() {
+        if v.label.is_empty() || v.x < xr.0 || v.x > xr.1 {
+            continue;
+        }
+        let px = PLOT_LEFT + ((v.x - xr.0) / (xr.1 - xr.0) * width as f64) as i32;
+        let tw = area
+            .estimate_text_size(&v.label, &font)
+            .map_or(30, |(w, _)| w as i32);
+        let span = (px - tw / 2 - 4, px + tw / 2 + 4);
+        let row = (0..3)
+            .find(|&r| placed[r].iter().all(|&(a, b)| span.1 < a || span.0 > b))
+            .unwrap_or(2);
+        placed[row].push(span);
+        out.push((i, row));
+    }
+    out
 }
 
 /// The panel's chart: caption, axes, tick labels (category names on a categorical x axis) and
@@ -295,31 +382,19 @@ fn draw_axes<'a, DB: DrawingBackend>(
     p: &Panel,
     xr: (f64, f64),
     yr: (f64, f64),
+    label_strip: u32,
 ) -> Result<Chart<'a, DB>> {
-    let categorical = !matches!(p.content, Content::Lines(_));
+    let categorical = !matches!(p.content, Content::Lines(_)) || !p.x_ticks.is_empty();
     // about one tick label per 90 px of plot width
     let n_x_labels = ((area.dim_in_pixel().0 as f64 - 125.0) / 90.0).clamp(3.0, 10.0) as usize;
     let mut builder = ChartBuilder::on(area);
     builder
-        .margin_left(10)
-        .margin_right(20)
-        .margin_top(5)
+        .margin_left(PLOT_LEFT - 95)
+        .margin_right(PLOT_RIGHT)
+        .margin_top(5 + label_strip)
         .margin_bottom(5)
         .x_label_area_size(if p.x_label.is_empty() { 35 } else { 60 })
         .y_label_area_size(95);
-    if !p.caption.is_empty() {
-        // shrunk (not below 16 px) until it fits the panel
-        let aw = area.dim_in_pixel().0;
-        let mut size = CAPTION_SIZE;
-        while size > 16 {
-            let font: TextStyle = (FONT, size).into_font().into();
-            match area.estimate_text_size(&p.caption, &font) {
-                Ok((tw, _)) if tw + 40 > aw => size -= 1,
-                _ => break,
-            }
-        }
-        builder.caption(&p.caption, (FONT, size));
-    }
     let mut chart = builder
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(pe)?;
@@ -327,7 +402,7 @@ fn draw_axes<'a, DB: DrawingBackend>(
         Content::Bars { categories, .. }
         | Content::Boxes { categories, .. }
         | Content::Intervals { categories, .. } => categories.clone(),
-        Content::Lines(_) => Vec::new(),
+        Content::Lines(_) => p.x_ticks.clone(),
     };
     let xfmt = |v: &f64| -> String {
         if categorical {
@@ -401,6 +476,11 @@ fn draw_lines<DB: DrawingBackend>(
                     && y <= yr.1
                 {
                     draw_marker(area, (x, y), m, s.color)?;
+                    if s.ring {
+                        let ring = EmptyElement::at((x, y))
+                            + Circle::new((0, 0), 11, BLACK.stroke_width(2));
+                        area.draw(&ring).map_err(pe)?;
+                    }
                 }
             }
             continue;
@@ -501,18 +581,17 @@ fn draw_segment<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Dashed vertical markers inside the x range, labels stacked one line apart.
+/// Dashed vertical markers inside the x range, their labels in the strip above the plot at
+/// the rows [`label_rows`] chose, each joined to its line by a short tick.
 fn draw_vlines<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     chart: &mut Chart<'_, DB>,
     vlines: &[VLine],
+    labels: &[(usize, usize)],
     xr: (f64, f64),
     yr: (f64, f64),
 ) -> Result<()> {
-    let mut labelled = 0;
-    for v in vlines {
-        if v.x < xr.0 || v.x > xr.1 {
-            continue;
-        }
+    for v in vlines.iter().filter(|v| v.x >= xr.0 && v.x <= xr.1) {
         chart
             .draw_series(DashedLineSeries::new(
                 vec![(v.x, yr.0), (v.x, yr.1)],
@@ -521,18 +600,25 @@ fn draw_vlines<DB: DrawingBackend>(
                 v.color.stroke_width(2),
             ))
             .map_err(pe)?;
-        if !v.label.is_empty() {
-            let font = (FONT, LABEL_SIZE).into_font().color(&v.color);
-            // successive labels one line lower, so close markers stay legible
-            let label = EmptyElement::at((v.x, yr.1))
-                + Text::new(
-                    v.label.clone(),
-                    (1, 1 + 22 * labelled),
-                    font.pos(Pos::new(HPos::Left, VPos::Top)),
-                );
-            chart.plotting_area().draw(&label).map_err(pe)?;
-            labelled += 1;
-        }
+    }
+    let base = area.get_base_pixel();
+    for &(i, row) in labels {
+        let v = &vlines[i];
+        let (px, top) = chart.backend_coord(&(v.x, yr.1));
+        let (px, top) = (px - base.0, top - base.1);
+        let y = top - 4 - (MARKER_ROW as i32) * row as i32;
+        let font = (FONT, LABEL_SIZE - 2).into_font().color(&v.color);
+        area.draw(&Text::new(
+            v.label.trim().to_string(),
+            (px, y),
+            font.pos(Pos::new(HPos::Center, VPos::Bottom)),
+        ))
+        .map_err(pe)?;
+        area.draw(&PathElement::new(
+            vec![(px, y), (px, top)],
+            v.color.stroke_width(1),
+        ))
+        .map_err(pe)?;
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Bars, boxes, sample dots, medians with intervals, point markers and horizontal lines.
 
-use super::{fmt_tick, pe, Chart, Marker, FONT, LABEL_SIZE};
+use super::{fmt_tick, pe, BarLayer, Chart, Marker, FONT, LABEL_SIZE};
 use crate::sweep::compare::quantile;
 use anyhow::Result;
 use plotters::prelude::*;
@@ -10,17 +10,23 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 pub(super) fn draw_bars<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     n_categories: usize,
-    layers: &[(RGBColor, Vec<f64>)],
+    layers: &[BarLayer],
 ) -> Result<()> {
     for i in 0..n_categories {
         let mut base = 0.0;
-        for (color, counts) in layers {
-            let c = counts.get(i).copied().unwrap_or(0.0);
+        for layer in layers {
+            let c = layer.counts.get(i).copied().unwrap_or(0.0);
             if c > 0.0 {
                 let r = [(i as f64 - 0.32, base), (i as f64 + 0.32, base + c)];
                 chart
-                    .draw_series(std::iter::once(Rectangle::new(r, color.mix(0.8).filled())))
+                    .draw_series(std::iter::once(Rectangle::new(
+                        r,
+                        layer.color.mix(0.8).filled(),
+                    )))
                     .map_err(pe)?;
+                if layer.hatched {
+                    hatch(chart, r)?;
+                }
                 chart
                     .draw_series(std::iter::once(Rectangle::new(r, BLACK.stroke_width(1))))
                     .map_err(pe)?;
@@ -45,6 +51,7 @@ pub(super) fn draw_box<DB: DrawingBackend>(
     s: &[f64],
     color: RGBColor,
     sample_colors: &[RGBColor],
+    rings: &[bool],
 ) -> Result<()> {
     let mut v: Vec<f64> = s.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
@@ -77,7 +84,7 @@ pub(super) fn draw_box<DB: DrawingBackend>(
             line((x - w / 2.0, lo), (x + w / 2.0, lo), 2),
         ])
         .map_err(pe)?;
-    draw_samples(chart, x, w, s, color, sample_colors, (lo, hi))
+    draw_samples(chart, x, w, s, color, sample_colors, rings, (lo, hi))
 }
 
 /// Quartiles and whisker ends (the most extreme samples within 1.5 IQR of the box) of sorted
@@ -100,8 +107,19 @@ fn box_stats(v: &[f64]) -> [f64; 5] {
     [q1, med, q3, lo, hi]
 }
 
-/// The finite samples as dots, deterministically jittered across the box width `w`; those
-/// beyond the whiskers `(lo, hi)` larger and black.
+/// The jitter offset of the k-th sample of n (deterministic), in [−0.5, 0.5].
+fn jitter(k: usize, n: usize) -> f64 {
+    if n > 1 {
+        ((k * 7919) % 97) as f64 / 96.0 - 0.5
+    } else {
+        0.0
+    }
+}
+
+/// The finite samples as dots, deterministically jittered across the box width `w`; with
+/// per-sample colours those, else those beyond the whiskers `(lo, hi)` larger and black; a
+/// black ring around the samples `rings` marks.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn draw_samples<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     x: f64,
@@ -109,37 +127,70 @@ pub(super) fn draw_samples<DB: DrawingBackend>(
     s: &[f64],
     color: RGBColor,
     sample_colors: &[RGBColor],
+    rings: &[bool],
     (lo, hi): (f64, f64),
 ) -> Result<()> {
     let n = s.iter().filter(|y| y.is_finite()).count();
     let by_sample = sample_colors.len() == s.len();
+    let finite: Vec<(usize, f64)> = s
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, y)| y.is_finite())
+        .collect();
+    let at = |k: usize, y: f64| (x + 0.4 * w * jitter(k, n), y);
+    chart
+        .draw_series(finite.iter().enumerate().map(|(k, &(i, y))| {
+            let c = if by_sample { sample_colors[i] } else { color };
+            let outlier = y < lo || y > hi;
+            let style = if by_sample {
+                c.filled()
+            } else if outlier {
+                BLACK.filled()
+            } else {
+                c.mix(0.8).filled()
+            };
+            let r = if outlier || by_sample { 5 } else { 3 };
+            Circle::new(at(k, y), r, style)
+        }))
+        .map_err(pe)?;
     chart
         .draw_series(
-            s.iter()
-                .copied()
+            finite
+                .iter()
                 .enumerate()
-                .filter(|(_, y)| y.is_finite())
-                .map(|(i, y)| (i, y, if by_sample { sample_colors[i] } else { color }))
-                .enumerate()
-                .map(|(k, (_, y, c))| {
-                    let j = if n > 1 {
-                        ((k * 7919) % 97) as f64 / 96.0 - 0.5
-                    } else {
-                        0.0
-                    };
-                    let outlier = y < lo || y > hi;
-                    let style = if by_sample {
-                        c.filled()
-                    } else if outlier {
-                        BLACK.filled()
-                    } else {
-                        c.mix(0.8).filled()
-                    };
-                    let r = if outlier || by_sample { 5 } else { 3 };
-                    Circle::new((x + 0.4 * w * j, y), r, style)
-                }),
+                .filter(|(_, &(i, _))| rings.get(i).copied().unwrap_or(false))
+                .map(|(k, &(_, y))| Circle::new(at(k, y), 8, BLACK.stroke_width(2))),
         )
         .map_err(pe)?;
+    Ok(())
+}
+
+/// Diagonal black hatching over a data rectangle (about every 10 px).
+fn hatch<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, r: [(f64, f64); 2]) -> Result<()> {
+    let (p0, p1) = (chart.backend_coord(&r[0]), chart.backend_coord(&r[1]));
+    let (x0, x1) = (p0.0.min(p1.0), p0.0.max(p1.0));
+    let (y0, y1) = (p0.1.min(p1.1), p0.1.max(p1.1));
+    let area = chart.plotting_area();
+    let base = area.get_base_pixel();
+    let style = BLACK.mix(0.7).stroke_width(2);
+    // lines x − y = k, clipped to the rectangle: y in [max(y0, x0 − k), min(y1, x1 − k)]
+    let mut k = x0 - y1 + 5;
+    while k < x1 - y0 {
+        let (ya, yb) = (y0.max(x0 - k), y1.min(x1 - k));
+        if ya >= yb {
+            k += 10;
+            continue;
+        }
+        let seg = vec![
+            (ya + k - base.0, ya - base.1),
+            (yb + k - base.0, yb - base.1),
+        ];
+        area.strip_coord_spec()
+            .draw(&PathElement::new(seg, style))
+            .map_err(pe)?;
+        k += 10;
+    }
     Ok(())
 }
 
@@ -225,7 +276,9 @@ pub(super) fn draw_hline<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Samples as dots jittered across ±`w` around `x`, one colour per sample (or `color`).
+/// Samples as dots jittered across ±`w` around `x`, one colour per sample (or `color`), with a
+/// black ring around those `rings` marks and a black square around those `squares` marks.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn draw_dots<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     x: f64,
@@ -233,17 +286,11 @@ pub(super) fn draw_dots<DB: DrawingBackend>(
     s: &[f64],
     colors: &[RGBColor],
     rings: &[bool],
+    squares: &[bool],
     color: RGBColor,
 ) -> Result<()> {
     let n = s.len();
-    let at = |k: usize, y: f64| {
-        let j = if n > 1 {
-            ((k * 7919) % 97) as f64 / 96.0 - 0.5
-        } else {
-            0.0
-        };
-        (x + 2.0 * w * j, y)
-    };
+    let at = |k: usize, y: f64| (x + 2.0 * w * jitter(k, n), y);
     let finite = || s.iter().enumerate().filter(|(_, y)| y.is_finite());
     chart
         .draw_series(finite().map(|(k, &y)| {
@@ -251,13 +298,20 @@ pub(super) fn draw_dots<DB: DrawingBackend>(
             Circle::new(at(k, y), 5, c.mix(0.85).filled())
         }))
         .map_err(pe)?;
+    let marked = |m: &[bool], k: usize| m.get(k).copied().unwrap_or(false);
     chart
         .draw_series(
             finite()
-                .filter(|(k, _)| rings.get(*k).copied().unwrap_or(false))
+                .filter(|(k, _)| marked(rings, *k))
                 .map(|(k, &y)| Circle::new(at(k, y), 8, BLACK.stroke_width(2))),
         )
         .map_err(pe)?;
+    let area = chart.plotting_area();
+    for (k, &y) in finite().filter(|(k, _)| marked(squares, *k)) {
+        let sq =
+            EmptyElement::at(at(k, y)) + Rectangle::new([(-9, -9), (9, 9)], BLACK.stroke_width(2));
+        area.draw(&sq).map_err(pe)?;
+    }
     Ok(())
 }
 
