@@ -66,16 +66,11 @@ const fn spec(
     }
 }
 
-/// A row of a figure drawn across the scenario files of a folder.
-const fn across(
-    kind: FigureKind,
-    name: &'static str,
-    thesis: &'static str,
-    caption: &'static str,
-) -> FigureSpec {
+/// The row of a figure drawn across the scenario files of a folder.
+const fn across(s: FigureSpec) -> FigureSpec {
     FigureSpec {
         across_files: true,
-        ..spec(kind, name, thesis, caption)
+        ..s
     }
 }
 
@@ -112,8 +107,8 @@ pub const FIGURES: [FigureSpec; 30] = {
         spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
         spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
         spec(RobustnessMap, "robustness_map", "", "Lifted rate over two sweep axes (`--map-x`, `--map-y`) per variant with the 95 % boundary, and the difference to `--map-baseline`"),
-        across(SkinFeasibility, "skin_feasibility", "Figs 4.9, 4.10", "Pads' and box's angular velocity around the impact in the calibration's nominal run, with and without skin"),
-        across(Transition, "transition", "", "The transition into the post-impact mode: the thesis's formulation against the bench's, per variant, on the same runs"),
+        across(spec(SkinFeasibility, "skin_feasibility", "Figs 4.9, 4.10", "Pads' and box's angular velocity around the impact in the calibration's nominal run, with and without skin")),
+        across(spec(Transition, "transition", "", "The transition into the post-impact mode: the thesis's formulation against the bench's, per variant, on the same runs")),
     ]
 };
 

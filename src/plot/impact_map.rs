@@ -70,6 +70,35 @@ fn parity(
     Some(p)
 }
 
+/// Every variant's relative error per event in the kinetic-energy norm (log axis) against the
+/// event's end after `t1`, with the literature's figure for scale.
+fn error_panel(with: &[(&RunData, Vec<usize>)], t1: f64) -> Panel {
+    let mut errs = Vec::new();
+    let mut x_max: f64 = 1.0;
+    for (r, rows) in with {
+        let (Some(t), Some(e)) = (r.t(), r.trace().f64("impact_map_energy_err")) else {
+            continue;
+        };
+        let x: Vec<f64> = rows.iter().map(|&k| (t[k] - t1) * 1e3).collect();
+        x_max = x.iter().copied().fold(x_max, f64::max);
+        let y: Vec<f64> = rows.iter().map(|&k| e[k] * 100.0).collect();
+        let c = variant_color(&r.variant);
+        errs.push(Series::new(x.clone(), y.clone(), c).width(1));
+        errs.push(Series::points(x, y, c, Marker::Circle));
+    }
+    errs.insert(
+        0,
+        Series::hline(-5.0, x_max + 5.0, LITERATURE_ERR * 100.0, GREY).dashed(),
+    );
+    Panel::lines(
+        "error per event, ‖ν_sim − ν_map‖_M / ‖ν_sim‖_M",
+        "event end − t₁ (ms)",
+        "error (%)",
+        errs,
+    )
+    .log_y()
+}
+
 /// Per event of the most perturbed run group: the box's and the joints' velocities the map
 /// predicts against the simulated ones where the event ends (one run), and every variant's
 /// relative error per event in the kinetic-energy norm.
@@ -139,34 +168,7 @@ pub fn impact_map(inp: &Inputs) -> Built {
     if panels.is_empty() {
         return Err("traces lack the simulated or the map velocities".into());
     }
-    // the relative error of every event, per variant
-    let t1 = run.t_first_impact.unwrap_or(inp.tau);
-    let mut errs = Vec::new();
-    let mut x_max: f64 = 1.0;
-    for (r, rows) in &with {
-        let (Some(t), Some(e)) = (r.t(), r.trace().f64("impact_map_energy_err")) else {
-            continue;
-        };
-        let x: Vec<f64> = rows.iter().map(|&k| (t[k] - t1) * 1e3).collect();
-        x_max = x.iter().copied().fold(x_max, f64::max);
-        let y: Vec<f64> = rows.iter().map(|&k| e[k] * 100.0).collect();
-        let c = variant_color(&r.variant);
-        errs.push(Series::new(x.clone(), y.clone(), c).width(1));
-        errs.push(Series::points(x, y, c, Marker::Circle));
-    }
-    errs.insert(
-        0,
-        Series::hline(-5.0, x_max + 5.0, LITERATURE_ERR * 100.0, GREY).dashed(),
-    );
-    panels.push(
-        Panel::lines(
-            "error per event, ‖ν_sim − ν_map‖_M / ‖ν_sim‖_M",
-            "event end − t₁ (ms)",
-            "error (%)",
-            errs,
-        )
-        .log_y(),
-    );
+    panels.push(error_panel(&with, run.t_first_impact.unwrap_or(inp.tau)));
     let mut legend = vec![
         LegendEntry::marker("x", XYZ_COLORS[0], Marker::Circle),
         LegendEntry::marker("y", XYZ_COLORS[1], Marker::Circle),

@@ -5,7 +5,7 @@
 use super::canvas::{Built, Figure, LegendEntry, Marker, Panel, Series};
 use super::catalog::FigureKind;
 use super::data::{axis_label, distinct, Inputs, RunData, ARMS};
-use super::palette::{variant_color, TIMEOUT_RING};
+use super::palette::{variant_color, variant_markers, TIMEOUT_RING};
 use super::select::Study;
 
 /// The Wilson score interval (95 %) of `k` successes in `n` trials: `(lo, hi)`.
@@ -262,13 +262,7 @@ pub fn intermediate_diagnostics(inp: &Inputs) -> Built {
         .map(|m| format!("{}: {} bins", m.label, m.bins.len()))
         .collect();
     parts.push(bins.join(", "));
-    let mut legend: Vec<LegendEntry> = variants
-        .iter()
-        .enumerate()
-        .map(|(vi, v)| {
-            LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
-        })
-        .collect();
+    let mut legend = variant_markers(&variants);
     legend.push(LegendEntry::timeout(
         "ring: the run timed out",
         TIMEOUT_RING,

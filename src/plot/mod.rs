@@ -9,6 +9,7 @@
 //! - [`catalog`]: the figure kinds (file stem, thesis figure, caption) in one table;
 //! - [`palette`]: the fixed colours of outcomes, variants and modes;
 //! - [`data`]: reading the outputs (`reference.parquet`, run folders, sweep folders);
+//!   [`files`]: the scenario files they come from (one folder of figures per file);
 //! - [`select`]: which runs a figure draws; [`markers`]: the impact instants every impact
 //!   figure marks;
 //! - one module per figure family ([`reference`], [`tracking`], [`velocity`], [`modes`],
@@ -21,6 +22,7 @@ pub mod canvas;
 pub mod catalog;
 pub mod contact;
 pub mod data;
+pub mod files;
 pub mod impact_map;
 pub mod intermediate;
 pub mod markers;
@@ -126,7 +128,7 @@ pub fn plot_dir_report_with(
         notes: inp.notes.clone(),
         ..Report::default()
     };
-    let (whole, files) = data::split_by_scenario(inp);
+    let (whole, files) = files::split_by_scenario(inp);
     if files.is_empty() {
         draw_kinds(&whole, opts, out, format, "", |_| true, &mut report)?;
         return Ok(report);

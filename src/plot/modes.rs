@@ -130,7 +130,12 @@ pub fn mode_bar(inp: &Inputs) -> Built {
         .number("intermediate_duration")
         .map(|d| format!(" · intermediate mode {:.0} ms", d * 1e3))
         .unwrap_or_default();
-    let subtitle = format!("{}{dur}", run.identity_with_variant());
+    let timed_out = if run.number("intermediate_timed_out") == Some(1.0) {
+        " · it timed out: the post-impact mode entered at timing.intermediate_timeout, before full contact"
+    } else {
+        ""
+    };
+    let subtitle = format!("{}{dur}{timed_out}", run.identity_with_variant());
     let mut fig = Figure::of(FigureKind::ModeBar, panels, (n, 1))
         .legend(legend)
         .subtitle(&subtitle);

@@ -40,6 +40,19 @@ pub fn variant_color(variant: &str) -> RGBColor {
         .map_or(UNKNOWN_VARIANT, |(_, c)| *c)
 }
 
+/// Legend entries of the variants: each its colour and marker shape (as the scatters draw
+/// them, the variants' markers in their order).
+pub fn variant_markers(variants: &[String]) -> Vec<LegendEntry> {
+    use super::canvas::Marker;
+    variants
+        .iter()
+        .enumerate()
+        .map(|(vi, v)| {
+            LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
+        })
+        .collect()
+}
+
 /// The ring drawn around the markers of runs that reached the post-impact mode only through
 /// the intermediate timeout (`intermediate_timed_out` = 1), in every outcome chart.
 pub const TIMEOUT_RING: RGBColor = RGBColor(0, 0, 0);

@@ -351,49 +351,10 @@ fn colour_bar<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Draws the map on any backend: one rate panel per variant (top row), one difference panel
-/// per variant against `baseline` (bottom row), the colour bars at the right.
-pub fn draw<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    m: &MapData,
-    baseline: &str,
-    caption: &str,
-) -> Result<()> {
-    let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
-    root.fill(&WHITE).map_err(pe)?;
-    let root = root
-        .titled(
-            &format!(
-                "Robustness map: lifted rate per cell (%), black line at {:.0} %",
-                100.0 * SUCCESS_LEVEL
-            ),
-            (FONT, 24),
-        )
-        .map_err(pe)?;
-    let (block, root) = root.split_vertically(26);
-    block
-        .draw(&Text::new(
-            caption.to_string(),
-            (block.dim_in_pixel().0 as i32 / 2, 2),
-            (FONT, 16)
-                .into_font()
-                .color(&RGBColor(60, 60, 60))
-                .pos(Pos::new(HPos::Center, VPos::Top)),
-        ))
-        .map_err(pe)?;
-    let (w, _) = root.dim_in_pixel();
-    let (root, bars) = root.split_horizontally(w.saturating_sub(BAR_STRIP));
-    let base = m.grids.iter().find(|g| g.variant == baseline);
-    let others: Vec<&RateGrid> = m.grids.iter().filter(|g| g.variant != baseline).collect();
+/// The top row: one lifted-rate panel per variant, the 95 % boundary and the timeouts per
+/// cell.
+fn draw_rates<DB: DrawingBackend>(top: &DrawingArea<DB, Shift>, m: &MapData) -> Result<()> {
     let cols = m.grids.len().max(1);
-    let two_rows = base.is_some() && !others.is_empty();
-    let (top, bottom) = if two_rows {
-        let (_, h) = root.dim_in_pixel();
-        root.split_vertically(h / 2)
-    } else {
-        let (w, h) = root.dim_in_pixel();
-        (root.clone(), root.clone().shrink((0, 0), (w, h)))
-    };
     let top_cells = top.split_evenly((1, cols));
     for (g, area) in m.grids.iter().zip(&top_cells) {
         let (n, l, t) = (
@@ -428,6 +389,86 @@ pub fn draw<DB: DrawingBackend>(
         };
         heat_panel(area, &title, m, &cells)?;
     }
+    Ok(())
+}
+
+/// The bottom row: each variant's lifted rate minus the baseline's, in points.
+fn draw_differences<DB: DrawingBackend>(
+    bottom: &DrawingArea<DB, Shift>,
+    m: &MapData,
+    others: &[&RateGrid],
+    b: &RateGrid,
+) -> Result<()> {
+    let cols = m.grids.len().max(1);
+    let cells_area = bottom.split_evenly((1, cols));
+    for (g, area) in others.iter().zip(&cells_area) {
+        let d = |ix: usize, iy: usize| g.rate(ix, iy) - b.rate(ix, iy);
+        let label = |ix: usize, iy: usize| {
+            let v = d(ix, iy);
+            if v.is_finite() {
+                format!("{:+.0}", 100.0 * v)
+            } else {
+                "–".into()
+            }
+        };
+        let cells = Cells {
+            color: &|ix, iy| diff_color(d(ix, iy)),
+            label: &label,
+            note: &|_, _| String::new(),
+            inside: None,
+        };
+        heat_panel(
+            area,
+            &format!("{} − {} (points)", g.variant, b.variant),
+            m,
+            &cells,
+        )?;
+    }
+    Ok(())
+}
+/// Draws the map on any backend: one rate panel per variant (top row), one difference panel
+/// per variant against `baseline` (bottom row), the colour bars at the right.
+pub fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    m: &MapData,
+    baseline: &str,
+    caption: &str,
+) -> Result<()> {
+    let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
+    root.fill(&WHITE).map_err(pe)?;
+    let root = root
+        .titled(
+            &format!(
+                "Robustness map: lifted rate per cell (%), black line at {:.0} %",
+                100.0 * SUCCESS_LEVEL
+            ),
+            (FONT, 24),
+        )
+        .map_err(pe)?;
+    let (block, root) = root.split_vertically(26);
+    block
+        .draw(&Text::new(
+            caption.to_string(),
+            (block.dim_in_pixel().0 as i32 / 2, 2),
+            (FONT, 16)
+                .into_font()
+                .color(&RGBColor(60, 60, 60))
+                .pos(Pos::new(HPos::Center, VPos::Top)),
+        ))
+        .map_err(pe)?;
+    let (w, _) = root.dim_in_pixel();
+    let (root, bars) = root.split_horizontally(w.saturating_sub(BAR_STRIP));
+    let base = m.grids.iter().find(|g| g.variant == baseline);
+    let others: Vec<&RateGrid> = m.grids.iter().filter(|g| g.variant != baseline).collect();
+    let two_rows = base.is_some() && !others.is_empty();
+    let (top, bottom) = if two_rows {
+        let (_, h) = root.dim_in_pixel();
+        root.split_vertically(h / 2)
+    } else {
+        let (w, h) = root.dim_in_pixel();
+        (root.clone(), root.clone().shrink((0, 0), (w, h)))
+    };
+    draw_rates(&top, m)?;
     let (bar_top, bar_bottom) = if two_rows {
         let (_, h) = bars.dim_in_pixel();
         bars.split_vertically(h / 2)
@@ -439,30 +480,7 @@ pub fn draw<DB: DrawingBackend>(
         format!("{:.0}", 100.0 * v)
     })?;
     if let (true, Some(b)) = (two_rows, base) {
-        let cells_area = bottom.split_evenly((1, cols));
-        for (g, area) in others.iter().zip(&cells_area) {
-            let d = |ix: usize, iy: usize| g.rate(ix, iy) - b.rate(ix, iy);
-            let label = |ix: usize, iy: usize| {
-                let v = d(ix, iy);
-                if v.is_finite() {
-                    format!("{:+.0}", 100.0 * v)
-                } else {
-                    "–".into()
-                }
-            };
-            let cells = Cells {
-                color: &|ix, iy| diff_color(d(ix, iy)),
-                label: &label,
-                note: &|_, _| String::new(),
-                inside: None,
-            };
-            heat_panel(
-                area,
-                &format!("{} − {} (points)", g.variant, b.variant),
-                m,
-                &cells,
-            )?;
-        }
+        draw_differences(&bottom, m, &others, b)?;
         colour_bar(
             &bar_bottom,
             &format!("− {baseline} (points)"),

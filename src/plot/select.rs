@@ -302,6 +302,6 @@ impl<'a> Study<'a> {
 
     /// Whether an outcome is a failure (drawn on top of the successes).
     pub fn failed(&self, i: usize) -> bool {
-        !self.outcomes[i].is_some_and(|o| o.class() == crate::outcome::OutcomeClass::Success)
+        self.outcomes[i].is_none_or(|o| o.class() != crate::outcome::OutcomeClass::Success)
     }
 }

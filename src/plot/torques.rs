@@ -19,8 +19,8 @@ pub fn grid_for(n: usize) -> (usize, usize) {
 }
 
 /// The run group of the impact figures that compare variants: the most perturbed group, with
-/// at least two variants.
-fn variant_group(inp: &Inputs) -> Result<Vec<&RunData>, String> {
+/// at least two variants, and its first impact.
+fn variant_group(inp: &Inputs) -> Result<(Vec<&RunData>, f64), String> {
     let group = impact_group(inp)?;
     if group.len() < 2 {
         return Err(format!(
@@ -29,7 +29,12 @@ fn variant_group(inp: &Inputs) -> Result<Vec<&RunData>, String> {
             group[0].identity()
         ));
     }
-    Ok(group)
+    let t1 = group
+        .iter()
+        .filter_map(|r| r.t_first_impact)
+        .min_by(f64::total_cmp)
+        .expect("impact group has an impact");
+    Ok((group, t1))
 }
 
 /// The largest torque change between consecutive steps over the joints of both arms, per
@@ -62,12 +67,7 @@ fn peak_in(t: &[f64], y: &[f64], (a, b): (f64, f64)) -> f64 {
 /// [t₁ − 20 ms, t₁ + 100 ms]: the three joints with the largest torque step in the window, one
 /// panel each, and the largest step per control step Δτ = maxⱼ |τₖ − τₖ₋₁| (log axis).
 pub fn torque_overlay(inp: &Inputs) -> Built {
-    let group = variant_group(inp)?;
-    let t1 = group
-        .iter()
-        .filter_map(|r| r.t_first_impact)
-        .min_by(f64::total_cmp)
-        .expect("impact group has an impact");
+    let (group, t1) = variant_group(inp)?;
     let w = (t1 - 0.02, t1 + 0.1);
     let runs: Vec<(&RunData, Vec<f64>)> = group.iter().filter_map(|r| Some((*r, r.t()?))).collect();
     // rank (arm, joint) by the largest step any variant takes in the window
@@ -154,12 +154,7 @@ pub fn torque_overlay(inp: &Inputs) -> Built {
 /// Every joint's torque over [t₁ − 20 ms, t₁ + 100 ms], normalised by its limit, one panel per
 /// variant of the most perturbed run group.
 pub fn torque_impact(inp: &Inputs) -> Built {
-    let group = variant_group(inp)?;
-    let t1 = group
-        .iter()
-        .filter_map(|r| r.t_first_impact)
-        .min_by(f64::total_cmp)
-        .expect("impact group has an impact");
+    let (group, t1) = variant_group(inp)?;
     let (a, b) = (t1 - 0.02, t1 + 0.1);
     let limits = torque_limits();
     let mut panels = Vec::new();

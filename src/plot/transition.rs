@@ -5,14 +5,20 @@
 
 use super::canvas::{Built, Figure, LegendEntry, Marker, Panel, Series};
 use super::catalog::FigureKind;
-use super::data::{manifest_points, Frame, Inputs};
-use super::palette::{variant_color, GREY};
+use super::data::{Frame, Inputs};
+use super::files::manifest_points;
+use super::palette::{variant_color, variant_markers, GREY};
 use super::select::{order_variants, Study};
 use crate::outcome::Outcome;
 use serde_json::Value;
 
 /// The transition settings of the scenario files (`timing.<field>`).
 const SETTINGS: [&str; 3] = ["contact_velocity_tc", "post_after_timeout", "post_blend"];
+
+/// A value per file with an optional interval: `(value, lo, hi)`, `None` without runs.
+type PerFile = Vec<Option<(f64, f64, f64)>>;
+/// A statistic of some rows of the table (`None` without rows).
+type Stat<'a> = dyn Fn(&[usize]) -> Option<(f64, f64, f64)> + 'a;
 
 /// One scenario file of the comparison: its name, its settings and its rows.
 struct File {
@@ -180,11 +186,7 @@ fn short_names(files: &[File]) -> Vec<String> {
 
 /// Per variant, a value per file (`None`: no runs) drawn as a line over the files, side by
 /// side, with an optional interval per file.
-fn per_file_lines(
-    variants: &[String],
-    values: &[Vec<Option<(f64, f64, f64)>>],
-    ringed: bool,
-) -> Vec<Series> {
+fn per_file_lines(variants: &[String], values: &[PerFile], ringed: bool) -> Vec<Series> {
     let nv = variants.len() as f64;
     let mut series = Vec::new();
     for (vi, v) in variants.iter().enumerate() {
@@ -250,13 +252,12 @@ pub fn transition(inp: &Inputs) -> Built {
     };
     let lifted = |i: usize| st.outcomes[i] == Some(Outcome::Lifted);
     let via = |i: usize| lifted(i) && st.via_timeout[i];
-    let table =
-        |f: &dyn Fn(&[usize]) -> Option<(f64, f64, f64)>| -> Vec<Vec<Option<(f64, f64, f64)>>> {
-            variants
-                .iter()
-                .map(|v| files.iter().map(|fl| f(&rows_of(fl, v))).collect())
-                .collect()
-        };
+    let table = |f: &Stat| -> Vec<PerFile> {
+        variants
+            .iter()
+            .map(|v| files.iter().map(|fl| f(&rows_of(fl, v))).collect())
+            .collect()
+    };
     let mut rate = per_file_lines(&variants, &table(&|r| share(r, &lifted)), false);
     let timeouts = table(&|r| share(r, &via));
     if timeouts.iter().flatten().flatten().any(|x| x.0 > 0.0) {
@@ -291,13 +292,7 @@ pub fn transition(inp: &Inputs) -> Built {
                 .x_ticks(names.clone()),
         );
     }
-    let mut legend: Vec<LegendEntry> = variants
-        .iter()
-        .enumerate()
-        .map(|(vi, v)| {
-            LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
-        })
-        .collect();
+    let mut legend = variant_markers(&variants);
     legend.push(LegendEntry::timeout(
         "ringed, dashed: lifted after entering the post-impact mode at the intermediate timeout",
         GREY,
