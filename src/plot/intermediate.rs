@@ -246,7 +246,9 @@ pub fn intermediate_diagnostics(inp: &Inputs) -> Built {
     parts.push(format!(
         "{n_timed} of the intermediate modes timed out (intermediate_timed_out = 1)"
     ));
-    match twist_panels(inp, &variants) {
+    let twist = twist_panels(inp, &variants);
+    let rings = twist.is_some();
+    match twist {
         Some((l, a)) => {
             panels.push(l);
             panels.push(a);
@@ -263,11 +265,13 @@ pub fn intermediate_diagnostics(inp: &Inputs) -> Built {
         .collect();
     parts.push(bins.join(", "));
     let mut legend = variant_markers(&variants);
-    legend.push(LegendEntry::timeout(
-        "ring: the run timed out",
-        TIMEOUT_RING,
-        false,
-    ));
+    if rings {
+        legend.push(LegendEntry::timeout(
+            "ring: the run timed out",
+            TIMEOUT_RING,
+            false,
+        ));
+    }
     let n = panels.len();
     let grid = if n <= 3 { (1, n) } else { (2, 2) };
     Ok(vec![Figure::of(
