@@ -499,9 +499,9 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
             if let Some(r) = row {
                 if v[r].is_finite() {
                     group.push_str(&format!(" {name}={}", v[r]));
-                    let short = name.rsplit('.').next().unwrap_or(name);
+                    let short = axis_short(name);
                     label.push_str(&format!(", {short}={}", fmt_value(v[r])));
-                    run_axes.push((short.to_string(), v[r]));
+                    run_axes.push((short, v[r]));
                 }
             }
         }
