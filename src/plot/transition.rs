@@ -259,8 +259,14 @@ pub fn transition(inp: &Inputs) -> Built {
             .collect()
     };
     let mut rate = per_file_lines(&variants, &table(&|r| share(r, &lifted)), false);
-    let timeouts = table(&|r| share(r, &via));
-    if timeouts.iter().flatten().flatten().any(|x| x.0 > 0.0) {
+    let mut timeouts = table(&|r| share(r, &via));
+    // only the variants that lift through the timeout in some file
+    for row in timeouts.iter_mut() {
+        if !row.iter().flatten().any(|x| x.0 > 0.0) {
+            row.iter_mut().for_each(|x| *x = None);
+        }
+    }
+    if timeouts.iter().flatten().any(|x| x.is_some()) {
         rate.extend(
             per_file_lines(&variants, &timeouts, true)
                 .into_iter()
@@ -279,7 +285,7 @@ pub fn transition(inp: &Inputs) -> Built {
         ),
         (
             "peak_pos_err_post",
-            "peak post-impact position error: median, 10–90 %",
+            "peak post-impact error: median, 10–90 %",
             "mm",
             1e3,
         ),
