@@ -116,6 +116,7 @@ pub fn impact_velocity(inp: &Inputs, kind: FigureKind, spec: &ImpactSpec) -> Bui
         subtitle.push_str(" · the trace has no active-reference columns: no reference drawn");
     }
     Ok(vec![Figure::of(kind, panels, (n, 1))
+        .height(1000)
         .legend(legend)
         .subtitle(&subtitle)])
 }
