@@ -387,25 +387,45 @@ fn draw_axes<'a, DB: DrawingBackend>(
     let categorical = !matches!(p.content, Content::Lines(_)) || !p.x_ticks.is_empty();
     // about one tick label per 90 px of plot width
     let n_x_labels = ((area.dim_in_pixel().0 as f64 - 125.0) / 90.0).clamp(3.0, 10.0) as usize;
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .margin_left(PLOT_LEFT - 95)
-        .margin_right(PLOT_RIGHT)
-        .margin_top(5 + label_strip)
-        .margin_bottom(5)
-        .x_label_area_size(if p.x_label.is_empty() { 35 } else { 60 })
-        .y_label_area_size(95);
-    let mut chart = builder
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(pe)?;
     let cats: Vec<String> = match &p.content {
         Content::Bars { categories, .. }
         | Content::Boxes { categories, .. }
         | Content::Intervals { categories, .. } => categories.clone(),
         Content::Lines(_) => p.x_ticks.clone(),
     };
+    // category names wider than their share of the plot: drawn by hand, smaller, on up to
+    // three staggered lines (category i on line i mod lines)
+    let lines = if categorical {
+        let font: TextStyle = (FONT, LABEL_SIZE).into_font().into();
+        let width: i32 = cats
+            .iter()
+            .map(|c| {
+                area.estimate_text_size(c, &font)
+                    .map_or(0, |s| s.0 as i32 + 12)
+            })
+            .sum();
+        let plot = (area.dim_in_pixel().0 as i32 - PLOT_LEFT - PLOT_RIGHT).max(1);
+        (width as f64 / plot as f64).ceil().clamp(1.0, 3.0) as i32
+    } else {
+        1
+    };
+    let staggered = lines > 1;
+    let label_area = if p.x_label.is_empty() { 35 } else { 60 } + 22 * (lines as u32 - 1);
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin_left(PLOT_LEFT - 95)
+        .margin_right(PLOT_RIGHT)
+        .margin_top(5 + label_strip)
+        .margin_bottom(5)
+        .x_label_area_size(label_area)
+        .y_label_area_size(95);
+    let mut chart = builder
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(pe)?;
     let xfmt = |v: &f64| -> String {
-        if categorical {
+        if staggered {
+            String::new()
+        } else if categorical {
             let i = v.round();
             if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
                 cats[i as usize].clone()
@@ -450,6 +470,20 @@ fn draw_axes<'a, DB: DrawingBackend>(
         mesh.disable_x_mesh();
     }
     mesh.draw().map_err(pe)?;
+    if staggered {
+        let base = area.get_base_pixel();
+        let font = (FONT, LABEL_SIZE - 6).into_font().color(&BLACK);
+        for (i, c) in cats.iter().enumerate() {
+            let (x, y) = chart.backend_coord(&(i as f64, yr.0));
+            let at = (x - base.0, y - base.1 + 6 + 22 * (i as i32 % lines));
+            area.draw(&Text::new(
+                c.clone(),
+                at,
+                font.clone().pos(Pos::new(HPos::Center, VPos::Top)),
+            ))
+            .map_err(pe)?;
+        }
+    }
     Ok(chart)
 }
 
