@@ -40,6 +40,7 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
             velocity::impact_velocity(inp, kind, &velocity::IMPACT_DIRECTION)
         }
         K::ErrorPeaking => peaking::error_peaking(inp),
+        K::SweepErrorPeaking => peaking::sweep_error_peaking(inp),
         K::ModeBar => modes::mode_bar(inp),
         K::SweepOutcomes => summary::sweep_outcomes(inp),
         K::SweepPeakPosErr => summary::sweep_peak_pos_err(inp),

@@ -9,7 +9,7 @@ use crate::outcome::Outcome;
 use plotters::style::RGBColor;
 
 /// Mode segments from a trace.
-fn mode_segments(t: &[f64], mode: &[String]) -> Vec<(f64, f64, String)> {
+pub(crate) fn mode_segments(t: &[f64], mode: &[String]) -> Vec<(f64, f64, String)> {
     let mut out: Vec<(f64, f64, String)> = Vec::new();
     for (i, m) in mode.iter().enumerate() {
         let t1 = t.get(i + 1).copied().unwrap_or(t[i]);

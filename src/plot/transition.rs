@@ -222,7 +222,7 @@ fn spread(m: &[f64], rows: &[usize], scale: f64) -> Option<(f64, f64, f64)> {
         .filter(|x| x.is_finite())
         .collect();
     v.sort_by(f64::total_cmp);
-    let q = |p: f64| crate::sweep::compare::quantile(&v, p);
+    let q = |p: f64| crate::math::stats::quantile(&v, p);
     Some((q(0.5)?, q(0.1)?, q(0.9)?))
 }
 

@@ -34,6 +34,7 @@ impl Observer for TraceRecorder {
         contacts(tr, s, ctrl);
         pad_references(tr, ctrl);
         qp(tr, out);
+        feedback(tr, ctrl);
         tr.end_row();
         Flow::Continue
     }
@@ -198,4 +199,15 @@ pub fn impact_map_columns(tr: &mut Trace, events: &[ImpactMapEvent]) -> anyhow::
         }
     }
     Ok(())
+}
+
+/// The errors the position tasks fed back (max over the tasks) and the measured state against
+/// both extended references (see `FeedbackTelemetry`).
+fn feedback(tr: &mut Trace, ctrl: &Controller) {
+    let f = ctrl.feedback_telemetry();
+    tr.put_f64(|| "feedback_pos_err".into(), f.pos_err());
+    tr.put_f64(|| "feedback_vel_err".into(), f.vel_err());
+    tr.put_f64(|| "feedback_accel".into(), f.accel());
+    tr.put_f64(|| "vel_err_vs_ante_ref".into(), f.vel_err_vs_ante_ref);
+    tr.put_f64(|| "vel_err_vs_post_ref".into(), f.vel_err_vs_post_ref);
 }

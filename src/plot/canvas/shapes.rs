@@ -1,7 +1,7 @@
 //! Bars, boxes, sample dots, medians with intervals, point markers and horizontal lines.
 
 use super::{fmt_tick, pe, BarLayer, Chart, Marker, FONT, LABEL_SIZE};
-use crate::sweep::compare::quantile;
+use crate::math::stats::quantile;
 use anyhow::Result;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
