@@ -295,7 +295,7 @@ fn draws_the_error_peaking_figures_of_a_real_sweep() {
     // both variants drawn in every panel, the intermediate mode shaded where it happened
     for p in &figs[0].panels {
         match &p.content {
-            refspread::plot::figure::Content::Lines(s) => assert_eq!(s.len(), 2),
+            refspread::plot::canvas::Content::Lines(s) => assert_eq!(s.len(), 2),
             _ => panic!("lines expected"),
         }
     }

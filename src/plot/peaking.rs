@@ -4,10 +4,10 @@
 //! ([`sweep_error_peaking`]). The fed-back error is the controller's (trace columns
 //! `feedback_*`, metrics `peak_feedback_*`; docs/metrics.md "The fed-back error").
 
-use super::catalog::FigureKind;
-use super::data::{Inputs, RunData};
 use super::canvas::{Band, Built, Figure, LegendEntry, Marker, Panel, Series};
+use super::catalog::FigureKind;
 use super::data::T_LABEL;
+use super::data::{Inputs, RunData};
 use super::markers::{with_impact_markers, ImpactTimes};
 use super::modes::mode_segments;
 use super::palette::{mode_color, variant_color, GREY};
@@ -335,11 +335,7 @@ pub fn sweep_error_peaking(inp: &Inputs) -> Built {
         .iter()
         .enumerate()
         .map(|(vi, v)| {
-            LegendEntry::marker(
-                v,
-                variant_color(v),
-                Marker::ALL[vi % Marker::ALL.len()],
-            )
+            LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
         })
         .collect();
     let scen: Vec<String> = {
