@@ -101,7 +101,7 @@ pub const FIGURES: [FigureSpec; 31] = {
         spec(SweepIntermediateDuration, "sweep_intermediate_duration", "", "Duration of the intermediate mode per variant"),
         spec(SweepPeakTauJump, "sweep_peak_tau_jump", "", "Peak joint-torque jump per variant"),
         spec(TorqueImpact, "torque_impact", "", "Joint torques around the impact, normalised by their limits, per variant"),
-        spec(TorqueOverlay, "torque_overlay", "", "Joint torques of the variants around the first impact (N m) and the torque step per control step"),
+        spec(TorqueOverlay, "torque_overlay", "", "The variants' joint torques around the first impact (N m) and their step per control step"),
         spec(ContactForces, "contact_forces", "", "Contact forces per pad: measured normal and tangential, force-carrying points, QP-planned normal force"),
         spec(BoxTracking, "box_tracking", "", "Box pose against its post-impact reference during the lift, per variant"),
         spec(ImpactMap, "impact_map", "", "Impact-map validation: the rigid impact map's velocities against the simulated ones after each impact event"),

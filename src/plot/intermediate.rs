@@ -30,14 +30,14 @@ struct Measure {
 
 /// The perturbation measures of a study: its axes (each value a bin), else the perturbation
 /// each run recorded (|box yaw|, |box offset y|, the largest joint offset; five bins of equal
-/// count each), those that vary, at most two.
+/// count each), those that vary; at most three axes, two recorded perturbations.
 fn measures(st: &Study) -> Vec<Measure> {
     let n = st.table.height();
     if !st.axes.is_empty() {
         return st
             .axes
             .iter()
-            .take(2)
+            .take(3)
             .map(|(c, values)| {
                 let x = st.table.f64(c).unwrap_or_else(|| vec![f64::NAN; n]);
                 let bins = values
@@ -117,7 +117,7 @@ fn rate_panel(st: &Study, timed: &[f64], variants: &[String], m: &Measure) -> Pa
         series.push(Series::new(ex, ey, c).width(2));
     }
     Panel::lines(
-        "intermediate timeout rate (95 % Wilson intervals)",
+        "timeout rate, 95 % Wilson intervals",
         &m.label,
         "timed out (%)",
         series,
@@ -273,7 +273,12 @@ pub fn intermediate_diagnostics(inp: &Inputs) -> Built {
         ));
     }
     let n = panels.len();
-    let grid = if n <= 3 { (1, n) } else { (2, 2) };
+    // the rate panels in the first row, the twist panels in the second
+    let grid = match (n, ms.len()) {
+        (n, _) if n <= 3 => (1, n),
+        (_, 3) => (2, 3),
+        _ => (2, 2),
+    };
     Ok(vec![Figure::of(
         FigureKind::IntermediateDiagnostics,
         panels,

@@ -10,7 +10,7 @@ use super::data::T_LABEL;
 use super::data::{Inputs, RunData};
 use super::markers::{with_impact_markers, ImpactTimes};
 use super::modes::mode_segments;
-use super::palette::{mode_color, variant_color, GREY};
+use super::palette::{mode_color, variant_color, GREY, TIMEOUT_RING};
 use super::select::order_variants;
 
 /// The impact cases of [`error_peaking`], in drawing order.
@@ -200,6 +200,7 @@ pub fn error_peaking(inp: &Inputs) -> Built {
     ];
     let mut panels = Vec::new();
     let mut idents = Vec::new();
+    let mut sustained = false;
     for (row, (column, y_label, scale)) in rows.iter().enumerate() {
         let mut row_panels = Vec::new();
         let mut y_max: f64 = 0.0;
@@ -230,8 +231,9 @@ pub fn error_peaking(inp: &Inputs) -> Built {
             let x_label = if row == rows.len() - 1 { T_LABEL } else { "" };
             let mut p = Panel::lines(&caption, x_label, y_label, series).x_range(a, b);
             p.bands = intermediate_bands(g);
-            let m = g.marker_run();
-            p = with_impact_markers(p, &ImpactTimes::of(m), inp.tau);
+            let times = ImpactTimes::of(g.marker_run());
+            sustained |= times.t3_sustained.is_some();
+            p = with_impact_markers(p, &times, inp.tau);
             if row == 0 {
                 let short = caption.split(',').next().unwrap_or(&caption).to_string();
                 idents.push(format!("{short}: {}", short_identity(g.runs[0])));
@@ -252,7 +254,12 @@ pub fn error_peaking(inp: &Inputs) -> Built {
         "intermediate mode (open-loop, feedforward: no feedback)",
         mode_color("intermediate"),
     ));
-    legend.extend(ImpactTimes::legend());
+    // t₃* in the legend when a panel marks it
+    let marked = ImpactTimes {
+        t3_sustained: sustained.then_some(0.0),
+        ..ImpactTimes::first_impact(None)
+    };
+    legend.extend(marked.legend_of());
     let scenario = &cases[0].1.runs[0].scenario;
     let subtitle = format!(
         "{scenario} · {} · the largest error a position task's PD law received: the pads' on ᵃᾱ before the post-impact mode, the box's on ᵖᾱ in it · t₃ and post of an intermediate-mode variant (no-rs switches at τ, rs-no-intermediate at t₁)",
@@ -271,17 +278,15 @@ pub fn error_peaking(inp: &Inputs) -> Built {
 /// The peak fed-back velocity and position errors of every run against its impact-time
 /// mismatch t₁ − τ, one colour and marker per variant (runs.parquet; no traces needed).
 pub fn sweep_error_peaking(inp: &Inputs) -> Built {
-    let table = inp.table.as_ref().ok_or("no runs.parquet")?;
-    let variant = table
-        .str("variant")
-        .ok_or("runs.parquet has no `variant` column")?;
+    let st = super::select::Study::of(inp)?;
+    let (table, variant) = (st.table, &st.variant);
     if !table.has("peak_feedback_vel_err") {
         return Err("runs.parquet has no `peak_feedback_vel_err` column".into());
     }
     let x = table
         .f64("impact_time_mismatch")
         .ok_or("runs.parquet has no `impact_time_mismatch` column")?;
-    let variants = order_variants(variant.clone());
+    let variants = st.variants.clone();
     let nv = variants.len();
     let span = {
         let f = x.iter().copied().filter(|v| v.is_finite()).map(|v| v * 1e3);
@@ -304,19 +309,23 @@ pub fn sweep_error_peaking(inp: &Inputs) -> Built {
     ] {
         let Some(y) = table.f64(metric) else { continue };
         let mut series = Vec::new();
-        for (vi, v) in variants.iter().enumerate() {
-            let (mut xs, mut ys) = (Vec::new(), Vec::new());
-            for i in (0..y.len()).filter(|&i| &variant[i] == v) {
-                if x[i].is_finite() && y[i].is_finite() {
-                    xs.push(x[i] * 1e3 + offset(vi));
-                    ys.push(y[i] * scale);
-                } else if metric == "peak_feedback_vel_err" {
-                    dropped += 1;
+        // the runs through the intermediate timeout ringed, drawn last
+        for via in [false, true] {
+            for (vi, v) in variants.iter().enumerate() {
+                let (mut xs, mut ys) = (Vec::new(), Vec::new());
+                for i in (0..y.len()).filter(|&i| &variant[i] == v && st.via_timeout[i] == via) {
+                    if x[i].is_finite() && y[i].is_finite() {
+                        xs.push(x[i] * 1e3 + offset(vi));
+                        ys.push(y[i] * scale);
+                    } else if metric == "peak_feedback_vel_err" {
+                        dropped += 1;
+                    }
                 }
-            }
-            if !xs.is_empty() {
-                let m = Marker::ALL[vi % Marker::ALL.len()];
-                series.push(Series::points(xs, ys, variant_color(v), m));
+                if !xs.is_empty() {
+                    let m = Marker::ALL[vi % Marker::ALL.len()];
+                    let s = Series::points(xs, ys, variant_color(v), m);
+                    series.push(if via { s.ringed() } else { s });
+                }
             }
         }
         if series.is_empty() {
@@ -331,13 +340,20 @@ pub fn sweep_error_peaking(inp: &Inputs) -> Built {
     if panels.is_empty() {
         return Err("runs.parquet has no `peak_feedback_vel_err` column".into());
     }
-    let legend: Vec<LegendEntry> = variants
+    let mut legend: Vec<LegendEntry> = variants
         .iter()
         .enumerate()
         .map(|(vi, v)| {
             LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
         })
         .collect();
+    if st.via_timeout.iter().any(|v| *v) {
+        legend.push(LegendEntry::timeout(
+            "ring: post-impact mode entered at the intermediate timeout",
+            TIMEOUT_RING,
+            false,
+        ));
+    }
     let scen: Vec<String> = {
         let mut s = table.str("scenario").unwrap_or_default();
         s.sort();
@@ -351,6 +367,10 @@ pub fn sweep_error_peaking(inp: &Inputs) -> Built {
     );
     if dropped > 0 {
         subtitle.push_str(&format!(" · {dropped} runs without an impact not shown"));
+    }
+    let all: Vec<usize> = (0..table.height()).collect();
+    if let Some(note) = st.timeout_note(&all) {
+        subtitle.push_str(&format!(" · {note}"));
     }
     let n = panels.len();
     Ok(vec![Figure::of(

@@ -18,7 +18,7 @@ impl Figure {
         while size > 20 {
             let font: TextStyle = (FONT, size).into_font().into();
             match root.estimate_text_size(&self.title, &font) {
-                Ok((tw, _)) if tw + 20 > w => size -= 1,
+                Ok((tw, _)) if tw + 40 > w => size -= 1,
                 _ => break,
             }
         }

@@ -385,8 +385,8 @@ fn draw_axes<'a, DB: DrawingBackend>(
     label_strip: u32,
 ) -> Result<Chart<'a, DB>> {
     let categorical = !matches!(p.content, Content::Lines(_)) || !p.x_ticks.is_empty();
-    // about one tick label per 90 px of plot width
-    let n_x_labels = ((area.dim_in_pixel().0 as f64 - 125.0) / 90.0).clamp(3.0, 10.0) as usize;
+    // about one tick label per 90 px of plot width, at least four
+    let n_x_labels = ((area.dim_in_pixel().0 as f64 - 125.0) / 90.0).clamp(4.0, 10.0) as usize;
     let cats: Vec<String> = match &p.content {
         Content::Bars { categories, .. }
         | Content::Boxes { categories, .. }
