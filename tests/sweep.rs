@@ -5,7 +5,7 @@ use refspread::outcome::{Outcome, OutcomeClass};
 use refspread::polars::prelude::*;
 use refspread::scenario::ScenarioFile;
 use refspread::sim::LiftMetrics;
-use refspread::sweep::{self, Plan, RunRecord, RunSpec, Runner, METRICS};
+use refspread::sweep::{self, Plan, QpSummary, RunOutput, RunRecord, RunSpec, Runner, METRICS};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -17,7 +17,7 @@ use common::{bytes, manifest, opts, plan, root, scenario_text, tmpdir};
 struct TestRunner;
 
 impl Runner for TestRunner {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunRecord> {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunOutput> {
         if spec.run_index == 17 {
             panic!("test panic in run 17");
         }
@@ -41,14 +41,19 @@ impl Runner for TestRunner {
             ])
             .unwrap()
         });
-        Ok(RunRecord {
-            metrics,
-            qp_failures: spec.run_index as u64 % 2,
-            qp_max_iterations: 12,
-            qp_solve_us_median: 100.0,
-            qp_solve_us_max: 300.0,
+        let qp = QpSummary {
+            failures: spec.run_index as u64 % 2,
+            iterations_max: 12,
+            solve_us_median: 100.0,
+            solve_us_max: 300.0,
+        };
+        Ok(RunOutput {
+            record: RunRecord {
+                metrics,
+                qp,
+                ..RunRecord::new(outcome)
+            },
             trace,
-            ..RunRecord::new(outcome)
         })
     }
 }

@@ -90,7 +90,7 @@ fn metric_panel(
             .cmp
             .variants
             .iter()
-            .find(|x| &x.variant == v)
+            .find(|x| x.variant.as_str() == v)
             .and_then(|x| x.metrics.iter().find(|s| s.metric == m))
             .and_then(|s| s.diff);
         intervals.push(diff.map(|d| (d.median * scale, d.lo * scale, d.hi * scale)));
@@ -124,7 +124,11 @@ fn metric_panel(
 /// 95 % interval; dots coloured by the variant run's outcome.
 pub fn paired_difference(inp: &Inputs) -> Built {
     let st = Study::of(inp)?;
-    let baseline = if st.variants.iter().any(|v| v == compare::DEFAULT_BASELINE) {
+    let baseline = if st
+        .variants
+        .iter()
+        .any(|v| v == compare::DEFAULT_BASELINE.as_str())
+    {
         compare::DEFAULT_BASELINE.to_string()
     } else {
         st.variants
@@ -142,12 +146,12 @@ pub fn paired_difference(inp: &Inputs) -> Built {
         return Err(format!("only one variant ({baseline}): nothing to pair"));
     }
     let opts = CompareOptions {
-        baseline: baseline.clone(),
+        baseline: baseline.parse().map_err(|e| format!("{e}"))?,
         ..CompareOptions::default()
     };
     let cmp = compare::compare_frame(st.table.df(), &opts).map_err(|e| format!("{e:#}"))?;
     let partner =
-        compare::baseline_partners(st.table.df(), &baseline).map_err(|e| format!("{e:#}"))?;
+        compare::baseline_partners(st.table.df(), opts.baseline).map_err(|e| format!("{e:#}"))?;
     let pr = Pairing {
         st,
         baseline,

@@ -6,41 +6,41 @@
 //! [`ScenarioFile`] that expands into the Cartesian product of its axes ([`ScenarioFile::points`]),
 //! each point a concrete [`Scenario`]. Unknown fields are errors; every error names the file, the
 //! line, the field path and what was expected. The format is documented in `scenarios/README.md`,
-//! whose field reference is generated from the field table ([`fields::markdown`]).
+//! whose field reference is generated from the field tables ([`field_reference::markdown`]).
 //!
-//! Modules: [`fields`] (the field spec type and the `section!` macro), `sections` (the numeric
-//! sections and their tables, [`SECTIONS`]), `conditions` (`[ante]`, `[post]`), `check`
-//! (validation), `file` (reading and expanding a file), [`source`] (TOML, bases, locations).
+//! The controller's sections (`[timing]`, `[gains]`) are its settings types
+//! ([`crate::control::settings`]); the scene's, the perturbations' and the faults' are declared
+//! here. Modules: `sections` (the scenario's numeric sections and their tables, [`SECTIONS`]),
+//! `conditions` (`[ante]`, `[post]`), `validate` (validation), `file` (reading and expanding a
+//! file), [`source`] (TOML, bases, locations), [`field_reference`] (the README's field tables).
 
-mod check;
 mod conditions;
-pub mod fields;
+pub mod field_reference;
 mod file;
 mod num;
 pub mod renamed;
 mod sections;
 pub mod source;
+mod validate;
 
-pub use check::FieldError;
+pub use crate::fields::FieldError;
 pub use conditions::{
     AccAtState, AccAtTau, Ante, AntePosition, Direction, PerArm, Post, PostBoxOrientation,
     PostBoxPosition, PostDirection, StateKnots, ThreeKnots, MIN_DIRECTION_NORM, ORTHONORMAL_TOL,
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
 pub use num::Num;
-pub use sections::{
-    Actuators, Gains, Perturbations, Sensors, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC,
-    INTERMEDIATE_TIMEOUT, POST_AFTER_TIMEOUT, POST_BLEND, SECTIONS,
-};
+pub use sections::{Actuators, Perturbations, Sensors, Setup, SECTIONS};
 
+use crate::control::settings::{Gains, Timing};
 use crate::control::Variant;
+use crate::fields::{MapFn, Value};
 use crate::model::mounting::MountingSpec;
 use crate::model::{Pose, VecJ, NJ};
 use crate::scene::SceneConfig;
 use crate::trajectory::reference::{AnteSpec, Knots, PostSpec, PostState};
 use anyhow::{bail, Context, Result};
 use conditions::{m3, v3};
-use fields::Value;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -50,11 +50,8 @@ fn d_seeds() -> u64 {
     1
 }
 
-fn d_variants() -> Vec<String> {
-    Variant::ALL
-        .iter()
-        .map(|v| v.as_str().to_string())
-        .collect()
+fn d_variants() -> Vec<Variant> {
+    Variant::ALL.to_vec()
 }
 
 /// A scenario: `ScenarioT<Num>` as written in a file (may hold sweep axes),
@@ -72,9 +69,10 @@ pub struct ScenarioT<N = f64> {
     /// Number of seeds (random draws) per axis point, configuration and variant.
     #[serde(default = "d_seeds")]
     pub seeds: u64,
-    /// Controller variants to run (default: all of [`Variant::ALL`], by [`Variant::as_str`]).
+    /// Controller variants to run, by name (default: every row of the controller registry,
+    /// [`Variant::ALL`]).
     #[serde(default = "d_variants")]
-    pub variants: Vec<String>,
+    pub variants: Vec<Variant>,
     /// Initial configurations to run (default: all, `nominal` first).
     #[serde(default)]
     pub configs: Option<Vec<String>>,
@@ -100,13 +98,10 @@ pub type Scenario = ScenarioT<f64>;
 /// A scenario as written in a file.
 pub type RawScenario = ScenarioT<Num>;
 
-/// A function of a numeric field (its path and value), mapped over a scenario.
-type F<'a, N, M> = &'a mut dyn FnMut(&str, &N) -> M;
-
 impl<N> ScenarioT<N> {
     /// Map every numeric leaf (with its field path) to another number type, in field-table
     /// order (the axis order).
-    pub fn map<M>(&self, f: F<N, M>) -> ScenarioT<M> {
+    pub fn map<M>(&self, f: MapFn<N, M>) -> ScenarioT<M> {
         ScenarioT {
             name: self.name.clone(),
             seed: self.seed,

@@ -2,7 +2,7 @@
 //! controller's task quantities and its QP report). Column names: see [`crate::trace`].
 
 use super::drive::{Flow, Observer};
-use super::metrics::ImpactMapEvent;
+use super::tracker::ImpactMapEvent;
 use crate::control::{Controller, StepOutput};
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{ARM_NAMES, NJ};
