@@ -43,7 +43,8 @@ pub struct ControllerEntry {
     pub summary: &'static str,
     /// The source it follows (thesis section and equation, or the paper).
     pub source: &'static str,
-    /// Its colour in every figure (sRGB).
+    /// Its colour in every figure (sRGB): dark and saturated, apart from the outcome colours
+    /// and from the other controllers' (checked by `plot::palette`'s tests).
     pub colour: (u8, u8, u8),
     pub switch: SwitchPolicy,
     /// `None`: the controller has no intermediate mode.
@@ -95,7 +96,7 @@ controllers! {
         name: "partial-open-loop",
         summary: "Reference spreading; intermediate mode: the ante-impact QP on the measured q with the integrated reference q̇.",
         source: "Beumer 2019, sec 3.4.3, Fig 3.18",
-        colour: (255, 127, 14),
+        colour: (0, 63, 125),
         switch: SwitchPolicy::ViaIntermediate,
         intermediate: Some(IntermediateSource::PartialOpenLoop),
     }
@@ -103,7 +104,7 @@ controllers! {
         name: "no-rs",
         summary: "No reference spreading: references and QP switch from ante to post at the nominal τ, whatever the contacts do.",
         source: "Beumer 2019, eq 2.19 and Fig 2.3 (classical tracking with one switch at τ)",
-        colour: (255, 0, 0),
+        colour: (165, 0, 75),
         switch: SwitchPolicy::AtNominalTau,
         intermediate: None,
     }
@@ -111,7 +112,7 @@ controllers! {
         name: "rs-no-intermediate",
         summary: "Reference spreading without an intermediate mode: straight to post at the first detected impact.",
         source: "Beumer 2019, eq 2.22, sec 2.2.1 (reference spreading for a single impact)",
-        colour: (44, 160, 44),
+        colour: (128, 128, 0),
         switch: SwitchPolicy::AtFirstImpact,
         intermediate: None,
     }
@@ -119,7 +120,7 @@ controllers! {
         name: "feedforward",
         summary: "Reference spreading; intermediate mode: the ante-impact QP on the measured state without the tasks' feedback terms.",
         source: "Beumer 2019, sec 3.4.3, eq 3.80",
-        colour: (148, 103, 189),
+        colour: (0, 128, 128),
         switch: SwitchPolicy::ViaIntermediate,
         intermediate: Some(IntermediateSource::Feedforward),
     }

@@ -9,35 +9,45 @@ pub use super::canvas::{palette, BLACK_, GREY, PALETTE, XYZ_COLORS};
 
 pub const RED: RGBColor = RGBColor(214, 39, 40);
 
-/// One colour per controller by name, the same in every figure whatever the sweep holds: the
-/// five variants of `src/control/variant.rs` and the four planned controllers of
-/// `docs/controllers/`. Dark, saturated hues kept apart from every [`outcome_color`] (CIELAB
-/// ΔE ≥ 25) and from each other (ΔE ≥ 20), checked by the test below, so a variant's box or
-/// line never reads as an outcome.
-///
-/// This is the one table of plot colours per controller: when the controller registry of
-/// `src/control/` carries a colour column, point [`variant_color`] at it and drop this table.
-pub const VARIANT_COLORS: [(&str, RGBColor); 9] = [
-    ("open-loop", RGBColor(31, 119, 180)),
-    ("partial-open-loop", RGBColor(0, 63, 125)),
-    ("feedforward", RGBColor(0, 128, 128)),
-    ("no-rs", RGBColor(165, 0, 75)),
-    ("rs-no-intermediate", RGBColor(128, 128, 0)),
+/// The colours of the planned controllers of `docs/controllers/` that are not rows of the
+/// controller registry yet (move each into its row of `src/control/registry.rs` when it is
+/// added). The registry's rows carry the colours of the others.
+pub const PLANNED_COLORS: [(&str, RGBColor); 4] = [
     ("qp-rs-interim", RGBColor(0, 0, 240)),
     ("time-invariant-rs", RGBColor(240, 0, 240)),
     ("jump-aware-qp", RGBColor(0, 90, 240)),
     ("blend-at-impact", RGBColor(120, 0, 180)),
 ];
 
-/// The colour of a controller not in [`VARIANT_COLORS`] (dark grey; the legend names it).
+/// The colour of a controller neither in the registry nor planned (dark grey; the legend
+/// names it).
 pub const UNKNOWN_VARIANT: RGBColor = RGBColor(70, 70, 70);
 
-/// The fixed colour of a variant ([`VARIANT_COLORS`]).
+/// Every controller's colour by name, the same in every figure whatever the sweep holds: the
+/// registry's (`Variant::colour`, [`crate::control::registry::CONTROLLERS`]) and the
+/// [`PLANNED_COLORS`]. Dark, saturated hues kept apart from every [`outcome_color`] (CIELAB
+/// ΔE ≥ 25) and from each other (ΔE ≥ 20), checked by the test below, so a variant's box or
+/// line never reads as an outcome.
+pub fn variant_colors() -> Vec<(&'static str, RGBColor)> {
+    let registry = crate::control::Variant::ALL.map(|v| {
+        let (r, g, b) = v.colour();
+        (v.as_str(), RGBColor(r, g, b))
+    });
+    registry.into_iter().chain(PLANNED_COLORS).collect()
+}
+
+/// The fixed colour of a controller by name ([`variant_colors`]).
 pub fn variant_color(variant: &str) -> RGBColor {
-    VARIANT_COLORS
-        .iter()
-        .find(|(n, _)| *n == variant)
-        .map_or(UNKNOWN_VARIANT, |(_, c)| *c)
+    match crate::control::Variant::parse(variant) {
+        Some(v) => {
+            let (r, g, b) = v.colour();
+            RGBColor(r, g, b)
+        }
+        None => PLANNED_COLORS
+            .iter()
+            .find(|(n, _)| *n == variant)
+            .map_or(UNKNOWN_VARIANT, |(_, c)| *c),
+    }
 }
 
 /// Legend entries of the variants: each its colour and marker shape (as the scatters draw
@@ -103,7 +113,7 @@ pub fn outcome_legend(present: &[Option<Outcome>]) -> Vec<LegendEntry> {
 
 #[cfg(test)]
 mod tests {
-    use super::{outcome_color, VARIANT_COLORS};
+    use super::{outcome_color, variant_color, variant_colors, PLANNED_COLORS, UNKNOWN_VARIANT};
     use crate::control::Variant;
     use crate::outcome::{Outcome, OutcomeClass};
     use plotters::style::RGBColor;
@@ -138,26 +148,25 @@ mod tests {
         (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
     }
 
-    /// Every variant of the controller has a colour; the variant colours stay apart from the
-    /// outcome colours (ΔE ≥ 25) and from each other (ΔE ≥ 20).
+    /// The controllers' colours (the registry's and the planned ones) stay apart from the
+    /// outcome colours (ΔE ≥ 25) and from each other (ΔE ≥ 20); every name has its own.
     #[test]
     fn variant_colours_are_fixed_and_disjoint_from_the_outcomes() {
-        for v in Variant::ALL {
-            assert!(
-                VARIANT_COLORS.iter().any(|(n, _)| *n == v.as_str()),
-                "{v} has no colour"
-            );
-        }
-        for (i, (n, c)) in VARIANT_COLORS.iter().enumerate() {
+        let all = variant_colors();
+        assert_eq!(all.len(), Variant::ALL.len() + PLANNED_COLORS.len());
+        for (i, (n, c)) in all.iter().enumerate() {
+            assert_eq!(variant_color(n), *c, "{n}");
             for o in Outcome::ALL {
                 let d = delta_e(*c, outcome_color(o));
                 assert!(d >= 25.0, "{n} vs outcome {o}: ΔE {d:.1}");
             }
-            for (m, e) in &VARIANT_COLORS[i + 1..] {
+            for (m, e) in &all[i + 1..] {
+                assert_ne!(n, m, "{n} twice");
                 let d = delta_e(*c, *e);
                 assert!(d >= 20.0, "{n} vs {m}: ΔE {d:.1}");
             }
         }
+        assert_eq!(variant_color("not-a-controller"), UNKNOWN_VARIANT);
     }
 
     /// Success: green is the largest channel; software failure: grey (r = g = b); task
