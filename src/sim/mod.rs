@@ -313,11 +313,12 @@ fn summarize(
     scenario: &Scenario,
     opts: &RunOptions,
     ctrl: &Controller,
-    o: RunObservers,
+    mut o: RunObservers,
     t_end: f64,
     wall: f64,
     perturbation: Option<Perturbation>,
 ) -> RunResult {
+    let map_events = std::mem::take(&mut o.lift.map_events);
     let (diverged, qp_failed) = (o.guard.diverged, o.qp.failed());
     let max_torque_ratio = o.lift.torque_ratio();
     // the final box error is taken for runs that neither diverged nor failed the QP
@@ -344,7 +345,9 @@ fn summarize(
         o.check
             .best
             .unwrap_or((0.0, [ArmErrors::default(); 2], [[0.0; NJ]; 2]));
-    let trace = o.recorder.trace;
+    let mut trace = o.recorder.trace;
+    record::impact_map_columns(&mut trace, &map_events)
+        .expect("the impact-map columns have one value per trace row");
     let summary = Summary {
         scenario: scenario.name.clone(),
         config: opts.config.clone(),
