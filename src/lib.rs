@@ -17,6 +17,7 @@ pub mod output;
 pub mod plant;
 pub mod plot;
 pub mod replay;
+pub mod report;
 pub mod rng;
 pub mod scenario;
 pub mod scene;

@@ -5,6 +5,7 @@ pub mod inspect;
 pub mod plot;
 pub mod reference;
 pub mod replay;
+pub mod report;
 pub mod run;
 pub mod slurm;
 pub mod sweep;
@@ -64,6 +65,9 @@ pub enum Command {
     /// A 3D replay of a run (a run folder, or a sweep run with --run) as one self-contained
     /// HTML page, optionally with a second run as a translucent ghost.
     Replay(replay::ReplayArgs),
+    /// One self-contained HTML page of a sweep: per scenario file the outcomes, key metrics,
+    /// paired differences, figures and most extreme runs (default <sweep dir>/report.html).
+    Report(report::ReportArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -98,5 +102,6 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Plot(args) => plot::main(&args),
         Command::Compare(args) => compare::main(&args),
         Command::Replay(args) => replay::main(&args),
+        Command::Report(args) => report::main(&args),
     }
 }

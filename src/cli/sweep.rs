@@ -290,6 +290,9 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         "sweep `{}`: {}/{} runs run now ({} skipped): {}; {what}",
         plan.name, s.ran, s.runs, s.skipped, s.outcomes
     );
+    if matches!(s.status, sweep::exec::SweepStatus::Complete) {
+        eprintln!("the sweep's page: refspread report {}", out.display());
+    }
     Ok(())
 }
 

@@ -438,7 +438,8 @@ pub fn page(main: &RunSource, ghost: Option<&RunSource>) -> Result<String> {
     Ok(page)
 }
 
-fn html_escape(s: &str) -> String {
+/// Text made safe inside HTML text and attribute values.
+pub fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

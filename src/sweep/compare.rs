@@ -525,7 +525,7 @@ impl Comparison {
 }
 
 /// A number with four significant digits.
-fn num(x: f64) -> String {
+pub fn num(x: f64) -> String {
     let a = x.abs();
     if x == 0.0 {
         "0".into()

@@ -1,0 +1,53 @@
+//! `refspread report <sweep dir> [--out FILE] [--baseline V] [--no-figures]`: one
+//! self-contained HTML page of a sweep (see [`crate::report`]).
+
+use crate::report::{self, ReportOptions};
+use crate::sweep::compare::{self, CompareOptions};
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// Results folder of a sweep (its runs.parquet and manifest.json).
+    pub results: PathBuf,
+    /// Output HTML file (default: <results>/report.html).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Variant the paired differences subtract, as `compare --baseline` (a file without it uses
+    /// its first variant, and the page says so).
+    #[arg(long, default_value = compare::DEFAULT_BASELINE)]
+    pub baseline: String,
+    /// Seed of the bootstrap resampling.
+    #[arg(long, default_value_t = compare::DEFAULT_SEED)]
+    pub seed: u64,
+    /// Bootstrap resamples of the 95 % intervals.
+    #[arg(long, default_value_t = compare::DEFAULT_RESAMPLES)]
+    pub resamples: usize,
+    /// Leave the figures out (tables only).
+    #[arg(long)]
+    pub no_figures: bool,
+}
+
+pub fn main(args: &ReportArgs) -> Result<()> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.results.join("report.html"));
+    let opts = ReportOptions {
+        compare: CompareOptions {
+            baseline: args.baseline.clone(),
+            seed: args.seed,
+            resamples: args.resamples,
+        },
+        no_figures: args.no_figures,
+    };
+    let (bytes, figures) = report::write(&args.results, &out, &opts)?;
+    println!(
+        "{}: {:.2} MB, {figures} figure{}",
+        out.display(),
+        bytes as f64 / 1e6,
+        if figures == 1 { "" } else { "s" }
+    );
+    Ok(())
+}

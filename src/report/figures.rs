@@ -1,0 +1,213 @@
+//! The figures of a report page: `refspread plot`'s own output for the sweep folder (one
+//! folder of figures per scenario file, plus the figures drawn across files), each embedded in
+//! the smaller of its two formats — inline SVG, or the PNG as a `data:` URI.
+
+use crate::plot::{self, Format, FIGURES};
+use anyhow::{Context, Result};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One embedded figure.
+#[derive(Clone, Debug)]
+pub struct Embedded {
+    /// File stem (`sweep_outcomes`, `robustness_map_no-rs`, …).
+    pub stem: String,
+    /// The catalog's caption (with the thesis figure, where it reproduces one).
+    pub caption: String,
+    /// `svg` or `png`.
+    pub format: &'static str,
+    /// The HTML that shows it (an `<svg>` element or an `<img>`).
+    pub html: String,
+}
+
+/// The figures of a sweep, by where they belong.
+#[derive(Debug, Default)]
+pub struct Figures {
+    /// Per scenario file (its name).
+    pub by_file: BTreeMap<String, Vec<Embedded>>,
+    /// Drawn across the scenario files.
+    pub across: Vec<Embedded>,
+    /// Figures `plot` did not draw: `(name, reason)`.
+    pub skipped: Vec<(String, String)>,
+    pub notes: Vec<String>,
+}
+
+/// A folder removed when dropped.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The folder `plot` draws a scenario file's figures into (its name, anything but letters,
+/// digits, `-`, `_` and `.` replaced).
+fn folder_name(scenario: &str) -> String {
+    scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Standard base64 (RFC 4648, with padding).
+pub fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(ABC[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// The catalog row of a file stem: the longest figure name it starts with.
+fn caption(stem: &str) -> String {
+    FIGURES
+        .iter()
+        .filter(|s| stem == s.name || stem.starts_with(&format!("{}_", s.name)))
+        .max_by_key(|s| s.name.len())
+        .map_or_else(
+            || stem.to_string(),
+            |s| {
+                if s.thesis.is_empty() {
+                    s.caption.to_string()
+                } else {
+                    format!("{} ({})", s.caption, s.thesis)
+                }
+            },
+        )
+}
+
+/// An SVG made fit to sit inline in the page: without its XML namespace (implied in HTML) and
+/// with its ids prefixed by `prefix`, so that figures cannot take each other's.
+fn inline_svg(svg: &str, prefix: &str) -> String {
+    let svg = svg.trim_start_matches(|c: char| c != '<').replacen(
+        " xmlns=\"http://www.w3.org/2000/svg\"",
+        "",
+        1,
+    );
+    let svg = match svg.find("<svg") {
+        Some(i) => &svg[i..],
+        None => &svg,
+    };
+    if svg.contains("id=\"") {
+        svg.replace("id=\"", &format!("id=\"{prefix}"))
+            .replace("url(#", &format!("url(#{prefix}"))
+            .replace("href=\"#", &format!("href=\"#{prefix}"))
+    } else {
+        svg.to_string()
+    }
+}
+
+/// One figure from its `.svg` and `.png` files (either may be missing): the smaller of the
+/// inline SVG and the PNG's `data:` URI.
+fn embed(stem: &str, svg: Option<&Path>, png: Option<&Path>, id: usize) -> Result<Embedded> {
+    let alt = crate::replay::html_escape(&caption(stem));
+    let svg = svg
+        .map(|p| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display())))
+        .transpose()?
+        .map(|s| inline_svg(&s, &format!("f{id}-")));
+    let png = png
+        .map(|p| std::fs::read(p).with_context(|| format!("cannot read {}", p.display())))
+        .transpose()?
+        .map(|b| {
+            format!(
+                "<img alt=\"{alt}\" src=\"data:image/png;base64,{}\">",
+                base64(&b)
+            )
+        });
+    let (format, html) = match (svg, png) {
+        (Some(s), Some(p)) if p.len() < s.len() => ("png", p),
+        (Some(s), _) => ("svg", s),
+        (None, Some(p)) => ("png", p),
+        (None, None) => unreachable!("a figure has at least one file"),
+    };
+    Ok(Embedded {
+        stem: stem.to_string(),
+        caption: caption(stem),
+        format,
+        html,
+    })
+}
+
+/// The figures of `dir`'s files in `files`: drawn by `refspread plot` into a temporary folder
+/// beside `out`, embedded in catalog order, the folder removed.
+fn collect(
+    drawn: &[PathBuf],
+    root: &Path,
+) -> BTreeMap<(String, usize, String), [Option<PathBuf>; 2]> {
+    let order = |stem: &str| {
+        FIGURES
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| stem == s.name || stem.starts_with(&format!("{}_", s.name)))
+            .max_by_key(|(_, s)| s.name.len())
+            .map_or(FIGURES.len(), |(i, _)| i)
+    };
+    let mut by: BTreeMap<(String, usize, String), [Option<PathBuf>; 2]> = BTreeMap::new();
+    for f in drawn {
+        let (Some(stem), Some(ext)) = (f.file_stem(), f.extension()) else {
+            continue;
+        };
+        let stem = stem.to_string_lossy().into_owned();
+        let folder = f
+            .parent()
+            .and_then(|p| p.strip_prefix(root).ok())
+            .map(|p| p.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let slot = match ext.to_str() {
+            Some("svg") => 0,
+            Some("png") => 1,
+            _ => continue,
+        };
+        let k = order(&stem);
+        by.entry((folder, k, stem)).or_default()[slot] = Some(f.clone());
+    }
+    by
+}
+
+/// Draws the figures of the sweep folder `dir` with `refspread plot` into a temporary folder
+/// beside `out` and embeds them; `scenarios` are the sweep's scenario files in page order.
+pub fn draw(dir: &Path, out: &Path, scenarios: &[String]) -> Result<Figures> {
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = TempDir(parent.join(format!(".report-figures-{}", std::process::id())));
+    let _ = std::fs::remove_dir_all(&tmp.0);
+    let r = plot::plot_dir_report_with(dir, &tmp.0, Format::Both, &plot::Options::default())?;
+    let mut figs = Figures {
+        skipped: r.skipped,
+        notes: r.notes,
+        ..Figures::default()
+    };
+    let folders: BTreeMap<String, &String> =
+        scenarios.iter().map(|s| (folder_name(s), s)).collect();
+    for (id, ((folder, _, stem), [svg, png])) in collect(&r.files, &tmp.0).into_iter().enumerate() {
+        let e = embed(&stem, svg.as_deref(), png.as_deref(), id)?;
+        match (folder.as_str(), scenarios) {
+            ("", [only]) => figs.by_file.entry(only.clone()).or_default().push(e),
+            ("", _) => figs.across.push(e),
+            (f, _) => match folders.get(f) {
+                Some(name) => figs.by_file.entry((*name).clone()).or_default().push(e),
+                None => figs.across.push(e),
+            },
+        }
+    }
+    Ok(figs)
+}
