@@ -145,8 +145,8 @@ fn embed(stem: &str, svg: Option<&Path>, png: Option<&Path>, id: usize) -> Resul
     })
 }
 
-/// The figures of `dir`'s files in `files`: drawn by `refspread plot` into a temporary folder
-/// beside `out`, embedded in catalog order, the folder removed.
+/// The files `plot` drew under `root`, keyed by (folder below `root`, catalog row, stem), so
+/// that they come in catalog order per folder: `[svg, png]` per figure.
 fn collect(
     drawn: &[PathBuf],
     root: &Path,

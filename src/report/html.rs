@@ -219,7 +219,6 @@ fn paired(s: &mut String, f: &FileStudy, c: &Comparison) {
 fn extreme_row(
     s: &mut String,
     sw: &Sweep,
-    f: &FileStudy,
     rank: usize,
     r: &ExtremeRun,
     metric: &str,
@@ -252,7 +251,6 @@ fn extreme_row(
         "<td><code class=\"cmd\">{}</code>{trace}</td></tr>",
         esc(&cmd)
     );
-    let _ = f;
 }
 
 fn extremes(s: &mut String, sw: &Sweep, f: &FileStudy) {
@@ -278,7 +276,7 @@ fn extremes(s: &mut String, sw: &Sweep, f: &FileStudy) {
             unit_text(metric)
         );
         for (k, r) in runs.iter().enumerate() {
-            extreme_row(s, sw, f, k + 1, r, metric);
+            extreme_row(s, sw, k + 1, r, metric);
         }
         s.push_str("</tbody>\n");
     }
