@@ -181,6 +181,17 @@ fn collect(
     by
 }
 
+/// The scenario file a figure drawn into `folder` (below `plot`'s output folder) belongs to:
+/// the file whose folder it is, or the only file of a one-file sweep for the top folder; `None`
+/// for a figure drawn across the files.
+fn owner(folder: &str, scenarios: &[String]) -> Option<String> {
+    match (folder, scenarios) {
+        ("", [only]) => Some(only.clone()),
+        ("", _) => None,
+        (f, _) => scenarios.iter().find(|s| folder_name(s) == f).cloned(),
+    }
+}
+
 /// Draws the figures of the sweep folder `dir` with `refspread plot` into a temporary folder
 /// beside `out` and embeds them; `scenarios` are the sweep's scenario files in page order.
 pub fn draw(dir: &Path, out: &Path, scenarios: &[String]) -> Result<Figures> {
@@ -196,18 +207,84 @@ pub fn draw(dir: &Path, out: &Path, scenarios: &[String]) -> Result<Figures> {
         notes: r.notes,
         ..Figures::default()
     };
-    let folders: BTreeMap<String, &String> =
-        scenarios.iter().map(|s| (folder_name(s), s)).collect();
     for (id, ((folder, _, stem), [svg, png])) in collect(&r.files, &tmp.0).into_iter().enumerate() {
         let e = embed(&stem, svg.as_deref(), png.as_deref(), id)?;
-        match (folder.as_str(), scenarios) {
-            ("", [only]) => figs.by_file.entry(only.clone()).or_default().push(e),
-            ("", _) => figs.across.push(e),
-            (f, _) => match folders.get(f) {
-                Some(name) => figs.by_file.entry((*name).clone()).or_default().push(e),
-                None => figs.across.push(e),
-            },
+        match owner(&folder, scenarios) {
+            Some(name) => figs.by_file.entry(name).or_default().push(e),
+            None => figs.across.push(e),
         }
     }
     Ok(figs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_is_rfc_4648() {
+        for (raw, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(raw.as_bytes()), enc);
+        }
+        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
+    }
+
+    #[test]
+    fn figures_go_to_their_file_in_catalog_order() {
+        let root = Path::new("/o");
+        let scen = vec!["impact-timing".to_string(), "my file".to_string()];
+        let drawn: Vec<PathBuf> = [
+            "/o/impact-timing/sweep_outcomes.svg",
+            "/o/impact-timing/ref_ante_position.png",
+            "/o/impact-timing/sweep_outcomes.png",
+            "/o/my_file/paired_difference.svg",
+            "/o/skin_feasibility.png",
+            "/o/notes.txt",
+        ]
+        .iter()
+        .map(PathBuf::from)
+        .collect();
+        let c = collect(&drawn, root);
+        let keys: Vec<(String, String)> =
+            c.keys().map(|(f, _, s)| (f.clone(), s.clone())).collect();
+        assert_eq!(
+            keys,
+            [
+                ("", "skin_feasibility"),
+                ("impact-timing", "ref_ante_position"),
+                ("impact-timing", "sweep_outcomes"),
+                ("my_file", "paired_difference"),
+            ]
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+        );
+        let both = &c[&("impact-timing".into(), 0, "ref_ante_position".into())];
+        assert!(both[0].is_none() && both[1].is_some());
+        assert_eq!(
+            owner("impact-timing", &scen).as_deref(),
+            Some("impact-timing")
+        );
+        assert_eq!(owner("my_file", &scen).as_deref(), Some("my file"));
+        assert_eq!(owner("", &scen), None);
+        assert_eq!(owner("", &scen[..1]).as_deref(), Some("impact-timing"));
+        assert_eq!(caption("robustness_map_no-rs"), caption("robustness_map"));
+    }
+
+    #[test]
+    fn inline_svgs_lose_the_namespace_and_keep_their_ids_apart() {
+        let svg = "<?xml version=\"1.0\"?>\n<svg width=\"10\" xmlns=\"http://www.w3.org/2000/svg\"><defs><pattern id=\"h\"/></defs><rect fill=\"url(#h)\"/><use href=\"#h\"/></svg>";
+        let s = inline_svg(svg, "f3-");
+        assert!(s.starts_with("<svg width"));
+        assert!(!s.contains("http"));
+        assert!(
+            s.contains("id=\"f3-h\"") && s.contains("url(#f3-h)") && s.contains("href=\"#f3-h\"")
+        );
+    }
 }

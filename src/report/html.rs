@@ -216,13 +216,7 @@ fn paired(s: &mut String, f: &FileStudy, c: &Comparison) {
     s.push_str("</tbody></table></div>\n");
 }
 
-fn extreme_row(
-    s: &mut String,
-    sw: &Sweep,
-    rank: usize,
-    r: &ExtremeRun,
-    metric: &str,
-) {
+fn extreme_row(s: &mut String, sw: &Sweep, rank: usize, r: &ExtremeRun, metric: &str) {
     let cmd = format!(
         "refspread replay {} --run {} --out run-{}.html",
         sw.dir_arg, r.run_index, r.run_index
