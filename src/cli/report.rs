@@ -27,6 +27,9 @@ pub struct ReportArgs {
     /// Leave the figures out (tables only).
     #[arg(long)]
     pub no_figures: bool,
+    /// The page's size limit (MB): figures that would pass it are left out, and listed.
+    #[arg(long, default_value_t = 20.0)]
+    pub max_mb: f64,
 }
 
 pub fn main(args: &ReportArgs) -> Result<()> {
@@ -41,6 +44,7 @@ pub fn main(args: &ReportArgs) -> Result<()> {
             resamples: args.resamples,
         },
         no_figures: args.no_figures,
+        max_bytes: (args.max_mb * 1e6) as usize,
     };
     let (bytes, figures) = report::write(&args.results, &out, &opts)?;
     println!(

@@ -18,6 +18,8 @@ pub struct Embedded {
     pub format: &'static str,
     /// The HTML that shows it (an `<svg>` element or an `<img>`).
     pub html: String,
+    /// Whether the page embeds it (false: left out to keep the page within its size limit).
+    pub kept: bool,
 }
 
 /// The figures of a sweep, by where they belong.
@@ -142,6 +144,7 @@ fn embed(stem: &str, svg: Option<&Path>, png: Option<&Path>, id: usize) -> Resul
         caption: caption(stem),
         format,
         html,
+        kept: true,
     })
 }
 
@@ -179,6 +182,37 @@ fn collect(
         by.entry((folder, k, stem)).or_default()[slot] = Some(f.clone());
     }
     by
+}
+
+impl Figures {
+    /// Keeps the figures, in page order (file by file, then those across files), whose
+    /// embedded size still fits in `budget` bytes, leaving out those that do not.
+    pub fn fit(&mut self, page_order: &[String], mut budget: usize) {
+        let mut keep = |v: &mut Vec<Embedded>| {
+            for e in v {
+                e.kept = e.html.len() <= budget;
+                if e.kept {
+                    budget -= e.html.len();
+                }
+            }
+        };
+        for name in page_order {
+            if let Some(v) = self.by_file.get_mut(name) {
+                keep(v);
+            }
+        }
+        keep(&mut self.across);
+    }
+
+    /// Figures embedded.
+    pub fn kept(&self) -> usize {
+        self.by_file
+            .values()
+            .chain(std::iter::once(&self.across))
+            .flatten()
+            .filter(|e| e.kept)
+            .count()
+    }
 }
 
 /// The scenario file a figure drawn into `folder` (below `plot`'s output folder) belongs to:

@@ -277,12 +277,12 @@ fn extremes(s: &mut String, sw: &Sweep, f: &FileStudy) {
     s.push_str("</table></div>\n");
 }
 
-fn figure_list(s: &mut String, figs: &[Embedded]) {
+fn figure_list(s: &mut String, sw: &Sweep, figs: &[Embedded]) {
     if figs.is_empty() {
         return;
     }
     s.push_str("<h3>Figures</h3>\n<div class=\"figs\">\n");
-    for e in figs {
+    for e in figs.iter().filter(|e| e.kept) {
         let _ = writeln!(
             s,
             "<figure class=\"fig\" data-figure=\"{stem}\" data-format=\"{}\">{}<figcaption>{} <span class=\"stem\">{stem}</span></figcaption></figure>",
@@ -293,6 +293,26 @@ fn figure_list(s: &mut String, figs: &[Embedded]) {
         );
     }
     s.push_str("</div>\n");
+    let out: Vec<String> = figs
+        .iter()
+        .filter(|e| !e.kept)
+        .map(|e| {
+            format!(
+                "<code>{}</code> ({:.1} MB)",
+                esc(&e.stem),
+                e.html.len() as f64 / 1e6
+            )
+        })
+        .collect();
+    if !out.is_empty() {
+        let _ = writeln!(
+            s,
+            "<p class=\"note warn\">Left out to keep the page within {:.0} MB: {} (<code>refspread plot {}</code> draws every figure).</p>",
+            sw.max_bytes as f64 / 1e6,
+            out.join(", "),
+            esc(&sw.dir_arg)
+        );
+    }
 }
 
 /// The `(name, reason)` of the figures `plot` did not draw, as a folded list.
@@ -380,7 +400,7 @@ fn section(s: &mut String, sw: &Sweep, f: &FileStudy, figs: &Figures, n: usize) 
         .get(&f.name)
         .map(Vec::as_slice)
         .unwrap_or_default();
-    figure_list(s, mine);
+    figure_list(s, sw, mine);
     let folder = format!("{}/", f.name);
     let skipped: Vec<_> = figs
         .skipped
@@ -465,7 +485,7 @@ pub fn page(sw: &Sweep, studies: &[FileStudy], figs: &Figures) -> String {
     }
     if !figs.across.is_empty() {
         s.push_str("<section class=\"file\" id=\"across\">\n<h2>Across the scenario files</h2>\n<p class=\"meta\">Figures that compare the files by design.</p>\n");
-        figure_list(&mut s, &figs.across);
+        figure_list(&mut s, sw, &figs.across);
         s.push_str("</section>\n");
     }
     let general: Vec<_> = figs

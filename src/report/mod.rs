@@ -31,7 +31,13 @@ pub struct ReportOptions {
     pub compare: CompareOptions,
     /// Leave the figures out.
     pub no_figures: bool,
+    /// The page's size limit (bytes): figures that would pass it are left out, and listed
+    /// ([`DEFAULT_MAX_BYTES`] when 0).
+    pub max_bytes: usize,
 }
+
+/// The default size limit of a page: 20 MB.
+pub const DEFAULT_MAX_BYTES: usize = 20_000_000;
 
 /// What the page is about, beside its numbers.
 pub struct Sweep {
@@ -40,6 +46,8 @@ pub struct Sweep {
     /// The folder as the user named it (in the printed commands).
     pub dir_arg: String,
     pub opts: CompareOptions,
+    /// The page's size limit (bytes).
+    pub max_bytes: usize,
     /// `(label, HTML)` rows of the page's head table.
     pub about: Vec<(&'static str, String)>,
     /// Shown at the top (an unfinished sweep, unreadable inputs).
@@ -136,14 +144,30 @@ pub fn build(dir: &Path, out: &Path, opts: &ReportOptions) -> Result<(String, us
         .iter()
         .map(|name| study::study_file(name, &study::file_rows(&table, name)?, &opts.compare))
         .collect::<Result<Vec<_>>>()?;
-    let sweep = describe(dir, &manifest, files, &opts.compare);
-    let figs = if opts.no_figures {
-        figures::Figures::default()
+    let mut sweep = describe(dir, &manifest, files, &opts.compare);
+    sweep.max_bytes = if opts.max_bytes == 0 {
+        DEFAULT_MAX_BYTES
     } else {
-        figures::draw(dir, out, &sweep.files)?
+        opts.max_bytes
     };
-    let n = figs.by_file.values().map(Vec::len).sum::<usize>() + figs.across.len();
-    Ok((html::page(&sweep, &studies, &figs), n))
+    if opts.no_figures {
+        return Ok((
+            html::page(&sweep, &studies, &figures::Figures::default()),
+            0,
+        ));
+    }
+    let mut figs = figures::draw(dir, out, &sweep.files)?;
+    // the figures share what the page without them leaves of the limit (with 2 % for their
+    // captions and the notes on those left out)
+    let mut bare = figures::Figures::default();
+    bare.skipped = figs.skipped.clone();
+    bare.notes = figs.notes.clone();
+    let tables = html::page(&sweep, &studies, &bare).len();
+    figs.fit(
+        &sweep.files,
+        (sweep.max_bytes * 98 / 100).saturating_sub(tables),
+    );
+    Ok((html::page(&sweep, &studies, &figs), figs.kept()))
 }
 
 /// What the manifest says about the sweep.
@@ -228,6 +252,7 @@ fn describe(dir: &Path, m: &Value, files: Vec<String>, opts: &CompareOptions) ->
         }),
         dir_arg: dir.display().to_string(),
         opts: opts.clone(),
+        max_bytes: DEFAULT_MAX_BYTES,
         about,
         warnings,
         files,
