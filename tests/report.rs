@@ -290,11 +290,25 @@ fn report_of_a_two_file_sweep_equals_compare_file_by_file_and_opens_in_chromium(
     );
     // a size limit: figures left out, and named, to keep within it
     let small = d.join("small.html");
-    ok(&cli(&["report", s(&two), "--out", s(&small), "--max-mb", "1"]));
+    ok(&cli(&[
+        "report",
+        s(&two),
+        "--out",
+        s(&small),
+        "--max-mb",
+        "1",
+    ]));
     let small = std::fs::read_to_string(&small).unwrap();
-    assert!(small.len() <= 1_000_000, "{} bytes over the 1 MB limit", small.len());
+    assert!(
+        small.len() <= 1_000_000,
+        "{} bytes over the 1 MB limit",
+        small.len()
+    );
     assert!(small.contains("Left out to keep the page within 1 MB"));
-    assert!(small.contains("<figure class=\"fig\""), "no figure left within 1 MB");
+    assert!(
+        small.contains("<figure class=\"fig\""),
+        "no figure left within 1 MB"
+    );
     browser_check(&page, &d);
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -117,27 +117,30 @@ fn inline_svg(svg: &str, prefix: &str) -> String {
 }
 
 /// One figure from its `.svg` and `.png` files (either may be missing): the smaller of the
-/// inline SVG and the PNG's `data:` URI.
+/// inline SVG and the PNG's `data:` URI, chosen by the files' sizes before either is read (a
+/// scatter of many thousand runs makes SVGs of hundreds of MB).
 fn embed(stem: &str, svg: Option<&Path>, png: Option<&Path>, id: usize) -> Result<Embedded> {
-    let alt = crate::replay::html_escape(&caption(stem));
-    let svg = svg
-        .map(|p| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display())))
-        .transpose()?
-        .map(|s| inline_svg(&s, &format!("f{id}-")));
-    let png = png
-        .map(|p| std::fs::read(p).with_context(|| format!("cannot read {}", p.display())))
-        .transpose()?
-        .map(|b| {
-            format!(
+    let size = |p: Option<&Path>| p.and_then(|p| std::fs::metadata(p).ok()).map(|m| m.len());
+    let as_png = match (size(svg), size(png)) {
+        (Some(s), Some(p)) => p.div_ceil(3) * 4 < s,
+        (s, _) => s.is_none(),
+    };
+    let (format, html) = match (svg, png) {
+        (_, Some(p)) if as_png => {
+            let b = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+            let alt = crate::replay::html_escape(&caption(stem));
+            let img = format!(
                 "<img alt=\"{alt}\" src=\"data:image/png;base64,{}\">",
                 base64(&b)
-            )
-        });
-    let (format, html) = match (svg, png) {
-        (Some(s), Some(p)) if p.len() < s.len() => ("png", p),
-        (Some(s), _) => ("svg", s),
-        (None, Some(p)) => ("png", p),
-        (None, None) => unreachable!("a figure has at least one file"),
+            );
+            ("png", img)
+        }
+        (Some(p), _) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
+            ("svg", inline_svg(&text, &format!("f{id}-")))
+        }
+        _ => anyhow::bail!("figure {stem}: neither an SVG nor a PNG file"),
     };
     Ok(Embedded {
         stem: stem.to_string(),
