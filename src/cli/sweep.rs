@@ -230,10 +230,10 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     let (plan, out) = plan_and_out(&args.scenarios, &args.name, &args.out, "results")?;
     let shard = args
         .shard
-        .map(|(k, n)| sweep::exec::shard_runs(plan.len(), k, n).map(|r| (k, n, r)))
+        .map(|(k, n)| sweep::shard_runs(plan.len(), k, n).map(|r| (k, n, r)))
         .transpose()?;
     if args.dry_run {
-        let chunks = sweep::exec::chunk_count(plan.len());
+        let chunks = sweep::chunk_count(plan.len());
         println!(
             "sweep `{}`: {} run{} in {chunks} chunk{} → {}{}",
             plan.name,
@@ -257,7 +257,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     // Caught run panics are recorded in runs.parquet: keep them off the terminal.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        if !sweep::exec::in_run() {
+        if !sweep::in_run() {
             default_hook(info);
         }
     }));
@@ -271,12 +271,20 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         stop_after_chunks: None,
         command_line: std::env::args().collect(),
     };
-    let s = sweep::run_sweep(&plan, runner.as_ref(), &opts)?;
+    let s = match sweep::run_sweep(&plan, runner.as_ref(), &opts) {
+        Ok(s) => s,
+        Err(e) => {
+            if let Some(nw) = e.downcast_ref::<sweep::NotWritten>() {
+                eprintln!("{}", summary_line(&plan.name, &nw.summary, "incomplete"));
+            }
+            return Err(e);
+        }
+    };
     let what = match (&shard, s.status) {
-        (_, sweep::exec::SweepStatus::Complete) => {
+        (_, sweep::SweepStatus::Complete) => {
             format!("{} written", out.join("runs.parquet").display())
         }
-        (Some((k, n, r)), sweep::exec::SweepStatus::ShardComplete) => format!(
+        (Some((k, n, r)), sweep::SweepStatus::ShardComplete) => format!(
             "shard {k}/{n} complete, {}: its parts are in {}, no tables (combine every shard with `refspread merge`)",
             runs_text(r),
             out.join("parts").display()
@@ -286,14 +294,29 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
             out.join("parts").display()
         ),
     };
-    eprintln!(
-        "sweep `{}`: {}/{} runs run now ({} skipped): {}; {what}",
-        plan.name, s.ran, s.runs, s.skipped, s.outcomes
-    );
-    if matches!(s.status, sweep::exec::SweepStatus::Complete) {
+    eprintln!("{}", summary_line(&plan.name, &s, &what));
+    if matches!(s.status, sweep::SweepStatus::Complete) {
         eprintln!("the sweep's page: refspread report {}", out.display());
     }
     Ok(())
+}
+
+/// `sweep `ci`: 4/4 runs run now (0 skipped): 4 lifted, 0 other outcomes, 0 errors; <what>`,
+/// with the traces written again and the outputs not written when there are any.
+fn summary_line(name: &str, s: &sweep::SweepSummary, what: &str) -> String {
+    let retraced = if s.retraced > 0 {
+        format!(", {} trace{} written again", s.retraced, plural(s.retraced))
+    } else {
+        String::new()
+    };
+    let failed = match s.not_written.len() {
+        0 => String::new(),
+        n => format!(", {n} output{} not written", plural(n)),
+    };
+    format!(
+        "sweep `{name}`: {}/{} runs run now ({} skipped{retraced}): {}{failed}; {what}",
+        s.ran, s.runs, s.skipped, s.outcomes
+    )
 }
 
 pub(super) fn plural(n: usize) -> &'static str {
@@ -306,12 +329,7 @@ pub(super) fn plural(n: usize) -> &'static str {
 
 /// `runs 3–5 (3 runs)` / `run 3 (1 run)`.
 fn runs_text(r: &std::ops::Range<usize>) -> String {
-    format!(
-        "{} ({} run{})",
-        sweep::exec::span(r),
-        r.len(),
-        plural(r.len())
-    )
+    format!("{} ({} run{})", sweep::span(r), r.len(), plural(r.len()))
 }
 
 pub fn merge(args: &MergeArgs) -> Result<()> {
