@@ -357,6 +357,29 @@ fn bad_inputs_name_the_folder_and_write_nothing() {
     assert!(!html.contains("<figure"));
     // no trace recorded: the page says what replay needs
     assert!(html.contains("recorded without <code>--traces</code>"));
+    // a size limit that is no size is refused, and nothing is written
+    let gone = d.join("none.html");
+    for bad in ["0", "-1", "nan", "inf", "lots"] {
+        let o = cli(&[
+            "report",
+            s(&sw),
+            "--out",
+            s(&gone),
+            &format!("--max-mb={bad}"),
+        ]);
+        assert!(!o.status.success(), "--max-mb={bad} accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--max-mb"), "--max-mb={bad}: {err}");
+        assert!(!gone.exists(), "--max-mb={bad} wrote a page");
+    }
+    // a limit the tables alone pass: the page is written, and the user told
+    let o = cli(&["report", s(&sw), "--out", s(&gone), "--max-mb", "0.001"]);
+    let err = ok(&o);
+    assert!(
+        err.contains("over the 0.001 MB limit"),
+        "no warning of the passed limit: {err}"
+    );
+    assert!(gone.is_file());
     let _ = std::fs::remove_dir_all(&d);
 }
 

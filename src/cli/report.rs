@@ -1,9 +1,9 @@
-//! `refspread report <sweep dir> [--out FILE] [--baseline V] [--no-figures]`: one
+//! `refspread report <sweep dir> [--out FILE] [--baseline V] [--no-figures] [--max-mb MB]`: one
 //! self-contained HTML page of a sweep (see [`crate::report`]).
 
 use crate::report::{self, ReportOptions};
 use crate::sweep::compare::{self, CompareOptions};
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -33,6 +33,12 @@ pub struct ReportArgs {
 }
 
 pub fn main(args: &ReportArgs) -> Result<()> {
+    if !(args.max_mb.is_finite() && args.max_mb > 0.0) {
+        bail!(
+            "--max-mb {}: expected a size in MB greater than 0",
+            args.max_mb
+        );
+    }
     let out = args
         .out
         .clone()
@@ -44,7 +50,7 @@ pub fn main(args: &ReportArgs) -> Result<()> {
             resamples: args.resamples,
         },
         no_figures: args.no_figures,
-        max_bytes: (args.max_mb * 1e6) as usize,
+        max_bytes: ((args.max_mb * 1e6) as usize).max(1),
     };
     let (bytes, figures) = report::write(&args.results, &out, &opts)?;
     println!(
@@ -53,5 +59,13 @@ pub fn main(args: &ReportArgs) -> Result<()> {
         bytes as f64 / 1e6,
         if figures == 1 { "" } else { "s" }
     );
+    if bytes > opts.max_bytes {
+        eprintln!(
+            "warning: {}: the tables alone take {:.2} MB, over the {} MB limit (--max-mb): no figure embedded",
+            out.display(),
+            bytes as f64 / 1e6,
+            args.max_mb
+        );
+    }
     Ok(())
 }
