@@ -272,6 +272,21 @@ fn report_of_a_two_file_sweep_equals_compare_file_by_file_and_opens_in_chromium(
         }
     }
     assert!(html.contains("<figure class=\"fig\""), "no figure embedded");
+    // figures drawn over both files' runs together are said to pool them; otherwise each
+    // file's figures sit in its own section
+    if html.contains("Figures of all the files together") {
+        assert!(html.contains("they pool the files' runs"));
+        assert!(!html.contains("no number or figure pools files"));
+    } else {
+        assert!(html.contains("no number or figure pools files"));
+        for name in ["ci", "thesis"] {
+            let sec = html
+                .split("<section class=\"file\" id=")
+                .find(|sec| sec.contains(&format!("data-scenario=\"{name}\">")))
+                .unwrap();
+            assert!(sec.contains("<figure class=\"fig\""), "no figure of {name}");
+        }
+    }
     // the replay command of the first extreme run works as printed
     let i = html.find("refspread replay ").unwrap();
     let cmd = &html[i..i + html[i..].find('<').unwrap()];

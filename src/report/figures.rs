@@ -32,6 +32,9 @@ pub struct Figures {
     /// Figures `plot` did not draw: `(name, reason)`.
     pub skipped: Vec<(String, String)>,
     pub notes: Vec<String>,
+    /// `plot` drew no folder per file for a sweep of several files: the figures across the
+    /// files then pool the files' runs (not only those that compare the files by design).
+    pub pooled: bool,
 }
 
 /// A folder removed when dropped.
@@ -251,6 +254,7 @@ pub fn draw(dir: &Path, out: &Path, scenarios: &[String]) -> Result<Figures> {
             None => figs.across.push(e),
         }
     }
+    figs.pooled = scenarios.len() > 1 && figs.by_file.is_empty() && !figs.across.is_empty();
     Ok(figs)
 }
 

@@ -242,7 +242,7 @@ fn extreme_row(s: &mut String, sw: &Sweep, rank: usize, r: &ExtremeRun, metric: 
     }
     let _ = writeln!(
         s,
-        "<td><code class=\"cmd\">{}</code>{trace}</td></tr>",
+        "<td class=\"cmd\"><code class=\"cmd\">{}</code>{trace}</td></tr>",
         esc(&cmd)
     );
 }
@@ -411,7 +411,7 @@ fn section(s: &mut String, sw: &Sweep, f: &FileStudy, figs: &Figures, n: usize) 
     s.push_str("</section>\n");
 }
 
-fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy]) {
+fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy], figs: &Figures) {
     let _ = writeln!(s, "<h1>Sweep <code>{}</code></h1>", esc(&sw.name));
     let total: usize = studies.iter().map(|f| f.runs).sum();
     let _ = write!(s, "<table class=\"about\"><tbody>");
@@ -421,9 +421,10 @@ fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy]) {
     row(
         "runs",
         format!(
-            "{total} in {} scenario file{} (each file has its own section: no number or figure pools files)",
+            "{total} in {} scenario file{} (each file has its own section: no number{} pools files)",
             studies.len(),
-            if studies.len() == 1 { "" } else { "s" }
+            if studies.len() == 1 { "" } else { "s" },
+            if figs.pooled { "" } else { " or figure" }
         ),
     );
     row("folder", format!("<code>{}</code>", esc(&sw.dir_arg)));
@@ -479,12 +480,20 @@ fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy]) {
 /// The whole page.
 pub fn page(sw: &Sweep, studies: &[FileStudy], figs: &Figures) -> String {
     let mut s = String::new();
-    header(&mut s, sw, studies);
+    header(&mut s, sw, studies, figs);
     for (n, f) in studies.iter().enumerate() {
         section(&mut s, sw, f, figs, n);
     }
     if !figs.across.is_empty() {
-        s.push_str("<section class=\"file\" id=\"across\">\n<h2>Across the scenario files</h2>\n<p class=\"meta\">Figures that compare the files by design.</p>\n");
+        if figs.pooled {
+            let _ = writeln!(
+                s,
+                "<section class=\"file\" id=\"across\">\n<h2>Figures of all the files together</h2>\n<p class=\"meta warn\"><code>refspread plot</code> drew these figures over the runs of all {} files together: unlike the tables above, they pool the files' runs.</p>",
+                sw.files.len()
+            );
+        } else {
+            s.push_str("<section class=\"file\" id=\"across\">\n<h2>Across the scenario files</h2>\n<p class=\"meta\">Figures that compare the files by design.</p>\n");
+        }
         figure_list(&mut s, sw, &figs.across);
         s.push_str("</section>\n");
     }

@@ -162,6 +162,7 @@ pub fn build(dir: &Path, out: &Path, opts: &ReportOptions) -> Result<(String, us
     let mut bare = figures::Figures::default();
     bare.skipped = figs.skipped.clone();
     bare.notes = figs.notes.clone();
+    bare.pooled = figs.pooled;
     let tables = html::page(&sweep, &studies, &bare).len();
     figs.fit(
         &sweep.files,

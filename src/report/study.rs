@@ -187,12 +187,12 @@ fn outcome_table(
         }
     }
     let lifted = Outcome::Lifted.as_str();
-    let rescued = (0..outcome.len()).any(|i| outcome[i] == lifted && timed_out[i]);
     let mut columns = Vec::new();
     for o in names {
         let is_lifted = o == lifted;
         columns.push(OutcomeColumn::Outcome(o));
-        if is_lifted && rescued {
+        // the rescues apart even when there are none: a 0 says they were counted
+        if is_lifted {
             columns.push(OutcomeColumn::LiftedViaTimeout);
         }
     }
@@ -206,7 +206,7 @@ fn outcome_table(
                     mine.iter()
                         .filter(|&&i| match c {
                             OutcomeColumn::Outcome(o) => {
-                                &outcome[i] == o && !(o == lifted && rescued && timed_out[i])
+                                &outcome[i] == o && !(o == lifted && timed_out[i])
                             }
                             OutcomeColumn::LiftedViaTimeout => outcome[i] == lifted && timed_out[i],
                         })
