@@ -376,7 +376,7 @@ fn seeded_mutations_of_the_shipped_files_are_rejected_with_file_line_and_field_o
                 runner.run(&plan.spec(0)?, false)
             }));
             let r = match r {
-                Ok(Ok(rec)) => Ok(rec.outcome.as_str().to_string()),
+                Ok(Ok(rec)) => Ok(rec.record.outcome.as_str().to_string()),
                 Ok(Err(e)) => {
                     eprintln!("  accepted {what}: its first run ended in `error`: {e:#}");
                     Ok("error".to_string())
