@@ -1,6 +1,7 @@
 //! `refspread report <sweep dir> [--out FILE] [--baseline V] [--no-figures] [--max-mb MB]`: one
 //! self-contained HTML page of a sweep (see [`crate::report`]).
 
+use crate::control::Variant;
 use crate::report::{self, ReportOptions};
 use crate::sweep::compare::{self, CompareOptions};
 use anyhow::{bail, Result};
@@ -16,8 +17,8 @@ pub struct ReportArgs {
     pub out: Option<PathBuf>,
     /// Variant the paired differences subtract, as `compare --baseline` (a file without it uses
     /// its first variant, and the page says so).
-    #[arg(long, default_value = compare::DEFAULT_BASELINE)]
-    pub baseline: String,
+    #[arg(long, value_enum, default_value_t = compare::DEFAULT_BASELINE)]
+    pub baseline: Variant,
     /// Seed of the bootstrap resampling.
     #[arg(long, default_value_t = compare::DEFAULT_SEED)]
     pub seed: u64,
@@ -45,7 +46,7 @@ pub fn main(args: &ReportArgs) -> Result<()> {
         .unwrap_or_else(|| args.results.join("report.html"));
     let opts = ReportOptions {
         compare: CompareOptions {
-            baseline: args.baseline.clone(),
+            baseline: args.baseline,
             seed: args.seed,
             resamples: args.resamples,
         },

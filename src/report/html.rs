@@ -76,7 +76,7 @@ fn outcomes(s: &mut String, f: &FileStudy) {
     let lifted_rate = |c: &Comparison, v: &str| -> Option<(f64, f64)> {
         let k = c.outcomes.iter().position(|o| o == "lifted")?;
         let base = c.variants.iter().find(|x| x.variant == c.baseline)?;
-        let me = c.variants.iter().find(|x| x.variant == v)?;
+        let me = c.variants.iter().find(|x| x.variant.as_str() == v)?;
         Some((me.rates[k], me.rates[k] - base.rates[k]))
     };
     let _ = write!(
@@ -92,7 +92,7 @@ fn outcomes(s: &mut String, f: &FileStudy) {
         let _ = write!(
             s,
             "<th>lifted rate</th><th>lifted rate<br><small>− {}</small></th>",
-            esc(&c.baseline)
+            esc(c.baseline.as_str())
         );
     }
     s.push_str("</tr></thead><tbody>\n");
@@ -166,15 +166,15 @@ fn paired(s: &mut String, f: &FileStudy, c: &Comparison) {
     let _ = write!(
         s,
         "<h3>Paired differences to <code>{b}</code></h3>\n<p class=\"note\">Median of variant − {b} over the runs that differ only in the variant (same point, configuration and seed), with its bootstrap 95 % interval; bold where the interval excludes 0.</p>\n<div class=\"scroll\"><table class=\"paired\" data-scenario=\"{n}\" data-baseline=\"{b}\"><thead><tr><th>metric</th>",
-        b = esc(&c.baseline),
+        b = esc(c.baseline.as_str()),
         n = esc(&f.name)
     );
     for v in &others {
         let _ = write!(
             s,
             "<th colspan=\"4\">{} − {}</th>",
-            esc(&v.variant),
-            esc(&c.baseline)
+            esc(v.variant.as_str()),
+            esc(c.baseline.as_str())
         );
     }
     s.push_str("</tr></thead><tbody>\n");
@@ -186,7 +186,7 @@ fn paired(s: &mut String, f: &FileStudy, c: &Comparison) {
             unit_text(m.metric)
         );
         for v in &others {
-            let at = format!(" data-variant=\"{}\"", esc(&v.variant));
+            let at = format!(" data-variant=\"{}\"", esc(v.variant.as_str()));
             let st = v.metrics.iter().find(|x| x.metric == m.metric);
             let d = st.and_then(|x| x.diff);
             let strong = d.is_some_and(|d| d.lo > 0.0 || d.hi < 0.0);
@@ -435,7 +435,7 @@ fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy], figs: &Figures) {
         "statistics",
         format!(
             "quantiles interpolate linearly between order statistics (numpy's default); paired differences are <code>refspread compare</code>'s, over each file's runs alone: baseline <code>{}</code> unless a file lacks it, {} bootstrap resamples, seed {}",
-            esc(&sw.opts.baseline),
+            esc(sw.opts.baseline.as_str()),
             sw.opts.resamples,
             sw.opts.seed
         ),

@@ -3,6 +3,7 @@
 //! and p90 of the key metrics, `compare`'s paired differences to the baseline variant, and the
 //! most extreme runs.
 
+use crate::control::Variant;
 use crate::outcome::Outcome;
 use crate::plot::data::Frame;
 use crate::polars::prelude::*;
@@ -317,8 +318,8 @@ pub fn study_file(name: &str, rows: &Frame, opts: &CompareOptions) -> Result<Fil
                 variants.join(", ")
             )),
         )
-    } else if variants.contains(&opts.baseline) {
-        (Some(opts.baseline.clone()), None)
+    } else if variants.iter().any(|v| v == opts.baseline.as_str()) {
+        (Some(opts.baseline.to_string()), None)
     } else {
         (
             Some(variants[0].clone()),
@@ -330,16 +331,19 @@ pub fn study_file(name: &str, rows: &Frame, opts: &CompareOptions) -> Result<Fil
     };
     let paired = match &baseline {
         None => Paired::None(baseline_note.clone().unwrap_or_default()),
-        Some(b) => {
-            let o = CompareOptions {
-                baseline: b.clone(),
-                ..opts.clone()
-            };
-            match compare::compare_frame(&key_metric_frame(rows)?, &o) {
-                Ok(c) => Paired::Done(c),
-                Err(e) => Paired::None(format!("{e:#}")),
+        Some(b) => match b.parse::<Variant>() {
+            Ok(baseline) => {
+                let o = CompareOptions {
+                    baseline,
+                    ..opts.clone()
+                };
+                match compare::compare_frame(&key_metric_frame(rows)?, &o) {
+                    Ok(c) => Paired::Done(c),
+                    Err(e) => Paired::None(format!("{e:#}")),
+                }
             }
-        }
+            Err(e) => Paired::None(format!("{e}")),
+        },
     };
     let extremes = EXTREMES
         .iter()
