@@ -306,6 +306,9 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         ),
     };
     eprintln!("{}", summary_line(&plan.name, &s, &what));
+    if matches!(s.status, sweep::SweepStatus::Complete) {
+        eprintln!("the sweep's page: refspread report {}", out.display());
+    }
     Ok(())
 }
 
