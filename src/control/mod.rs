@@ -19,7 +19,10 @@
 //!   contact constraints, friction-cone weights, force task) on the post-impact references; its
 //!   command is blended in over `post_blend` at the entry and when a pad joins the contact set.
 //!
-//! The variants (the rows of the controller registry, [`registry`]) differ on two axes: [`SwitchPolicy`] and [`IntermediateSource`].
+//! The controllers (the rows of the controller registry, [`registry`]) differ in their
+//! [`SwitchPolicy`] and in their [`strategies::ControllerStrategy`] (the intermediate or
+//! interim mode's command, the post-impact references); the thesis's three differ in their
+//! [`IntermediateSource`].
 //! The baselines [`Variant::NoRs`] (switch at the nominal τ whatever the contacts do) and
 //! [`Variant::RsNoIntermediate`] (straight to post at the first impact) use the same QPs;
 //! [`ControllerSettings::ante_only`] keeps the ante-impact mode throughout (the nominal run
@@ -31,12 +34,16 @@ pub mod post_tasks;
 pub mod qp;
 pub mod registry;
 pub mod settings;
+pub mod strategies;
 pub mod tasks;
 pub mod telemetry;
 
 pub use modes::ante::Feedback;
 pub use modes::StepTiming;
-pub use registry::{IntermediateSource, SwitchPolicy, UnknownVariant, Variant, CONTROLLERS};
+pub use registry::{
+    ControllerEntry, IntermediateSource, SwitchPolicy, UnknownVariant, Variant, CONTROLLERS,
+};
+pub use strategies::ControllerStrategy;
 pub use settings::{ControllerSettings, Gains, PostSettings, Timing};
 pub use tasks::TaskGains;
 pub use telemetry::{ArmTelemetry, BoxTelemetry, FeedbackTelemetry, TaskFeedback};
@@ -142,7 +149,8 @@ struct Telemetry {
 }
 
 /// The controller: its model and workspace at the measured state, references, settings, and
-/// one state per mode ([`modes`]) that owns its tasks and QP.
+/// one state per mode ([`modes`]) that owns its tasks and QP; the shell every controller of
+/// the registry shares, with the row's switch policy and strategy.
 pub struct Controller {
     model: Model,
     /// Workspace at the measured joint state.
@@ -162,10 +170,28 @@ pub struct Controller {
     /// The running torque blend: its start time and the command it starts from (the last
     /// command before the post-impact entry, or before a pad joined the contact set I_C).
     blend: Option<(f64, TorqueCommand)>,
+    /// When the controller leaves the ante-impact mode (its registry row's).
+    policy: SwitchPolicy,
+    /// What it does from the first impact on (taken out while it runs a step: `None` only
+    /// then).
+    strategy: Option<Box<dyn ControllerStrategy>>,
 }
 
 impl Controller {
+    /// The controller of `settings.variant`'s registry row.
     pub fn new(model: Model, references: References, settings: ControllerSettings) -> Controller {
+        let entry = settings.variant.entry();
+        Controller::with_entry(model, references, settings, entry)
+    }
+
+    /// The controller of a registry row (a row of [`CONTROLLERS`], or one built elsewhere,
+    /// e.g. a test's example controller); `settings.variant` only labels its runs.
+    pub fn with_entry(
+        model: Model,
+        references: References,
+        settings: ControllerSettings,
+        entry: &ControllerEntry,
+    ) -> Controller {
         let ante = AnteMode::new(
             &references,
             &settings.gains,
@@ -187,7 +213,14 @@ impl Controller {
             telemetry: Telemetry::default(),
             last: TorqueCommand::default(),
             blend: None,
+            policy: entry.switch,
+            strategy: Some((entry.build)()),
         }
+    }
+
+    /// Whether the controller passes through an intermediate (interim) mode.
+    pub fn has_intermediate_mode(&self) -> bool {
+        self.policy == SwitchPolicy::ViaIntermediate
     }
 
     /// Mode switching (sec 3.4.1) from the sensor reading only.
@@ -199,7 +232,7 @@ impl Controller {
                 if st.ante_only {
                     return;
                 }
-                let policy = st.variant.switch_policy();
+                let policy = self.policy;
                 let leave = match policy {
                     SwitchPolicy::AtNominalTau => s.t >= t.tau - 0.5 * t.control_period,
                     SwitchPolicy::AtFirstImpact | SwitchPolicy::ViaIntermediate => {
@@ -264,7 +297,12 @@ impl Controller {
                 self.update_measured(s, &mut timing);
                 self.ante_step(s.t, Feedback::Pd, &mut timing)
             }
-            Mode::Intermediate => self.intermediate_step(s, &mut timing),
+            Mode::Intermediate => {
+                let mut strategy = self.strategy.take().expect("the strategy is in place");
+                let out = strategy.intermediate_step(self, s, &mut timing);
+                self.strategy = Some(strategy);
+                out
+            }
             Mode::Post => {
                 self.update_measured(s, &mut timing);
                 self.post_step(s, &mut timing)
@@ -303,6 +341,19 @@ impl Controller {
         }
     }
 
+    /// The ante-impact QP (eq 3.79) on the measured state of `s` with the tasks' `feedback`
+    /// (eq 3.80 without it): the model update, the QP, the telemetry and what its pad tasks fed
+    /// back. A piece for strategies.
+    pub fn ante_on_measured(
+        &mut self,
+        s: &SensorReading,
+        feedback: Feedback,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        self.update_measured(s, timing);
+        self.ante_step(s.t, feedback, timing)
+    }
+
     /// The ante-impact QP on the measured state (eq 3.79, or eq 3.80 without feedback).
     fn ante_step(
         &mut self,
@@ -324,42 +375,16 @@ impl Controller {
         out
     }
 
-    /// The intermediate mode (sec 3.4.3): the ante-impact QP on the state its
-    /// [`IntermediateSource`] names.
-    fn intermediate_step(
-        &mut self,
-        s: &SensorReading,
-        timing: &mut StepTiming,
-    ) -> (TorqueCommand, QpReport) {
-        let source =
-            self.settings.variant.intermediate_source().expect(
-                "the intermediate mode runs only for a variant with an intermediate source",
-            );
-        let Some((q, dq)) = self.intermediate.qp_state(source, &s.q) else {
-            self.update_measured(s, timing);
-            return self.ante_step(s.t, Feedback::FeedforwardOnly, timing);
-        };
-        let im = &mut self.intermediate;
-        timed_update(&self.model, &mut im.data_ref, &q, &dq, timing);
-        self.ante.set_references(&self.refs, s.t, Feedback::Pd);
-        let use_dir = self.settings.use_direction_task;
-        let out = self.ante.solve(&self.model, &im.data_ref, use_dir, timing);
-        let fed_back = intermediate_feedback(&self.model, &self.ante, &im.data_ref, source);
-        self.telemetry.feedback.pads = fed_back;
-        im.integrate(&self.ante.ddq, self.settings.timing.control_period);
-        // telemetry shows the measured arm
-        self.update_measured(s, timing);
-        self.ante_telemetry();
-        out
-    }
-
     /// The post-impact multi-robot QP (eq 2.54 with the cost of eq 3.82).
     fn post_step(
         &mut self,
         s: &SensorReading,
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
-        let r = self.refs.post_at(s.t);
+        let mut strategy = self.strategy.take().expect("the strategy is in place");
+        let (r, squeeze) = strategy.post_references(self, s.t);
+        self.strategy = Some(strategy);
+        self.post.set_squeeze(squeeze);
         let st = &self.settings;
         let before = self.post.contact_set();
         self.post
@@ -465,28 +490,4 @@ impl Controller {
     pub fn references(&self) -> &References {
         &self.refs
     }
-}
-
-/// What the intermediate mode's pad position tasks fed back (sec 3.4.3): nothing for
-/// `open-loop`, whose QP runs on the joint state it integrates itself (no measurement enters);
-/// for `partial-open-loop` the errors of the pad pose at the measured q and of its velocity
-/// J(q) q̇_ref (the QP's state, `data`). `feedforward` runs [`Controller::ante_step`] without
-/// gains instead.
-fn intermediate_feedback(
-    model: &Model,
-    ante: &AnteMode,
-    data: &Data,
-    source: IntermediateSource,
-) -> [TaskFeedback; 2] {
-    if source != IntermediateSource::PartialOpenLoop {
-        return [TaskFeedback::NONE; 2];
-    }
-    [0, 1].map(|a| {
-        let arm = &model.arms[a];
-        let d = &data.arms[a];
-        let p = arm.pad_pose(d).p;
-        let v = arm.point_velocity(d, crate::model::PAD_LINK, &p);
-        let v = nalgebra::Vector3::new(v[0], v[1], v[2]);
-        TaskFeedback::pd(&ante.references(a).pos, &p, &v, &ante.position_gains(a))
-    })
 }

@@ -1,14 +1,18 @@
 //! The controller registry: ONE table of the bench's controllers ([`CONTROLLERS`]), from which
 //! the [`Variant`] type, its names (scenario files, `--variant`, the `variant` column of the
 //! tables), the validation messages, the help texts, `compare` and `replay` take the list. A
-//! row gives the name, a one-line description, the source it follows, a fixed plot colour and
-//! the two axes the controllers differ on ([`SwitchPolicy`], [`IntermediateSource`]).
+//! row gives the name, a one-line description, the source it follows, its documentation page,
+//! a fixed plot colour, when it leaves the ante-impact mode ([`SwitchPolicy`]) and the
+//! constructor of its [`ControllerStrategy`] (what it does from the first impact on).
 //!
-//! A new controller is a new row of the `controllers!` invocation below (the macro declares the
-//! enum variant from it).
+//! A new controller is one module implementing [`ControllerStrategy`] (in
+//! [`crate::control::strategies`]) and a new row of the `controllers!` invocation below (the
+//! macro declares the enum variant from it); docs/controllers/README.md, "Adding a controller".
 
 use std::fmt;
 use std::str::FromStr;
+
+use crate::control::strategies::{self, ControllerStrategy};
 
 /// When the controller leaves the ante-impact mode, and where to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -34,20 +38,25 @@ pub enum IntermediateSource {
 }
 
 /// One row of the registry.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug)]
 pub struct ControllerEntry {
-    pub variant: Variant,
     /// The name in files, on the command line and in the tables (kebab-case).
     pub name: &'static str,
     /// One line: what the controller does from the first impact on.
     pub summary: &'static str,
     /// The source it follows (thesis section and equation, or the paper).
     pub source: &'static str,
+    /// Its page, relative to the repository root (`docs/controllers/<name>.md`; the thesis's
+    /// variants and the baselines: the table of `docs/controllers/README.md`).
+    pub doc: &'static str,
     /// Its colour in every figure (sRGB).
     pub colour: (u8, u8, u8),
+    /// When it leaves the ante-impact mode, and where to.
     pub switch: SwitchPolicy,
-    /// `None`: the controller has no intermediate mode.
-    pub intermediate: Option<IntermediateSource>,
+    /// In a scenario's default `variants` (a file without `variants` runs these).
+    pub default_set: bool,
+    /// Builds its strategy (one per run).
+    pub build: fn() -> Box<dyn ControllerStrategy>,
 }
 
 /// Declares [`Variant`] (one variant per row, in row order) and [`CONTROLLERS`].
@@ -56,9 +65,11 @@ macro_rules! controllers {
         name: $name:literal,
         summary: $summary:literal,
         source: $source:literal,
+        doc: $doc:literal,
         colour: $colour:expr,
         switch: $switch:expr,
-        intermediate: $inter:expr $(,)?
+        default_set: $ds:literal,
+        build: $build:expr $(,)?
     } )*) => {
         /// The controllers of the study (the rows of [`CONTROLLERS`]). They differ only from
         /// the first impact on (the intermediate and post-impact modes, sec 3.4.3–3.4.4).
@@ -70,15 +81,21 @@ macro_rules! controllers {
         /// Every controller, in the order the study lists them (figures, default run lists).
         pub const CONTROLLERS: &[ControllerEntry] = &[
             $( ControllerEntry {
-                variant: Variant::$v,
                 name: $name,
                 summary: $summary,
                 source: $source,
+                doc: $doc,
                 colour: $colour,
                 switch: $switch,
-                intermediate: $inter,
+                default_set: $ds,
+                build: $build,
             }, )*
         ];
+
+        impl Variant {
+            /// Every variant, in [`CONTROLLERS`] order.
+            pub const ALL: [Variant; CONTROLLERS.len()] = [$( Variant::$v, )*];
+        }
     };
 }
 
@@ -87,41 +104,71 @@ controllers! {
         name: "open-loop",
         summary: "Reference spreading; intermediate mode: the ante-impact QP on a reference joint state integrated from its own q̈ (open loop), from the state just before the impact.",
         source: "Beumer 2019, sec 3.4.3, Fig 3.17",
+        doc: "docs/controllers/README.md",
         colour: (31, 119, 180),
         switch: SwitchPolicy::ViaIntermediate,
-        intermediate: Some(IntermediateSource::OpenLoop),
+        default_set: true,
+        build: || strategies::thesis(SwitchPolicy::ViaIntermediate, Some(IntermediateSource::OpenLoop)),
     }
     PartialOpenLoop {
         name: "partial-open-loop",
         summary: "Reference spreading; intermediate mode: the ante-impact QP on the measured q with the integrated reference q̇.",
         source: "Beumer 2019, sec 3.4.3, Fig 3.18",
+        doc: "docs/controllers/README.md",
         colour: (255, 127, 14),
         switch: SwitchPolicy::ViaIntermediate,
-        intermediate: Some(IntermediateSource::PartialOpenLoop),
+        default_set: true,
+        build: || strategies::thesis(SwitchPolicy::ViaIntermediate, Some(IntermediateSource::PartialOpenLoop)),
     }
     NoRs {
         name: "no-rs",
         summary: "No reference spreading: references and QP switch from ante to post at the nominal τ, whatever the contacts do.",
         source: "Beumer 2019, eq 2.19 and Fig 2.3 (classical tracking with one switch at τ)",
+        doc: "docs/controllers/README.md",
         colour: (255, 0, 0),
         switch: SwitchPolicy::AtNominalTau,
-        intermediate: None,
+        default_set: true,
+        build: || strategies::thesis(SwitchPolicy::AtNominalTau, None),
     }
     RsNoIntermediate {
         name: "rs-no-intermediate",
         summary: "Reference spreading without an intermediate mode: straight to post at the first detected impact.",
         source: "Beumer 2019, eq 2.22, sec 2.2.1 (reference spreading for a single impact)",
+        doc: "docs/controllers/README.md",
         colour: (44, 160, 44),
         switch: SwitchPolicy::AtFirstImpact,
-        intermediate: None,
+        default_set: true,
+        build: || strategies::thesis(SwitchPolicy::AtFirstImpact, None),
     }
     Feedforward {
         name: "feedforward",
         summary: "Reference spreading; intermediate mode: the ante-impact QP on the measured state without the tasks' feedback terms.",
         source: "Beumer 2019, sec 3.4.3, eq 3.80",
+        doc: "docs/controllers/README.md",
         colour: (148, 103, 189),
         switch: SwitchPolicy::ViaIntermediate,
-        intermediate: Some(IntermediateSource::Feedforward),
+        default_set: true,
+        build: || strategies::thesis(SwitchPolicy::ViaIntermediate, Some(IntermediateSource::Feedforward)),
+    }
+    QpRsInterim {
+        name: "qp-rs-interim",
+        summary: "QP-based reference spreading; interim mode: the ante-impact QP on the measured state with the tasks' position feedback and no velocity feedback, until full surface contact.",
+        source: "van Steen et al., ACC 2022 (arXiv 2111.05211); IEEE T-RO 2024 (arXiv 2305.08643)",
+        doc: "docs/controllers/qp-rs-interim.md",
+        colour: (140, 86, 75),
+        switch: SwitchPolicy::ViaIntermediate,
+        default_set: false,
+        build: strategies::qp_rs_interim::build,
+    }
+    BlendAtImpact {
+        name: "blend-at-impact",
+        summary: "Reference spreading without an interim mode: the post-impact QP at the first detected impact, its box, direction and squeeze references blended from the ante-impact ones over 0.1 s.",
+        source: "IHMC ihmc-open-robotics-software, package referenceSpreading (ReferenceSpreader.blendImpactTrajectory)",
+        doc: "docs/controllers/blend-at-impact.md",
+        colour: (23, 190, 207),
+        switch: SwitchPolicy::AtFirstImpact,
+        default_set: false,
+        build: strategies::blend_at_impact::build,
     }
 }
 
@@ -129,23 +176,12 @@ controllers! {
 const _: () = {
     let mut i = 0;
     while i < CONTROLLERS.len() {
-        assert!(CONTROLLERS[i].variant as usize == i);
+        assert!(Variant::ALL[i] as usize == i);
         i += 1;
     }
 };
 
 impl Variant {
-    /// Every variant, in [`CONTROLLERS`] order.
-    pub const ALL: [Variant; CONTROLLERS.len()] = {
-        let mut all = [Variant::OpenLoop; CONTROLLERS.len()];
-        let mut i = 0;
-        while i < all.len() {
-            all[i] = CONTROLLERS[i].variant;
-            i += 1;
-        }
-        all
-    };
-
     /// Its row of the registry.
     pub const fn entry(self) -> &'static ControllerEntry {
         &CONTROLLERS[self as usize]
@@ -157,7 +193,7 @@ impl Variant {
     }
 
     pub fn parse(s: &str) -> Option<Variant> {
-        CONTROLLERS.iter().find(|c| c.name == s).map(|c| c.variant)
+        Variant::ALL.into_iter().find(|v| v.as_str() == s)
     }
 
     /// Its colour in every figure (sRGB).
@@ -169,13 +205,17 @@ impl Variant {
         self.entry().switch
     }
 
-    /// The intermediate mode's state source (`None`: the variant has no intermediate mode).
-    pub const fn intermediate_source(self) -> Option<IntermediateSource> {
-        self.entry().intermediate
-    }
-
     pub fn has_intermediate_mode(self) -> bool {
         self.switch_policy() == SwitchPolicy::ViaIntermediate
+    }
+
+    /// The variants a scenario without `variants` runs (the rows with `default_set`, in
+    /// [`CONTROLLERS`] order).
+    pub fn default_set() -> Vec<Variant> {
+        Variant::ALL
+            .into_iter()
+            .filter(|v| v.entry().default_set)
+            .collect()
     }
 
     /// The names, comma-separated (for messages).
@@ -187,7 +227,7 @@ impl Variant {
 impl Default for Variant {
     /// The first row (`open-loop`, the thesis's default).
     fn default() -> Self {
-        CONTROLLERS[0].variant
+        Variant::ALL[0]
     }
 }
 

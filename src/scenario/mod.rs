@@ -51,7 +51,7 @@ fn d_seeds() -> u64 {
 }
 
 fn d_variants() -> Vec<Variant> {
-    Variant::ALL.to_vec()
+    Variant::default_set()
 }
 
 /// A scenario: `ScenarioT<Num>` as written in a file (may hold sweep axes),
@@ -69,8 +69,8 @@ pub struct ScenarioT<N = f64> {
     /// Number of seeds (random draws) per axis point, configuration and variant.
     #[serde(default = "d_seeds")]
     pub seeds: u64,
-    /// Controller variants to run, by name (default: every row of the controller registry,
-    /// [`Variant::ALL`]).
+    /// Controller variants to run, by name (default: the rows of the controller registry
+    /// marked `default_set`, [`Variant::default_set`]).
     #[serde(default = "d_variants")]
     pub variants: Vec<Variant>,
     /// Initial configurations to run (default: all, `nominal` first).

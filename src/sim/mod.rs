@@ -220,6 +220,18 @@ struct RunObservers {
 
 /// Runs the closed loop on a prepared setup (`setup.scene.box_present` decides the box).
 pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result<RunResult> {
+    run_controller(scenario, setup, opts, opts.variant.entry())
+}
+
+/// [`run_with`] with the controller of a registry row: a row of
+/// [`crate::control::CONTROLLERS`], or one built elsewhere (a test's example controller;
+/// `opts.variant` then only labels the run).
+pub fn run_controller(
+    scenario: &Scenario,
+    setup: &Setup,
+    opts: &RunOptions,
+    entry: &crate::control::ControllerEntry,
+) -> Result<RunResult> {
     let q0 = match opts.q0 {
         Some(q) => q,
         None => scenario.initial_q(&opts.config)?,
@@ -253,7 +265,7 @@ pub fn run_with(scenario: &Scenario, setup: &Setup, opts: &RunOptions) -> Result
         recorder: TraceRecorder::with_capacity(n_steps),
         last: LastReading::default(),
     };
-    let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), settings);
+    let mut ctrl = Controller::with_entry(setup.model.clone(), setup.refs.clone(), settings, entry);
     let start = Instant::now();
     {
         let mut give_up = StopWhenGaveUp;

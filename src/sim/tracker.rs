@@ -483,7 +483,7 @@ impl LiftTracker {
         let (ev, m) = (ctrl.events(), &mut self.m);
         m.t_leave_ante = ev.t_leave_ante.unwrap_or(f64::NAN);
         m.t_enter_post = ev.t_enter_post.unwrap_or(f64::NAN);
-        if ctrl.settings().variant.has_intermediate_mode() {
+        if ctrl.has_intermediate_mode() {
             m.intermediate_duration = m.t_enter_post - m.t_leave_ante;
             if ev.t_leave_ante.is_some() {
                 m.intermediate_timed_out = f64::from(u8::from(ev.gave_up || ev.timed_out));

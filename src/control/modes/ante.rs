@@ -21,6 +21,9 @@ pub enum Feedback {
     Pd,
     /// The reference accelerations only, kp = kd = 0 (eq 3.80).
     FeedforwardOnly,
+    /// Position feedback without velocity feedback, kd = 0 (the interim mode of van Steen et
+    /// al., ACC 2022: "velocity feedback is disabled").
+    PositionOnly,
 }
 
 /// The ante-impact QP: its tasks, constraints and solver, and the q̈ of its last solve.
@@ -92,6 +95,7 @@ impl AnteMode {
                 kd: 0.0,
                 weight: x.weight,
             },
+            Feedback::PositionOnly => TaskGains { kd: 0.0, ..x },
         };
         for a in 0..2 {
             let r = refs.ante_at(a, t);

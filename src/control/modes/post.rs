@@ -145,6 +145,12 @@ impl PostMode {
         }
     }
 
+    /// The force task's normal-force target per pad (eq 3.81; `post.squeeze` unless a
+    /// strategy sets another).
+    pub fn set_squeeze(&mut self, squeeze: f64) {
+        self.force.squeeze = squeeze;
+    }
+
     /// The contact set I_C (see [`PostMode::enter`]).
     pub fn contact_set(&self) -> [bool; 2] {
         self.in_set

@@ -1,0 +1,47 @@
+//! The controllers' plug-in: what a controller decides from the first impact on, behind one
+//! trait ([`ControllerStrategy`]), one module per controller, one row per controller in the
+//! registry ([`crate::control::registry`]).
+//!
+//! The [`Controller`] is the shell every controller shares: the model and its workspace at the
+//! measured state, the references, the settings, the ante-impact, intermediate and
+//! post-impact mode states, the mode switching of the row's [`SwitchPolicy`] on the bench's
+//! detections, the events, the telemetry and the post-entry torque blend. The strategy adds
+//! the command of the intermediate (interim) mode and the references of the post-impact mode.
+//!
+//! [`SwitchPolicy`]: crate::control::SwitchPolicy
+
+pub mod blend_at_impact;
+pub mod qp_rs_interim;
+mod thesis;
+
+pub use thesis::{thesis, ThesisStrategy};
+
+use crate::control::modes::StepTiming;
+use crate::control::qp::QpReport;
+use crate::control::{Controller, Feedback};
+use crate::interface::{SensorReading, TorqueCommand};
+use crate::trajectory::reference::PostSample;
+
+/// What a controller decides beyond the shell ([`Controller`]). Built once per run by its
+/// registry row's `build`.
+pub trait ControllerStrategy: Send {
+    /// The command of a step in the intermediate (interim) mode, from the first detected
+    /// impact until the shell's exit (full surface contact on both pads held
+    /// `full_contact_steps`, or the timeout); called only for a row with
+    /// `SwitchPolicy::ViaIntermediate`. Default: the ante-impact QP (eq 3.79) on the measured
+    /// state, with its PD feedback.
+    fn intermediate_step(
+        &mut self,
+        ctl: &mut Controller,
+        s: &SensorReading,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        ctl.ante_on_measured(s, Feedback::Pd, timing)
+    }
+
+    /// The post-impact mode's references at `t` and the force task's normal-force target per
+    /// pad (eq 3.81). Default: the calibrated post-impact reference and `post.squeeze`.
+    fn post_references(&mut self, ctl: &Controller, t: f64) -> (PostSample, f64) {
+        (ctl.references().post_at(t), ctl.settings().post.squeeze)
+    }
+}
