@@ -731,11 +731,11 @@ fn task_rows_match_finite_differences() {
 }
 
 /// The variants' names are the same for `as_str`, `Display`, `FromStr`, serde and clap, and
-/// each variant maps to its switch policy and intermediate state source.
+/// each variant maps to its switch policy.
 #[test]
 fn variant_names_and_axes() {
     use clap::ValueEnum;
-    use refspread::control::{IntermediateSource as Src, SwitchPolicy as Sw, Variant};
+    use refspread::control::{SwitchPolicy as Sw, Variant};
     for v in Variant::ALL {
         assert_eq!(v.to_string(), v.as_str());
         assert_eq!(v.as_str().parse::<Variant>(), Ok(v));
@@ -743,33 +743,29 @@ fn variant_names_and_axes() {
         assert_eq!(json, format!("\"{}\"", v.as_str()));
         assert_eq!(serde_json::from_str::<Variant>(&json).unwrap(), v);
         assert_eq!(v.to_possible_value().unwrap().get_name(), v.as_str());
-        assert_eq!(v.has_intermediate_mode(), v.intermediate_source().is_some());
+        assert_eq!(
+            v.has_intermediate_mode(),
+            v.switch_policy() == Sw::ViaIntermediate
+        );
     }
     let axes = [
-        (Variant::OpenLoop, Sw::ViaIntermediate, Some(Src::OpenLoop)),
-        (
-            Variant::PartialOpenLoop,
-            Sw::ViaIntermediate,
-            Some(Src::PartialOpenLoop),
-        ),
-        (Variant::NoRs, Sw::AtNominalTau, None),
-        (Variant::RsNoIntermediate, Sw::AtFirstImpact, None),
-        (
-            Variant::Feedforward,
-            Sw::ViaIntermediate,
-            Some(Src::Feedforward),
-        ),
+        (Variant::OpenLoop, Sw::ViaIntermediate),
+        (Variant::PartialOpenLoop, Sw::ViaIntermediate),
+        (Variant::NoRs, Sw::AtNominalTau),
+        (Variant::RsNoIntermediate, Sw::AtFirstImpact),
+        (Variant::Feedforward, Sw::ViaIntermediate),
+        (Variant::QpRsInterim, Sw::ViaIntermediate),
+        (Variant::BlendAtImpact, Sw::AtFirstImpact),
     ];
-    for (v, sw, src) in axes {
-        assert_eq!(
-            (v.switch_policy(), v.intermediate_source()),
-            (sw, src),
-            "{v}"
-        );
+    assert_eq!(axes.len(), Variant::ALL.len());
+    for (v, sw) in axes {
+        assert_eq!(v.switch_policy(), sw, "{v}");
     }
     let err = "open_loop".parse::<Variant>().unwrap_err().to_string();
     assert!(
-        err.contains("`open_loop`") && err.contains("open-loop, partial-open-loop"),
+        err.contains("`open_loop`")
+            && err.contains("open-loop, partial-open-loop")
+            && err.contains("qp-rs-interim, blend-at-impact"),
         "{err}"
     );
 }

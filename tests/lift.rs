@@ -381,3 +381,51 @@ fn fast_path_matches_clarabel_in_every_mode() {
         );
     }
 }
+
+/// The literature's controllers on the registry (`qp-rs-interim`, `blend-at-impact`) lift the
+/// box from the nominal setup and every appendix-C configuration of scenarios/thesis.toml:
+/// simultaneous impacts at τ, no QP failure, within the torque limits, the box on its
+/// reference within 1 mm at the end, and (`qp-rs-interim`) the interim mode left at full
+/// surface contact, not by the timeout.
+#[test]
+fn literature_controllers_lift_the_box_from_every_appendix_c_configuration() {
+    let sc = scenario();
+    let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let configs = sc.config_names();
+    assert_eq!(configs.len(), 7);
+    let jobs: Vec<(String, Variant)> = configs
+        .iter()
+        .flat_map(|c| [Variant::QpRsInterim, Variant::BlendAtImpact].map(|v| (c.clone(), v)))
+        .collect();
+    let out: Vec<Summary> = jobs
+        .par_iter()
+        .map(|(c, v)| run(&sc, &setup, c, *v, 0.0, 0.0))
+        .collect();
+    for s in &out {
+        let m = &s.record.metrics;
+        println!(
+            "{} {}: {} final box error {:.2e} m, impact {:.3} s, full contact {:.3} s, interim {:.3} s, peak |tau|/max {:.3}, peak jump {:.2} N m",
+            s.config, s.variant, s.record.outcome, m.final_box_pos_err, m.t_first_impact,
+            m.t_full_contact, m.intermediate_duration, m.peak_tau_ratio, m.peak_tau_jump
+        );
+        assert_eq!(
+            s.record.outcome,
+            Outcome::Lifted,
+            "{} {}",
+            s.config,
+            s.variant
+        );
+        assert_eq!(s.record.qp.failures, 0);
+        assert!(s.max_torque_ratio <= 1.0 + 1e-6);
+        assert!(m.final_box_pos_err < 1e-3, "{} {}", s.config, s.variant);
+        assert!((m.t_first_impact - sc.timing.tau).abs() < 1e-9);
+        assert!(m.impact_spread.abs() < 1e-9);
+        match s.variant {
+            Variant::QpRsInterim => {
+                assert_eq!(m.intermediate_timed_out, 0.0);
+                assert!(m.intermediate_duration > 0.0);
+            }
+            _ => assert!(m.intermediate_duration.is_nan()),
+        }
+    }
+}

@@ -43,8 +43,8 @@ pub use modes::StepTiming;
 pub use registry::{
     ControllerEntry, IntermediateSource, SwitchPolicy, UnknownVariant, Variant, CONTROLLERS,
 };
-pub use strategies::ControllerStrategy;
 pub use settings::{ControllerSettings, Gains, PostSettings, Timing};
+pub use strategies::ControllerStrategy;
 pub use tasks::TaskGains;
 pub use telemetry::{ArmTelemetry, BoxTelemetry, FeedbackTelemetry, TaskFeedback};
 
