@@ -55,6 +55,17 @@ fn shipped_scenarios_validate() {
     );
     let map = ScenarioFile::load(&root().join("scenarios/robustness-map.toml")).unwrap();
     assert_eq!((map.points.len(), map.run_count()), (420, 10080));
+    // the controllers' comparison: two shipped studies with every controller of the registry
+    for (f, points, runs) in [("perturbations", 1, 700), ("impact-timing", 45, 315)] {
+        let sf = ScenarioFile::load(&root().join(format!("scenarios/controllers/{f}.toml")))
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!((sf.points.len(), sf.run_count()), (points, runs), "{f}");
+        assert_eq!(
+            sf.points[0].scenario.variants,
+            refspread::control::Variant::ALL.to_vec(),
+            "{f}"
+        );
+    }
     let dir = root().join("scenarios/faults");
     let mut faults: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
