@@ -1,6 +1,6 @@
 //! The transition into the post-impact mode: the scenario files of a sweep that differ only in
 //! the transition settings (`timing.contact_velocity_tc`, `post_after_timeout`, `post_blend`;
-//! `scenarios/transition/`), each on the same runs, side by side per variant: the thesis's
+//! `studies/transition/`), each on the same runs, side by side per variant: the thesis's
 //! formulation (T_v = Δt, no timeout into the post-impact mode, no blend) against the bench's.
 
 use super::canvas::{Built, Figure, LegendEntry, Marker, Panel, Series};
@@ -100,7 +100,7 @@ fn describe(point: &Value) -> Option<(String, bool)> {
     Some((text, (tc - dt).abs() < 1e-12 && !timeout && blend == 0.0))
 }
 
-const NEEDS: &str = "needs a sweep of two or more scenario files without axes that differ only in the transition settings (timing.contact_velocity_tc, post_after_timeout, post_blend), e.g. `sweep scenarios/transition/`";
+const NEEDS: &str = "needs a sweep of two or more scenario files without axes that differ only in the transition settings (timing.contact_velocity_tc, post_after_timeout, post_blend), e.g. `sweep studies/transition/`";
 
 /// The files of the comparison, thesis's formulation first; `Err` with the reason when the
 /// sweep is not one.
