@@ -16,7 +16,7 @@ mod rapier_recursive;
 use nalgebra::Vector3;
 use rapier3d_f64::math::{Pose as RPose, Real, Rotation, Vector as RVec};
 use rapier3d_f64::prelude::*;
-use rapier_recursive::{evaluate, recursive_vs_dense, relative_difference, Rng, TOLERANCE};
+use rapier_recursive::{evaluate, insert, recursive_vs_dense, relative_difference, Rng, TOLERANCE};
 use refspread::model::{ArmData, ArmModel, MatJ, Pose, VecJ, NJ};
 use refspread::scene::SceneConfig;
 
@@ -31,8 +31,8 @@ fn rpose(p: &Pose) -> RPose {
 
 /// One arm of the default scene as a rapier multibody in a bare world (no colliders, no pad):
 /// the plant's joints (frame on the parent: the URDF origin with its x axis along the joint
-/// axis) and link inertias (link 7 with the pad's), rapier's default joint damping and
-/// armature zeroed as in the plant; one step at rest so that the bodies carry their weight.
+/// axis) and link inertias (link 7 with the pad's), without joint damping as in the plant; one
+/// step at rest so that the bodies carry their weight.
 fn lwr(arm: usize) -> (PhysicsWorld, MultibodyJointHandle, ArmModel) {
     let cfg = SceneConfig::default();
     let desc = cfg.arm_description().expect("description");
@@ -52,25 +52,27 @@ fn lwr(arm: usize) -> (PhysicsWorld, MultibodyJointHandle, ArmModel) {
                 .additional_mass_properties(mprops)
                 .can_sleep(false),
         );
-        let ra = GenericJoint::complete_ang_frame(rvec(&j.axis));
-        let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-            .local_frame1(rpose(&j.origin) * RPose::from_rotation(ra))
-            .local_frame2(RPose::from_rotation(ra))
-            .contacts_enabled(false)
-            .build();
-        let h = w
-            .multibody_joints
-            .insert(parent, child, data, true)
-            .unwrap();
-        first.get_or_insert(h);
+        let frame = RPose::from_rotation(GenericJoint::complete_ang_frame(rvec(&j.axis)));
+        let axes = JointAxesMask::LOCKED_REVOLUTE_AXES;
+        first.get_or_insert(insert(
+            &mut w,
+            parent,
+            child,
+            axes,
+            rpose(&j.origin) * frame,
+            frame,
+        ));
         parent = child;
     }
     let h = first.unwrap();
-    let (mb, _) = w.multibody_joints.get_mut(h).unwrap();
-    mb.forward_kinematics(&w.bodies, true);
-    mb.damping_mut().fill(0.0);
-    mb.armature_mut().fill(0.0);
-    mb.update_rigid_bodies(&mut w.bodies, true);
+    // rapier's default joint damping (0.1 N m s per revolute DOF) zeroed, as in the plant; its
+    // default armature is zero.
+    w.multibody_joints
+        .get_mut(h)
+        .unwrap()
+        .0
+        .damping_mut()
+        .fill(0.0);
     w.step();
     (w, h, model)
 }
@@ -86,53 +88,62 @@ fn set_state(w: &mut PhysicsWorld, h: MultibodyJointHandle, q: &VecJ, dq: &VecJ)
     mb.update_rigid_bodies(&mut w.bodies, true);
 }
 
-fn random_state(rng: &mut Rng, model: &ArmModel) -> (VecJ, VecJ) {
-    let q = VecJ::from_fn(|i, _| rng.uniform(0.9 * model.lower[i], 0.9 * model.upper[i]));
-    let dq = VecJ::from_fn(|i, _| rng.uniform(-model.max_velocity[i], model.max_velocity[i]));
-    (q, dq)
+/// `check(arm, case, world, handle, model, q, dq)` at 20 random states of each arm (joint angles
+/// within 90 % of the limits, velocities within the limits).
+fn at_random_states(
+    seed: u64,
+    mut check: impl FnMut(
+        usize,
+        usize,
+        &mut PhysicsWorld,
+        MultibodyJointHandle,
+        &ArmModel,
+        &VecJ,
+        &VecJ,
+    ),
+) {
+    for arm in 0..2 {
+        let (mut w, h, model) = lwr(arm);
+        let mut rng = Rng(seed + arm as u64);
+        for case in 0..20 {
+            let q = VecJ::from_fn(|i, _| rng.uniform(0.9 * model.lower[i], 0.9 * model.upper[i]));
+            let v = &model.max_velocity;
+            let dq = VecJ::from_fn(|i, _| rng.uniform(-v[i], v[i]));
+            set_state(&mut w, h, &q, &dq);
+            check(arm, case, &mut w, h, &model, &q, &dq);
+        }
+    }
 }
 
 #[test]
 fn the_lwr_takes_the_recursive_path_and_it_equals_the_dense_one() {
-    for arm in 0..2 {
-        let (mut w, h, model) = lwr(arm);
-        let mut rng = Rng(100 + arm as u64);
-        for case in 0..20 {
-            let (q, dq) = random_state(&mut rng, &model);
-            set_state(&mut w, h, &q, &dq);
-            let diff = recursive_vs_dense(&mut w, h);
-            assert!(
-                diff.iter().all(|d| *d <= TOLERANCE),
-                "arm {arm}, state {case}: M, dt·D, forces differ by {diff:?} (relative)"
-            );
-        }
-    }
+    at_random_states(100, |arm, case, w, h, _, _, _| {
+        let diff = recursive_vs_dense(w, h);
+        assert!(
+            diff.iter().all(|d| *d <= TOLERANCE),
+            "arm {arm}, state {case}: M, dt·D, forces differ by {diff:?} (relative)"
+        );
+    });
 }
 
 #[test]
 fn the_lwr_mass_matrix_and_forces_equal_the_model() {
     let (mut worst_m, mut worst_h) = (0.0f64, 0.0f64);
-    for arm in 0..2 {
-        let (mut w, h, model) = lwr(arm);
-        let mut rng = Rng(200 + arm as u64);
-        for case in 0..20 {
-            let (q, dq) = random_state(&mut rng, &model);
-            set_state(&mut w, h, &q, &dq);
-            let e = evaluate(&mut w, h, true);
-            assert!(e.recursive);
-            let mut d = ArmData::default();
-            model.update(&mut d, &q, &dq);
-            let m = MatJ::from_column_slice(e.mass.as_slice());
-            let dm = relative_difference(m.as_slice(), d.mass_matrix.as_slice());
-            // rapier's generalized forces are the weight's minus the bias forces: −h(q, q̇).
-            let forces: Vec<f64> = e.forces.iter().map(|f| -f).collect();
-            let dh = relative_difference(&forces, d.nle.as_slice());
-            assert!(
-                dm <= TOLERANCE && dh <= TOLERANCE,
-                "arm {arm}, state {case}: M differs by {dm:e}, forces by {dh:e} (relative)"
-            );
-            (worst_m, worst_h) = (worst_m.max(dm), worst_h.max(dh));
-        }
-    }
+    at_random_states(200, |arm, case, w, h, model, q, dq| {
+        let e = evaluate(w, h, true);
+        assert!(e.recursive);
+        let mut d = ArmData::default();
+        model.update(&mut d, q, dq);
+        let m = MatJ::from_column_slice(e.mass.as_slice());
+        let dm = relative_difference(m.as_slice(), d.mass_matrix.as_slice());
+        // rapier's generalized forces are the weight's minus the bias forces: −h(q, q̇).
+        let forces: Vec<f64> = e.forces.iter().map(|f| -f).collect();
+        let dh = relative_difference(&forces, d.nle.as_slice());
+        assert!(
+            dm <= TOLERANCE && dh <= TOLERANCE,
+            "arm {arm}, state {case}: M differs by {dm:e}, forces by {dh:e} (relative)"
+        );
+        (worst_m, worst_h) = (worst_m.max(dm), worst_h.max(dh));
+    });
     println!("LWR against the model: M {worst_m:.1e}, forces {worst_h:.1e} (relative)");
 }
