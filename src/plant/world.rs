@@ -43,7 +43,8 @@ pub(super) struct World {
     pub(super) arms: [ArmHandles; 2],
     /// Box body and collider.
     pub(super) box_body: Option<(RigidBodyHandle, ColliderHandle)>,
-    /// Platform collider.
+    /// Platform collider (read by the plant's unit tests: the support force on the box).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(super) platform: Option<ColliderHandle>,
 }
 
@@ -114,8 +115,9 @@ fn box_rules(scene: &SceneConfig) -> Vec<(&'static str, bool)> {
     vec![
         ("box_mass must be finite and > 0", pos(scene.box_mass)),
         (
-            "box_size must be finite and > 0",
-            scene.box_size.iter().all(|s| pos(*s)),
+            "box_size (with box_width_error) must be finite and > 0",
+            scene.box_size.iter().all(|s| pos(*s))
+                && scene.plant_box_size().iter().all(|s| pos(*s)),
         ),
         (
             "platform_size_xy must be finite and > 0",
@@ -381,7 +383,7 @@ pub(super) fn build_box(
     w: &mut PhysicsWorld,
     scene: &SceneConfig,
 ) -> (RigidBodyHandle, ColliderHandle, ColliderHandle) {
-    let s = scene.box_size;
+    let s = scene.plant_box_size();
     let body = RigidBodyBuilder::dynamic()
         .pose(to_rpose(&scene.box_pose()))
         .can_sleep(false);

@@ -1,18 +1,13 @@
 //! The lift metrics: ONE table ([`METRIC_TABLE`]: name, unit, definition) from which the
 //! [`LiftMetrics`] struct, the metric columns of `runs.parquet` ([`METRIC_NAMES`], in this
-//! order), `compare` and the plots are made; and the [`LiftTracker`] observer that computes
-//! them from the sensor readings and the controller's telemetry during a run.
+//! order), `compare` and the plots are made; the constants of their definitions (windows,
+//! thresholds) and the measurements they share with the impact calibration. The
+//! [`super::tracker::LiftTracker`] computes them during a run.
 //!
 //! Adding a metric is one line in the `metric_table!` invocation below plus the code that
-//! computes it.
+//! computes it (in the tracker).
 
-use super::drive::{Flow, Observer};
-use crate::control::detect::ContactCriteria;
-use crate::control::{Controller, StepOutput};
-use crate::interface::{SensorReading, TorqueCommand};
-use crate::model::impact::{generalized_velocity, ImpactSystem, VecV};
-use crate::model::{VecJ, NJ};
-use crate::trajectory::reference::References;
+use crate::interface::SensorReading;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -94,6 +89,23 @@ metric_table! {
     peak_dir_err_ante: "1",
     /// Peak link-4 direction-task error from the first impact on (max over arms).
     peak_dir_err_post: "1",
+    /// Peak velocity error the controller fed back, ‖v_ref − v‖ as its QP received it, max over
+    /// the position tasks (both pads' before the post-impact mode; the box's, and a pad's
+    /// outside the contact set, in it) and over the peaking window (see below); 0 where a
+    /// variant feeds no error back (the `open-loop` and `feedforward` intermediate modes; m/s).
+    peak_feedback_vel_err: "m/s",
+    /// The same for the position error ‖p_ref − p‖ (m).
+    peak_feedback_pos_err: "m",
+    /// Peak feedback part of the commanded task acceleration, ‖K_p e_pose + K_d e_vel‖ of
+    /// the same position tasks (eq 2.24; m/s²).
+    peak_feedback_accel: "m/s²",
+    /// Peak over the peaking window of the measured pads' velocity against the extended
+    /// ante-impact reference, max over both pads of ‖ᵃv̄_ref(t) − v_pad‖, whatever the mode
+    /// (what a scheme that keeps ᵃv̄ would feed back; m/s).
+    peak_vel_err_vs_ante_ref: "m/s",
+    /// The same for the measured box velocity against the extended post-impact reference,
+    /// ‖ᵖv̄_ref(t) − v_box‖ (what a scheme on ᵖv̄ would feed back; m/s).
+    peak_vel_err_vs_post_ref: "m/s",
     /// Peak commanded joint torque, max over steps, arms and joints of |τ| (N m).
     peak_tau: "N m",
     /// Peak torque relative to the joint's limit: max over steps, arms and joints of
@@ -245,338 +257,16 @@ pub(crate) fn fmax(a: f64, b: f64) -> f64 {
     }
 }
 
-/// What the lift tracker needs to know of the run besides the readings.
-#[derive(Clone, Copy, Debug)]
-pub struct TrackerSettings {
-    pub crit: ContactCriteria,
-    pub pad_side: f64,
-    /// Joint torque limits per arm (N m).
-    pub max_tau: [[f64; NJ]; 2],
-    /// Control period Δt (s).
-    pub dt: f64,
-    /// Nominal impact time τ (s).
-    pub tau: f64,
-}
+/// How far before min(t₁, τ) the peaking window starts (s).
+pub const PEAKING_LEAD: f64 = 0.02;
+/// How far after the latest possible post-impact entry, max(t₁, τ) + `intermediate_timeout`,
+/// the peaking window ends (s).
+pub const PEAKING_TAIL: f64 = 0.05;
 
 /// Torques at or above this fraction of the limit count as saturated.
 pub const SATURATION: f64 = 0.99;
 /// Window after entering the post-impact mode for `peak_tau_jump_post_entry` (s).
 pub const POST_ENTRY_WINDOW: f64 = 0.02;
-
-/// The torque-compensated impact map in progress: of the current (last) impact event,
-/// propagated to the previous reading, with the model evaluated there.
-#[derive(Default)]
-struct ImpactMaps {
-    last: Option<VecV>,
-    /// The system at the previous reading (each reading's is computed once).
-    prev_sys: Option<ImpactSystem>,
-    /// The map still runs from the first event (no second event yet): the first event's
-    /// map is `last`.
-    first_open: bool,
-    /// The impact is complete: no more propagation.
-    done: bool,
-}
-
-/// Running computation of the lift metrics from the sensor readings and the controller's
-/// telemetry (the simulator's internals are not needed).
-pub struct LiftTracker {
-    pub m: LiftMetrics,
-    set: TrackerSettings,
-    in_contact: [bool; 2],
-    episode_max_points: [usize; 2],
-    events: [u32; 2],
-    first_contact: [Option<f64>; 2],
-    prev_tau: Option<[VecJ; 2]>,
-    prev_state: Option<SensorReading>,
-    maps: ImpactMaps,
-    slip_ref: Option<[Vector3<f64>; 2]>,
-    /// The last [`SUSTAIN_WINDOW`] of relative angular velocities after the impact.
-    relative_window: std::collections::VecDeque<f64>,
-}
-
-impl LiftTracker {
-    pub fn new(set: TrackerSettings) -> Self {
-        let mut m = LiftMetrics::nan();
-        m.saturated_steps = 0.0;
-        LiftTracker {
-            m,
-            set,
-            in_contact: [false; 2],
-            episode_max_points: [0; 2],
-            events: [0; 2],
-            first_contact: [None; 2],
-            prev_tau: None,
-            prev_state: None,
-            maps: ImpactMaps::default(),
-            slip_ref: None,
-            relative_window: std::collections::VecDeque::new(),
-        }
-    }
-
-    /// Contact onsets and new contact points (point → line → surface: separate impacts).
-    /// Returns whether an impact event starts at this reading.
-    fn count_events(&mut self, s: &SensorReading) -> bool {
-        let crit = self.set.crit;
-        let mut event = false;
-        for a in 0..2 {
-            let c = &s.pads[a];
-            let now = crit.in_contact(c);
-            let counted = (0..c.n_points.min(c.points.len()))
-                .filter(|&i| c.point_normal_forces[i] > crit.point_force_min)
-                .count();
-            if now && (!self.in_contact[a] || counted > self.episode_max_points[a]) {
-                self.events[a] += 1;
-                self.episode_max_points[a] = counted;
-                event = true;
-            }
-            if now && self.first_contact[a].is_none() {
-                self.first_contact[a] = Some(s.t);
-            }
-            self.in_contact[a] = now;
-            self.m.peak_contact_force = fmax(self.m.peak_contact_force, c.normal_force);
-        }
-        self.m.impact_events_kuka1 = self.events[0] as f64;
-        self.m.impact_events_kuka2 = self.events[1] as f64;
-        if let [Some(a), Some(b)] = self.first_contact {
-            self.m.impact_spread = (a - b).abs();
-        }
-        event
-    }
-
-    /// First impact and full contact times. Returns whether both pads are in full surface
-    /// contact.
-    fn impact_times(&mut self, s: &SensorReading) -> bool {
-        let any = self.in_contact[0] || self.in_contact[1];
-        if any && self.m.t_first_impact.is_nan() {
-            self.m.t_first_impact = s.t;
-            self.m.impact_time_mismatch = s.t - self.set.tau;
-        }
-        let crit = &self.set.crit;
-        let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.set.pad_side));
-        if full && self.m.t_full_contact.is_nan() && !self.m.t_first_impact.is_nan() {
-            self.m.t_full_contact = s.t;
-        }
-        full
-    }
-
-    /// The impact maps: restarted from the previous reading at each event (the first one
-    /// kept apart), propagated one step, compared with the simulation when the first event
-    /// ends and when the impact is complete (full surface contact, box velocity settled: the
-    /// calibration's criterion).
-    fn impact_maps(&mut self, s: &SensorReading, ctrl: &Controller, event: bool, complete: bool) {
-        let (Some(p), Some(tau)) = (self.prev_state, self.prev_tau) else {
-            return;
-        };
-        let maps = &mut self.maps;
-        if maps.done || !(event || maps.last.is_some()) {
-            maps.prev_sys = None;
-            return;
-        }
-        let model = ctrl.model();
-        let sys_p = maps
-            .prev_sys
-            .take()
-            .unwrap_or_else(|| ImpactSystem::at(model, &p.q, &p.dq, &p.box_pose, &p.box_angvel));
-        if event {
-            let nu_p = generalized_velocity(&p.dq, &p.box_linvel, &p.box_angvel);
-            match maps.last {
-                // a second event ends the first one at the previous reading
-                Some(f) if maps.first_open => {
-                    self.m.impact_map_first_event_err = relative_energy_err(&sys_p, &nu_p, &f);
-                    maps.first_open = false;
-                }
-                None => maps.first_open = self.m.impact_map_first_event_err.is_nan(),
-                Some(_) => {}
-            }
-            maps.last = Some(nu_p);
-        }
-        let sys_s = ImpactSystem::at(model, &s.q, &s.dq, &s.box_pose, &s.box_angvel);
-        let (contact, dt) = (self.in_contact, self.set.dt);
-        maps.last = maps.last.and_then(|nu| {
-            sys_p
-                .free_step(&nu, &tau, dt)
-                .and_then(|v| sys_s.project(&v, contact))
-        });
-        if complete {
-            if let Some(l) = maps.last {
-                let nu_s = generalized_velocity(&s.dq, &s.box_linvel, &s.box_angvel);
-                self.m.impact_map_energy_err = relative_energy_err(&sys_s, &nu_s, &l);
-                if maps.first_open {
-                    self.m.impact_map_first_event_err = self.m.impact_map_energy_err;
-                }
-                maps.done = true;
-            }
-        }
-        maps.prev_sys = Some(sys_s);
-    }
-
-    /// The impact-complete instant and, over the windows after it, the pads' velocities
-    /// relative to the box (true state, the controller's model for the pad kinematics).
-    fn post_impact_relative(&mut self, s: &SensorReading, ctrl: &Controller, complete: bool) {
-        let m = &mut self.m;
-        if m.t_impact_complete.is_nan() {
-            if !complete {
-                return;
-            }
-            m.t_impact_complete = s.t;
-            m.post_impact_relative_angvel = 0.0;
-            m.post_impact_relative_vel = 0.0;
-            m.post_impact_relative_angvel_sustained = 0.0;
-            m.post_impact_relative_angvel_late = 0.0;
-        }
-        // time since the completion, with half a step of slack for the clock's round-off
-        let (since, half) = (s.t - m.t_impact_complete, 0.5 * self.set.dt);
-        if since > LATE_WINDOW + half {
-            return;
-        }
-        let PadBoxMotion {
-            angvel: ang,
-            vel: lin,
-            ..
-        } = pad_box_motion(ctrl.model(), s);
-        if since <= FEASIBILITY_WINDOW + half {
-            m.post_impact_relative_angvel = m.post_impact_relative_angvel.max(ang);
-            m.post_impact_relative_vel = m.post_impact_relative_vel.max(lin);
-        }
-        if since >= SUSTAIN_WINDOW - half {
-            m.post_impact_relative_angvel_late = m.post_impact_relative_angvel_late.max(ang);
-        }
-        let n = (SUSTAIN_WINDOW / self.set.dt).round().max(1.0) as usize;
-        let w = &mut self.relative_window;
-        w.push_back(ang);
-        if w.len() > n {
-            w.pop_front();
-        }
-        if w.len() == n {
-            let low = w.iter().copied().fold(f64::INFINITY, f64::min);
-            m.post_impact_relative_angvel_sustained =
-                m.post_impact_relative_angvel_sustained.max(low);
-        }
-    }
-
-    /// Pad positions in the box frame: slip along the face after full contact.
-    fn pad_slip(&mut self, s: &SensorReading, ctrl: &Controller) {
-        if self.m.t_full_contact.is_nan() {
-            return;
-        }
-        let inv = s.box_pose.inverse();
-        // the controller already evaluated the pads at the measured state this step
-        let tm = ctrl.telemetry();
-        let rel = [0, 1].map(|a| inv.transform_point(&tm[a].pos));
-        match self.slip_ref {
-            None => self.slip_ref = Some(rel),
-            Some(r0) => {
-                for a in 0..2 {
-                    let mut dv = rel[a] - r0[a];
-                    dv.y = 0.0; // along the face only (box y is the face normal)
-                    self.m.max_pad_slip = fmax(self.m.max_pad_slip, dv.norm());
-                }
-                if self.m.max_pad_slip.is_nan() {
-                    self.m.max_pad_slip = 0.0;
-                }
-            }
-        }
-    }
-
-    /// Task errors before / after the first impact (pad tasks before the post-impact mode,
-    /// box tasks in it).
-    fn task_errors(&mut self, ctrl: &Controller) {
-        let tm = ctrl.telemetry();
-        let bt = ctrl.box_telemetry();
-        let dir = tm[0].dir_err.max(tm[1].dir_err);
-        let (pe, oe, de) = if bt.active {
-            (bt.pos_err, bt.ori_err, dir)
-        } else {
-            (
-                tm[0].pos_err.max(tm[1].pos_err),
-                tm[0].ori_err.max(tm[1].ori_err),
-                dir,
-            )
-        };
-        let m = &mut self.m;
-        let (p, o, d) = if m.t_first_impact.is_nan() {
-            (
-                &mut m.peak_pos_err_ante,
-                &mut m.peak_ori_err_ante,
-                &mut m.peak_dir_err_ante,
-            )
-        } else {
-            (
-                &mut m.peak_pos_err_post,
-                &mut m.peak_ori_err_post,
-                &mut m.peak_dir_err_post,
-            )
-        };
-        *p = fmax(*p, pe);
-        *o = fmax(*o, oe);
-        *d = fmax(*d, de);
-    }
-
-    /// Peak torque, its ratio to the limit, saturation, and the torque jumps (overall and
-    /// after entering the post-impact mode).
-    fn torques(&mut self, s: &SensorReading, cmd: &TorqueCommand, ctrl: &Controller) {
-        let post_entry = ctrl.events().t_enter_post;
-        let in_window = post_entry.is_some_and(|t0| s.t >= t0 && s.t < t0 + POST_ENTRY_WINDOW);
-        let mut saturated = false;
-        for a in 0..2 {
-            self.m.peak_tau = fmax(self.m.peak_tau, cmd.tau[a].amax());
-            for (t, l) in cmd.tau[a].iter().zip(&self.set.max_tau[a]) {
-                let r = t.abs() / l;
-                self.m.peak_tau_ratio = fmax(self.m.peak_tau_ratio, r);
-                saturated |= r >= SATURATION;
-            }
-            if let Some(p) = &self.prev_tau {
-                let jump = (cmd.tau[a] - p[a]).amax();
-                self.m.peak_tau_jump = fmax(self.m.peak_tau_jump, jump);
-                if in_window {
-                    self.m.peak_tau_jump_post_entry = fmax(self.m.peak_tau_jump_post_entry, jump);
-                }
-            }
-        }
-        self.m.saturated_steps += saturated as u8 as f64;
-        self.m.peak_tau_rate = self.m.peak_tau_jump / self.set.dt;
-        self.prev_tau = Some(cmd.tau);
-    }
-
-    /// The final box error against the post-impact reference at `t_end`, from the last
-    /// reading of the run.
-    pub fn finish(&mut self, last: &SensorReading, refs: &References, t_end: f64) {
-        let r = refs.post_at(t_end);
-        self.m.final_box_pos_err = (last.box_pose.p - r.box_pos.pos).norm();
-        self.m.final_box_ori_err =
-            crate::math::so3::log(&(last.box_pose.r.transpose() * r.box_ori.rot)).norm();
-    }
-
-    /// Whether both pads are in full surface contact / in contact in a reading.
-    pub fn contact_state(&self, s: &SensorReading) -> (bool, bool) {
-        let crit = &self.set.crit;
-        let full = (0..2).all(|a| crit.full_contact(&s.pads[a], self.set.pad_side));
-        let held = (0..2).all(|a| crit.in_contact(&s.pads[a]));
-        (full, held)
-    }
-}
-
-/// ‖ν_sim − ν_map‖_M / ‖ν_sim‖_M.
-fn relative_energy_err(sys: &ImpactSystem, nu_sim: &VecV, nu_map: &VecV) -> f64 {
-    sys.energy_norm(&(nu_sim - nu_map)) / sys.energy_norm(nu_sim).max(1e-12)
-}
-
-impl Observer for LiftTracker {
-    fn after(&mut self, s: &SensorReading, out: &StepOutput, ctrl: &Controller) -> Flow {
-        let cmd = &out.command;
-        let event = self.count_events(s);
-        let full = self.impact_times(s);
-        let prev_vel = self.prev_state.as_ref().map(|p| &p.box_linvel);
-        let complete = impact_complete(full, prev_vel, &s.box_linvel);
-        self.impact_maps(s, ctrl, event, complete);
-        self.post_impact_relative(s, ctrl, complete);
-        self.pad_slip(s, ctrl);
-        self.task_errors(ctrl);
-        self.torques(s, cmd, ctrl);
-        self.prev_state = Some(*s);
-        Flow::Continue
-    }
-}
 
 /// The metric table as Markdown (docs/metrics.md; a test keeps the page equal to it).
 pub fn metrics_markdown() -> String {
@@ -597,5 +287,53 @@ pub fn metrics_markdown() -> String {
             doc.replace('|', "\\|")
         ));
     }
+    s.push_str(FEEDBACK_SECTION);
     s
 }
+
+/// The definitions behind the fed-back error metrics (docs/metrics.md, after the table).
+const FEEDBACK_SECTION: &str = "
+## The fed-back error (`peak_feedback_*`, `peak_vel_err_vs_*`)
+
+Classical tracking, u = μ(t) − K(x − α(t)) (thesis eq 2.19), feeds back the error of the state
+against a reference that jumps at τ; when the state jumps at t₁ ≠ τ the two sit in different
+modes on [t₁, τ] and the error peaks (Fig 2.3). Reference spreading (eq 2.22) feeds back the
+error against the extended reference of the state's own mode (Fig 2.4), and no error at all
+in the intermediate unspecified mode (eq 2.23). In the task-space QP the fed-back error is what
+each task's PD law receives, e_pose = p_ref − p and e_vel = v_ref − v, and its feedback is the
+part K_p e_pose + K_d e_vel of the commanded task acceleration (the error function of eq 2.24).
+Van Steen et al. (arXiv 2411.06319) judge impact-aware controllers by this net feedback signal;
+the bench follows the criterion as it is cited (that paper's exact definition was not at hand
+to check).
+
+The metrics read what each controller's position tasks really received (the controller's
+`FeedbackTelemetry`): before the post-impact mode both pads' tasks on the extended ante-impact
+reference, in it the box position task on the extended post-impact reference and the task of a
+pad still outside the contact set; each task's own error norm, the largest of them. In the
+intermediate mode `open-loop` runs its QP on the joint state it integrates itself, so no
+measured quantity enters its feedback, and `feedforward` has no PD terms (eq 3.80): both feed
+back zero, which is the point of reference spreading rather than a gap in the data.
+`partial-open-loop` runs its QP on the measured q with the integrated q̇_ref: it feeds back the
+pad position error at the measured q and the velocity error of J(q) q̇_ref. A task whose gain is
+zero feeds back nothing (its error counts zero). Faults on the sensor path are in the errors:
+they are what the controller received. `peak_feedback_accel` is the translational part only
+(m/s²; the orientation tasks' rad/s² are not mixed in).
+
+`peak_vel_err_vs_ante_ref` and `peak_vel_err_vs_post_ref` put the same measured state against
+both extended references in every mode and every variant: the pads against ᵃv̄ and the box
+against ᵖv̄, so a reader sees what the other scheme would have fed back (`no-rs` feeds back the
+first until τ and the second after it; the reference-spreading variants the first until t₁, the
+second from full contact).
+
+**The peaking window** is the same for every variant of a pair: from min(t₁, τ) − 20 ms to
+max(t₁, τ) + `timing.intermediate_timeout` + 50 ms, t₁ the plant's first impact (to the end of
+the run when no impact happens). Every variant runs the same ante-impact mode until min(t₁, τ),
+so the start is the same number for all of them, and an early impact is seen from 20 ms before
+it. The end bounds every variant's post-impact entry (`no-rs` at τ, `rs-no-intermediate` at t₁,
+the intermediate-mode variants at full contact or by the timeout) and gives each 50 ms of its
+post-impact mode, so no variant's switch falls outside the window of its pair. A window built
+from each run's own post-impact entry (as `peak_tau_jump_post_entry` is) would measure the
+variants over different stretches of the same impact. For a late impact `no-rs` tracks the pads'
+ante-impact references in its post-impact QP from τ on, so its t₁, and with it the window's
+end, can differ from its pair's by a few steps; the start cannot.
+";

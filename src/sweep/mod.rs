@@ -5,33 +5,42 @@
 //!   variant), built before any parallelism;
 //! - [`Runner`]: what one run does (pluggable: [`default_runner`] is the closed loop,
 //!   [`synthetic::SyntheticRunner`] a stand-in for tests);
-//! - [`exec::run_sweep`], [`exec::merge`]: execution, resume, shards and merge.
+//! - [`exec::run_sweep`]: execution ([`exec`]), the part files and their assembly
+//!   ([`parts`]), the folder's [`manifest`], resume ([`resume`]); [`merge::merge`]: shards
+//!   combined.
 //!
 //! Seeds: a run's perturbation is drawn from `seed = mix(scenario seed, seed index)` — the same
 //! draw for every variant, configuration and axis point of that seed index (common random
 //! numbers, so variants are compared on identical perturbations); anything else random inside a
 //! run uses `run_seed = mix(mix(scenario seed, RUN_DOMAIN), run index)`.
 
-pub mod check;
 pub mod closed_loop;
 pub mod compare;
 pub mod exec;
+pub mod lock;
+pub mod manifest;
+pub mod merge;
+pub mod parts;
 pub mod progress;
+pub mod regression;
+pub mod resume;
 pub use crate::rng;
 pub mod synthetic;
 pub mod table;
 
 use crate::control::Variant;
 use crate::model::{VecJ, NJ};
-use crate::outcome::Outcome;
 use crate::scenario::{Scenario, ScenarioFile};
 use crate::scene::SceneConfig;
-use crate::sim::LiftMetrics;
 use anyhow::{bail, Result};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
-pub use exec::{merge, run_sweep, SweepOptions, SweepSummary};
+pub use crate::sim::{QpSummary, RunRecord};
+pub use exec::{in_run, run_sweep, NotWritten, SweepOptions, SweepSummary, WriteFailure};
+pub use manifest::{fingerprint, read_manifest, Manifest, SweepStatus};
+pub use merge::merge;
+pub use parts::{chunk_count, shard_runs, span, CHUNK};
 
 /// The metric columns of `runs.parquet`, in order (fixed whatever the outcomes; null where a
 /// metric does not apply): the names of [`crate::sim::METRIC_TABLE`].
@@ -64,41 +73,22 @@ pub struct RunSpec {
     pub scene: SceneConfig,
 }
 
-/// What a run produced.
+/// What a run produced: its record (the tables' outcome, `error`, metrics and QP columns) and,
+/// when asked, its trace (written to `traces/run-<index>.parquet` with `--traces`). The sweep
+/// itself records [`crate::outcome::Outcome::Error`] (the runner returned an error) and
+/// [`crate::outcome::Outcome::Panicked`], and measures the wall time around [`Runner::run`].
 #[derive(Debug)]
-pub struct RunRecord {
-    /// How the run ended. The sweep itself records [`Outcome::Error`] (the runner returned an
-    /// error) and [`Outcome::Panicked`].
-    pub outcome: Outcome,
-    /// The metrics (NaN → null in the tables).
-    pub metrics: LiftMetrics,
-    pub qp_failures: u64,
-    pub qp_max_iterations: u64,
-    /// Wall time (ms): measured by the sweep around [`Runner::run`] (the runner's value is
-    /// ignored).
-    pub wall_ms: f64,
-    pub qp_solve_us_median: f64,
-    pub qp_solve_us_max: f64,
-    /// One trace table (written to `traces/run-<index>.parquet` with `--traces`).
+pub struct RunOutput {
+    pub record: RunRecord,
     pub trace: Option<crate::polars::prelude::DataFrame>,
-    /// Why a run that completed without a simulation ended so (the `error` column), e.g. the
-    /// measurement behind `infeasible_post_state`.
-    pub note: Option<String>,
 }
 
-impl RunRecord {
-    /// A record with this outcome, NaN metrics and no QP statistics.
-    pub fn new(outcome: Outcome) -> Self {
-        RunRecord {
-            outcome,
-            metrics: LiftMetrics::nan(),
-            qp_failures: 0,
-            qp_max_iterations: 0,
-            wall_ms: f64::NAN,
-            qp_solve_us_median: f64::NAN,
-            qp_solve_us_max: f64::NAN,
+impl From<RunRecord> for RunOutput {
+    /// A record without a trace.
+    fn from(record: RunRecord) -> Self {
+        RunOutput {
+            record,
             trace: None,
-            note: None,
         }
     }
 }
@@ -106,7 +96,7 @@ impl RunRecord {
 /// One run. Must be a deterministic function of the spec (no clock, no thread identity) and
 /// single-threaded; the sweep runs many at once. Panics are caught.
 pub trait Runner: Sync {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunRecord>;
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput>;
 }
 
 /// The runner `refspread sweep` uses: the closed loop of `src/sim/`
@@ -240,13 +230,13 @@ impl Plan {
     }
 
     /// Scenario name, configuration and variant of run `i`.
-    pub fn labels(&self, i: usize) -> (&str, &str, &str) {
+    pub fn labels(&self, i: usize) -> (&str, &str, Variant) {
         let k = self.key(i);
         let s = &self.scenarios[k.file][k.point];
         (
             &s.name,
             &self.configs[k.file][k.config],
-            &s.variants[k.variant],
+            s.variants[k.variant],
         )
     }
 
@@ -274,9 +264,7 @@ impl Plan {
             seed_index: k.seed_index,
             seed,
             run_seed,
-            variant: Variant::parse(&resolved.variants[k.variant]).ok_or_else(|| {
-                anyhow::anyhow!("unknown variant `{}`", resolved.variants[k.variant])
-            })?,
+            variant: resolved.variants[k.variant],
             resolved,
             q0,
             scene,

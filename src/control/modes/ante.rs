@@ -4,13 +4,14 @@
 
 use super::StepTiming;
 use crate::control::qp::{Qp, QpConfig, QpDims, QpReport};
+use crate::control::settings::Gains;
+use crate::control::tasks::TaskGains;
 use crate::control::tasks::{
     Constraint, DirectionTask, OrientationTask, PositionTask, Task, TaskContext, TorqueLimits,
     VarLayout,
 };
 use crate::interface::TorqueCommand;
 use crate::model::{Data, Model, VecJ, NJ};
-use crate::scenario::{Gains, TaskGains};
 use crate::trajectory::reference::References;
 
 /// Whether the tasks keep their PD feedback terms.
@@ -149,6 +150,11 @@ impl AnteMode {
             }
         }
         (cmd, report)
+    }
+
+    /// The pad position task's gains of arm `a` as last set (zero without feedback, eq 3.80).
+    pub fn position_gains(&self, a: usize) -> TaskGains {
+        self.pos[a].gains
     }
 
     /// The references set by the last [`AnteMode::set_references`] (for telemetry).
