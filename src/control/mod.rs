@@ -43,7 +43,7 @@ pub use modes::StepTiming;
 pub use registry::{
     ControllerEntry, IntermediateSource, SwitchPolicy, UnknownVariant, Variant, CONTROLLERS,
 };
-pub use settings::{ControllerSettings, Gains, PostSettings, Timing};
+pub use settings::{Gains, PostSettings, Timing};
 pub use strategies::ControllerStrategy;
 pub use tasks::TaskGains;
 pub use telemetry::{ArmTelemetry, BoxTelemetry, FeedbackTelemetry, TaskFeedback};
@@ -51,11 +51,66 @@ pub use telemetry::{ArmTelemetry, BoxTelemetry, FeedbackTelemetry, TaskFeedback}
 use crate::interface::{SensorReading, TorqueCommand};
 use crate::model::{Data, Model, VecJ};
 use crate::trajectory::reference::References;
+use detect::ContactCriteria;
 use modes::ante::AnteMode;
 use modes::intermediate::IntermediateMode;
 use modes::post::PostMode;
 use modes::timed_update;
-use qp::QpReport;
+use qp::{QpConfig, QpReport};
+
+/// A controller's options: its variant (the registry row) and the settings of [`settings`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerSettings {
+    pub variant: Variant,
+    /// Use the link-4 direction task (off: thesis Fig D.2).
+    pub use_direction_task: bool,
+    /// The control period Δt, the nominal impact time τ (the `no-rs` switch time), the end of
+    /// the extended ante-impact reference (where the intermediate mode gives up) and the
+    /// mode-switch knobs (`intermediate_timeout`, `post_after_timeout`, `post_blend`,
+    /// `contact_velocity_tc`).
+    pub timing: Timing,
+    /// Task gains and weights (table 4.3).
+    pub gains: Gains,
+    /// Post-impact QP settings.
+    pub post: PostSettings,
+    /// Contact classification thresholds (impact and full-surface-contact detection).
+    pub contact: ContactCriteria,
+    /// Pad side (m) of the controller's contact model.
+    pub pad_side: f64,
+    /// Full surface contact must hold this many consecutive steps to end the intermediate mode.
+    pub full_contact_steps: u32,
+    /// Never leave the ante-impact mode (the nominal run that measures the impact).
+    pub ante_only: bool,
+    /// Fraction of the joint torque limits the QP may use.
+    pub torque_limit_scale: f64,
+    pub qp: QpConfig,
+}
+
+impl ControllerSettings {
+    /// A variant's settings with this timing and these gains, for pads of side `pad_side` and
+    /// the friction coefficient `friction` (the scene's); everything else at its default.
+    pub fn new(
+        variant: Variant,
+        timing: Timing,
+        gains: Gains,
+        pad_side: f64,
+        friction: f64,
+    ) -> Self {
+        ControllerSettings {
+            variant,
+            use_direction_task: true,
+            timing,
+            gains,
+            post: PostSettings::with_friction(friction),
+            contact: ContactCriteria::default(),
+            pad_side,
+            full_contact_steps: 1,
+            ante_only: false,
+            torque_limit_scale: 1.0,
+            qp: QpConfig::default(),
+        }
+    }
+}
 
 /// Controller mode (sec 3.4.1), written to the trace's `mode` column by [`Mode::as_str`] and
 /// read back by [`FromStr`].

@@ -1,11 +1,10 @@
 //! The controller's settings: what a scenario file sets ([`Timing`], `[timing]`; [`Gains`],
 //! `[gains]`, table 4.3, of [`TaskGains`] each), declared here with their field table (name, unit, default, range,
 //! doc: [`crate::fields`]), and the fixed settings of the post-impact QP ([`PostSettings`]),
-//! gathered in [`ControllerSettings`]. `crate::scenario` maps files onto these types.
+//! gathered with the variant in [`super::ControllerSettings`]. `crate::scenario` maps files onto
+//! these types. No controller name is known here (the registry uses these tables, not the
+//! reverse).
 
-use super::detect::ContactCriteria;
-use super::qp::QpConfig;
-use super::registry::Variant;
 use super::tasks::TaskGains;
 use crate::fields::{closed, open, section, Allowed, DefaultValue, FieldSpec, Kind, MapFn};
 
@@ -163,59 +162,5 @@ impl Default for PostSettings {
     /// With the thesis's friction coefficient 0.8.
     fn default() -> Self {
         Self::with_friction(0.8)
-    }
-}
-
-/// Controller options.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerSettings {
-    pub variant: Variant,
-    /// Use the link-4 direction task (off: thesis Fig D.2).
-    pub use_direction_task: bool,
-    /// The control period Δt, the nominal impact time τ (the `no-rs` switch time), the end of
-    /// the extended ante-impact reference (where the intermediate mode gives up) and the
-    /// mode-switch knobs (`intermediate_timeout`, `post_after_timeout`, `post_blend`,
-    /// `contact_velocity_tc`).
-    pub timing: Timing,
-    /// Task gains and weights (table 4.3).
-    pub gains: Gains,
-    /// Post-impact QP settings.
-    pub post: PostSettings,
-    /// Contact classification thresholds (impact and full-surface-contact detection).
-    pub contact: ContactCriteria,
-    /// Pad side (m) of the controller's contact model.
-    pub pad_side: f64,
-    /// Full surface contact must hold this many consecutive steps to end the intermediate mode.
-    pub full_contact_steps: u32,
-    /// Never leave the ante-impact mode (the nominal run that measures the impact).
-    pub ante_only: bool,
-    /// Fraction of the joint torque limits the QP may use.
-    pub torque_limit_scale: f64,
-    pub qp: QpConfig,
-}
-
-impl ControllerSettings {
-    /// A variant's settings with this timing and these gains, for pads of side `pad_side` and
-    /// the friction coefficient `friction` (the scene's); everything else at its default.
-    pub fn new(
-        variant: Variant,
-        timing: Timing,
-        gains: Gains,
-        pad_side: f64,
-        friction: f64,
-    ) -> Self {
-        ControllerSettings {
-            variant,
-            use_direction_task: true,
-            timing,
-            gains,
-            post: PostSettings::with_friction(friction),
-            contact: ContactCriteria::default(),
-            pad_side,
-            full_contact_steps: 1,
-            ante_only: false,
-            torque_limit_scale: 1.0,
-            qp: QpConfig::default(),
-        }
     }
 }
