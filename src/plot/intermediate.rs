@@ -5,7 +5,7 @@
 use super::canvas::{Built, Figure, LegendEntry, Marker, Panel, Series};
 use super::catalog::FigureKind;
 use super::data::{axis_label, distinct, Inputs, RunData, ARMS};
-use super::palette::{variant_color, variant_markers, TIMEOUT_RING};
+use super::palette::{variant_color, variant_marker, variant_markers, TIMEOUT_RING};
 use super::select::Study;
 
 /// The Wilson score interval (95 %) of `k` successes in `n` trials: `(lo, hi)`.
@@ -158,7 +158,7 @@ fn relative_twist(r: &RunData) -> Option<(f64, f64)> {
 /// intermediate duration: `(linear panel, angular panel)`.
 fn twist_panels(inp: &Inputs, variants: &[String]) -> Option<(Panel, Panel)> {
     let (mut lin, mut ang) = (Vec::new(), Vec::new());
-    for (vi, v) in variants.iter().enumerate() {
+    for v in variants {
         for via in [false, true] {
             let pts: Vec<(f64, f64, f64)> = inp
                 .runs
@@ -174,7 +174,7 @@ fn twist_panels(inp: &Inputs, variants: &[String]) -> Option<(Panel, Panel)> {
             if pts.is_empty() {
                 continue;
             }
-            let mk = Marker::ALL[vi % Marker::ALL.len()];
+            let mk = variant_marker(v);
             let c = variant_color(v);
             let x: Vec<f64> = pts.iter().map(|p| p.0).collect();
             let s = |y: Vec<f64>| {

@@ -1,9 +1,9 @@
 //! Outcomes and a metric against the impact timing.
 
-use super::canvas::{Built, Figure, LegendEntry, Marker, Panel, Series};
+use super::canvas::{Built, Figure, LegendEntry, Panel, Series};
 use super::catalog::FigureKind;
 use super::data::{torque_limits, Inputs};
-use super::palette::{outcome_legend, outcome_rgb, TIMEOUT_RING};
+use super::palette::{outcome_legend, outcome_rgb, variant_marker, TIMEOUT_RING};
 use super::select::Study;
 use crate::outcome::Outcome;
 use plotters::style::RGBColor;
@@ -69,8 +69,7 @@ fn scatter(
                     }
                 }
                 if !xs.is_empty() {
-                    let s =
-                        Series::points(xs, ys, outcome_rgb(o), Marker::ALL[vi % Marker::ALL.len()]);
+                    let s = Series::points(xs, ys, outcome_rgb(o), variant_marker(v));
                     series.push(if via { s.ringed() } else { s });
                 }
             }
@@ -157,8 +156,7 @@ pub fn outcome_vs_mismatch(inp: &Inputs) -> Built {
     let mut legend: Vec<LegendEntry> = st
         .variants
         .iter()
-        .enumerate()
-        .map(|(vi, v)| LegendEntry::marker(v, RGBColor(150, 150, 150), Marker::ALL[vi % 5]))
+        .map(|v| LegendEntry::marker(v, RGBColor(150, 150, 150), variant_marker(v)))
         .collect();
     legend.extend(outcome_legend(&st.outcomes));
     if st.via_timeout.iter().any(|v| *v) {

@@ -2,6 +2,7 @@
 //! variants (fixed, by name, disjoint from the outcome palette), modes and components.
 
 use super::canvas::LegendEntry;
+use super::canvas::Marker;
 use crate::outcome::Outcome;
 use plotters::style::RGBColor;
 
@@ -48,16 +49,23 @@ pub fn variant_color(variant: &str) -> RGBColor {
     }
 }
 
+/// Every controller's marker shape by name, the same in every figure like its colour: the
+/// registry's row order over [`Marker::ALL`] (seven shapes for seven rows), then the planned
+/// controllers', then a circle.
+pub fn variant_marker(variant: &str) -> Marker {
+    let i = variant_colors()
+        .iter()
+        .position(|(n, _)| *n == variant)
+        .unwrap_or(0);
+    Marker::ALL[i % Marker::ALL.len()]
+}
+
 /// Legend entries of the variants: each its colour and marker shape (as the scatters draw
-/// them, the variants' markers in their order).
+/// them).
 pub fn variant_markers(variants: &[String]) -> Vec<LegendEntry> {
-    use super::canvas::Marker;
     variants
         .iter()
-        .enumerate()
-        .map(|(vi, v)| {
-            LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
-        })
+        .map(|v| LegendEntry::marker(v, variant_color(v), variant_marker(v)))
         .collect()
 }
 

@@ -4,13 +4,13 @@
 //! ([`sweep_error_peaking`]). The fed-back error is the controller's (trace columns
 //! `feedback_*`, metrics `peak_feedback_*`; docs/metrics.md "The fed-back error").
 
-use super::canvas::{Band, Built, Figure, LegendEntry, Marker, Panel, Series};
+use super::canvas::{Band, Built, Figure, LegendEntry, Panel, Series};
 use super::catalog::FigureKind;
 use super::data::T_LABEL;
 use super::data::{Inputs, RunData};
 use super::markers::{with_impact_markers, ImpactTimes};
 use super::modes::mode_segments;
-use super::palette::{mode_color, variant_color, GREY, TIMEOUT_RING};
+use super::palette::{mode_color, variant_color, variant_marker, GREY, TIMEOUT_RING};
 use super::select::order_variants;
 
 /// The impact cases of [`error_peaking`], in drawing order.
@@ -322,7 +322,7 @@ pub fn sweep_error_peaking(inp: &Inputs) -> Built {
                     }
                 }
                 if !xs.is_empty() {
-                    let m = Marker::ALL[vi % Marker::ALL.len()];
+                    let m = variant_marker(v);
                     let s = Series::points(xs, ys, variant_color(v), m);
                     series.push(if via { s.ringed() } else { s });
                 }
@@ -340,13 +340,7 @@ pub fn sweep_error_peaking(inp: &Inputs) -> Built {
     if panels.is_empty() {
         return Err("runs.parquet has no `peak_feedback_vel_err` column".into());
     }
-    let mut legend: Vec<LegendEntry> = variants
-        .iter()
-        .enumerate()
-        .map(|(vi, v)| {
-            LegendEntry::marker(v, variant_color(v), Marker::ALL[vi % Marker::ALL.len()])
-        })
-        .collect();
+    let mut legend = super::palette::variant_markers(&variants);
     if st.via_timeout.iter().any(|v| *v) {
         legend.push(LegendEntry::timeout(
             "ring: post-impact mode entered at the intermediate timeout",

@@ -3,11 +3,11 @@
 //! `studies/transition/`), each on the same runs, side by side per variant: the thesis's
 //! formulation (T_v = Δt, no timeout into the post-impact mode, no blend) against the bench's.
 
-use super::canvas::{Built, Figure, LegendEntry, Marker, Panel, Series};
+use super::canvas::{Built, Figure, LegendEntry, Panel, Series};
 use super::catalog::FigureKind;
 use super::data::{Frame, Inputs};
 use super::files::manifest_points;
-use super::palette::{variant_color, variant_markers, GREY};
+use super::palette::{variant_color, variant_marker, variant_markers, GREY};
 use super::select::{order_variants, Study};
 use crate::outcome::Outcome;
 use serde_json::Value;
@@ -200,7 +200,7 @@ fn per_file_lines(variants: &[String], values: &[PerFile], ringed: bool) -> Vec<
         let xs: Vec<f64> = pts.iter().map(|p| p.0).collect();
         let ys: Vec<f64> = pts.iter().map(|p| p.1 .0).collect();
         series.push(Series::new(xs.clone(), ys.clone(), c).width(2));
-        let s = Series::points(xs, ys, c, Marker::ALL[vi % Marker::ALL.len()]);
+        let s = Series::points(xs, ys, c, variant_marker(v));
         series.push(if ringed { s.ringed() } else { s });
         let (mut ex, mut ey) = (Vec::new(), Vec::new());
         for (x, (_, lo, hi)) in &pts {

@@ -190,16 +190,20 @@ pub enum Marker {
     Triangle,
     Diamond,
     Cross,
+    TriangleDown,
+    Plus,
 }
 
 impl Marker {
     /// One shape per index (variants).
-    pub const ALL: [Marker; 5] = [
+    pub const ALL: [Marker; 7] = [
         Marker::Circle,
         Marker::Square,
         Marker::Triangle,
         Marker::Diamond,
         Marker::Cross,
+        Marker::TriangleDown,
+        Marker::Plus,
     ];
 }
 

@@ -220,11 +220,11 @@ where
             area.draw(&(e() + Rectangle::new(rect, fill))).map_err(pe)?;
             area.draw(&(e() + Rectangle::new(rect, edge))).map_err(pe)?;
         }
-        Marker::Triangle | Marker::Diamond => {
-            let pts = if m == Marker::Triangle {
-                vec![(0, -r - 1), (r, r - 2), (-r, r - 2)]
-            } else {
-                vec![(0, -r - 1), (r, 0), (0, r + 1), (-r, 0)]
+        Marker::Triangle | Marker::Diamond | Marker::TriangleDown => {
+            let pts = match m {
+                Marker::Triangle => vec![(0, -r - 1), (r, r - 2), (-r, r - 2)],
+                Marker::TriangleDown => vec![(0, r + 1), (r, -r + 2), (-r, -r + 2)],
+                _ => vec![(0, -r - 1), (r, 0), (0, r + 1), (-r, 0)],
             };
             area.draw(&(e() + Polygon::new(pts.clone(), fill)))
                 .map_err(pe)?;
@@ -238,6 +238,13 @@ where
             area.draw(&(e() + PathElement::new(vec![(-r, -r), (r, r)], s)))
                 .map_err(pe)?;
             area.draw(&(e() + PathElement::new(vec![(-r, r), (r, -r)], s)))
+                .map_err(pe)?;
+        }
+        Marker::Plus => {
+            let s = color.stroke_width(4);
+            area.draw(&(e() + PathElement::new(vec![(-r, 0), (r, 0)], s)))
+                .map_err(pe)?;
+            area.draw(&(e() + PathElement::new(vec![(0, -r), (0, r)], s)))
                 .map_err(pe)?;
         }
     }
