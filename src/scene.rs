@@ -70,6 +70,14 @@ pub struct SceneConfig {
     pub pgs_iterations: usize,
     /// Gravity along world z (m/s²).
     pub gravity_z: f64,
+    /// The LWR's joint torque limits (176, 176, 100, 100, 100, 38, 38 N m) times this factor,
+    /// for the plant's motor saturation and the controller's QP alike: a weaker arm.
+    pub torque_limit_scale: f64,
+    /// Calibrate the post-impact reference on rigid pads: the calibration's nominal impact is
+    /// simulated with `skin_thickness = 0` while the runs' plant keeps the skin (a compliant
+    /// gripper whose reference was planned for rigid pads). Not physics: only the calibration
+    /// reads it. False: the calibration runs the plant's own pads.
+    pub rigid_pad_reference: bool,
     /// Where the arms are mounted: derived from these thesis values.
     pub mounting: MountingSpec,
 }
@@ -101,6 +109,8 @@ impl Default for SceneConfig {
             hold_after: 0.1,
             pgs_iterations: 1,
             gravity_z: -9.81,
+            torque_limit_scale: 1.0,
+            rigid_pad_reference: false,
             mounting: MountingSpec::thesis(),
         }
     }
@@ -111,14 +121,16 @@ impl SceneConfig {
         Vector3::new(0.0, 0.0, self.gravity_z)
     }
 
-    /// The arm description with this scene's pad.
+    /// The arm description with this scene's pad and torque limits.
     pub fn arm_description(&self) -> Result<ArmDescription, DescriptionError> {
-        let d = ArmDescription::default_arm();
-        if (self.pad_side - d.pad.side).abs() < 1e-15 {
-            Ok(d)
-        } else {
-            d.with_pad_side(self.pad_side)
+        let mut d = ArmDescription::default_arm();
+        if (self.pad_side - d.pad.side).abs() >= 1e-15 {
+            d = d.with_pad_side(self.pad_side)?;
         }
+        for j in &mut d.joints {
+            j.max_torque *= self.torque_limit_scale;
+        }
+        Ok(d)
     }
 
     /// Initial (perturbed) box pose.

@@ -473,7 +473,7 @@ fn bad_fault_fields() {
     );
     expect(
         &e,
-        &["field `ante.impact_speed_scale`: expected an impact speed scale in [0.1, 3], got 0"],
+        &["field `ante.impact_speed_scale`: expected an impact speed scale in [0.1, 4], got 0"],
     );
 }
 

@@ -148,3 +148,29 @@ fn run_reports_the_infeasible_calibration_and_writes_it() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Compliant pads with rigid-pad references (`setup.rigid_pad_reference`): the calibration's
+/// nominal impact runs on rigid pads, the runs' plant keeps the 2 mm skin, and the lift goes
+/// through (where the skin's own calibration is infeasible, above).
+#[test]
+fn a_rigid_pad_reference_lets_a_skinned_plant_lift() {
+    let mut sc = scenario(0.002);
+    sc.setup.rigid_pad_reference = Some(true);
+    let scene = sc.scene().unwrap();
+    assert!(scene.rigid_pad_reference);
+    let (setup, cal) = Setup::calibrated(&sc, &scene).unwrap();
+    // the reference is the rigid pads' one: the same calibration as without the skin
+    let (_, rigid) = Setup::calibrated(&scenario(0.0), &scenario(0.0).scene().unwrap()).unwrap();
+    assert_eq!(cal, rigid);
+    // the plant runs the skin
+    assert_eq!(setup.scene.skin_thickness, 0.002);
+    let r = run_with(&sc, &setup, &RunOptions::default()).unwrap();
+    let m = &r.summary.lift;
+    println!(
+        "2 mm skin on rigid-pad references: {} (sustained relative angvel {:.4} rad/s, slip {:.4} m)",
+        r.summary.outcome, m.post_impact_relative_angvel_sustained, m.max_pad_slip
+    );
+    assert_eq!(r.summary.outcome, Outcome::Lifted);
+    // the skin is still there: the pads keep turning against the box after the impact
+    assert!(m.post_impact_relative_angvel_sustained >= 0.02, "{m:?}");
+}

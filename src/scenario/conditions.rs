@@ -80,14 +80,20 @@ fn d_one<N: From<f64>>() -> N {
     N::from(1.0)
 }
 
+/// Largest `ante.impact_speed_scale` (4: the pads hit the box at 1.3 m/s normal, 1.8 m/s in
+/// all). Beyond it the rapier impact is not resolved at the default contact substeps: the
+/// calibration's feasibility flips with `setup.solver_iterations` from 4.25 on (measured in
+/// docs/envelope.md).
+pub const MAX_IMPACT_SPEED_SCALE: f64 = 4.0;
+
 /// The numeric fields of `[ante]` (sweepable).
 pub const ANTE_FIELDS: &[FieldSpec] = &[FieldSpec::new(
     Kind::Num,
     "–",
     DefaultValue::Value(1.0),
-    closed(0.1, 3.0, "an impact speed scale"),
+    closed(0.1, MAX_IMPACT_SPEED_SCALE, "an impact speed scale"),
 )
-.doc("scales the pads' reference velocities at τ and at t_f of the extended ante-impact reference (1: table 4.1), so the impact speed becomes a sweep axis; the post-impact reference is calibrated on the scaled nominal setup")
+.doc("scales the pads' reference velocities at τ and at t_f of the extended ante-impact reference (1: table 4.1), so the impact speed becomes a sweep axis; the post-impact reference is calibrated on the scaled nominal setup. Above 3.1 the nominal approach asks kuka1's joint 2 for more than the LWR's 110°/s (the plant does not limit joint velocities); above 4 the impact is no longer resolved at the default substeps ([docs/envelope.md](../docs/envelope.md#how-fast-the-physics-stays-meaningful))")
 .key("impact_speed_scale")];
 
 impl<N> Ante<N> {

@@ -275,6 +275,16 @@ section! {
         gravity_z: Option<N> => opt, scene(Kind::Num, "m/s²",
             closed(-100.0, 100.0, "a gravity (m/s²)"), setup!(num gravity_z))
             .doc("gravity along world z");
+        torque_limit_scale: Option<N> => opt, scene(Kind::Num, "–",
+            closed(0.1, 1.0, "a torque limit scale"), setup!(num torque_limit_scale))
+            .doc("the LWR's joint torque limits (176, 176, 100, 100, 100, 38, 38 N m) times this \
+                  factor, for the plant's motor saturation and the controller's QP alike (a \
+                  weaker arm)");
+        rigid_pad_reference: Option<bool> => copy, scene(Kind::Bool, "–", Allowed::Any,
+            setup!(flag rigid_pad_reference))
+            .doc("calibrate the post-impact reference on rigid pads (the calibration's nominal \
+                  impact with `skin_thickness = 0`) while the plant runs the skin: compliant \
+                  pads with rigid-pad references (false: calibrated on the plant's own pads)");
     }
 }
 

@@ -59,12 +59,12 @@ pub struct Faults {
 }
 
 impl Faults {
-    /// A perfect boundary: readings and commands pass unchanged.
+    /// A perfect boundary: readings and commands pass unchanged (no torque limit).
     pub fn none() -> Faults {
         Faults::new(
             &Sensors::default(),
             &Actuators::default(),
-            [[0.0; NJ]; 2],
+            [[f64::INFINITY; NJ]; 2],
             1e-3,
             0,
         )
@@ -104,8 +104,8 @@ impl Faults {
         }
     }
 
-    /// Whether any fault is set (false: [`Faults::sense`] and [`Faults::actuate`] are the
-    /// identity).
+    /// Whether any fault is set (false: [`Faults::sense`] is the identity, and so is
+    /// [`Faults::actuate`] for commands within the torque limits).
     pub fn active(&self) -> bool {
         self.sensing || self.actuating
     }
@@ -152,10 +152,18 @@ impl Faults {
         Cow::Owned(r)
     }
 
-    /// What the plant receives at this step, from the controller's command.
+    /// What the plant receives at this step, from the controller's command: without actuator
+    /// faults the command saturated at the joint torque limits (the motors'; a command within
+    /// them passes unchanged).
     pub fn actuate(&mut self, cmd: &TorqueCommand) -> TorqueCommand {
         if !self.actuating {
-            return *cmd;
+            let mut out = *cmd;
+            for (tau, max) in out.tau.iter_mut().zip(&self.max_tau) {
+                for (t, m) in tau.iter_mut().zip(max) {
+                    *t = t.clamp(-m, *m);
+                }
+            }
+            return out;
         }
         let act = &self.actuators;
         let mut out = delayed(&mut self.commands, *cmd, act.torque_delay_steps as usize);
@@ -256,6 +264,23 @@ mod tests {
             assert_eq!((s.t, s.q, s.dq), (r.t, r.q, r.dq));
             assert_eq!(f.actuate(&command(k)).tau, command(k).tau);
         }
+    }
+
+    /// Without actuator faults the plant still gets the command saturated at the motors'
+    /// limits (a weakened arm, `setup.torque_limit_scale`, is weak on the plant side too).
+    #[test]
+    fn the_motors_saturate_without_actuator_faults() {
+        let max = [[10.0; NJ], [5.0; NJ]];
+        let mut f = Faults::new(&Sensors::default(), &Actuators::default(), max, 1e-3, 0);
+        assert!(!f.active());
+        let within = command(3);
+        assert_eq!(f.actuate(&within).tau, within.tau);
+        let beyond = TorqueCommand {
+            tau: [VecJ::from_element(-40.0), VecJ::from_element(7.0)],
+        };
+        let out = f.actuate(&beyond);
+        assert_eq!(out.tau[0], VecJ::from_element(-10.0));
+        assert_eq!(out.tau[1], VecJ::from_element(5.0));
     }
 
     #[test]

@@ -159,7 +159,7 @@ impl Setup {
         scene: &SceneConfig,
         trace: &mut Trace,
     ) -> Result<(Setup, ImpactCalibration)> {
-        let nominal = nominal_scene(scene);
+        let nominal = calibration_scene(scene);
         let model = nominal.model()?;
         let post_spec = scenario.post_spec(&nominal);
         let refs = build(&model, &scenario.ante_spec()?, &post_spec)
@@ -200,6 +200,17 @@ pub fn nominal_scene(scene: &SceneConfig) -> SceneConfig {
     nominal.box_yaw = 0.0;
     nominal.box_width_error = 0.0;
     nominal.box_present = true;
+    nominal
+}
+
+/// The scene the calibration's nominal impact runs in: [`nominal_scene`], on rigid pads when
+/// the scene asks for a rigid-pad reference (`rigid_pad_reference`: the runs' plant keeps its
+/// skin, the post-impact reference is the rigid pads' one).
+pub fn calibration_scene(scene: &SceneConfig) -> SceneConfig {
+    let mut nominal = nominal_scene(scene);
+    if nominal.rigid_pad_reference {
+        nominal.skin_thickness = 0.0;
+    }
     nominal
 }
 
