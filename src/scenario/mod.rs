@@ -16,6 +16,7 @@ mod check;
 mod conditions;
 pub mod fields;
 mod file;
+pub mod frontier;
 mod num;
 mod sections;
 pub mod source;
@@ -26,6 +27,7 @@ pub use conditions::{
     PostBoxPosition, PostDirection, StateKnots, ThreeKnots, MIN_DIRECTION_NORM, ORTHONORMAL_TOL,
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
+pub use frontier::{Criterion, Frontier, Seek};
 pub use num::Num;
 pub use sections::{
     Actuators, Gains, Perturbations, Sensors, Setup, TaskGains, Timing, CONTACT_VELOCITY_TC,

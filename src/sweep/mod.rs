@@ -16,6 +16,7 @@ pub mod check;
 pub mod closed_loop;
 pub mod compare;
 pub mod exec;
+pub mod frontier;
 pub mod progress;
 pub use crate::rng;
 pub mod synthetic;
