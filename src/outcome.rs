@@ -23,7 +23,8 @@ pub enum Outcome {
     /// Box lift: held, but outside the lift tolerances.
     OffTarget,
     /// Box lift: full surface contact on both pads was never reached (the intermediate mode
-    /// gave up).
+    /// gave up; or the setup's calibration never completed its nominal impact, and the run was
+    /// not simulated).
     NoFullContact,
     /// Box lift: the setup's calibration found no feasible post-impact state (the pads keep
     /// turning against the box after the nominal impact, thesis sec 4.2 / Fig 4.9), so no

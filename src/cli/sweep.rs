@@ -203,6 +203,9 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             },
             f.run_count()
         );
+        if let Some(d) = sweep::frontier::describe(&f) {
+            println!("    {d}");
+        }
     }
     if bad > 0 {
         bail!("{bad} of {} scenario files are invalid", all.len());
@@ -246,6 +249,9 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
                 None => String::new(),
             }
         );
+        for d in plan.files.iter().filter_map(sweep::frontier::describe) {
+            println!("    {d}");
+        }
         return Ok(());
     }
     let runner: Box<dyn Runner> = match args.runner {
@@ -273,6 +279,11 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     };
     let s = sweep::run_sweep(&plan, runner.as_ref(), &opts)?;
     let what = match (&shard, s.status) {
+        (_, sweep::exec::SweepStatus::Complete) if plan.has_frontier() => format!(
+            "{} and {} written",
+            out.join("runs.parquet").display(),
+            out.join("frontier.parquet").display()
+        ),
         (_, sweep::exec::SweepStatus::Complete) => {
             format!("{} written", out.join("runs.parquet").display())
         }

@@ -2,7 +2,7 @@
 //! the validation of every point with file, line, field path and sweep point in the message.
 
 use super::source::Document;
-use super::{Num, RawScenario, Scenario};
+use super::{Frontier, Num, RawScenario, Scenario};
 use anyhow::{anyhow, bail, Result};
 use serde::Serialize;
 use std::path::Path;
@@ -76,6 +76,62 @@ fn resolve(raw: &RawScenario, values: &[(String, f64)]) -> Scenario {
     })
 }
 
+/// A `[frontier]` file with its searched field set to `low` (also where the file omits it, as
+/// an optional field), so that every probe can set it ([`Frontier::at_value`]). An unknown or
+/// swept axis is left for [`check_frontier`] to refuse.
+fn with_search_start(raw: RawScenario, doc: &Document) -> Result<RawScenario> {
+    let Some(f) = raw.frontier.as_ref().filter(|f| f.check().is_ok()) else {
+        return Ok(raw);
+    };
+    let mut table: toml::Table = toml::from_str(&doc.text).map_err(|e| doc.de_error(&e))?;
+    let (sections, key) = f
+        .axis
+        .rsplit_once('.')
+        .expect("a checked axis has a section");
+    let mut t = &mut table;
+    for s in sections.split('.') {
+        t = match t
+            .entry(s)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        {
+            toml::Value::Table(inner) => inner,
+            _ => return Ok(raw),
+        };
+    }
+    if t.get(key).is_some_and(toml::Value::is_array) {
+        return Ok(raw);
+    }
+    t.insert(key.to_string(), toml::Value::Float(f.low));
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow!("{}: {}", doc.where_is("frontier.axis"), e.message()))
+}
+
+/// The `[frontier]` section against the field table and every point of the file (both ends of
+/// its range checked as the axis's value there); errors name the file, line and field.
+fn check_frontier(f: &Frontier, axes: &[Axis], points: &[Point], doc: &Document) -> Result<()> {
+    let located = |e: super::FieldError| {
+        anyhow!(
+            "{} field `{}`: {}",
+            doc.where_is(&e.path),
+            e.path,
+            e.expected
+        )
+    };
+    f.check().map_err(located)?;
+    if axes.iter().any(|a| a.path == f.axis) {
+        bail!(
+            "{} field `frontier.axis`: expected a field the file does not sweep, got `{}` (a sweep axis of this file: give it one value)",
+            doc.where_is("frontier.axis"),
+            f.axis
+        );
+    }
+    for p in points {
+        f.check_ends(&p.scenario).map_err(located)?;
+    }
+    Ok(())
+}
+
 impl ScenarioFile {
     /// Read, expand and validate a scenario file.
     pub fn load(path: &Path) -> Result<ScenarioFile> {
@@ -94,6 +150,7 @@ impl ScenarioFile {
             .unwrap_or_default();
         let doc = Document::new(origin, text, &dir)?;
         let raw: RawScenario = toml::from_str(&doc.text).map_err(|e| doc.de_error(&e))?;
+        let raw = with_search_start(raw, &doc)?;
         let axes = axes_of(&raw);
         let count = axes
             .iter()
@@ -125,6 +182,9 @@ impl ScenarioFile {
                 values,
                 scenario,
             });
+        }
+        if let Some(f) = &raw.frontier {
+            check_frontier(f, &axes, &points, &doc)?;
         }
         Ok(ScenarioFile {
             origin: origin.to_string(),

@@ -94,6 +94,9 @@ pub struct ScenarioT<N = f64> {
     /// Named initial configurations per arm (degrees); `nominal` is required (it defines the
     /// mounting of the arms).
     pub initial_configurations: PerArm<BTreeMap<String, [f64; NJ]>>,
+    /// A frontier search along one axis instead of a plain sweep of it ([`frontier`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frontier: Option<Frontier>,
 }
 
 /// A resolved scenario (one point of a sweep).
@@ -123,6 +126,7 @@ impl<N> ScenarioT<N> {
             ante: self.ante.map("ante", f),
             post: self.post.clone(),
             initial_configurations: self.initial_configurations.clone(),
+            frontier: self.frontier.clone(),
         }
     }
 }
@@ -169,6 +173,15 @@ impl Scenario {
                 f.origin,
                 a.path,
                 a.values.len()
+            );
+        }
+        if let Some(fr) = &f.raw.frontier {
+            bail!(
+                "{}: section `[frontier]` searches `{}` over [{}, {}]: expected a file without a search for a single run (run the file with `refspread sweep`)",
+                f.origin,
+                fr.axis,
+                fr.low,
+                fr.high
             );
         }
         f.points

@@ -86,6 +86,18 @@ pub struct InfeasiblePostState {
     pub tol_vel: f64,
 }
 
+/// The calibration's nominal run never completed an impact with full surface contact on both
+/// pads (an arm too weak to reach the box, an approach too fast to settle): no post-impact
+/// reference exists. A sweep records it as the outcome `no_full_contact` without a run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "the nominal run of scenario `{scenario}` did not complete an impact with full surface contact on both pads before t = {t_end} s"
+)]
+pub struct NoNominalImpact {
+    pub scenario: String,
+    pub t_end: f64,
+}
+
 /// Which controller modes a run may use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ModeScope {
@@ -396,11 +408,11 @@ fn simulate_nominal_impact(
             t_complete: done.reading.t,
             state: first_feasible(&watch.after, scenario.timing.control_period)?,
         }),
-        _ => anyhow::bail!(
-            "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
-            scenario.name,
-            scenario.timing.ante_tf
-        ),
+        _ => Err(NoNominalImpact {
+            scenario: scenario.name.clone(),
+            t_end: scenario.timing.ante_tf,
+        }
+        .into()),
     }
 }
 

@@ -6,7 +6,7 @@ use super::{RunRecord, RunSpec, Runner};
 use crate::outcome::Outcome;
 use crate::scenario::{Ante, Gains, Post, Scenario, Timing};
 use crate::scene::SceneConfig;
-use crate::sim::setup::InfeasiblePostState;
+use crate::sim::setup::{InfeasiblePostState, NoNominalImpact};
 use crate::sim::{run_with, RunOptions, Setup};
 use anyhow::{anyhow, Result};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -44,6 +44,8 @@ type Calibration = Arc<OnceLock<Result<Arc<Setup>, CalibrationFailure>>>;
 enum CalibrationFailure {
     /// No feasible post-impact state: an outcome of the setup's physics.
     Infeasible(InfeasiblePostState),
+    /// The nominal impact never completed: an outcome of the setup's physics too.
+    NoImpact(NoNominalImpact),
     /// Anything else (the message).
     Failed(String),
 }
@@ -103,7 +105,10 @@ impl ClosedLoopRunner {
     fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup, CalibrationFailure> {
         let failed = |e: anyhow::Error| match e.downcast::<InfeasiblePostState>() {
             Ok(inf) => CalibrationFailure::Infeasible(inf),
-            Err(e) => CalibrationFailure::Failed(format!("{e:#}")),
+            Err(e) => match e.downcast::<NoNominalImpact>() {
+                Ok(no) => CalibrationFailure::NoImpact(no),
+                Err(e) => CalibrationFailure::Failed(format!("{e:#}")),
+            },
         };
         if !scene.box_present {
             let mut s = Setup::new(sc, false).map_err(failed)?;
@@ -141,6 +146,11 @@ impl Runner for ClosedLoopRunner {
                 rec.note = Some(inf.to_string());
                 return Ok(rec);
             }
+            Err(CalibrationFailure::NoImpact(no)) => {
+                let mut rec = RunRecord::new(Outcome::NoFullContact);
+                rec.note = Some(no.to_string());
+                return Ok(rec);
+            }
             Err(CalibrationFailure::Failed(e)) => return Err(anyhow!(e)),
         };
         let opts = RunOptions {
@@ -167,6 +177,7 @@ impl Runner for ClosedLoopRunner {
             },
             wall_ms: f64::NAN,
             note: None,
+            frontier: None,
         })
     }
 }

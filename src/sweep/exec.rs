@@ -382,7 +382,7 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     IN_RUN.with(|c| c.set(true));
     let res = catch_unwind(AssertUnwindSafe(|| {
         let spec = plan.spec(i)?;
-        runner.run(&spec, traces.is_some())
+        super::frontier::run_item(runner, &spec, traces.is_some())
     }));
     IN_RUN.with(|c| c.set(false));
     let wall_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -396,6 +396,7 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
         wall_ms,
         qp_solve_us_median: f64::NAN,
         qp_solve_us_max: f64::NAN,
+        frontier: None,
     };
     let rec: RunRecord = match res {
         Ok(Ok(r)) => r,
@@ -416,6 +417,7 @@ fn execute(plan: &Plan, runner: &dyn Runner, i: usize, traces: Option<&Path>) ->
     row.qp_solve_us_median = rec.qp_solve_us_median;
     row.qp_solve_us_max = rec.qp_solve_us_max;
     row.metrics = rec.metrics.values().map(|x| (!x.is_nan()).then_some(x));
+    row.frontier = rec.frontier;
     if let (Some(dir), Some(mut t)) = (traces, rec.trace) {
         let p = dir.join(format!("run-{i:06}.parquet"));
         if let Err(e) = write_frame_atomic(&mut t, &p) {
@@ -506,7 +508,7 @@ fn clear_outputs(out: &Path) -> Result<()> {
             std::fs::remove_dir_all(&p).with_context(|| format!("cannot clear {}", p.display()))?;
         }
     }
-    for f in ["runs.parquet", "timing.parquet"] {
+    for f in ["runs.parquet", "timing.parquet", "frontier.parquet"] {
         let _ = std::fs::remove_file(out.join(f));
     }
     Ok(())
@@ -752,6 +754,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
             .collect();
         assemble("runs", &sources, nruns, out)?;
         assemble("timing", &sources, nruns, out)?;
+        super::frontier::write_table(out)?;
         SweepStatus::Complete
     } else if mine_done {
         SweepStatus::ShardComplete
@@ -1009,6 +1012,7 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     assemble("runs", &sources, total, out)?;
     assemble("timing", &sources, total, out)?;
+    super::frontier::write_table(out)?;
     copy_traces(parts, out)?;
     let mut m = manifests[0].clone();
     m.status = SweepStatus::Complete;

@@ -85,6 +85,8 @@ pub struct RunRecord {
     /// Why a run that completed without a simulation ended so (the `error` column), e.g. the
     /// measurement behind `infeasible_post_state`.
     pub note: Option<String>,
+    /// The search of a `[frontier]` file's item ([`frontier::run_item`]; None for a run).
+    pub frontier: Option<frontier::FrontierRecord>,
 }
 
 impl RunRecord {
@@ -100,6 +102,7 @@ impl RunRecord {
             qp_solve_us_max: f64::NAN,
             trace: None,
             note: None,
+            frontier: None,
         }
     }
 }
@@ -251,22 +254,19 @@ impl Plan {
         )
     }
 
+    /// Whether a file of the plan has a `[frontier]` search (its items are searches; the tables
+    /// get the frontier columns).
+    pub fn has_frontier(&self) -> bool {
+        self.files.iter().any(|f| f.raw.frontier.is_some())
+    }
+
     /// The resolved spec of run `i` (initial configuration and scene perturbed).
     pub fn spec(&self, i: usize) -> Result<RunSpec> {
         let k = self.key(i);
         let resolved = self.scenarios[k.file][k.point].clone();
         let config = self.configs[k.file][k.config].clone();
         let (seed, run_seed) = self.seeds(i);
-        let d = rng::draw(&resolved.perturbations, seed);
-        let mut q0 = resolved.initial_q(&config)?;
-        for (a, q) in q0.iter_mut().enumerate() {
-            for j in 0..NJ {
-                q[j] += d.dq_deg[a][j].to_radians();
-            }
-        }
-        let mut scene = resolved.scene()?;
-        scene.box_offset += Vector3::new(d.box_offset[0], d.box_offset[1], d.box_offset[2]);
-        scene.box_yaw += d.box_yaw_deg.to_radians();
+        let (q0, scene) = perturbed(&resolved, &config, seed)?;
         Ok(RunSpec {
             run_index: i,
             scenario: resolved.name.clone(),
@@ -283,4 +283,24 @@ impl Plan {
             scene,
         })
     }
+}
+
+/// The initial configuration `config` plus the random joint perturbation of `seed`, and the
+/// scene with its box pose offsets plus the random box perturbation.
+pub(crate) fn perturbed(
+    resolved: &Scenario,
+    config: &str,
+    seed: u64,
+) -> Result<([VecJ; 2], SceneConfig)> {
+    let d = rng::draw(&resolved.perturbations, seed);
+    let mut q0 = resolved.initial_q(config)?;
+    for (a, q) in q0.iter_mut().enumerate() {
+        for j in 0..NJ {
+            q[j] += d.dq_deg[a][j].to_radians();
+        }
+    }
+    let mut scene = resolved.scene()?;
+    scene.box_offset += Vector3::new(d.box_offset[0], d.box_offset[1], d.box_offset[2]);
+    scene.box_yaw += d.box_yaw_deg.to_radians();
+    Ok((q0, scene))
 }

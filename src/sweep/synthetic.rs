@@ -1,7 +1,9 @@
 //! A synthetic runner: a cheap deterministic function of the run spec with plausible metric
 //! values, used to exercise the sweep machinery (tests, `refspread sweep --runner synthetic`)
 //! while the closed-loop runner is not plugged in. Configurations named `panic`, `error` and
-//! `nan` make it panic, return an error and return non-finite metrics (outcome `diverged`).
+//! `nan` make it panic, return an error and return non-finite metrics (outcome `diverged`). In a
+//! `[frontier]` file a run is `lifted` while impact speed scale × box mass × (1 + 20 |box
+//! offset y|) stays below a capacity of the variant and seed, else `slipped`.
 
 use super::{RunRecord, RunSpec, Runner};
 use crate::control::Variant;
@@ -52,12 +54,27 @@ impl Runner for SyntheticRunner {
         if s.variants.len() > 1 && spec.variant == Variant::OpenLoop {
             m.impact_map_energy_err = 0.05 + dq;
         }
-        let outcome = if spec.config == "nan" {
+        let mut outcome = if spec.config == "nan" {
             m = LiftMetrics::nan();
             Outcome::Diverged
         } else {
             Outcome::Ok
         };
+        if s.frontier.is_some() && outcome == Outcome::Ok {
+            // a frontier file: a box lift that holds while a load (speed × mass × offset) stays
+            // below a capacity of the variant and the seed
+            let load =
+                s.ante.impact_speed_scale * sc.box_mass * (1.0 + 20.0 * sc.box_offset.y.abs());
+            let capacity = 3.0 + 0.25 * v + (spec.seed % 1000) as f64 * 1e-3;
+            m.peak_tau_ratio = (load / capacity).min(1.0);
+            m.saturated_steps = f64::from(u8::from(load > 0.9 * capacity));
+            m.intermediate_timed_out = f64::from(u8::from(load > 0.8 * capacity));
+            outcome = if load <= capacity {
+                Outcome::Lifted
+            } else {
+                Outcome::Slipped
+            };
+        }
         let trace = if want_trace {
             let t: Vec<f64> = (0..10)
                 .map(|k| k as f64 * s.timing.control_period)

@@ -30,6 +30,8 @@ pub struct Row {
     pub wall_ms: f64,
     pub qp_solve_us_median: f64,
     pub qp_solve_us_max: f64,
+    /// The search of a `[frontier]` item (its columns: [`super::frontier::columns`]).
+    pub frontier: Option<super::frontier::FrontierRecord>,
 }
 
 fn keys(plan: &Plan, rows: &[Row]) -> Vec<Column> {
@@ -105,6 +107,9 @@ pub fn runs_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
             .map(|r| r.qp_max_iterations)
             .collect::<Vec<u64>>(),
     ));
+    if plan.has_frontier() {
+        cols.extend(super::frontier::columns(plan, rows)?);
+    }
     Ok(DataFrame::new_infer_height(cols)?)
 }
 
