@@ -338,6 +338,118 @@ fn check_png(p: &Path) {
     );
 }
 
+/// A PNG of any size: decodes, not one colour, with coloured data.
+fn check_image(p: &Path) {
+    let bytes = std::fs::read(p).unwrap();
+    let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+        .to_rgb8();
+    let first = *img.get_pixel(0, 0);
+    let differing = img.pixels().filter(|px| **px != first).count();
+    assert!(differing > 5_000, "{}: nearly blank", p.display());
+    let coloured = img
+        .pixels()
+        .filter(|px| {
+            let [r, g, b] = px.0;
+            r.max(g).max(b) - r.min(g).min(b) > 60
+        })
+        .count();
+    assert!(coloured > 500, "{}: no coloured data", p.display());
+}
+
+/// The envelope figures from real closed-loop sweeps: a frontier search of the impact speed
+/// (two variants, the box on its nominal pose and 3 cm off: `frontier`, and `metric_map` at
+/// the frontier values) and a plain sweep over the impact speed and the box offset
+/// (`input_peaks_vs_speed`, `metric_map` of the lifted rate and of a metric's p90).
+#[test]
+fn plots_the_envelope_figures_of_real_sweeps() {
+    let dir = scratch("envelope");
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let head = format!(
+        "base = {:?}\nconfigs = [\"nominal\"]\nvariants = [\"open-loop\", \"no-rs\"]\n",
+        thesis_scenario().display().to_string()
+    );
+    let files = [
+        (
+            "search",
+            "[perturbations]\nbox_offset_y = [0.0, 0.03]\n[setup]\nbox_mass = [1.5, 3.0]\n[frontier]\naxis = \"ante.impact_speed_scale\"\nlow = 0.5\nhigh = 4.0\ntolerance = 0.5\ncriterion = \"lifted\"\n",
+        ),
+        (
+            "speeds",
+            "[perturbations]\nbox_offset_y = [0.0, 0.03]\n[ante]\nimpact_speed_scale = [1.0, 2.5]\n",
+        ),
+    ];
+    for (name, body) in files {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, format!("{head}name = \"{name}\"\n{body}")).unwrap();
+        let out = dir.join(name);
+        let o = std::process::Command::new(bin)
+            .args(["sweep", p.to_str().unwrap(), "--threads", "2", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let plot = |name: &str, tag: &str, args: &[&str]| {
+        let figs = dir.join(format!("{name}-{tag}"));
+        let o = std::process::Command::new(bin)
+            .arg("plot")
+            .arg(dir.join(name))
+            .args(["--out", figs.to_str().unwrap()])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        figs
+    };
+    let f = plot(
+        "search",
+        "figures",
+        &[
+            "--map-x",
+            "perturbations.box_offset_y",
+            "--map-y",
+            "setup.box_mass",
+        ],
+    );
+    for n in ["frontier", "metric_map"] {
+        check_image(&f.join(format!("{n}.png")));
+        check_svg(&f.join(format!("{n}.svg")));
+    }
+    let f = plot("speeds", "rates", &["--metric", "lifted_without_timeout"]);
+    check_png(&f.join("input_peaks_vs_speed.png"));
+    check_image(&f.join("metric_map.png"));
+    let g = plot(
+        "speeds",
+        "p90",
+        &["--metric", "peak_tau_jump", "--stat", "p90"],
+    );
+    check_image(&g.join("metric_map.png"));
+    // the statistic changes the picture
+    assert_ne!(
+        std::fs::read(f.join("metric_map.png")).unwrap(),
+        std::fs::read(g.join("metric_map.png")).unwrap()
+    );
+    // an unknown statistic is refused
+    let o = std::process::Command::new(bin)
+        .arg("plot")
+        .arg(dir.join("speeds"))
+        .args(["--stat", "mean", "--out"])
+        .arg(dir.join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--stat \"mean\"") && err.contains("p90"),
+        "{err}"
+    );
+    if std::env::var_os("REFSPREAD_PLOT_KEEP").is_some() {
+        eprintln!("figures kept in {}", dir.display());
+    } else {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
 /// SVG: XML-ish text with an <svg> root, text and drawn paths/lines.
 fn check_svg(p: &Path) {
     let s = std::fs::read_to_string(p).unwrap();
@@ -362,17 +474,26 @@ fn every_figure_renders_from_a_small_sweep() {
     small_sweep(&dir);
     let out = dir.join("figures");
     let r = plot_dir_report(&dir, &out, Format::Both).unwrap();
-    assert!(r.skipped.is_empty(), "skipped: {:?}", r.skipped);
+    // every figure but the frontier's (a plain sweep has no searches; see
+    // plots_the_envelope_figures_of_real_sweeps)
+    let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(skipped, ["frontier"], "skipped: {:?}", r.skipped);
     assert!(r.notes.is_empty(), "notes: {:?}", r.notes);
-    for f in &FIGURES {
+    // metric_map is drawn at its own size (a panel per variant)
+    const OWN_SIZE: [&str; 3] = ["frontier", "metric_map", "robustness_map"];
+    for f in FIGURES.iter().filter(|f| f.name != "frontier") {
         for ext in ["png", "svg"] {
             let p = out.join(format!("{}.{ext}", f.name));
             assert!(r.files.contains(&p), "{} not written", p.display());
         }
     }
-    assert_eq!(r.files.len(), 2 * FIGURES.len());
+    assert_eq!(r.files.len(), 2 * (FIGURES.len() - 1));
     for f in &r.files {
+        let own = OWN_SIZE
+            .iter()
+            .any(|n| f.file_stem().is_some_and(|s| s == *n));
         match f.extension().and_then(|e| e.to_str()) {
+            Some("png") if own => check_image(f),
             Some("png") => check_png(f),
             Some("svg") => check_svg(f),
             _ => panic!("unexpected file {}", f.display()),
@@ -382,12 +503,12 @@ fn every_figure_renders_from_a_small_sweep() {
     let png = plot_dir_report(&dir, &dir.join("png"), Format::Png).unwrap();
     assert!(
         png.files.iter().all(|f| f.extension().unwrap() == "png")
-            && png.files.len() == FIGURES.len()
+            && png.files.len() == FIGURES.len() - 1
     );
     let svg = plot_dir_report(&dir, &dir.join("svg"), Format::Svg).unwrap();
     assert!(
         svg.files.iter().all(|f| f.extension().unwrap() == "svg")
-            && svg.files.len() == FIGURES.len()
+            && svg.files.len() == FIGURES.len() - 1
     );
     check_outcome_colours(&out.join("sweep_outcomes.png"));
     eprintln!("plot test: {:.1} s", t0.elapsed().as_secs_f64());
@@ -554,13 +675,16 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         check_svg(&dir.join("f").join(format!("{name}.svg")));
     }
     // without reference.parquet only the reference figures (and D.2: no run without the
-    // direction task; the robustness map: ci.toml has one axis; the skin figure: a sweep has
-    // no calibration files) are skipped
+    // direction task; the maps: ci.toml has one axis; the skin figure: a sweep has no
+    // calibration files; the envelope figures: no search, no speed axis) are skipped
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
     assert!(
         skipped.iter().all(|n| n.starts_with("ref_")
             || *n == "joints_no_direction"
             || *n == "robustness_map"
+            || *n == "metric_map"
+            || *n == "frontier"
+            || *n == "input_peaks_vs_speed"
             || *n == "skin_feasibility"),
         "{:?}",
         r.skipped

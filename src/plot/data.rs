@@ -363,6 +363,7 @@ pub fn axis_columns(table: &Frame) -> Vec<String> {
 fn is_axis_column(name: &str) -> bool {
     !(crate::sweep::table::KEY_COLUMNS.contains(&name)
         || crate::sweep::METRICS.contains(&name)
+        || crate::sweep::frontier::COLUMNS.contains(&name)
         || ["outcome", "error", "qp_failures", "qp_max_iterations"].contains(&name))
 }
 

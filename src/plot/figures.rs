@@ -64,6 +64,8 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
         K::OutcomeVsMismatch => super::impact::outcome_vs_mismatch(inp),
         K::RobustnessMap => Err("drawn by plot::robustness (not a panel figure)".into()),
         K::SkinFeasibility => skin_feasibility(inp),
+        K::InputPeaksVsSpeed => super::input_peaks::input_peaks_vs_speed(inp),
+        K::MetricMap | K::Frontier => Err("drawn by plot::metric_map and plot::frontier".into()),
     }
 }
 

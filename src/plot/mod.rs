@@ -18,7 +18,10 @@ pub mod catalog;
 pub mod data;
 pub mod figure;
 pub mod figures;
+pub mod frontier;
 pub mod impact;
+pub mod input_peaks;
+pub mod metric_map;
 pub mod peaking;
 pub mod robustness;
 
@@ -100,6 +103,8 @@ pub struct Options {
     pub map_x: Option<String>,
     pub map_y: Option<String>,
     pub map_baseline: Option<String>,
+    /// The statistic `metric_map` draws per cell (`median`, `p90`, `max`; default median).
+    pub stat: Option<String>,
 }
 
 /// Draws every figure the folder's inputs allow into `out`; prints a note per skipped figure.
@@ -137,12 +142,23 @@ pub fn plot_dir_report_with(
     opts: &Options,
 ) -> Result<Report> {
     if let Some(m) = &opts.metric {
-        if !crate::sweep::METRICS.contains(&m.as_str()) {
+        if metric_map::MapValue::parse(m).is_none() {
             bail!(
-                "--metric {m:?}: not a metric of runs.parquet; expected one of {}",
-                crate::sweep::METRICS.join(", ")
+                "--metric {m:?}: not a metric of runs.parquet; expected one of {}, or {}",
+                crate::sweep::METRICS.join(", "),
+                metric_map::MapValue::RATES.join(", ")
             );
         }
+    }
+    if let Some(s) = opts
+        .stat
+        .as_deref()
+        .filter(|s| metric_map::Stat::parse(s).is_none())
+    {
+        bail!(
+            "--stat {s:?}: expected one of {}",
+            metric_map::Stat::NAMES.join(", ")
+        );
     }
     let mut inp = data::discover(input)?;
     inp.metric = opts.metric.clone();
@@ -161,6 +177,27 @@ pub fn plot_dir_report_with(
         ..Report::default()
     };
     for spec in &FIGURES {
+        let drawn = match spec.kind {
+            catalog::FigureKind::MetricMap => {
+                Some(metric_map::from_inputs(&inp, opts, out, format))
+            }
+            catalog::FigureKind::Frontier => Some(
+                frontier::frontier(
+                    &inp,
+                    opts.map_x.as_deref(),
+                    opts.map_baseline.as_deref().unwrap_or("no-rs"),
+                )
+                .and_then(|figs| render_all(&figs, out, format)),
+            ),
+            _ => None,
+        };
+        if let Some(r) = drawn {
+            match r {
+                Ok(files) => report.files.extend(files),
+                Err(why) => report.skipped.push((spec.name.to_string(), why)),
+            }
+            continue;
+        }
         if spec.kind == catalog::FigureKind::RobustnessMap {
             match robustness::from_inputs(&inp, opts, out, format) {
                 Ok(files) => report.files.extend(files),
@@ -178,4 +215,17 @@ pub fn plot_dir_report_with(
         }
     }
     Ok(report)
+}
+
+/// Renders figures, the error as the reason a figure was skipped.
+fn render_all(
+    figs: &[figure::Figure],
+    out: &Path,
+    format: Format,
+) -> std::result::Result<Vec<PathBuf>, String> {
+    let mut files = Vec::new();
+    for f in figs {
+        files.extend(f.render(out, format).map_err(|e| format!("{e:#}"))?);
+    }
+    Ok(files)
 }

@@ -259,6 +259,8 @@ fn pair_rows(
         .iter()
         .map(|s| s.to_string())
         .filter(|s| !NOT_KEY.contains(&s.as_str()) && !METRICS.contains(&s.as_str()))
+        // a search's results (the frontier columns) are no key
+        .filter(|s| !super::frontier::COLUMNS.contains(&s.as_str()))
         .collect();
     let tokens: Vec<Vec<String>> = key_columns
         .iter()
