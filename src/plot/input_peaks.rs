@@ -130,5 +130,5 @@ pub fn input_peaks_vs_speed(inp: &Inputs) -> Result<Vec<Figure>, String> {
     let kind = super::catalog::FigureKind::InputPeaksVsSpeed;
     Ok(vec![Figure::of(kind, panels, (facets.len(), PEAKS.len()))
         .legend(legend)
-        .subtitle("median over the runs at each speed, bar: 10–90 %; the peak contact force of a rigid impact grows with the contact substeps (not converged, docs/envelope.md)")])
+        .subtitle("median over the runs at each speed, bar 10–90 %; the rigid impact's peak force is not converged in the substeps")])
 }
