@@ -18,6 +18,7 @@ pub mod fields;
 mod file;
 pub mod frontier;
 mod num;
+pub mod renamed;
 mod sections;
 pub mod source;
 
