@@ -416,6 +416,38 @@ fn plots_the_envelope_figures_of_real_sweeps() {
         check_image(&f.join(format!("{n}.png")));
         check_svg(&f.join(format!("{n}.svg")));
     }
+    // a sweep of two frontier files: one figure per file, named after it
+    let second = dir.join("search2.toml");
+    std::fs::write(
+        &second,
+        format!(
+            "{head}name = \"search2\"\n{}",
+            files[0].1.replace("[1.5, 3.0]", "3.0")
+        ),
+    )
+    .unwrap();
+    let o = std::process::Command::new(bin)
+        .arg("sweep")
+        .args([dir.join("search.toml"), second])
+        .args(["--threads", "2", "--out"])
+        .arg(dir.join("both"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let f = plot(
+        "both",
+        "figures",
+        &[
+            "--map-x",
+            "perturbations.box_offset_y",
+            "--map-y",
+            "setup.box_mass",
+        ],
+    );
+    assert!(!f.join("frontier.png").exists());
+    for n in ["frontier_search", "frontier_search2"] {
+        check_image(&f.join(format!("{n}.png")));
+    }
     let f = plot("speeds", "rates", &["--metric", "lifted_without_timeout"]);
     check_png(&f.join("input_peaks_vs_speed.png"));
     check_image(&f.join("metric_map.png"));

@@ -1,6 +1,7 @@
 //! `frontier`: the frontier value of a `[frontier]` sweep per variant against a second axis
-//! (top row: median and 10–90 % over the seeds; one panel per scenario file and value of the
-//! remaining axes, never pooled), and the paired frontier difference variant − baseline
+//! (top row: median and 10–90 % over the seeds; one panel per value of the remaining axes,
+//! never pooled; one figure per scenario file: `frontier.png` for a sweep of one file,
+//! `frontier_<scenario>.png` for each of several), and the paired frontier difference variant − baseline
 //! (bottom row: median over the seeds' pairs with a seeded bootstrap 95 % interval). Searches
 //! whose criterion still holds at the end of the range count at the end (a bound: the caption
 //! says how many); those that fail at the start count at the start.
@@ -32,6 +33,8 @@ const RESAMPLES: usize = 2000;
 
 /// One search row of the table.
 struct Search {
+    scenario: String,
+    /// The panel: the values of the remaining axes (the scenario's name when there are none).
     facet: String,
     x: f64,
     /// The pairing key without the variant (scenario, axes, config, seed index).
@@ -81,12 +84,20 @@ fn rows(t: &Frame, x_axis: &str, rest: &[String]) -> Result<Vec<Search>, String>
             .zip(&others)
             .map(|(c, col)| format!("{} = {}", short(c), fmt_value(col[i])))
             .collect();
-        let facet = std::iter::once(scenario[i].clone())
-            .chain(facet_vals)
-            .collect::<Vec<_>>()
-            .join(", ");
+        let facet = if facet_vals.is_empty() {
+            scenario[i].clone()
+        } else {
+            facet_vals.join(", ")
+        };
         out.push(Search {
-            pair: format!("{facet}|{}|{}|{}", fmt_value(x[i]), config[i], seed[i]),
+            pair: format!(
+                "{}|{facet}|{}|{}|{}",
+                scenario[i],
+                fmt_value(x[i]),
+                config[i],
+                seed[i]
+            ),
+            scenario: scenario[i].clone(),
             facet,
             x: x[i],
             variant: variant[i].clone(),
@@ -103,7 +114,7 @@ fn short(path: &str) -> &str {
     path.rsplit('.').next().unwrap_or(path)
 }
 
-/// The frontier figure of a frontier sweep (or why not).
+/// The frontier figures of a frontier sweep, one per scenario file (or why not).
 pub fn frontier(inp: &Inputs, x_axis: Option<&str>, baseline: &str) -> Result<Vec<Figure>, String> {
     let t = inp.table.as_ref().ok_or("no runs.parquet")?;
     let axis_name = t
@@ -139,8 +150,37 @@ pub fn frontier(inp: &Inputs, x_axis: Option<&str>, baseline: &str) -> Result<Ve
             .map(|s| s.variant.clone())
             .collect::<Vec<_>>(),
     );
+    let scenarios = variants_in_order(
+        &searches
+            .iter()
+            .map(|s| s.scenario.clone())
+            .collect::<Vec<_>>(),
+    );
+    let one = scenarios.len() == 1;
+    Ok(scenarios
+        .iter()
+        .map(|sc| {
+            let of: Vec<&Search> = searches.iter().filter(|s| s.scenario == *sc).collect();
+            let mut f = figure(&of, &variants, &x, &axis_name, baseline);
+            if !one {
+                f.name = format!("frontier_{sc}");
+                f.subtitle = format!("{sc}; {}", f.subtitle);
+            }
+            f
+        })
+        .collect())
+}
+
+/// The frontier figure of one scenario file's searches.
+fn figure(
+    searches: &[&Search],
+    variants: &[String],
+    x: &str,
+    axis_name: &str,
+    baseline: &str,
+) -> Figure {
     let mut facets: Vec<String> = Vec::new();
-    for s in &searches {
+    for s in searches {
         if !facets.contains(&s.facet) {
             facets.push(s.facet.clone());
         }
@@ -154,11 +194,20 @@ pub fn frontier(inp: &Inputs, x_axis: Option<&str>, baseline: &str) -> Result<Ve
     let shift =
         |k: usize| (k as f64 - (nv - 1.0) / 2.0) * span / (xs.len() as f64 * 4.0 * nv).max(1.0);
     let censored = searches.iter().filter(|s| s.censored).count();
+    let variants: Vec<String> = variants
+        .iter()
+        .filter(|v| searches.iter().any(|s| s.variant == **v))
+        .cloned()
+        .collect();
     let mut top = Vec::new();
     let mut bottom = Vec::new();
     let has_baseline = variants.iter().any(|v| v == baseline);
     for facet in &facets {
-        let in_facet: Vec<&Search> = searches.iter().filter(|s| s.facet == *facet).collect();
+        let in_facet: Vec<&Search> = searches
+            .iter()
+            .copied()
+            .filter(|s| s.facet == *facet)
+            .collect();
         let mut series = Vec::new();
         for (k, v) in variants.iter().enumerate() {
             let c = variant_color(v, k);
@@ -272,10 +321,10 @@ pub fn frontier(inp: &Inputs, x_axis: Option<&str>, baseline: &str) -> Result<Ve
         })
         .collect();
     let kind = super::catalog::FigureKind::Frontier;
-    Ok(vec![Figure::of(kind, panels, (rows, n))
+    Figure::of(kind, panels, (rows, n))
         .legend(legend)
         .subtitle(&format!(
-            "top: median, bar 10–90 % over seeds; dashed: end of the range ({censored} of {} searches reached it). Bottom: paired median, bar bootstrap 95 %",
+            "median, 10–90 % over seeds; dashed: end of the range ({censored}/{} searches); below: paired, bootstrap 95 %",
             searches.len()
-        ))])
+        ))
 }
