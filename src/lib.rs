@@ -9,6 +9,7 @@
 
 pub mod cli;
 pub mod control;
+pub mod fields;
 pub mod host;
 pub mod interface;
 pub mod math;
@@ -18,6 +19,7 @@ pub mod output;
 pub mod plant;
 pub mod plot;
 pub mod replay;
+pub mod report;
 pub mod rng;
 pub mod scenario;
 pub mod scene;

@@ -17,6 +17,18 @@ fn scenario() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml")).unwrap()
 }
 
+/// The `open-loop` controller's settings for the scenario's timing and gains and the setup's
+/// pads.
+fn settings(sc: &Scenario, setup: &Setup) -> refspread::control::ControllerSettings {
+    refspread::control::ControllerSettings::new(
+        refspread::control::Variant::OpenLoop,
+        sc.timing,
+        sc.gains.clone(),
+        setup.scene.pad_side,
+        setup.scene.friction,
+    )
+}
+
 /// Runs every configuration with and without the direction task, two threads.
 fn run_all(sc: &Scenario, setup: &Setup) -> Vec<(String, bool, RunResult)> {
     let mut jobs = Vec::new();
@@ -81,15 +93,15 @@ fn closed_loop_tracks_and_joint_states_converge_only_with_the_direction_task() {
             e[1].ori_rad,
             e[1].dir,
             s.max_torque_ratio,
-            s.qp_solve_us_median,
-            s.qp_solve_us_max,
+            s.record.qp.solve_us_median,
+            s.record.qp.solve_us_max,
             s.wall_time_s
         );
     }
     for (c, dir, r) in &runs {
         let s = &r.summary;
         assert_eq!(s.n_steps, 1330, "{c}");
-        assert_eq!(s.qp_failures, 0, "{c} dir {dir}: QP failed");
+        assert_eq!(s.record.qp.failures, 0, "{c} dir {dir}: QP failed");
         let almost = r
             .trace
             .str_column("qp_status")
@@ -100,7 +112,7 @@ fn closed_loop_tracks_and_joint_states_converge_only_with_the_direction_task() {
         if almost > 0 {
             println!("{c} dir {dir}: {almost} steps with reduced-accuracy status");
         }
-        assert_eq!(s.outcome, Outcome::Ok);
+        assert_eq!(s.record.outcome, Outcome::Ok);
         assert!(
             s.max_torque_ratio <= 1.0 + 1e-6,
             "{c} dir {dir}: torque ratio {}",
@@ -491,9 +503,9 @@ fn a_failed_solve_is_recorded_and_falls_back_to_gravity_compensation() {
             fast_path: false,
             ..QpConfig::default()
         },
-        ..ControllerSettings::default()
+        ..settings(&sc, &setup)
     };
-    let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), &sc.gains, settings);
+    let mut ctrl = Controller::new(setup.model.clone(), setup.refs.clone(), settings);
     let q = sc.initial_q("p1").unwrap();
     let s = SensorReading {
         q,
@@ -547,15 +559,14 @@ static ALLOC: alloc_count::Counting = alloc_count::Counting;
 /// the one allocation inside Clarabel's `solve`.
 #[test]
 fn controller_step_does_not_allocate_after_setup() {
-    use refspread::control::{Controller, ControllerSettings};
+    use refspread::control::Controller;
     use refspread::interface::SensorReading;
     let sc = scenario();
     let setup = Setup::new(&sc, false).unwrap();
     let mut ctrl = Controller::new(
         setup.model.clone(),
         setup.refs.clone(),
-        &sc.gains,
-        ControllerSettings::default(),
+        settings(&sc, &setup),
     );
     let q = sc.initial_q("p2").unwrap();
     let mut s = SensorReading {
@@ -613,8 +624,8 @@ fn controller_step_does_not_allocate_after_setup() {
 #[test]
 fn task_rows_match_finite_differences() {
     use refspread::control::tasks::{DirectionTask, OrientationTask, PositionTask};
+    use refspread::control::TaskGains;
     use refspread::model::{LINK4, PAD_LINK};
-    use refspread::scenario::TaskGains;
     use refspread::trajectory::{R3Sample, S2Sample, So3Sample};
     let sc = scenario();
     let setup = Setup::new(&sc, false).unwrap();
@@ -720,11 +731,11 @@ fn task_rows_match_finite_differences() {
 }
 
 /// The variants' names are the same for `as_str`, `Display`, `FromStr`, serde and clap, and
-/// each variant maps to its switch policy and intermediate state source.
+/// each variant maps to its switch policy.
 #[test]
 fn variant_names_and_axes() {
     use clap::ValueEnum;
-    use refspread::control::{IntermediateSource as Src, SwitchPolicy as Sw, Variant};
+    use refspread::control::{SwitchPolicy as Sw, Variant};
     for v in Variant::ALL {
         assert_eq!(v.to_string(), v.as_str());
         assert_eq!(v.as_str().parse::<Variant>(), Ok(v));
@@ -732,33 +743,29 @@ fn variant_names_and_axes() {
         assert_eq!(json, format!("\"{}\"", v.as_str()));
         assert_eq!(serde_json::from_str::<Variant>(&json).unwrap(), v);
         assert_eq!(v.to_possible_value().unwrap().get_name(), v.as_str());
-        assert_eq!(v.has_intermediate_mode(), v.intermediate_source().is_some());
+        assert_eq!(
+            v.has_intermediate_mode(),
+            v.switch_policy() == Sw::ViaIntermediate
+        );
     }
     let axes = [
-        (Variant::OpenLoop, Sw::ViaIntermediate, Some(Src::OpenLoop)),
-        (
-            Variant::PartialOpenLoop,
-            Sw::ViaIntermediate,
-            Some(Src::PartialOpenLoop),
-        ),
-        (Variant::NoRs, Sw::AtNominalTau, None),
-        (Variant::RsNoIntermediate, Sw::AtFirstImpact, None),
-        (
-            Variant::Feedforward,
-            Sw::ViaIntermediate,
-            Some(Src::Feedforward),
-        ),
+        (Variant::OpenLoop, Sw::ViaIntermediate),
+        (Variant::PartialOpenLoop, Sw::ViaIntermediate),
+        (Variant::NoRs, Sw::AtNominalTau),
+        (Variant::RsNoIntermediate, Sw::AtFirstImpact),
+        (Variant::Feedforward, Sw::ViaIntermediate),
+        (Variant::QpRsInterim, Sw::ViaIntermediate),
+        (Variant::BlendAtImpact, Sw::AtFirstImpact),
     ];
-    for (v, sw, src) in axes {
-        assert_eq!(
-            (v.switch_policy(), v.intermediate_source()),
-            (sw, src),
-            "{v}"
-        );
+    assert_eq!(axes.len(), Variant::ALL.len());
+    for (v, sw) in axes {
+        assert_eq!(v.switch_policy(), sw, "{v}");
     }
     let err = "open_loop".parse::<Variant>().unwrap_err().to_string();
     assert!(
-        err.contains("`open_loop`") && err.contains("open-loop, partial-open-loop"),
+        err.contains("`open_loop`")
+            && err.contains("open-loop, partial-open-loop")
+            && err.contains("qp-rs-interim, blend-at-impact"),
         "{err}"
     );
 }

@@ -5,7 +5,7 @@
 
 use refspread::outcome::Outcome;
 use refspread::output::Table;
-use refspread::plot::figure::outcome_color;
+use refspread::plot::palette::outcome_color;
 use refspread::plot::{plot_dir_report, Format, FIGURES};
 use std::path::{Path, PathBuf};
 
@@ -159,6 +159,56 @@ fn synthetic_trace(c: f64, t1: f64, variant: &str, tau: f64) -> Table {
             .i64(&format!("{arm}_contact_points"), points)
             .f64(&format!("{arm}_qp_normal_force"), planned);
     }
+    // the box's post-impact reference and errors (NaN before the post-impact mode)
+    let post = |v: f64| -> Vec<f64> {
+        t.iter()
+            .map(|&s| if s < t3 { f64::NAN } else { v + 0.2 * (s - t3) })
+            .collect()
+    };
+    for x in XYZ {
+        tb.f64(&format!("ref_box_pos_{x}"), post(0.0));
+        tb.f64(&format!("box_angvel_{x}"), vec![0.0; n]);
+    }
+    tb.f64("box_pos_err", post(0.001))
+        .f64("box_ori_err", post(0.002));
+    for arm in ARMS {
+        tb.f64(
+            &format!("{arm}_force_target"),
+            post(30.0).iter().map(|x| x.signum() * 30.0).collect(),
+        );
+    }
+    // two impact events' maps, compared at t1 + 5 ms and at t3
+    let rows = [
+        ((t1 + 0.005) * 1e3).round() as usize,
+        (t3 * 1e3).round() as usize,
+    ];
+    let at = |v: [f64; 2]| -> Vec<f64> {
+        (0..n)
+            .map(|k| rows.iter().position(|&r| r == k).map_or(f64::NAN, |i| v[i]))
+            .collect()
+    };
+    tb.i64(
+        "impact_map_event",
+        (0..n)
+            .map(|k| {
+                rows.iter()
+                    .position(|&r| r == k)
+                    .map_or(0, |i| i as i64 + 1)
+            })
+            .collect(),
+    );
+    tb.f64("impact_map_t_start", at([t1 - 0.001, t1 + 0.005]))
+        .f64("impact_map_energy_err", at([0.2, 0.01]));
+    for arm in ARMS {
+        for j in 0..7 {
+            tb.f64(&format!("impact_map_{arm}_dq_{j}"), at([0.25, 0.31]));
+        }
+    }
+    for q in ["vel", "angvel"] {
+        for x in XYZ {
+            tb.f64(&format!("impact_map_box_{q}_{x}"), at([0.08, 0.11]));
+        }
+    }
     tb.i64("qp_status", vec![0; n])
         .i64("qp_iterations", vec![9; n])
         .f64("qp_solve_us", vec![150.0; n]);
@@ -210,7 +260,7 @@ fn small_sweep(dir: &Path) {
                         .unwrap();
                 }
                 idx.push(i);
-                scen.push("plot-test".to_string());
+                scen.push("thesis".to_string());
                 conf.push(config.to_string());
                 var.push(variant.to_string());
                 mass.push(Some(m));
@@ -257,16 +307,17 @@ fn small_sweep(dir: &Path) {
         r#"{"format": "refspread-sweep/1", "scenarios": [{"points": [{"scenario": {"timing": {"tau": 1.0, "post_state_time": 1.01}}}]}]}"#,
     )
     .unwrap();
-    // a run folder (refspread run --no-direction-task) next to the sweep tables
-    let nodir = dir.join("p1-no-direction");
-    synthetic_trace(0.3, 1.2, "open-loop", tau)
-        .write_parquet(&nodir.join("trace.parquet"))
-        .unwrap();
-    std::fs::write(
-        nodir.join("summary.json"),
-        r#"{"config": "p1", "variant": "open-loop", "direction_task": false, "outcome": "ok"}"#,
-    )
-    .unwrap();
+    // two run folders (refspread run --no-direction-task) next to the sweep tables
+    for (config, c) in [("p1", 0.3), ("p2", -0.2)] {
+        let nodir = dir.join(format!("{config}-no-direction"));
+        synthetic_trace(c, 1.2, "open-loop", tau)
+            .write_parquet(&nodir.join("trace.parquet"))
+            .unwrap();
+        let summary = format!(
+            r#"{{"config": "{config}", "variant": "open-loop", "direction_task": false, "outcome": "ok"}}"#
+        );
+        std::fs::write(nodir.join("summary.json"), summary).unwrap();
+    }
     // two calibrations (refspread run writes them): rigid pads and a skin (skin_feasibility)
     for (name, skin) in [("cal-0mm", 0.0), ("cal-2mm", 0.002)] {
         let d = dir.join(name);
@@ -296,7 +347,7 @@ fn small_sweep(dir: &Path) {
         }
         tr.write_parquet(&d.join("calibration.parquet")).unwrap();
         let json = format!(
-            r#"{{"setup": {{"pad_side": 0.1, "skin_thickness": {skin}}}, "feasible": {}}}"#,
+            r#"{{"setup": {{"pad_side": 0.1, "skin_thickness": {skin}}}, "tolerances": {{"relative_angvel": 0.02}}, "feasible": {}}}"#,
             skin == 0.0
         );
         std::fs::write(d.join("calibration.json"), json).unwrap();
@@ -315,7 +366,8 @@ fn check_png(p: &Path) {
     let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
         .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
         .to_rgb8();
-    assert_eq!(img.dimensions(), (1200, 800), "{}", p.display());
+    let (w, h) = img.dimensions();
+    assert!(w >= 1200 && h >= 800, "{}: {w}×{h}", p.display());
     let first = *img.get_pixel(0, 0);
     let differing = img.pixels().filter(|px| **px != first).count();
     assert!(
@@ -336,150 +388,6 @@ fn check_png(p: &Path) {
         "{}: no coloured data ({coloured} px)",
         p.display()
     );
-}
-
-/// A PNG of any size: decodes, not one colour, with coloured data.
-fn check_image(p: &Path) {
-    let bytes = std::fs::read(p).unwrap();
-    let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
-        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-        .to_rgb8();
-    let first = *img.get_pixel(0, 0);
-    let differing = img.pixels().filter(|px| **px != first).count();
-    assert!(differing > 5_000, "{}: nearly blank", p.display());
-    let coloured = img
-        .pixels()
-        .filter(|px| {
-            let [r, g, b] = px.0;
-            r.max(g).max(b) - r.min(g).min(b) > 60
-        })
-        .count();
-    assert!(coloured > 500, "{}: no coloured data", p.display());
-}
-
-/// The envelope figures from real closed-loop sweeps: a frontier search of the impact speed
-/// (two variants, the box on its nominal pose and 3 cm off: `frontier`, and `metric_map` at
-/// the frontier values) and a plain sweep over the impact speed and the box offset
-/// (`input_peaks_vs_speed`, `metric_map` of the lifted rate and of a metric's p90).
-#[test]
-fn plots_the_envelope_figures_of_real_sweeps() {
-    let dir = scratch("envelope");
-    let bin = env!("CARGO_BIN_EXE_refspread");
-    let head = format!(
-        "base = {:?}\nconfigs = [\"nominal\"]\nvariants = [\"open-loop\", \"no-rs\"]\n",
-        thesis_scenario().display().to_string()
-    );
-    let files = [
-        (
-            "search",
-            "[perturbations]\nbox_offset_y = [0.0, 0.03]\n[setup]\nbox_mass = [1.5, 3.0]\n[frontier]\naxis = \"ante.impact_speed_scale\"\nlow = 0.5\nhigh = 4.0\ntolerance = 0.5\ncriterion = \"lifted\"\n",
-        ),
-        (
-            "speeds",
-            "[perturbations]\nbox_offset_y = [0.0, 0.03]\n[ante]\nimpact_speed_scale = [1.0, 2.5]\n",
-        ),
-    ];
-    for (name, body) in files {
-        let p = dir.join(format!("{name}.toml"));
-        std::fs::write(&p, format!("{head}name = \"{name}\"\n{body}")).unwrap();
-        let out = dir.join(name);
-        let o = std::process::Command::new(bin)
-            .args(["sweep", p.to_str().unwrap(), "--threads", "2", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    }
-    let plot = |name: &str, tag: &str, args: &[&str]| {
-        let figs = dir.join(format!("{name}-{tag}"));
-        let o = std::process::Command::new(bin)
-            .arg("plot")
-            .arg(dir.join(name))
-            .args(["--out", figs.to_str().unwrap()])
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        figs
-    };
-    let f = plot(
-        "search",
-        "figures",
-        &[
-            "--map-x",
-            "perturbations.box_offset_y",
-            "--map-y",
-            "setup.box_mass",
-        ],
-    );
-    for n in ["frontier", "metric_map"] {
-        check_image(&f.join(format!("{n}.png")));
-        check_svg(&f.join(format!("{n}.svg")));
-    }
-    // a sweep of two frontier files: one figure per file, named after it
-    let second = dir.join("search2.toml");
-    std::fs::write(
-        &second,
-        format!(
-            "{head}name = \"search2\"\n{}",
-            files[0].1.replace("[1.5, 3.0]", "3.0")
-        ),
-    )
-    .unwrap();
-    let o = std::process::Command::new(bin)
-        .arg("sweep")
-        .args([dir.join("search.toml"), second])
-        .args(["--threads", "2", "--out"])
-        .arg(dir.join("both"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let f = plot(
-        "both",
-        "figures",
-        &[
-            "--map-x",
-            "perturbations.box_offset_y",
-            "--map-y",
-            "setup.box_mass",
-        ],
-    );
-    assert!(!f.join("frontier.png").exists());
-    for n in ["frontier_search", "frontier_search2"] {
-        check_image(&f.join(format!("{n}.png")));
-    }
-    let f = plot("speeds", "rates", &["--metric", "lifted_without_timeout"]);
-    check_png(&f.join("input_peaks_vs_speed.png"));
-    check_image(&f.join("metric_map.png"));
-    let g = plot(
-        "speeds",
-        "p90",
-        &["--metric", "peak_tau_jump", "--stat", "p90"],
-    );
-    check_image(&g.join("metric_map.png"));
-    // the statistic changes the picture
-    assert_ne!(
-        std::fs::read(f.join("metric_map.png")).unwrap(),
-        std::fs::read(g.join("metric_map.png")).unwrap()
-    );
-    // an unknown statistic is refused
-    let o = std::process::Command::new(bin)
-        .arg("plot")
-        .arg(dir.join("speeds"))
-        .args(["--stat", "mean", "--out"])
-        .arg(dir.join("bad"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("--stat \"mean\"") && err.contains("p90"),
-        "{err}"
-    );
-    if std::env::var_os("REFSPREAD_PLOT_KEEP").is_some() {
-        eprintln!("figures kept in {}", dir.display());
-    } else {
-        let _ = std::fs::remove_dir_all(&dir);
-    }
 }
 
 /// SVG: XML-ish text with an <svg> root, text and drawn paths/lines.
@@ -506,26 +414,22 @@ fn every_figure_renders_from_a_small_sweep() {
     small_sweep(&dir);
     let out = dir.join("figures");
     let r = plot_dir_report(&dir, &out, Format::Both).unwrap();
-    // every figure but the frontier's (a plain sweep has no searches; see
-    // plots_the_envelope_figures_of_real_sweeps)
+    // one scenario file: the comparison across files has nothing to compare
+    let across = |n: &str| n == "transition";
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(skipped, ["frontier"], "skipped: {:?}", r.skipped);
+    assert_eq!(skipped, ["transition"], "skipped: {:?}", r.skipped);
     assert!(r.notes.is_empty(), "notes: {:?}", r.notes);
-    // metric_map is drawn at its own size (a panel per variant)
-    const OWN_SIZE: [&str; 3] = ["frontier", "metric_map", "robustness_map"];
-    for f in FIGURES.iter().filter(|f| f.name != "frontier") {
+    let drawn = FIGURES.iter().filter(|f| !across(f.name));
+    for f in drawn.clone() {
         for ext in ["png", "svg"] {
             let p = out.join(format!("{}.{ext}", f.name));
             assert!(r.files.contains(&p), "{} not written", p.display());
         }
     }
-    assert_eq!(r.files.len(), 2 * (FIGURES.len() - 1));
+    let n_drawn = drawn.count();
+    assert_eq!(r.files.len(), 2 * n_drawn);
     for f in &r.files {
-        let own = OWN_SIZE
-            .iter()
-            .any(|n| f.file_stem().is_some_and(|s| s == *n));
         match f.extension().and_then(|e| e.to_str()) {
-            Some("png") if own => check_image(f),
             Some("png") => check_png(f),
             Some("svg") => check_svg(f),
             _ => panic!("unexpected file {}", f.display()),
@@ -534,13 +438,11 @@ fn every_figure_renders_from_a_small_sweep() {
     // PNG only / SVG only
     let png = plot_dir_report(&dir, &dir.join("png"), Format::Png).unwrap();
     assert!(
-        png.files.iter().all(|f| f.extension().unwrap() == "png")
-            && png.files.len() == FIGURES.len() - 1
+        png.files.iter().all(|f| f.extension().unwrap() == "png") && png.files.len() == n_drawn
     );
     let svg = plot_dir_report(&dir, &dir.join("svg"), Format::Svg).unwrap();
     assert!(
-        svg.files.iter().all(|f| f.extension().unwrap() == "svg")
-            && svg.files.len() == FIGURES.len() - 1
+        svg.files.iter().all(|f| f.extension().unwrap() == "svg") && svg.files.len() == n_drawn
     );
     check_outcome_colours(&out.join("sweep_outcomes.png"));
     eprintln!("plot test: {:.1} s", t0.elapsed().as_secs_f64());
@@ -645,13 +547,21 @@ fn missing_inputs_skip_figures_with_a_reason() {
 fn plots_a_real_closed_loop_run() {
     let dir = scratch("real");
     let sc = refspread::scenario::Scenario::load(&thesis_scenario()).unwrap();
-    let opts = refspread::sim::RunOptions {
-        config: "p1".into(),
-        t_end: Some(0.05),
-        ..refspread::sim::RunOptions::default()
-    };
-    let res = refspread::sim::run(&sc, refspread::sim::BoxPlacement::Absent, &opts).unwrap();
-    refspread::cli::run::write_outputs(&dir.join("p1"), &res).unwrap();
+    for config in ["p1", "p2"] {
+        let opts = refspread::sim::RunOptions {
+            config: config.into(),
+            t_end: Some(0.05),
+            ..refspread::sim::RunOptions::default()
+        };
+        let res = refspread::sim::run(&sc, refspread::sim::BoxPlacement::Absent, &opts).unwrap();
+        refspread::cli::run::write_outputs(&dir.join(config), &res).unwrap();
+        if config == "p1" {
+            // one configuration: the convergence figures are skipped, naming why
+            let r = plot_dir_report(&dir, &dir.join("f1"), Format::Png).unwrap();
+            let why = &r.skipped.iter().find(|(n, _)| n == "joints").unwrap().1;
+            assert!(why.contains("one initial configuration (p1)"), "{why}");
+        }
+    }
     let r = plot_dir_report(&dir, &dir.join("f"), Format::Png).unwrap();
     for name in [
         "tracking_position",
@@ -672,9 +582,10 @@ fn plots_a_real_closed_loop_run() {
 }
 
 /// The impact figures from a real sweep with traces (`scenarios/ci.toml`: 2 box masses × 2
-/// variants, perturbed joints): `refspread sweep --traces`, then `refspread plot`; the four
-/// impact figures and every figure a sweep without reference.parquet allows are drawn and
-/// decode as non-blank images.
+/// variants, perturbed joints): `refspread sweep --traces`, then `refspread plot`; the impact
+/// figures (torques, overlay, contact forces, box tracking, impact map, intermediate
+/// diagnostics) and every figure a sweep without reference.parquet allows are drawn and decode
+/// as non-blank images; the degenerate ones are skipped with the reason.
 #[test]
 fn plots_the_impact_figures_of_a_real_sweep() {
     let dir = scratch("real-sweep");
@@ -693,11 +604,14 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         "torque_impact",
         "contact_forces",
         "paired_difference",
-        "outcome_vs_mismatch",
         "error_peaking",
         "mode_bar",
         "impact_angular_velocity",
         "sweep_peak_tau_jump",
+        "torque_overlay",
+        "box_tracking",
+        "impact_map",
+        "intermediate_diagnostics",
     ] {
         for ext in ["png", "svg"] {
             let p = dir.join("f").join(format!("{name}.{ext}"));
@@ -706,20 +620,28 @@ fn plots_the_impact_figures_of_a_real_sweep() {
         check_png(&dir.join("f").join(format!("{name}.png")));
         check_svg(&dir.join("f").join(format!("{name}.svg")));
     }
-    // without reference.parquet only the reference figures (and D.2: no run without the
-    // direction task; the maps: ci.toml has one axis; the skin figure: a sweep has no
-    // calibration files; the envelope figures: no search, no speed axis) are skipped
+    // without reference.parquet only the reference figures (and the convergence figures:
+    // ci.toml has one configuration; D.2: no run without the direction task; the robustness
+    // map: ci.toml has one axis; the skin figure: a sweep has no calibration files; the
+    // transition: one scenario file) are skipped
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
     assert!(
         skipped.iter().all(|n| n.starts_with("ref_")
-            || *n == "joints_no_direction"
+            || n.starts_with("tracking_")
+            || n.starts_with("joints")
             || *n == "robustness_map"
-            || *n == "metric_map"
-            || *n == "frontier"
-            || *n == "input_peaks_vs_speed"
-            || *n == "skin_feasibility"),
+            || *n == "skin_feasibility"
+            || *n == "transition"
+            || *n == "outcome_vs_mismatch"),
         "{:?}",
         r.skipped
+    );
+    let why = |name: &str| &r.skipped.iter().find(|(n, _)| n == name).unwrap().1;
+    assert!(why("tracking_position").contains("one initial configuration (nominal)"));
+    assert!(
+        why("robustness_map").contains("1: setup.box_mass"),
+        "{}",
+        why("robustness_map")
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -771,4 +693,77 @@ fn an_unknown_map_axis_is_refused_and_nothing_is_drawn() {
         "{e}"
     );
     assert!(!out.exists(), "figures were written");
+}
+
+/// A sweep of several scenario files: one figure folder per file, never a figure across
+/// them but the transition, which compares files that differ only in the transition settings
+/// (the thesis's formulation against the bench's, here on ci.toml's runs with five seeds).
+#[test]
+fn a_sweep_of_several_files_plots_one_folder_per_file_and_the_transition() {
+    let dir = scratch("files");
+    let ci = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ci.toml");
+    let file = |name: &str, timing: &str| {
+        let p = dir.join(format!("{name}.toml"));
+        let text = format!(
+            "base = {:?}\nname = \"{name}\"\nseeds = 5\n[setup]\nbox_mass = 1.5\n[timing]\n{timing}\n",
+            ci.to_str().unwrap()
+        );
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let thesis = file(
+        "tr-thesis",
+        "contact_velocity_tc = 0.001\npost_after_timeout = false\npost_blend = 0.0",
+    );
+    let bench = file("tr-bench", "");
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let sweep = dir.join("sweep");
+    let o = std::process::Command::new(bin)
+        .arg("sweep")
+        .args([&thesis, &bench])
+        .args(["--traces", "--threads", "2", "--out"])
+        .arg(&sweep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("f");
+    let r = plot_dir_report(&sweep, &out, Format::Png).unwrap();
+    let tr = out.join("transition.png");
+    assert!(
+        r.files.contains(&tr),
+        "transition not drawn: {:?}",
+        r.skipped
+    );
+    check_png(&tr);
+    // nothing else at the top: every other figure is in a file's folder
+    for f in &r.files {
+        let parent = f.parent().unwrap();
+        assert!(
+            parent == out || parent == out.join("tr-thesis") || parent == out.join("tr-bench"),
+            "{}",
+            f.display()
+        );
+        assert!(
+            parent != out || f == &tr,
+            "{} drawn across the files",
+            f.display()
+        );
+    }
+    for name in ["tr-thesis", "tr-bench"] {
+        for fig in [
+            "sweep_outcomes",
+            "torque_overlay",
+            "intermediate_diagnostics",
+        ] {
+            let p = out.join(name).join(format!("{fig}.png"));
+            assert!(
+                r.files.contains(&p),
+                "{} not drawn: {:?}",
+                p.display(),
+                r.skipped
+            );
+        }
+    }
+    check_png(&out.join("tr-bench/intermediate_diagnostics.png"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -7,7 +7,7 @@ use refspread::polars::prelude::*;
 use refspread::scenario::ScenarioFile;
 use refspread::sweep::lock::{FolderLock, Holder, LOCK_FILE, STALE_AFTER};
 use refspread::sweep::synthetic::SyntheticRunner;
-use refspread::sweep::{self, NotWritten, RunRecord, RunSpec, Runner};
+use refspread::sweep::{self, NotWritten, RunOutput, RunSpec, Runner};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -73,7 +73,7 @@ impl Gated {
 }
 
 impl Runner for Gated {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunRecord> {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunOutput> {
         (self.before)(spec.run_index);
         if spec.run_index >= self.from {
             self.blocked.fetch_add(1, Ordering::SeqCst);
@@ -90,7 +90,7 @@ impl Runner for Gated {
 struct Shared(Arc<Gated>);
 
 impl Runner for Shared {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunRecord> {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> anyhow::Result<RunOutput> {
         self.0.run(spec, want_trace)
     }
 }

@@ -35,7 +35,7 @@ fn env_usize(name: &str, default: usize) -> usize {
     }
 }
 
-/// Every shipped scenario file (relative path, text), sorted.
+/// Every shipped scenario file (scenarios/ and studies/: relative path, text), sorted.
 fn shipped() -> Vec<(String, String)> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap().flatten() {
@@ -49,6 +49,7 @@ fn shipped() -> Vec<(String, String)> {
     }
     let mut v = Vec::new();
     walk(&root().join("scenarios"), &mut v);
+    walk(&root().join("studies"), &mut v);
     v.sort();
     v.into_iter()
         .map(|p| {
@@ -376,7 +377,7 @@ fn seeded_mutations_of_the_shipped_files_are_rejected_with_file_line_and_field_o
                 runner.run(&plan.spec(0)?, false)
             }));
             let r = match r {
-                Ok(Ok(rec)) => Ok(rec.outcome.as_str().to_string()),
+                Ok(Ok(rec)) => Ok(rec.record.outcome.as_str().to_string()),
                 Ok(Err(e)) => {
                     eprintln!("  accepted {what}: its first run ended in `error`: {e:#}");
                     Ok("error".to_string())

@@ -6,6 +6,7 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 
 /// One Parquet table.
+#[derive(Clone)]
 pub struct Frame {
     df: DataFrame,
 }
@@ -58,11 +59,44 @@ impl Frame {
         Some(ca.iter().map(|v| v.unwrap_or("").to_string()).collect())
     }
 
+    /// The rows where `keep` is true.
+    pub fn filter_rows(&self, keep: &[bool]) -> Frame {
+        let mask = BooleanChunked::from_slice("keep".into(), keep);
+        Frame {
+            df: self.df.filter(&mask).unwrap_or_else(|_| DataFrame::empty()),
+        }
+    }
+
     /// Whether the column exists and has at least one finite value.
     pub fn has_values(&self, name: &str) -> bool {
         self.f64(name)
             .is_some_and(|v| v.iter().any(|x| x.is_finite()))
     }
+}
+
+/// The arms: trace column prefix and label.
+pub const ARMS: [(&str, &str); 2] = [("kuka1", "KUKA 1"), ("kuka2", "KUKA 2")];
+/// The world axes of the `_x`/`_y`/`_z` columns.
+pub const XYZ: [&str; 3] = ["x", "y", "z"];
+/// The time axis label.
+pub const T_LABEL: &str = "t (s)";
+
+/// The `outcome` column of a runs table, typed (None where a name is unknown or the column
+/// missing).
+pub fn outcomes(table: &Frame) -> Vec<Option<crate::outcome::Outcome>> {
+    table
+        .str("outcome")
+        .map(|v| v.iter().map(|s| s.parse().ok()).collect())
+        .unwrap_or_else(|| vec![None; table.height()])
+}
+
+/// The joint torque limits τ_max of the arm model (URDF effort), per joint.
+pub fn torque_limits() -> Vec<f64> {
+    crate::model::description::ArmDescription::default_arm()
+        .joints
+        .iter()
+        .map(|j| j.max_torque)
+        .collect()
 }
 
 /// Values at the given row indices.
@@ -192,6 +226,13 @@ pub struct Inputs {
     pub metric: Option<String>,
     /// Setup calibrations (`calibration.parquet` + `calibration.json` of run folders).
     pub calibrations: Vec<CalibrationData>,
+    /// The scenario file these inputs are the part of, when `plot` split a folder by file.
+    pub scenario: Option<String>,
+    /// A sweep's `manifest.json` (the resolved scenario points of every file).
+    pub manifest: Option<serde_json::Value>,
+    /// `reference.json` next to `reference.parquet`: scenario, timing, the stated direction
+    /// values.
+    pub reference_about: Option<serde_json::Value>,
 }
 
 /// A setup's calibration, as `refspread run` writes it: the nominal run's pad and box angular
@@ -203,6 +244,11 @@ pub struct CalibrationData {
     pub skin_thickness: f64,
     pub feasible: bool,
     pub frame: Frame,
+    /// The scenario's name (`calibration.json`), empty if unknown.
+    pub scenario: String,
+    /// The feasibility tolerance on ‖ω_pad − ω_box‖ (rad/s) the calibration applied, if
+    /// `calibration.json` states it.
+    pub tolerance_angvel: Option<f64>,
 }
 
 /// The calibration of a run folder, if it has one.
@@ -231,12 +277,24 @@ fn read_calibration(dir: &Path) -> Option<Result<CalibrationData>> {
             fmt_value(skin_thickness * 1e3),
             if feasible { "" } else { " (infeasible)" }
         );
+        let scenario = setup
+            .and_then(|s| s.get("scenario"))
+            .and_then(|x| x.as_str())
+            .unwrap_or_default()
+            .to_string();
+        let tolerance_angvel = json
+            .as_ref()
+            .and_then(|v| v.get("tolerances"))
+            .and_then(|t| t.get("relative_angvel"))
+            .and_then(|x| x.as_f64());
         Ok(CalibrationData {
             label,
             pad_side,
             skin_thickness,
             feasible,
             frame,
+            scenario,
+            tolerance_angvel,
         })
     })())
 }
@@ -439,9 +497,9 @@ fn read_sweep_traces(dir: &Path, table: Option<&Frame>) -> Vec<RunData> {
             if let Some(r) = row {
                 if v[r].is_finite() {
                     group.push_str(&format!(" {name}={}", v[r]));
-                    let short = name.rsplit('.').next().unwrap_or(name);
+                    let short = axis_short(name);
                     label.push_str(&format!(", {short}={}", fmt_value(v[r])));
-                    run_axes.push((short.to_string(), v[r]));
+                    run_axes.push((short, v[r]));
                 }
             }
         }
@@ -492,13 +550,14 @@ pub fn discover(input: &Path) -> Result<Inputs> {
     let mut runs = Vec::new();
     let mut table = None;
     let mut calibrations = Vec::new();
+    let mut reference_about = None;
     let mut subdirs: Vec<PathBuf> = std::fs::read_dir(input)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir())
         .collect();
     subdirs.sort();
     for dir in std::iter::once(input.to_path_buf()).chain(subdirs.iter().cloned()) {
-        for name in ["manifest.json", "summary.json"] {
+        for name in ["manifest.json", "summary.json", "calibration.json"] {
             if let Some(v) = read_json(&dir.join(name)) {
                 jsons.push(v);
             }
@@ -506,7 +565,10 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         let rp = dir.join("reference.parquet");
         if reference.is_none() && rp.is_file() {
             match Frame::read(&rp) {
-                Ok(f) => reference = Some(f),
+                Ok(f) => {
+                    reference = Some(f);
+                    reference_about = read_json(&dir.join("reference.json"));
+                }
                 Err(e) => notes.push(format!("{e:#}")),
             }
         }
@@ -530,6 +592,10 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         }
     }
     runs.extend(read_sweep_traces(&input.join("traces"), table.as_ref()));
+    // the reference's own timing first, then a manifest's or a calibration's
+    if let Some(v) = &reference_about {
+        jsons.insert(0, v.clone());
+    }
     let tau = jsons
         .iter()
         .find_map(|v| find_number(v, "tau"))
@@ -538,6 +604,7 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         .iter()
         .find_map(|v| find_number(v, "post_state_time"))
         .unwrap_or(tau + 0.01);
+    let manifest = read_json(&input.join("manifest.json"));
     Ok(Inputs {
         reference,
         runs,
@@ -547,5 +614,49 @@ pub fn discover(input: &Path) -> Result<Inputs> {
         notes,
         metric: None,
         calibrations,
+        scenario: None,
+        manifest,
+        reference_about,
     })
+}
+
+/// The unit of a sweep-axis column (`perturbations.box_offset_y` → `m`) from the scenario
+/// field table the runs table's axis columns are named after (its schema, like the metric
+/// table for the metric columns); `None` for a dimensionless or unknown field.
+pub fn axis_unit(column: &str) -> Option<&'static str> {
+    let (section, key) = column.rsplit_once('.')?;
+    let sec = crate::scenario::SECTIONS.iter().find(|s| {
+        s.path == section
+            || s.path
+                .strip_suffix("<task>")
+                .is_some_and(|p| section.starts_with(p))
+    })?;
+    let unit = sec.fields.iter().find(|f| f.key == key)?.unit;
+    (!matches!(unit, "" | "–" | "-")).then_some(unit)
+}
+
+/// The short name of a sweep axis: the field name (`box_offset_y`), with the task for the
+/// gains (`direction weight`).
+pub fn axis_short(column: &str) -> String {
+    match column.strip_prefix("gains.") {
+        Some(rest) => rest.replace('.', " "),
+        None => column.rsplit('.').next().unwrap_or(column).to_string(),
+    }
+}
+
+/// A sweep axis for a figure: its field name and unit (`box_offset_y (m)`).
+pub fn axis_label(column: &str) -> String {
+    let short = axis_short(column);
+    match axis_unit(column) {
+        Some(u) => format!("{short} ({u})"),
+        None => short.to_string(),
+    }
+}
+
+/// The distinct finite values of a column, sorted.
+pub fn distinct(v: &[f64]) -> Vec<f64> {
+    let mut d: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    d.sort_by(|a, b| a.total_cmp(b));
+    d.dedup();
+    d
 }

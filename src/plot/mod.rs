@@ -2,84 +2,50 @@
 //! and sweep summaries), drawn with plotters from the Parquet outputs only (never running the
 //! simulator).
 //!
-//! - [`data`]: reading `reference.parquet`, run folders (`trace.parquet` + `summary.json`),
-//!   folders of run folders, and sweep folders (`runs.parquet`, `traces/`, `manifest.json`);
-//! - [`figure`]: a small figure description (panels of solid/dashed series, τ markers, shaded
-//!   mode bands, a mode bar, stacked bars, box plots, a legend strip) rendered to PNG and SVG;
-//! - [`catalog`]: the figure kinds (file stem, thesis figure, caption) in one table;
-//! - [`figures`]: one builder per figure kind ([`impact`], [`peaking`], [`robustness`]: the
-//!   impact, error-peaking and robustness-map figures).
+//! Layers, each using only those above it (no import cycle):
 //!
-//! Text in PNGs uses DejaVu Sans, compiled into the binary from `assets/fonts/` (see
-//! `assets/fonts/LICENSE-DejaVu.txt`), so no system font is needed. SVGs name the
-//! `sans-serif` family and leave the font to the viewer.
+//! - [`canvas`]: the drawing library (figures of panels, lines, bars, boxes, intervals, marker
+//!   lines, a legend strip and a mode bar) rendered to PNG and SVG, with the bundled font;
+//! - [`catalog`]: the figure kinds (file stem, thesis figure, caption) in one table;
+//! - [`palette`]: the fixed colours of outcomes, variants and modes;
+//! - [`data`]: reading the outputs (`reference.parquet`, run folders, sweep folders);
+//!   [`files`]: the scenario files they come from (one folder of figures per file);
+//! - [`select`]: which runs a figure draws; [`markers`]: the impact instants every impact
+//!   figure marks;
+//! - one module per figure family ([`reference`], [`tracking`], [`velocity`], [`modes`],
+//!   [`peaking`], [`summary`], [`torques`], [`contact`], [`paired`], [`mismatch`],
+//!   [`robustness`], [`skin`]), and [`build`], the dispatch from a kind to its builder.
 
+pub mod box_tracking;
+pub mod build;
+pub mod canvas;
 pub mod catalog;
+pub mod contact;
 pub mod data;
-pub mod figure;
-pub mod figures;
-pub mod frontier;
-pub mod impact;
-pub mod input_peaks;
-pub mod metric_map;
+pub mod files;
+pub mod impact_map;
+pub mod intermediate;
+pub mod markers;
+pub mod mismatch;
+pub mod modes;
+pub mod paired;
+pub mod palette;
 pub mod peaking;
+pub mod reference;
 pub mod robustness;
+pub mod select;
+pub mod skin;
+pub mod summary;
+pub mod torques;
+pub mod tracking;
+pub mod transition;
+pub mod velocity;
 
+pub use canvas::{register_fonts, Format, FONT_BYTES};
 pub use catalog::{FigureKind, FIGURES};
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
-
-/// The bundled font (DejaVu Sans, Bitstream Vera licence).
-pub static FONT_BYTES: &[u8] = include_bytes!(concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/assets/fonts/DejaVuSans.ttf"
-));
-
-/// Registers the bundled font as plotters' `sans-serif` family (once).
-pub fn register_fonts() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        use plotters::style::FontStyle;
-        for style in [
-            FontStyle::Normal,
-            FontStyle::Bold,
-            FontStyle::Italic,
-            FontStyle::Oblique,
-        ] {
-            if plotters::style::register_font("sans-serif", style, FONT_BYTES).is_err() {
-                panic!("the bundled font assets/fonts/DejaVuSans.ttf is not a valid font");
-            }
-        }
-    });
-}
-
-/// Output formats.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    Png,
-    Svg,
-    Both,
-}
-
-impl Format {
-    pub fn parse(s: &str) -> Result<Format> {
-        Ok(match s {
-            "png" => Format::Png,
-            "svg" => Format::Svg,
-            "both" => Format::Both,
-            _ => bail!("--format {s:?}: expected png, svg or both"),
-        })
-    }
-
-    pub fn png(self) -> bool {
-        matches!(self, Format::Png | Format::Both)
-    }
-
-    pub fn svg(self) -> bool {
-        matches!(self, Format::Svg | Format::Both)
-    }
-}
 
 /// What [`plot_dir_report`] did.
 #[derive(Debug, Default)]
@@ -103,8 +69,6 @@ pub struct Options {
     pub map_x: Option<String>,
     pub map_y: Option<String>,
     pub map_baseline: Option<String>,
-    /// The statistic `metric_map` draws per cell (`median`, `p90`, `max`; default median).
-    pub stat: Option<String>,
 }
 
 /// Draws every figure the folder's inputs allow into `out`; prints a note per skipped figure.
@@ -142,23 +106,12 @@ pub fn plot_dir_report_with(
     opts: &Options,
 ) -> Result<Report> {
     if let Some(m) = &opts.metric {
-        if metric_map::MapValue::parse(m).is_none() {
+        if !crate::sweep::METRICS.contains(&m.as_str()) {
             bail!(
-                "--metric {m:?}: not a metric of runs.parquet; expected one of {}, or {}",
-                crate::sweep::METRICS.join(", "),
-                metric_map::MapValue::RATES.join(", ")
+                "--metric {m:?}: not a metric of runs.parquet; expected one of {}",
+                crate::sweep::METRICS.join(", ")
             );
         }
-    }
-    if let Some(s) = opts
-        .stat
-        .as_deref()
-        .filter(|s| metric_map::Stat::parse(s).is_none())
-    {
-        bail!(
-            "--stat {s:?}: expected one of {}",
-            metric_map::Stat::NAMES.join(", ")
-        );
     }
     let mut inp = data::discover(input)?;
     inp.metric = opts.metric.clone();
@@ -171,61 +124,99 @@ pub fn plot_dir_report_with(
             input.display()
         );
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut report = Report {
         notes: inp.notes.clone(),
         ..Report::default()
     };
-    for spec in &FIGURES {
-        let drawn = match spec.kind {
-            catalog::FigureKind::MetricMap => {
-                Some(metric_map::from_inputs(&inp, opts, out, format))
+    let (whole, files) = files::split_by_scenario(inp);
+    if files.is_empty() {
+        draw_kinds(&whole, opts, out, format, "", |_| true, &mut report)?;
+        return Ok(report);
+    }
+    // several scenario files: one folder per file, never a figure across them, except the
+    // comparisons that are across files by design
+    for (name, part) in &files {
+        if part.reference.is_none() && part.runs.is_empty() && part.table.is_none() {
+            report.notes.push(format!(
+                "{name}: only a calibration (drawn across the files, in skin_feasibility)"
+            ));
+            continue;
+        }
+        let dir = out.join(folder_name(name));
+        let prefix = format!("{}/", folder_name(name));
+        draw_kinds(
+            part,
+            opts,
+            &dir,
+            format,
+            &prefix,
+            |k| !k.across_files(),
+            &mut report,
+        )?;
+    }
+    draw_kinds(
+        &whole,
+        opts,
+        out,
+        format,
+        "",
+        |k| k.across_files(),
+        &mut report,
+    )?;
+    Ok(report)
+}
+
+/// The folder of a scenario file's figures: its name, with anything but letters, digits, `-`,
+/// `_` and `.` replaced.
+pub fn folder_name(scenario: &str) -> String {
+    scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
             }
-            catalog::FigureKind::Frontier => Some(
-                frontier::frontier(
-                    &inp,
-                    opts.map_x.as_deref(),
-                    opts.map_baseline.as_deref().unwrap_or("no-rs"),
-                )
-                .and_then(|figs| render_all(&figs, out, format)),
-            ),
-            _ => None,
-        };
-        if let Some(r) = drawn {
-            match r {
+        })
+        .collect()
+}
+
+/// Draws the kinds `which` selects into `out` (created on the first figure); skipped kinds are
+/// reported as `<prefix><name>`.
+fn draw_kinds(
+    inp: &data::Inputs,
+    opts: &Options,
+    out: &Path,
+    format: Format,
+    prefix: &str,
+    which: impl Fn(FigureKind) -> bool,
+    report: &mut Report,
+) -> Result<()> {
+    let mkdir =
+        || std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()));
+    for spec in FIGURES.iter().filter(|s| which(s.kind)) {
+        let skipped = |why: String| (format!("{prefix}{}", spec.name), why);
+        if spec.kind == FigureKind::RobustnessMap {
+            mkdir()?;
+            match robustness::from_inputs(inp, opts, out, format) {
                 Ok(files) => report.files.extend(files),
-                Err(why) => report.skipped.push((spec.name.to_string(), why)),
+                Err(why) => report.skipped.push(skipped(why)),
             }
             continue;
         }
-        if spec.kind == catalog::FigureKind::RobustnessMap {
-            match robustness::from_inputs(&inp, opts, out, format) {
-                Ok(files) => report.files.extend(files),
-                Err(why) => report.skipped.push((spec.name.to_string(), why)),
-            }
-            continue;
-        }
-        match figures::build(spec.kind, &inp) {
+        match build::build(spec.kind, inp) {
             Ok(figs) => {
+                mkdir()?;
                 for f in figs {
                     report.files.extend(f.render(out, format)?);
                 }
             }
-            Err(why) => report.skipped.push((spec.name.to_string(), why)),
+            Err(why) => report.skipped.push(skipped(why)),
         }
     }
-    Ok(report)
-}
-
-/// Renders figures, the error as the reason a figure was skipped.
-fn render_all(
-    figs: &[figure::Figure],
-    out: &Path,
-    format: Format,
-) -> std::result::Result<Vec<PathBuf>, String> {
-    let mut files = Vec::new();
-    for f in figs {
-        files.extend(f.render(out, format).map_err(|e| format!("{e:#}"))?);
+    // a folder the map's check created but nothing was drawn into
+    if std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_none()) {
+        let _ = std::fs::remove_dir(out);
     }
-    Ok(files)
+    Ok(())
 }

@@ -12,7 +12,7 @@
 //! `⌈log₂((high − low)/tolerance)⌉ + 3`. The frontier value is the last passing lattice point;
 //! its failing neighbour is `tolerance` beyond it (closer where `high` cuts the last step).
 
-use super::{RunRecord, RunSpec, Runner};
+use super::{RunOutput, RunSpec, Runner};
 use crate::outcome::Outcome;
 use crate::polars::prelude::*;
 use crate::scenario::{Criterion, Frontier, Seek};
@@ -263,29 +263,29 @@ pub fn probe_spec(f: &Frontier, spec: &RunSpec, x: f64) -> Result<RunSpec> {
 /// (one item of the run plan is one whole search: its probes run one after the other on the
 /// worker that took the item, so chunks, shards, resume and merge treat a search like a run).
 /// With `want_trace` the row's trace is the trace of the probe at the frontier value.
-pub fn run_item(runner: &dyn Runner, spec: &RunSpec, want_trace: bool) -> Result<RunRecord> {
+pub fn run_item(runner: &dyn Runner, spec: &RunSpec, want_trace: bool) -> Result<RunOutput> {
     let Some(f) = spec.resolved.frontier.clone() else {
         return runner.run(spec, want_trace);
     };
     let lattice = Lattice::of(&f);
-    let s = search(&lattice, |x| -> Result<(bool, RunRecord)> {
-        let rec = runner.run(&probe_spec(&f, spec, x)?, want_trace)?;
-        Ok((holds(f.criterion, rec.outcome, &rec.metrics), rec))
+    let s = search(&lattice, |x| -> Result<(bool, RunOutput)> {
+        let out = runner.run(&probe_spec(&f, spec, x)?, want_trace)?;
+        Ok((holds(f.criterion, out.record.outcome, &out.record.metrics), out))
     })?;
     let probes = s
         .probes
         .iter()
         .map(|p| ProbeRow {
             value: p.value,
-            outcome: p.result.outcome,
+            outcome: p.result.record.outcome,
             holds: p.holds,
         })
         .collect();
     let beyond = s.beyond.map(|i| {
-        let (p, m) = (&s.probes[i], &s.probes[i].result.metrics);
+        let (p, m) = (&s.probes[i], &s.probes[i].result.record.metrics);
         Beyond {
             value: p.value,
-            outcome: p.result.outcome,
+            outcome: p.result.record.outcome,
             peak_tau_ratio: m.peak_tau_ratio,
             saturated_steps: m.saturated_steps,
             intermediate_timed_out: m.intermediate_timed_out,
