@@ -63,7 +63,7 @@ def header(cols):
 variants = list(dict.fromkeys(df["variant"].to_list()))
 if mode == "search":
     frontier = set(c for c in df.columns if c.startswith("frontier_"))
-    keys = ["scenario", "config", "seed_index"] + [c for c in df.columns if "." in c and c not in frontier]
+    keys = ["scenario", "config", "seed_index"] + [c for c in df.columns if "." in c and c not in frontier and c != AXIS]
     header(["criterion", "variant", "searches", "bracketed / at the end / at the start",
             "frontier: median (10–90 %)", f"− {BASE}: median [95 %]", "fails first"])
     for s, b in groups(df):

@@ -100,6 +100,7 @@ impl Runner for SyntheticRunner {
                 ..RunRecord::new(outcome)
             },
             trace,
+            frontier: None,
         })
     }
 }
