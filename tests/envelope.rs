@@ -39,21 +39,24 @@ fn a_weaker_arm_saturates_and_fails_where_the_lwr_lifts() {
         let s = &r.summary;
         println!(
             "torque limits x{scale}: {} (peak |tau|/tau_max {:.3}, saturated steps {})",
-            s.outcome, s.lift.peak_tau_ratio, s.lift.saturated_steps
+            s.record.outcome, s.record.metrics.peak_tau_ratio, s.record.metrics.saturated_steps
         );
         // the commands stay within the scaled limits (ratio against them)
         assert!(s.max_torque_ratio <= 1.0 + 1e-9, "{}", s.max_torque_ratio);
         s.clone()
     };
     let full = lift(1.0);
-    assert_eq!(full.outcome, Outcome::Lifted);
+    assert_eq!(full.record.outcome, Outcome::Lifted);
     let weak = lift(0.3);
-    assert_eq!(weak.outcome, Outcome::Lifted);
+    assert_eq!(weak.record.outcome, Outcome::Lifted);
     // the same torques against 30 % of the limits
-    assert!((weak.lift.peak_tau_ratio - full.lift.peak_tau_ratio / 0.3).abs() < 0.02);
+    assert!(
+        (weak.record.metrics.peak_tau_ratio - full.record.metrics.peak_tau_ratio / 0.3).abs()
+            < 0.02
+    );
     let weakest = lift(0.2);
-    assert_ne!(weakest.outcome, Outcome::Lifted);
-    assert!(weakest.lift.saturated_steps > 0.0);
+    assert_ne!(weakest.record.outcome, Outcome::Lifted);
+    assert!(weakest.record.metrics.saturated_steps > 0.0);
 }
 
 /// The bound of the impact speed axis: 4 is accepted, beyond it is refused with the field.

@@ -92,8 +92,7 @@ fn shipped_scenarios_validate() {
     ];
     let pert = Scenario::load(&root().join("scenarios/perturbations.toml")).unwrap();
     for (f, tc, after, blend) in steps {
-        let sf =
-            ScenarioFile::load(&root().join(format!("studies/transition/{f}.toml"))).unwrap();
+        let sf = ScenarioFile::load(&root().join(format!("studies/transition/{f}.toml"))).unwrap();
         assert_eq!((sf.points.len(), sf.run_count()), (1, 500), "{f}");
         let t = &sf.points[0].scenario.timing;
         assert_eq!(

@@ -54,6 +54,7 @@ impl Runner for TestRunner {
                 ..RunRecord::new(outcome)
             },
             trace,
+            frontier: None,
         })
     }
 }

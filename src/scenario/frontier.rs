@@ -5,9 +5,9 @@
 //! non-numeric axis, `low ≥ high`, `tolerance ≤ 0`, an unknown criterion, or an end of the range
 //! the axis's own field refuses are errors that name the file, the line and the field.
 
+use super::{Scenario, SECTIONS};
 use crate::fields::{fe, join, FieldError};
 use crate::fields::{FieldSpec, Kind};
-use super::{Scenario, SECTIONS};
 use serde::{Deserialize, Serialize};
 
 /// What a probe must achieve to count as surviving.

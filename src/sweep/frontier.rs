@@ -270,7 +270,10 @@ pub fn run_item(runner: &dyn Runner, spec: &RunSpec, want_trace: bool) -> Result
     let lattice = Lattice::of(&f);
     let s = search(&lattice, |x| -> Result<(bool, RunOutput)> {
         let out = runner.run(&probe_spec(&f, spec, x)?, want_trace)?;
-        Ok((holds(f.criterion, out.record.outcome, &out.record.metrics), out))
+        Ok((
+            holds(f.criterion, out.record.outcome, &out.record.metrics),
+            out,
+        ))
     })?;
     let probes = s
         .probes
