@@ -214,6 +214,9 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             },
             f.run_count()
         );
+        if let Some(d) = sweep::frontier::describe(&f) {
+            println!("    {d}");
+        }
     }
     if bad > 0 {
         bail!("{bad} of {} scenario files are invalid", all.len());
@@ -257,6 +260,9 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
                 None => String::new(),
             }
         );
+        for d in plan.files.iter().filter_map(sweep::frontier::describe) {
+            println!("    {d}");
+        }
         return Ok(());
     }
     let runner: Box<dyn Runner> = match args.runner {
@@ -292,6 +298,11 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         }
     };
     let what = match (&shard, s.status) {
+        (_, sweep::SweepStatus::Complete) if plan.has_frontier() => format!(
+            "{} and {} written",
+            out.join("runs.parquet").display(),
+            out.join("frontier.parquet").display()
+        ),
         (_, sweep::SweepStatus::Complete) => {
             format!("{} written", out.join("runs.parquet").display())
         }

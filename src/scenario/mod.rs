@@ -17,6 +17,7 @@
 mod conditions;
 pub mod field_reference;
 mod file;
+pub mod frontier;
 mod num;
 pub mod renamed;
 mod sections;
@@ -29,6 +30,7 @@ pub use conditions::{
     PostBoxPosition, PostDirection, StateKnots, ThreeKnots, MIN_DIRECTION_NORM, ORTHONORMAL_TOL,
 };
 pub use file::{Axis, Point, ScenarioFile, MAX_POINTS};
+pub use frontier::{Criterion, Frontier, Seek};
 pub use num::Num;
 pub use sections::{Actuators, Perturbations, Sensors, Setup, SECTIONS};
 
@@ -91,6 +93,9 @@ pub struct ScenarioT<N = f64> {
     /// Named initial configurations per arm (degrees); `nominal` is required (it defines the
     /// mounting of the arms).
     pub initial_configurations: PerArm<BTreeMap<String, [f64; NJ]>>,
+    /// A frontier search along one axis instead of a plain sweep of it ([`frontier`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frontier: Option<Frontier>,
 }
 
 /// A resolved scenario (one point of a sweep).
@@ -117,6 +122,7 @@ impl<N> ScenarioT<N> {
             ante: self.ante.map("ante", f),
             post: self.post.clone(),
             initial_configurations: self.initial_configurations.clone(),
+            frontier: self.frontier.clone(),
         }
     }
 }
@@ -163,6 +169,15 @@ impl Scenario {
                 f.origin,
                 a.path,
                 a.values.len()
+            );
+        }
+        if let Some(fr) = &f.raw.frontier {
+            bail!(
+                "{}: section `[frontier]` searches `{}` over [{}, {}]: expected a file without a search for a single run (run the file with `refspread sweep`)",
+                f.origin,
+                fr.axis,
+                fr.low,
+                fr.high
             );
         }
         f.points

@@ -86,6 +86,18 @@ pub struct InfeasiblePostState {
     pub tol_vel: f64,
 }
 
+/// The calibration's nominal run never completed an impact with full surface contact on both
+/// pads (an arm too weak to reach the box, an approach too fast to settle): no post-impact
+/// reference exists. A sweep records it as the outcome `no_full_contact` without a run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "the nominal run of scenario `{scenario}` did not complete an impact with full surface contact on both pads before t = {t_end} s"
+)]
+pub struct NoNominalImpact {
+    pub scenario: String,
+    pub t_end: f64,
+}
+
 /// Which controller modes a run may use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ModeScope {
@@ -159,7 +171,7 @@ impl Setup {
         scene: &SceneConfig,
         trace: &mut Trace,
     ) -> Result<(Setup, ImpactCalibration)> {
-        let nominal = nominal_scene(scene);
+        let nominal = calibration_scene(scene);
         let model = nominal.model()?;
         let post_spec = scenario.post_spec(&nominal);
         let refs = build(&model, &scenario.ante_spec()?, &post_spec)
@@ -200,6 +212,17 @@ pub fn nominal_scene(scene: &SceneConfig) -> SceneConfig {
     nominal.box_yaw = 0.0;
     nominal.box_width_error = 0.0;
     nominal.box_present = true;
+    nominal
+}
+
+/// The scene the calibration's nominal impact runs in: [`nominal_scene`], on rigid pads when
+/// the scene asks for a rigid-pad reference (`rigid_pad_reference`: the runs' plant keeps its
+/// skin, the post-impact reference is the rigid pads' one).
+pub fn calibration_scene(scene: &SceneConfig) -> SceneConfig {
+    let mut nominal = nominal_scene(scene);
+    if nominal.rigid_pad_reference {
+        nominal.skin_thickness = 0.0;
+    }
     nominal
 }
 
@@ -385,11 +408,11 @@ fn simulate_nominal_impact(
             t_complete: done.reading.t,
             state: first_feasible(&watch.after, scenario.timing.control_period)?,
         }),
-        _ => anyhow::bail!(
-            "the nominal run of scenario `{}` did not complete an impact with full surface contact on both pads before t = {} s",
-            scenario.name,
-            scenario.timing.ante_tf
-        ),
+        _ => Err(NoNominalImpact {
+            scenario: scenario.name.clone(),
+            t_end: scenario.timing.ante_tf,
+        }
+        .into()),
     }
 }
 

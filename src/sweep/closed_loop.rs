@@ -7,7 +7,7 @@ use crate::control::{Gains, Timing};
 use crate::outcome::Outcome;
 use crate::scenario::{Ante, Post, Scenario};
 use crate::scene::SceneConfig;
-use crate::sim::setup::InfeasiblePostState;
+use crate::sim::setup::{InfeasiblePostState, NoNominalImpact};
 use crate::sim::{run_with, RunOptions, RunRecord, Setup};
 use anyhow::{anyhow, Result};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -45,6 +45,8 @@ type Calibration = Arc<OnceLock<Result<Arc<Setup>, CalibrationFailure>>>;
 enum CalibrationFailure {
     /// No feasible post-impact state: an outcome of the setup's physics.
     Infeasible(InfeasiblePostState),
+    /// The nominal impact never completed: an outcome of the setup's physics too.
+    NoImpact(NoNominalImpact),
     /// Anything else (the message).
     Failed(String),
 }
@@ -104,7 +106,10 @@ impl ClosedLoopRunner {
     fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup, CalibrationFailure> {
         let failed = |e: anyhow::Error| match e.downcast::<InfeasiblePostState>() {
             Ok(inf) => CalibrationFailure::Infeasible(inf),
-            Err(e) => CalibrationFailure::Failed(format!("{e:#}")),
+            Err(e) => match e.downcast::<NoNominalImpact>() {
+                Ok(no) => CalibrationFailure::NoImpact(no),
+                Err(e) => CalibrationFailure::Failed(format!("{e:#}")),
+            },
         };
         if !scene.box_present {
             let mut s = Setup::new(sc, false).map_err(failed)?;
@@ -141,6 +146,10 @@ impl Runner for ClosedLoopRunner {
                 let rec = RunRecord::noted(Outcome::InfeasiblePostState, inf.to_string());
                 return Ok(rec.into());
             }
+            Err(CalibrationFailure::NoImpact(no)) => {
+                let rec = RunRecord::noted(Outcome::NoFullContact, no.to_string());
+                return Ok(rec.into());
+            }
             Err(CalibrationFailure::Failed(e)) => return Err(anyhow!(e)),
         };
         let opts = RunOptions {
@@ -159,6 +168,7 @@ impl Runner for ClosedLoopRunner {
                 None
             },
             record: r.summary.record,
+            frontier: None,
         })
     }
 }

@@ -167,7 +167,7 @@ fn execute(
     IN_RUN.with(|c| c.set(true));
     let res = catch_unwind(AssertUnwindSafe(|| {
         let spec = plan.spec(i)?;
-        runner.run(&spec, traces.is_some())
+        super::frontier::run_item(runner, &spec, traces.is_some())
     }));
     IN_RUN.with(|c| c.set(false));
     let wall_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -180,6 +180,7 @@ fn execute(
         run_index: i,
         record: out.record,
         wall_ms,
+        frontier: out.frontier,
     };
     let mut failed = None;
     if let (Some(dir), Some(mut t)) = (traces, out.trace) {
@@ -419,8 +420,8 @@ fn execute_work(ctx: Ctx, work: &Work, jobs: Vec<Job>, threads: usize) -> Result
     })
 }
 
-/// Assembles `runs.parquet` and `timing.parquet` from the parts `mine`; a failure is recorded
-/// in `failures` (false).
+/// Assembles `runs.parquet` and `timing.parquet` from the parts `mine` (and `frontier.parquet`
+/// from runs.parquet); a failure is recorded in `failures` (false).
 fn assemble_tables(
     out: &Path,
     mine: &[Piece],
@@ -439,6 +440,13 @@ fn assemble_tables(
             });
             return false;
         }
+    }
+    if let Err(e) = super::frontier::write_table(out) {
+        failures.push(WriteFailure {
+            path: out.join("frontier.parquet"),
+            error: format!("{:#}", e.root_cause()),
+        });
+        return false;
     }
     true
 }

@@ -210,7 +210,7 @@ fn clear_merged(out: &Path) -> Result<()> {
     if t.exists() {
         std::fs::remove_dir_all(&t).with_context(|| format!("cannot clear {}", t.display()))?;
     }
-    for f in ["runs.parquet", "timing.parquet"] {
+    for f in ["runs.parquet", "timing.parquet", "frontier.parquet"] {
         let _ = std::fs::remove_file(out.join(f));
     }
     Ok(())
@@ -266,6 +266,7 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<()> {
     write_manifest(out, &m)?;
     assemble("runs", &sources, total, out)?;
     assemble("timing", &sources, total, out)?;
+    super::frontier::write_table(out)?;
     copy_traces(parts, out)?;
     m.status = SweepStatus::Complete;
     m.merged_from = Some(

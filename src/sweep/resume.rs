@@ -19,7 +19,7 @@ fn clear_outputs(out: &Path) -> Result<()> {
             std::fs::remove_dir_all(&p).with_context(|| format!("cannot clear {}", p.display()))?;
         }
     }
-    for f in ["runs.parquet", "timing.parquet"] {
+    for f in ["runs.parquet", "timing.parquet", "frontier.parquet"] {
         let _ = std::fs::remove_file(out.join(f));
     }
     Ok(())

@@ -24,6 +24,8 @@ pub struct Row {
     pub run_index: usize,
     pub record: RunRecord,
     pub wall_ms: f64,
+    /// The search of a `[frontier]` item (its columns: [`super::frontier::columns`]).
+    pub frontier: Option<super::frontier::FrontierRecord>,
 }
 
 fn keys(plan: &Plan, rows: &[Row]) -> Vec<Column> {
@@ -103,6 +105,9 @@ pub fn runs_frame(plan: &Plan, rows: &[Row]) -> Result<DataFrame> {
             .map(|r| r.record.qp.iterations_max)
             .collect::<Vec<u64>>(),
     ));
+    if plan.has_frontier() {
+        cols.extend(super::frontier::columns(plan, rows)?);
+    }
     Ok(DataFrame::new_infer_height(cols)?)
 }
 
