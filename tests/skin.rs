@@ -169,12 +169,12 @@ fn a_rigid_pad_reference_lets_a_skinned_plant_lift() {
     // the plant runs the skin
     assert_eq!(setup.scene.skin_thickness, 0.002);
     let r = run_with(&sc, &setup, &RunOptions::default()).unwrap();
-    let m = &r.summary.lift;
+    let m = &r.summary.record.metrics;
     println!(
         "2 mm skin on rigid-pad references: {} (sustained relative angvel {:.4} rad/s, slip {:.4} m)",
-        r.summary.outcome, m.post_impact_relative_angvel_sustained, m.max_pad_slip
+        r.summary.record.outcome, m.post_impact_relative_angvel_sustained, m.max_pad_slip
     );
-    assert_eq!(r.summary.outcome, Outcome::Lifted);
+    assert_eq!(r.summary.record.outcome, Outcome::Lifted);
     // the skin is still there: the pads keep turning against the box after the impact
     assert!(m.post_impact_relative_angvel_sustained >= 0.02, "{m:?}");
 }

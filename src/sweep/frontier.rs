@@ -601,6 +601,7 @@ mod tests {
                     assert_eq!(s.probes.len(), 1);
                     assert_eq!(s.value(), None);
                 }
+                Status::Failed => panic!("{f:?}: a threshold's probes never error"),
             }
         }
     }
