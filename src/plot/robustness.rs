@@ -18,7 +18,7 @@ pub const SUCCESS_LEVEL: f64 = 0.95;
 
 const FONT: &str = "sans-serif";
 /// Width of the colour-bar strip at the right (px).
-const BAR_STRIP: u32 = 150;
+pub(super) const BAR_STRIP: u32 = 150;
 
 /// The lifted counts of one variant on the (x, y) grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,6 +63,26 @@ pub fn varying_axes(runs: &Frame) -> Vec<String> {
         .into_iter()
         .filter(|c| runs.f64(c).is_some_and(|v| distinct(&v).len() >= 2))
         .collect()
+}
+
+impl MapData {
+    /// The grid's axes, as [`heat_panel`] draws them.
+    fn axes(&self) -> Axes<'_> {
+        Axes {
+            x: &self.x_axis,
+            y: &self.y_axis,
+            xs: &self.xs,
+            ys: &self.ys,
+        }
+    }
+}
+
+/// The axes of a heat map: the columns and their values (one cell per pair).
+pub(super) struct Axes<'a> {
+    pub x: &'a str,
+    pub y: &'a str,
+    pub xs: &'a [f64],
+    pub ys: &'a [f64],
 }
 
 /// Counts lifted runs per variant and (x, y) cell; refuses axes the table lacks, a constant
@@ -196,19 +216,19 @@ fn cell_label(values: &[f64], v: f64) -> String {
 /// What a heat-map panel draws per cell: its colour, its label, a second smaller line (the
 /// timeouts), and whether it is inside the success region (the boundary is drawn where that
 /// changes).
-struct Cells<'a> {
-    color: &'a dyn Fn(usize, usize) -> RGBColor,
-    label: &'a dyn Fn(usize, usize) -> String,
-    note: &'a dyn Fn(usize, usize) -> String,
-    inside: Option<&'a dyn Fn(usize, usize) -> bool>,
+pub(super) struct Cells<'a> {
+    pub color: &'a dyn Fn(usize, usize) -> RGBColor,
+    pub label: &'a dyn Fn(usize, usize) -> String,
+    pub note: &'a dyn Fn(usize, usize) -> String,
+    pub inside: Option<&'a dyn Fn(usize, usize) -> bool>,
 }
 
 /// One heat-map panel: cells coloured and labelled by `cells`, with the segments between cells
-/// where `inside` changes (the success boundary), if given.
-fn heat_panel<DB: DrawingBackend>(
+/// where `inside` changes (the success boundary), if given; labels white on dark cells.
+pub(super) fn heat_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
-    m: &MapData,
+    m: &Axes,
     cells: &Cells,
 ) -> Result<()> {
     let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
@@ -230,16 +250,15 @@ fn heat_panel<DB: DrawingBackend>(
         .y_label_area_size(60)
         .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
         .map_err(pe)?;
-    let xs = m.xs.clone();
-    let ys = m.ys.clone();
-    let (x_desc, y_desc) = (axis_label(&m.x_axis), axis_label(&m.y_axis));
+    let (xs, ys) = (m.xs, m.ys);
+    let (x_desc, y_desc) = (axis_label(m.x), axis_label(m.y));
     chart
         .configure_mesh()
         .disable_mesh()
         .x_labels(nx)
         .y_labels(ny)
-        .x_label_formatter(&|v| cell_label(&xs, *v))
-        .y_label_formatter(&|v| cell_label(&ys, *v))
+        .x_label_formatter(&|v| cell_label(xs, *v))
+        .y_label_formatter(&|v| cell_label(ys, *v))
         .x_desc(x_desc.as_str())
         .y_desc(y_desc.as_str())
         .label_style((FONT, 15))
@@ -249,19 +268,25 @@ fn heat_panel<DB: DrawingBackend>(
     for iy in 0..ny {
         for ix in 0..nx {
             let (x0, y0) = (ix as f64 - 0.5, iy as f64 - 0.5);
+            let fill = (cells.color)(ix, iy);
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(x0, y0), (x0 + 1.0, y0 + 1.0)],
-                    (cells.color)(ix, iy).filled(),
+                    fill.filled(),
                 )))
                 .map_err(pe)?;
+            // dark text on light cells, white on dark ones
+            let light =
+                0.299 * f64::from(fill.0) + 0.587 * f64::from(fill.1) + 0.114 * f64::from(fill.2)
+                    > 110.0;
+            let ink = if light { BLACK } else { WHITE };
             let note = (cells.note)(ix, iy);
             let at = |dy: f64| (x0 + 0.5, y0 + 0.5 + dy);
             let dy = if note.is_empty() { 0.0 } else { 0.12 };
             let font = |size: u32| {
                 (FONT, size)
                     .into_font()
-                    .color(&BLACK)
+                    .color(&ink)
                     .pos(Pos::new(HPos::Center, VPos::Center))
             };
             chart
@@ -302,7 +327,7 @@ fn heat_panel<DB: DrawingBackend>(
 
 /// A vertical colour bar: `color(v)` for v from `lo` (bottom) to `hi` (top), ticks labelled
 /// with `label`.
-fn colour_bar<DB: DrawingBackend>(
+pub(super) fn colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
     (lo, hi): (f64, f64),
@@ -342,12 +367,29 @@ fn colour_bar<DB: DrawingBackend>(
         ))
         .map_err(pe)?;
     }
-    area.draw(&Text::new(
-        title.to_string(),
-        (5, 12),
-        (FONT, 14).into_font().color(&BLACK),
-    ))
-    .map_err(pe)?;
+    // the title over the bar, on two lines of about 18 characters if it is longer
+    let mut lines = vec![String::new()];
+    for word in title.split(' ') {
+        let room = lines.len() < 2;
+        let last = lines.last_mut().expect("a line");
+        if !last.is_empty() && last.len() + word.len() > 18 && room {
+            lines.push(word.to_string());
+        } else {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    let top = 12 - 8 * (lines.len() as i32 - 1);
+    for (i, l) in lines.iter().enumerate() {
+        area.draw(&Text::new(
+            l.clone(),
+            (5, top + 16 * i as i32),
+            (FONT, 14).into_font().color(&BLACK),
+        ))
+        .map_err(pe)?;
+    }
     Ok(())
 }
 
@@ -387,7 +429,7 @@ fn draw_rates<DB: DrawingBackend>(top: &DrawingArea<DB, Shift>, m: &MapData) -> 
             note: &note,
             inside: Some(&inside),
         };
-        heat_panel(area, &title, m, &cells)?;
+        heat_panel(area, &title, &m.axes(), &cells)?;
     }
     Ok(())
 }
@@ -420,31 +462,32 @@ fn draw_differences<DB: DrawingBackend>(
         heat_panel(
             area,
             &format!("{} − {} (points)", g.variant, b.variant),
-            m,
+            &m.axes(),
             &cells,
         )?;
     }
     Ok(())
 }
-/// Draws the map on any backend: one rate panel per variant (top row), one difference panel
-/// per variant against `baseline` (bottom row), the colour bars at the right.
-pub fn draw<DB: DrawingBackend>(
+/// The frame of a heat-map figure on a white page: the title (shrunk to fit, not below 16 px)
+/// and the caption line; the areas below them for the panels and, at the right, the colour
+/// bars.
+pub(super) fn frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    m: &MapData,
-    baseline: &str,
+    title: &str,
     caption: &str,
-) -> Result<()> {
+) -> Result<(DrawingArea<DB, Shift>, DrawingArea<DB, Shift>)> {
     let pe = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e:?}");
     root.fill(&WHITE).map_err(pe)?;
-    let root = root
-        .titled(
-            &format!(
-                "Robustness map: lifted rate per cell (%), black line at {:.0} %",
-                100.0 * SUCCESS_LEVEL
-            ),
-            (FONT, 24),
-        )
-        .map_err(pe)?;
+    let w = root.dim_in_pixel().0;
+    let mut size = 24;
+    while size > 16 {
+        let font: TextStyle = (FONT, size).into_font().into();
+        match root.estimate_text_size(title, &font) {
+            Ok((tw, _)) if tw + 20 > w => size -= 1,
+            _ => break,
+        }
+    }
+    let root = root.titled(title, (FONT, size)).map_err(pe)?;
     let (block, root) = root.split_vertically(26);
     block
         .draw(&Text::new(
@@ -457,25 +500,41 @@ pub fn draw<DB: DrawingBackend>(
         ))
         .map_err(pe)?;
     let (w, _) = root.dim_in_pixel();
-    let (root, bars) = root.split_horizontally(w.saturating_sub(BAR_STRIP));
+    Ok(root.split_horizontally(w.saturating_sub(BAR_STRIP)))
+}
+
+/// An area split into a top and a bottom half, or the whole area and an empty one.
+pub(super) fn halves<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    two: bool,
+) -> (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>) {
+    let (w, h) = area.dim_in_pixel();
+    if two {
+        area.split_vertically(h / 2)
+    } else {
+        (area.clone(), area.clone().shrink((0, 0), (w, h)))
+    }
+}
+
+/// Draws the map on any backend: one rate panel per variant (top row), one difference panel
+/// per variant against `baseline` (bottom row), the colour bars at the right.
+pub fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    m: &MapData,
+    baseline: &str,
+    caption: &str,
+) -> Result<()> {
+    let title = format!(
+        "Robustness map: lifted rate per cell (%), black line at {:.0} %",
+        100.0 * SUCCESS_LEVEL
+    );
+    let (root, bars) = frame(root, &title, caption)?;
     let base = m.grids.iter().find(|g| g.variant == baseline);
     let others: Vec<&RateGrid> = m.grids.iter().filter(|g| g.variant != baseline).collect();
     let two_rows = base.is_some() && !others.is_empty();
-    let (top, bottom) = if two_rows {
-        let (_, h) = root.dim_in_pixel();
-        root.split_vertically(h / 2)
-    } else {
-        let (w, h) = root.dim_in_pixel();
-        (root.clone(), root.clone().shrink((0, 0), (w, h)))
-    };
+    let (top, bottom) = halves(&root, two_rows);
     draw_rates(&top, m)?;
-    let (bar_top, bar_bottom) = if two_rows {
-        let (_, h) = bars.dim_in_pixel();
-        bars.split_vertically(h / 2)
-    } else {
-        let (w, h) = bars.dim_in_pixel();
-        (bars.clone(), bars.clone().shrink((0, 0), (w, h)))
-    };
+    let (bar_top, bar_bottom) = halves(&bars, two_rows);
     colour_bar(&bar_top, "lifted (%)", (0.0, 1.0), &rate_color, &|v| {
         format!("{:.0}", 100.0 * v)
     })?;
@@ -546,40 +605,13 @@ pub fn check_axes(
     }
 }
 
-/// The map of a sweep's runs table over the axes of `opts` (default: the first two axis
-/// columns that vary); `Err(reason)` when the inputs cannot give one (the figure is then
-/// skipped with that reason, or, for axes the user asked for, the reason names them).
-pub fn from_inputs(
-    inp: &super::data::Inputs,
-    opts: &super::Options,
-    out: &Path,
-    format: Format,
-) -> std::result::Result<Vec<PathBuf>, String> {
-    let Some(runs) = &inp.table else {
-        return Err("needs a sweep's runs.parquet".into());
-    };
-    let axes = varying_axes(runs);
-    let (x, y) = match (&opts.map_x, &opts.map_y) {
-        (Some(x), Some(y)) => (x.clone(), y.clone()),
-        (None, None) if axes.len() >= 2 => (axes[0].clone(), axes[1].clone()),
-        (None, None) => {
-            return Err(format!(
-                "needs a sweep with two or more axes that vary (this one has {}{})",
-                axes.len(),
-                if axes.is_empty() {
-                    String::new()
-                } else {
-                    format!(": {}", axes.join(", "))
-                }
-            ))
-        }
-        _ => return Err("give both --map-x and --map-y".into()),
-    };
-    let m = map_data(runs, &x, &y).map_err(|e| e.to_string())?;
-    let rest: Vec<String> = axes
-        .iter()
-        .filter(|a| **a != x && **a != y)
-        .map(|s| axis_label(s))
+/// The caption of a map over `x` × `y`: the scenario files, the runs, and what each cell
+/// pools (the seeds and the other varying axes).
+pub(super) fn pooled_caption(runs: &Frame, x: &str, y: &str) -> String {
+    let rest: Vec<String> = varying_axes(runs)
+        .into_iter()
+        .filter(|a| *a != x && *a != y)
+        .map(|s| axis_label(&s))
         .collect();
     let mut scen = runs.str("scenario").unwrap_or_default();
     scen.sort();
@@ -598,6 +630,46 @@ pub fn from_inputs(
     } else {
         format!(" · marginalised over the seeds and {}", rest.join(", "))
     });
+    caption
+}
+
+/// The map's axes: `--map-x` and `--map-y`, or the first two axis columns that vary.
+pub(super) fn map_axes(
+    runs: &Frame,
+    opts: &super::Options,
+) -> std::result::Result<(String, String), String> {
+    let axes = varying_axes(runs);
+    match (&opts.map_x, &opts.map_y) {
+        (Some(x), Some(y)) => Ok((x.clone(), y.clone())),
+        (None, None) if axes.len() >= 2 => Ok((axes[0].clone(), axes[1].clone())),
+        (None, None) => Err(format!(
+            "needs a sweep with two or more axes that vary (this one has {}{})",
+            axes.len(),
+            if axes.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", axes.join(", "))
+            }
+        )),
+        _ => Err("give both --map-x and --map-y".into()),
+    }
+}
+
+/// The map of a sweep's runs table over the axes of `opts` (default: the first two axis
+/// columns that vary); `Err(reason)` when the inputs cannot give one (the figure is then
+/// skipped with that reason, or, for axes the user asked for, the reason names them).
+pub fn from_inputs(
+    inp: &super::data::Inputs,
+    opts: &super::Options,
+    out: &Path,
+    format: Format,
+) -> std::result::Result<Vec<PathBuf>, String> {
+    let Some(runs) = &inp.table else {
+        return Err("needs a sweep's runs.parquet".into());
+    };
+    let (x, y) = map_axes(runs, opts)?;
+    let m = map_data(runs, &x, &y).map_err(|e| e.to_string())?;
+    let mut caption = pooled_caption(runs, &x, &y);
     let t: usize = m.grids.iter().map(|g| RateGrid::total(&g.timeout)).sum();
     if t > 0 {
         caption.push_str(&format!(" · \"n t/o\": lifted after entering the post-impact mode at the intermediate timeout ({t} runs)"));
