@@ -414,12 +414,18 @@ fn every_figure_renders_from_a_small_sweep() {
     small_sweep(&dir);
     let out = dir.join("figures");
     let r = plot_dir_report(&dir, &out, Format::Both).unwrap();
-    // one scenario file: the comparison across files has nothing to compare
-    let across = |n: &str| n == "transition";
+    // one scenario file: the comparison across files has nothing to compare; a plain sweep has
+    // no frontier searches (see plots_the_envelope_figures_of_real_sweeps)
+    let not_drawn = |n: &str| n == "transition" || n == "frontier";
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(skipped, ["transition"], "skipped: {:?}", r.skipped);
+    assert_eq!(
+        skipped,
+        ["frontier", "transition"],
+        "skipped: {:?}",
+        r.skipped
+    );
     assert!(r.notes.is_empty(), "notes: {:?}", r.notes);
-    let drawn = FIGURES.iter().filter(|f| !across(f.name));
+    let drawn = FIGURES.iter().filter(|f| !not_drawn(f.name));
     for f in drawn.clone() {
         for ext in ["png", "svg"] {
             let p = out.join(format!("{}.{ext}", f.name));
@@ -449,6 +455,110 @@ fn every_figure_renders_from_a_small_sweep() {
     // REFSPREAD_PLOT_KEEP=1 keeps the folder to look at the figures
     if std::env::var_os("REFSPREAD_PLOT_KEEP").is_some() {
         eprintln!("figures kept in {}", out.display());
+    } else {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// The envelope figures from real closed-loop sweeps: a frontier search of the impact speed
+/// (two variants, the box on its nominal pose and 3 cm off: `frontier`, and `metric_map` at
+/// the frontier values) and a plain sweep over the impact speed and the box offset
+/// (`input_peaks_vs_speed`, `metric_map` of the lifted rate and of a metric's p90); a sweep of
+/// two frontier files draws one `frontier` in each file's folder.
+#[test]
+fn plots_the_envelope_figures_of_real_sweeps() {
+    let dir = scratch("envelope");
+    let bin = env!("CARGO_BIN_EXE_refspread");
+    let head = format!(
+        "base = {:?}\nconfigs = [\"nominal\"]\nvariants = [\"open-loop\", \"no-rs\"]\n",
+        thesis_scenario().display().to_string()
+    );
+    let search = "[perturbations]\nbox_offset_y = [0.0, 0.03]\n[setup]\nbox_mass = [1.5, 3.0]\n[frontier]\naxis = \"ante.impact_speed_scale\"\nlow = 0.5\nhigh = 4.0\ntolerance = 0.5\ncriterion = \"lifted\"\n";
+    let speeds =
+        "[perturbations]\nbox_offset_y = [0.0, 0.03]\n[ante]\nimpact_speed_scale = [1.0, 2.5]\n";
+    let search2 = search.replace("[1.5, 3.0]", "3.0");
+    let toml = |name: &str, body: &str| {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, format!("{head}name = \"{name}\"\n{body}")).unwrap();
+        p
+    };
+    let sweep = |files: &[PathBuf], out: &str| {
+        let o = std::process::Command::new(bin)
+            .arg("sweep")
+            .args(files)
+            .args(["--threads", "2", "--out"])
+            .arg(dir.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (a, b, c) = (
+        toml("search", search),
+        toml("search2", &search2),
+        toml("speeds", speeds),
+    );
+    sweep(&[a.clone()], "search");
+    sweep(&[c], "speeds");
+    sweep(&[a, b], "both");
+    let plot = |name: &str, tag: &str, args: &[&str]| {
+        let figs = dir.join(format!("{name}-{tag}"));
+        let o = std::process::Command::new(bin)
+            .arg("plot")
+            .arg(dir.join(name))
+            .args(["--out", figs.to_str().unwrap()])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        figs
+    };
+    let axes = [
+        "--map-x",
+        "perturbations.box_offset_y",
+        "--map-y",
+        "setup.box_mass",
+    ];
+    let f = plot("search", "figures", &axes);
+    for n in ["frontier", "metric_map"] {
+        check_png(&f.join(format!("{n}.png")));
+        check_svg(&f.join(format!("{n}.svg")));
+    }
+    // two frontier files: one figure in each file's folder, none across them
+    let f = plot("both", "figures", &axes);
+    assert!(!f.join("frontier.png").exists());
+    for n in ["search", "search2"] {
+        check_png(&f.join(n).join("frontier.png"));
+    }
+    let f = plot("speeds", "rates", &["--metric", "lifted_without_timeout"]);
+    check_png(&f.join("input_peaks_vs_speed.png"));
+    check_png(&f.join("metric_map.png"));
+    let g = plot(
+        "speeds",
+        "p90",
+        &["--metric", "peak_tau_jump", "--stat", "p90"],
+    );
+    check_png(&g.join("metric_map.png"));
+    // the statistic changes the picture
+    assert_ne!(
+        std::fs::read(f.join("metric_map.png")).unwrap(),
+        std::fs::read(g.join("metric_map.png")).unwrap()
+    );
+    // an unknown statistic is refused, naming the option and the choices
+    let o = std::process::Command::new(bin)
+        .arg("plot")
+        .arg(dir.join("speeds"))
+        .args(["--stat", "mean", "--out"])
+        .arg(dir.join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--stat \"mean\"") && err.contains("median, p90, max"),
+        "{err}"
+    );
+    assert!(!dir.join("bad").exists(), "figures were written");
+    if std::env::var_os("REFSPREAD_PLOT_KEEP").is_some() {
+        eprintln!("figures kept in {}", dir.display());
     } else {
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -623,13 +733,17 @@ fn plots_the_impact_figures_of_a_real_sweep() {
     // without reference.parquet only the reference figures (and the convergence figures:
     // ci.toml has one configuration; D.2: no run without the direction task; the robustness
     // map: ci.toml has one axis; the skin figure: a sweep has no calibration files; the
-    // transition: one scenario file) are skipped
+    // transition: one scenario file; the envelope figures: no search, no speed axis) are
+    // skipped
     let skipped: Vec<&str> = r.skipped.iter().map(|(n, _)| n.as_str()).collect();
     assert!(
         skipped.iter().all(|n| n.starts_with("ref_")
             || n.starts_with("tracking_")
             || n.starts_with("joints")
             || *n == "robustness_map"
+            || *n == "metric_map"
+            || *n == "frontier"
+            || *n == "input_peaks_vs_speed"
             || *n == "skin_feasibility"
             || *n == "transition"
             || *n == "outcome_vs_mismatch"),
@@ -666,6 +780,31 @@ fn an_unknown_metric_is_refused() {
         e.contains("levitation") && e.contains("peak_tau_ratio"),
         "{e}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `plot --stat` takes median, p90 or max and refuses anything else, naming the choices.
+#[test]
+fn an_unknown_stat_is_refused() {
+    let dir = scratch("stat");
+    let mut t = Table::new();
+    t.str("variant", vec!["open-loop".into()])
+        .str("outcome", vec!["lifted".into()])
+        .f64("peak_tau_jump", vec![1.0]);
+    t.write_parquet(&dir.join("runs.parquet")).unwrap();
+    let opts = refspread::plot::Options {
+        stat: Some("mean".into()),
+        ..Default::default()
+    };
+    let out = dir.join("f");
+    let e = refspread::plot::plot_dir_report_with(&dir, &out, Format::Png, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--stat \"mean\"") && e.contains("median, p90, max"),
+        "{e}"
+    );
+    assert!(!out.exists(), "figures were written");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -17,8 +17,9 @@ pub struct PlotArgs {
     /// Image format: png, svg or both.
     #[arg(long, default_value = "both")]
     pub format: String,
-    /// The metric `outcome_vs_mismatch` draws against the impact timing (a runs.parquet metric,
-    /// docs/metrics.md).
+    /// The metric `outcome_vs_mismatch` draws against the impact timing and `metric_map` over
+    /// two axes (a runs.parquet metric, docs/metrics.md; `metric_map` also takes `lifted` and
+    /// `lifted_without_timeout`).
     #[arg(long, default_value = "peak_tau_jump")]
     pub metric: String,
     /// x axis of the robustness map (a sweep axis column, e.g. `perturbations.box_offset_y`;
@@ -31,6 +32,9 @@ pub struct PlotArgs {
     /// Variant the robustness map's difference panels subtract.
     #[arg(long, default_value = "no-rs")]
     pub map_baseline: String,
+    /// The statistic of `--metric` per cell of `metric_map`: median, p90 or max.
+    #[arg(long, default_value = "median")]
+    pub stat: String,
 }
 
 pub fn main(args: &PlotArgs) -> Result<()> {
@@ -44,6 +48,7 @@ pub fn main(args: &PlotArgs) -> Result<()> {
         map_x: args.map_x.clone(),
         map_y: args.map_y.clone(),
         map_baseline: Some(args.map_baseline.clone()),
+        stat: Some(args.stat.clone()),
     };
     let files = plot_dir_with(&args.input, &out, format, &opts)?;
     for f in &files {

@@ -1,15 +1,41 @@
 //! The dispatch from a figure kind of [`super::catalog::FIGURES`] to its builder.
 
-use super::canvas::Built;
+use super::canvas::{Built, Format};
 use super::catalog::FigureKind;
 use super::data::{Inputs, ARMS};
+use super::Options;
 use super::{
-    box_tracking, contact, impact_map, intermediate, mismatch, modes, paired, peaking, reference,
-    skin, summary, torques, tracking, transition, velocity,
+    box_tracking, contact, frontier, impact_map, input_peaks, intermediate, metric_map, mismatch,
+    modes, paired, peaking, reference, robustness, skin, summary, torques, tracking, transition,
+    velocity,
 };
+use std::path::{Path, PathBuf};
+
+/// Whether a kind is drawn at its own layout (the heat maps), not as a panel figure.
+pub fn draws_itself(kind: FigureKind) -> bool {
+    matches!(kind, FigureKind::RobustnessMap | FigureKind::MetricMap)
+}
+
+/// Draws a kind of [`draws_itself`] into `out` (or says why it cannot).
+pub fn draw_itself(
+    kind: FigureKind,
+    inp: &Inputs,
+    opts: &Options,
+    out: &Path,
+    format: Format,
+) -> Result<Vec<PathBuf>, String> {
+    match kind {
+        FigureKind::RobustnessMap => robustness::from_inputs(inp, opts, out, format),
+        FigureKind::MetricMap => metric_map::from_inputs(inp, opts, out, format),
+        _ => Err(format!(
+            "{} is a panel figure (plot::build::build)",
+            kind.name()
+        )),
+    }
+}
 
 /// Draws one figure kind from the inputs (or says why it cannot).
-pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
+pub fn build(kind: FigureKind, inp: &Inputs, opts: &Options) -> Built {
     use FigureKind as K;
     const BOX: [(&str, &str); 1] = [("box", "box")];
     const DIR_LABEL: &str = "direction component (-)";
@@ -59,7 +85,14 @@ pub fn build(kind: FigureKind, inp: &Inputs) -> Built {
         K::IntermediateDiagnostics => intermediate::intermediate_diagnostics(inp),
         K::PairedDifference => paired::paired_difference(inp),
         K::OutcomeVsMismatch => mismatch::outcome_vs_mismatch(inp),
-        K::RobustnessMap => Err("drawn by plot::robustness (not a panel figure)".into()),
+        K::RobustnessMap | K::MetricMap => {
+            Err("drawn at its own layout (build::draw_itself)".into())
+        }
+        K::Frontier => {
+            let baseline = opts.map_baseline.as_deref().unwrap_or("no-rs");
+            frontier::frontier(inp, opts.map_x.as_deref(), baseline)
+        }
+        K::InputPeaksVsSpeed => input_peaks::input_peaks_vs_speed(inp),
         K::SkinFeasibility => skin::skin_feasibility(inp),
         K::Transition => transition::transition(inp),
     }

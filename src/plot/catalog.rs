@@ -33,6 +33,9 @@ pub enum FigureKind {
     PairedDifference,
     OutcomeVsMismatch,
     RobustnessMap,
+    MetricMap,
+    Frontier,
+    InputPeaksVsSpeed,
     SkinFeasibility,
     Transition,
 }
@@ -77,7 +80,7 @@ const fn across(s: FigureSpec) -> FigureSpec {
 
 /// Every figure kind, in drawing order (the row of a kind is `kind as usize`).
 #[rustfmt::skip]
-pub const FIGURES: [FigureSpec; 31] = {
+pub const FIGURES: [FigureSpec; 34] = {
     use FigureKind::*;
     [
         spec(RefAntePosition, "ref_ante_position", "Fig 4.3", "Extended ante-impact reference: end-effector position"),
@@ -109,6 +112,9 @@ pub const FIGURES: [FigureSpec; 31] = {
         spec(PairedDifference, "paired_difference", "", "Paired differences to the baseline variant with bootstrap 95 % intervals"),
         spec(OutcomeVsMismatch, "outcome_vs_mismatch", "", "Outcome and a metric (`--metric`, default peak_tau_jump) against the impact-time mismatch and spread"),
         spec(RobustnessMap, "robustness_map", "", "Lifted rate over two sweep axes (`--map-x`, `--map-y`) per variant with the 95 % boundary, and the difference to `--map-baseline`"),
+        spec(MetricMap, "metric_map", "", "A metric's median, p90 or max (`--metric`, `--stat`), or the lifted rates, over two sweep axes per variant, and the difference to `--map-baseline`"),
+        spec(Frontier, "frontier", "", "Frontier value per variant against a second axis, and its paired difference to the baseline"),
+        spec(InputPeaksVsSpeed, "input_peaks_vs_speed", "", "Peak torque ratio, torque jump and contact force against the impact speed per variant"),
         across(spec(SkinFeasibility, "skin_feasibility", "Figs 4.9, 4.10", "Pads' and box's angular velocity around the impact in the calibration's nominal run, with and without skin")),
         across(spec(Transition, "transition", "", "The transition into the post-impact mode: the thesis's formulation against the bench's, per variant, on the same runs")),
     ]

@@ -14,7 +14,8 @@
 //!   figure marks;
 //! - one module per figure family ([`reference`], [`tracking`], [`velocity`], [`modes`],
 //!   [`peaking`], [`summary`], [`torques`], [`contact`], [`paired`], [`mismatch`],
-//!   [`robustness`], [`skin`]), and [`build`], the dispatch from a kind to its builder.
+//!   [`robustness`], [`skin`], the envelope's [`metric_map`], [`frontier`] and
+//!   [`input_peaks`]), and [`build`], the dispatch from a kind to its builder.
 
 pub mod box_tracking;
 pub mod build;
@@ -23,9 +24,12 @@ pub mod catalog;
 pub mod contact;
 pub mod data;
 pub mod files;
+pub mod frontier;
 pub mod impact_map;
+pub mod input_peaks;
 pub mod intermediate;
 pub mod markers;
+pub mod metric_map;
 pub mod mismatch;
 pub mod modes;
 pub mod paired;
@@ -69,6 +73,8 @@ pub struct Options {
     pub map_x: Option<String>,
     pub map_y: Option<String>,
     pub map_baseline: Option<String>,
+    /// The statistic `metric_map` draws per cell (`median`, `p90`, `max`; default median).
+    pub stat: Option<String>,
 }
 
 /// Draws every figure the folder's inputs allow into `out`; prints a note per skipped figure.
@@ -106,10 +112,19 @@ pub fn plot_dir_report_with(
     opts: &Options,
 ) -> Result<Report> {
     if let Some(m) = &opts.metric {
-        if !crate::sweep::METRICS.contains(&m.as_str()) {
+        if metric_map::MapValue::parse(m).is_none() {
             bail!(
-                "--metric {m:?}: not a metric of runs.parquet; expected one of {}",
-                crate::sweep::METRICS.join(", ")
+                "--metric {m:?}: not a metric of runs.parquet; expected one of {}, or {}",
+                crate::sweep::METRICS.join(", "),
+                metric_map::MapValue::RATES.join(", ")
+            );
+        }
+    }
+    if let Some(s) = opts.stat.as_deref() {
+        if metric_map::Stat::parse(s).is_none() {
+            bail!(
+                "--stat {s:?}: expected one of {}",
+                metric_map::Stat::NAMES.join(", ")
             );
         }
     }
@@ -196,15 +211,15 @@ fn draw_kinds(
         || std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()));
     for spec in FIGURES.iter().filter(|s| which(s.kind)) {
         let skipped = |why: String| (format!("{prefix}{}", spec.name), why);
-        if spec.kind == FigureKind::RobustnessMap {
+        if build::draws_itself(spec.kind) {
             mkdir()?;
-            match robustness::from_inputs(inp, opts, out, format) {
+            match build::draw_itself(spec.kind, inp, opts, out, format) {
                 Ok(files) => report.files.extend(files),
                 Err(why) => report.skipped.push(skipped(why)),
             }
             continue;
         }
-        match build::build(spec.kind, inp) {
+        match build::build(spec.kind, inp, opts) {
             Ok(figs) => {
                 mkdir()?;
                 for f in figs {
