@@ -497,7 +497,7 @@ fn plots_the_envelope_figures_of_real_sweeps() {
         toml("search2", &search2),
         toml("speeds", speeds),
     );
-    sweep(&[a.clone()], "search");
+    sweep(std::slice::from_ref(&a), "search");
     sweep(&[c], "speeds");
     sweep(&[a, b], "both");
     let plot = |name: &str, tag: &str, args: &[&str]| {
