@@ -65,8 +65,9 @@ pub struct Report {
 /// Choices of `refspread plot`.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
-    /// The metric `outcome_vs_mismatch` draws (a column of runs.parquet, [`crate::sweep::METRICS`]);
-    /// default `peak_tau_jump`.
+    /// The metric `outcome_vs_mismatch` (default `peak_tau_jump`) and `metric_map` (default
+    /// `peak_tau_ratio`; also `lifted`, `lifted_without_timeout`) draw: a column of
+    /// runs.parquet, [`crate::sweep::METRICS`].
     pub metric: Option<String>,
     /// The robustness map's axes (default: the sweep's first two) and baseline variant
     /// (default `no-rs`).
