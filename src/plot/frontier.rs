@@ -102,9 +102,10 @@ pub fn frontier(inp: &Inputs, x_axis: Option<&str>, baseline: &str) -> Built {
         .str("frontier_axis")
         .and_then(|a| a.into_iter().find(|s| !s.is_empty()))
         .ok_or("no frontier searches (a sweep of a `[frontier]` file is needed)")?;
+    // the search's own axis (if the table holds it: the frontier values) is not a facet
     let varying: Vec<String> = axis_columns(t)
         .into_iter()
-        .filter(|c| t.f64(c).is_some_and(|v| distinct(&v).len() > 1))
+        .filter(|c| *c != axis_name && t.f64(c).is_some_and(|v| distinct(&v).len() > 1))
         .collect();
     let x = match x_axis {
         Some(a) => a.to_string(),
