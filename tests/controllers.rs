@@ -195,9 +195,9 @@ fn blend_at_impact_blends_from_the_ante_implied_references() {
     let mid = 0.5 * (a[0].pos.pos + a[1].pos.pos);
     assert_eq!(alpha, 0.0);
     assert!((r.box_pos.pos - mid).norm() < 1e-12);
-    for k in 0..2 {
-        assert!((r.dir[k].dir - a[k].dir.dir).norm() < 1e-12);
-        assert!(r.dir[k].dir.dot(&r.dir[k].dirvel).abs() < 1e-12);
+    for (rd, ad) in r.dir.iter().zip(&a) {
+        assert!((rd.dir - ad.dir.dir).norm() < 1e-12);
+        assert!(rd.dir.dot(&rd.dirvel).abs() < 1e-12);
     }
     let post = refs.post_at(t1);
     assert_eq!(r.box_pos.vel, post.box_pos.vel);
@@ -208,8 +208,8 @@ fn blend_at_impact_blends_from_the_ante_implied_references() {
     let mid = 0.5 * (a[0].pos.pos + a[1].pos.pos);
     assert!((alpha - 0.5).abs() < 1e-12);
     assert!((r.box_pos.pos - 0.5 * (mid + post.box_pos.pos)).norm() < 1e-12);
-    for k in 0..2 {
-        let (ua, up, u) = (a[k].dir.dir, post.dir[k].dir, r.dir[k].dir);
+    for ((ad, pd), rd) in a.iter().zip(&post.dir).zip(&r.dir) {
+        let (ua, up, u) = (ad.dir.dir, pd.dir, rd.dir);
         let ang = |x: &nalgebra::Vector3<f64>, y: &nalgebra::Vector3<f64>| {
             x.cross(y).norm().atan2(x.dot(y))
         };

@@ -159,10 +159,12 @@ pub fn build(dir: &Path, out: &Path, opts: &ReportOptions) -> Result<(String, us
     let mut figs = figures::draw(dir, out, &sweep.files)?;
     // the figures share what the page without them leaves of the limit (with 2 % for their
     // captions and the notes on those left out)
-    let mut bare = figures::Figures::default();
-    bare.skipped = figs.skipped.clone();
-    bare.notes = figs.notes.clone();
-    bare.pooled = figs.pooled;
+    let bare = figures::Figures {
+        skipped: figs.skipped.clone(),
+        notes: figs.notes.clone(),
+        pooled: figs.pooled,
+        ..Default::default()
+    };
     let tables = html::page(&sweep, &studies, &bare).len();
     figs.fit(
         &sweep.files,

@@ -71,10 +71,10 @@ pub fn blended_post(refs: &References, t: f64, t1: f64, interval: f64) -> (PostS
     let p_hat = 0.5 * (ante[0].pos.pos + ante[1].pos.pos);
     let mut r = post;
     r.box_pos.pos = p_hat + (post.box_pos.pos - p_hat) * alpha;
-    for a in 0..2 {
-        let u = s2::slerp(&ante[a].dir.dir, &post.dir[a].dir, alpha);
-        r.dir[a].dir = u;
-        r.dir[a].dirvel = s2::project_tangent(&u, &post.dir[a].dirvel);
+    for (rd, (an, pd)) in r.dir.iter_mut().zip(ante.iter().zip(&post.dir)) {
+        let u = s2::slerp(&an.dir.dir, &pd.dir, alpha);
+        rd.dir = u;
+        rd.dirvel = s2::project_tangent(&u, &pd.dirvel);
     }
     (r, alpha)
 }
