@@ -77,7 +77,7 @@ fn shipped_scenarios_validate() {
         let sf = ScenarioFile::load(&f).unwrap_or_else(|e| panic!("{e:#}"));
         assert_eq!(
             (sf.points.len(), sf.run_count()),
-            (4, 256),
+            (4, 384),
             "{}",
             f.display()
         );
