@@ -54,7 +54,7 @@ fn shipped_scenarios_validate() {
         ]
     );
     let map = ScenarioFile::load(&root().join("studies/robustness-map.toml")).unwrap();
-    assert_eq!((map.points.len(), map.run_count()), (420, 10080));
+    assert_eq!((map.points.len(), map.run_count()), (420, 15120));
     // the controllers' comparison: two shipped studies with every controller of the registry
     for (f, points, runs) in [("perturbations", 1, 700), ("impact-timing", 45, 315)] {
         let sf = ScenarioFile::load(&root().join(format!("studies/controllers/{f}.toml")))
