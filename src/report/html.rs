@@ -13,6 +13,9 @@ use crate::replay::html_escape as esc;
 use crate::sweep::compare::{num, Comparison};
 use std::fmt::Write;
 
+/// `fmt::Write` into a `String` never fails; a failure would be a bug, not lost output.
+const STRING: &str = "writing to a String cannot fail";
+
 /// The page template.
 const PAGE: &str = include_str!("page.html");
 
@@ -79,31 +82,32 @@ fn outcomes(s: &mut String, f: &FileStudy) {
         let me = c.variants.iter().find(|x| x.variant.as_str() == v)?;
         Some((me.rates[k], me.rates[k] - base.rates[k]))
     };
-    let _ = write!(
+    write!(
         s,
         "<h3>Outcomes</h3>\n<div class=\"scroll\"><table class=\"outcomes\" data-scenario=\"{}\"><thead><tr><th>variant</th><th>runs</th>",
         esc(&f.name)
-    );
+    ).expect(STRING);
     for c in &f.outcomes.columns {
-        let _ = write!(s, "<th>{}</th>", outcome_header(c));
+        write!(s, "<th>{}</th>", outcome_header(c)).expect(STRING);
     }
     s.push_str("<th>intermediate timeouts<br><small>any outcome</small></th>");
     if let Some(c) = cmp {
-        let _ = write!(
+        write!(
             s,
             "<th>lifted rate</th><th>lifted rate<br><small>− {}</small></th>",
             esc(c.baseline.as_str())
-        );
+        )
+        .expect(STRING);
     }
     s.push_str("</tr></thead><tbody>\n");
     for r in &f.outcomes.rows {
-        let _ = write!(
+        write!(
             s,
             "<tr data-variant=\"{v}\"><th>{v}</th><td class=\"n\" data-k=\"runs\" data-v=\"{}\">{}</td>",
             r.runs,
             r.runs,
             v = esc(&r.variant)
-        );
+        ).expect(STRING);
         for (c, n) in f.outcomes.columns.iter().zip(&r.counts) {
             s.push_str(&count_cell(&outcome_key(c), *n, r.runs));
         }
@@ -122,13 +126,13 @@ fn quantiles(s: &mut String, f: &FileStudy) {
     if f.metrics.is_empty() {
         return;
     }
-    let _ = write!(
+    write!(
         s,
         "<h3>Key metrics: median and p90 per variant</h3>\n<div class=\"scroll\"><table class=\"metrics\" data-scenario=\"{}\"><thead><tr><th rowspan=\"2\">metric</th>",
         esc(&f.name)
-    );
+    ).expect(STRING);
     for v in &f.variants {
-        let _ = write!(s, "<th colspan=\"3\">{}</th>", esc(v));
+        write!(s, "<th colspan=\"3\">{}</th>", esc(v)).expect(STRING);
     }
     s.push_str("</tr><tr>");
     for _ in &f.variants {
@@ -136,19 +140,21 @@ fn quantiles(s: &mut String, f: &FileStudy) {
     }
     s.push_str("</tr></thead><tbody>\n");
     for m in &f.metrics {
-        let _ = write!(
+        write!(
             s,
             "<tr data-metric=\"{0}\"><th><code>{0}</code>{1}</th>",
             m.metric,
             unit_text(m.metric)
-        );
+        )
+        .expect(STRING);
         for (v, q) in f.variants.iter().zip(&m.per_variant) {
             let at = format!(" data-variant=\"{}\"", esc(v));
-            let _ = write!(
+            write!(
                 s,
                 "<td class=\"n\" data-k=\"n\"{at} data-v=\"{}\">{}</td>",
                 q.n, q.n
-            );
+            )
+            .expect(STRING);
             s.push_str(&cell("median", q.median, &at));
             s.push_str(&cell("p90", q.p90, &at));
         }
@@ -163,28 +169,30 @@ fn paired(s: &mut String, f: &FileStudy, c: &Comparison) {
         .iter()
         .filter(|v| v.variant != c.baseline)
         .collect();
-    let _ = write!(
+    write!(
         s,
         "<h3>Paired differences to <code>{b}</code></h3>\n<p class=\"note\">Median of variant − {b} over the runs that differ only in the variant (same point, configuration and seed), with its bootstrap 95 % interval; bold where the interval excludes 0.</p>\n<div class=\"scroll\"><table class=\"paired\" data-scenario=\"{n}\" data-baseline=\"{b}\"><thead><tr><th>metric</th>",
         b = esc(c.baseline.as_str()),
         n = esc(&f.name)
-    );
+    ).expect(STRING);
     for v in &others {
-        let _ = write!(
+        write!(
             s,
             "<th colspan=\"4\">{} − {}</th>",
             esc(v.variant.as_str()),
             esc(c.baseline.as_str())
-        );
+        )
+        .expect(STRING);
     }
     s.push_str("</tr></thead><tbody>\n");
     for m in &f.metrics {
-        let _ = write!(
+        write!(
             s,
             "<tr data-metric=\"{0}\"><th><code>{0}</code>{1}</th>",
             m.metric,
             unit_text(m.metric)
-        );
+        )
+        .expect(STRING);
         for v in &others {
             let at = format!(" data-variant=\"{}\"", esc(v.variant.as_str()));
             let st = v.metrics.iter().find(|x| x.metric == m.metric);
@@ -206,10 +214,11 @@ fn paired(s: &mut String, f: &FileStudy, c: &Comparison) {
                 1,
             ));
             let pairs = st.map_or(0, |x| x.n_pairs);
-            let _ = write!(
+            write!(
                 s,
                 "<td class=\"n pairs\" data-k=\"n_pairs\"{at} data-v=\"{pairs}\">{pairs} pairs</td>"
-            );
+            )
+            .expect(STRING);
         }
         s.push_str("</tr>\n");
     }
@@ -226,7 +235,7 @@ fn extreme_row(s: &mut String, sw: &Sweep, rank: usize, r: &ExtremeRun, metric: 
     } else {
         " <span class=\"warn\">(no trace)</span>"
     };
-    let _ = write!(
+    write!(
         s,
         "<tr data-metric=\"{metric}\" data-run=\"{}\"><td>{rank}</td>{}<td class=\"n\">{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"n\">{}</td>",
         r.run_index,
@@ -236,39 +245,40 @@ fn extreme_row(s: &mut String, sw: &Sweep, rank: usize, r: &ExtremeRun, metric: 
         esc(&r.outcome),
         esc(&r.config),
         r.seed_index
-    );
+    ).expect(STRING);
     for x in &r.axes {
-        let _ = write!(s, "<td class=\"n\">{}</td>", fmt_value(*x));
+        write!(s, "<td class=\"n\">{}</td>", fmt_value(*x)).expect(STRING);
     }
-    let _ = writeln!(
+    writeln!(
         s,
         "<td class=\"cmd\"><code class=\"cmd\">{}</code>{trace}</td></tr>",
         esc(&cmd)
-    );
+    )
+    .expect(STRING);
 }
 
 fn extremes(s: &mut String, sw: &Sweep, f: &FileStudy) {
     if f.extremes.is_empty() {
         return;
     }
-    let _ = write!(
+    write!(
         s,
         "<h3>Most extreme runs</h3>\n<p class=\"note\">The {} largest values of each metric over all the file's runs. {}</p>\n<div class=\"scroll\"><table class=\"extremes\" data-scenario=\"{}\"><thead><tr><th>#</th><th>value</th><th>run</th><th>variant</th><th>outcome</th><th>configuration</th><th>seed</th>",
         super::study::TOP_RUNS,
         sw.trace_note(),
         esc(&f.name)
-    );
+    ).expect(STRING);
     for (a, _) in &f.axes {
-        let _ = write!(s, "<th><code>{}</code></th>", esc(a));
+        write!(s, "<th><code>{}</code></th>", esc(a)).expect(STRING);
     }
     s.push_str("<th>see it</th></tr></thead>\n");
     for (metric, label, runs) in &f.extremes {
-        let _ = writeln!(
+        writeln!(
             s,
             "<tbody><tr class=\"group\"><th colspan=\"{}\">{label} — <code>{metric}</code>{}</th></tr>",
             8 + f.axes.len(),
             unit_text(metric)
-        );
+        ).expect(STRING);
         for (k, r) in runs.iter().enumerate() {
             extreme_row(s, sw, k + 1, r, metric);
         }
@@ -283,14 +293,14 @@ fn figure_list(s: &mut String, sw: &Sweep, figs: &[Embedded]) {
     }
     s.push_str("<h3>Figures</h3>\n<div class=\"figs\">\n");
     for e in figs.iter().filter(|e| e.kept) {
-        let _ = writeln!(
+        writeln!(
             s,
             "<figure class=\"fig\" data-figure=\"{stem}\" data-format=\"{}\">{}<figcaption>{} <span class=\"stem\">{stem}</span></figcaption></figure>",
             e.format,
             e.html,
             esc(&e.caption),
             stem = esc(&e.stem)
-        );
+        ).expect(STRING);
     }
     s.push_str("</div>\n");
     let out: Vec<String> = figs
@@ -305,13 +315,13 @@ fn figure_list(s: &mut String, sw: &Sweep, figs: &[Embedded]) {
         })
         .collect();
     if !out.is_empty() {
-        let _ = writeln!(
+        writeln!(
             s,
             "<p class=\"note warn\">Left out to keep the page within {:.0} MB: {} (<code>refspread plot {}</code> draws every figure).</p>",
             sw.max_bytes as f64 / 1e6,
             out.join(", "),
             esc(&sw.dir_arg)
-        );
+        ).expect(STRING);
     }
 }
 
@@ -320,13 +330,13 @@ fn skipped_list(s: &mut String, skipped: &[&(String, String)]) {
     if skipped.is_empty() {
         return;
     }
-    let _ = write!(
+    write!(
         s,
         "<details class=\"skipped\"><summary>{} figure kinds not drawn for these runs</summary><ul>",
         skipped.len()
-    );
+    ).expect(STRING);
     for (name, why) in skipped {
-        let _ = write!(s, "<li><code>{}</code>: {}</li>", esc(name), esc(why));
+        write!(s, "<li><code>{}</code>: {}</li>", esc(name), esc(why)).expect(STRING);
     }
     s.push_str("</ul></details>\n");
 }
@@ -374,25 +384,26 @@ fn section(s: &mut String, sw: &Sweep, f: &FileStudy, figs: &Figures, n: usize) 
         .file_of(&f.name)
         .map(|p| format!(" <span class=\"path\">{}</span>", esc(p)))
         .unwrap_or_default();
-    let _ = write!(
+    write!(
         s,
         "<section class=\"file\" id=\"file-{n}\" data-scenario=\"{name}\">\n<h2>{name}{file}</h2>\n<p class=\"meta\">{}</p>\n",
         describe(f),
         name = esc(&f.name)
-    );
+    ).expect(STRING);
     if let Some(note) = &f.baseline_note {
-        let _ = writeln!(s, "<p class=\"note warn\">{}</p>", esc(note));
+        writeln!(s, "<p class=\"note warn\">{}</p>", esc(note)).expect(STRING);
     }
     outcomes(s, f);
     quantiles(s, f);
     if let Paired::Done(c) = &f.paired {
         paired(s, f, c);
     } else if let Paired::None(why) = &f.paired {
-        let _ = writeln!(
+        writeln!(
             s,
             "<p class=\"note\">No paired differences: {}</p>",
             esc(why)
-        );
+        )
+        .expect(STRING);
     }
     extremes(s, sw, f);
     let mine = figs
@@ -412,11 +423,11 @@ fn section(s: &mut String, sw: &Sweep, f: &FileStudy, figs: &Figures, n: usize) 
 }
 
 fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy], figs: &Figures) {
-    let _ = writeln!(s, "<h1>Sweep <code>{}</code></h1>", esc(&sw.name));
+    writeln!(s, "<h1>Sweep <code>{}</code></h1>", esc(&sw.name)).expect(STRING);
     let total: usize = studies.iter().map(|f| f.runs).sum();
-    let _ = write!(s, "<table class=\"about\"><tbody>");
+    write!(s, "<table class=\"about\"><tbody>").expect(STRING);
     let mut row = |k: &str, v: String| {
-        let _ = write!(s, "<tr><th>{k}</th><td>{v}</td></tr>");
+        write!(s, "<tr><th>{k}</th><td>{v}</td></tr>").expect(STRING);
     };
     row(
         "runs",
@@ -443,7 +454,7 @@ fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy], figs: &Figures) {
     s.push_str("</tbody></table></div>\n");
     if !sw.warnings.is_empty() {
         for w in &sw.warnings {
-            let _ = writeln!(s, "<p class=\"note warn\">{}</p>", esc(w));
+            writeln!(s, "<p class=\"note warn\">{}</p>", esc(w)).expect(STRING);
         }
     }
     s.push_str("<nav><table class=\"toc\"><thead><tr><th>scenario file</th><th>runs</th><th>variants</th><th>lifted</th></tr></thead><tbody>\n");
@@ -465,14 +476,14 @@ fn header(s: &mut String, sw: &Sweep, studies: &[FileStudy], figs: &Figures) {
                     .sum::<usize>()
             })
             .sum();
-        let _ = writeln!(
+        writeln!(
             s,
             "<tr><td><a href=\"#file-{n}\">{}</a></td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{:.1} %</td></tr>",
             esc(&f.name),
             f.runs,
             f.variants.len(),
             100.0 * lifted as f64 / f.runs.max(1) as f64
-        );
+        ).expect(STRING);
     }
     s.push_str("</tbody></table></nav>\n");
 }
@@ -486,11 +497,11 @@ pub fn page(sw: &Sweep, studies: &[FileStudy], figs: &Figures) -> String {
     }
     if !figs.across.is_empty() {
         if figs.pooled {
-            let _ = writeln!(
+            writeln!(
                 s,
                 "<section class=\"file\" id=\"across\">\n<h2>Figures of all the files together</h2>\n<p class=\"meta warn\"><code>refspread plot</code> drew these figures over the runs of all {} files together: unlike the tables above, they pool the files' runs.</p>",
                 sw.files.len()
-            );
+            ).expect(STRING);
         } else {
             s.push_str("<section class=\"file\" id=\"across\">\n<h2>Across the scenario files</h2>\n<p class=\"meta\">Figures that compare the files by design.</p>\n");
         }
@@ -506,7 +517,7 @@ pub fn page(sw: &Sweep, studies: &[FileStudy], figs: &Figures) -> String {
         s.push_str("<section class=\"file\" id=\"notes\"><h2>Notes</h2>\n");
         skipped_list(&mut s, &general);
         for n in &figs.notes {
-            let _ = writeln!(s, "<p class=\"note\">{}</p>", esc(n));
+            writeln!(s, "<p class=\"note\">{}</p>", esc(n)).expect(STRING);
         }
         s.push_str("</section>\n");
     }

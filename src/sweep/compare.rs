@@ -453,15 +453,17 @@ impl Comparison {
     /// A readable summary: outcome rates, then the [`KEY_METRICS`] per variant.
     pub fn render(&self) -> String {
         use std::fmt::Write;
+        const STRING: &str = "writing to a String cannot fail";
         let mut s = String::new();
         let runs: usize = self.variants.iter().map(|v| v.runs).sum();
-        let _ = writeln!(
+        writeln!(
             s,
             "{runs} runs, {} variants; baseline `{}`; pairs share {}",
             self.variants.len(),
             self.baseline,
             self.key_columns.join(", ")
-        );
+        )
+        .expect(STRING);
         let w = self
             .variants
             .iter()
@@ -469,15 +471,15 @@ impl Comparison {
             .max()
             .unwrap_or(7)
             .max(7);
-        let _ = write!(s, "\n{:<w$} {:>6}", "variant", "runs");
+        write!(s, "\n{:<w$} {:>6}", "variant", "runs").expect(STRING);
         for o in &self.outcomes {
-            let _ = write!(s, " {:>ow$}", o, ow = o.len().max(8));
+            write!(s, " {:>ow$}", o, ow = o.len().max(8)).expect(STRING);
         }
         s.push('\n');
         for v in &self.variants {
-            let _ = write!(s, "{:<w$} {:>6}", v.variant, v.runs);
+            write!(s, "{:<w$} {:>6}", v.variant, v.runs).expect(STRING);
             for (o, r) in self.outcomes.iter().zip(&v.rates) {
-                let _ = write!(s, " {:>ow$.3}", r, ow = o.len().max(8));
+                write!(s, " {:>ow$.3}", r, ow = o.len().max(8)).expect(STRING);
             }
             s.push('\n');
         }
@@ -485,16 +487,18 @@ impl Comparison {
             if !self.variants[0].metrics.iter().any(|m| m.metric == km) {
                 continue;
             }
-            let _ = writeln!(
+            writeln!(
                 s,
                 "\n{km} (diff: paired variant − {}, median [bootstrap 95 % interval])",
                 self.baseline
-            );
-            let _ = writeln!(
+            )
+            .expect(STRING);
+            writeln!(
                 s,
                 "{:<w$} {:>6} {:>10} {:>10} {:>6}  diff",
                 "variant", "n", "median", "p95", "pairs"
-            );
+            )
+            .expect(STRING);
             for v in &self.variants {
                 let Some(m) = v.metrics.iter().find(|m| m.metric == km) else {
                     continue;
@@ -502,7 +506,7 @@ impl Comparison {
                 let diff = m.diff.map_or("-".into(), |d| {
                     format!("{} [{}, {}]", num(d.median), num(d.lo), num(d.hi))
                 });
-                let _ = writeln!(
+                writeln!(
                     s,
                     "{:<w$} {:>6} {:>10} {:>10} {:>6}  {diff}",
                     v.variant,
@@ -510,7 +514,8 @@ impl Comparison {
                     m.median.map_or("-".into(), num),
                     m.p95.map_or("-".into(), num),
                     m.n_pairs
-                );
+                )
+                .expect(STRING);
             }
         }
         s
