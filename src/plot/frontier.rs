@@ -5,10 +5,10 @@
 //! [`super::files`]). Searches whose criterion still holds at the end of the range count at
 //! the end, those that fail at the start at the start (bounds: the caption counts them).
 
-use super::canvas::{Built, Figure, Marker, Panel, Series};
+use super::canvas::{Built, Figure, Panel, Series};
 use super::catalog::FigureKind;
 use super::data::{axis_columns, axis_label, axis_short, distinct, fmt_value, Frame, Inputs};
-use super::palette::{variant_color, variant_markers, GREY};
+use super::palette::{variant_color, variant_marker, variant_markers, GREY};
 use super::select::order_variants;
 use crate::math::stats::quantile;
 use crate::sweep::compare::{bootstrap_median_ci, median};
@@ -169,12 +169,7 @@ fn value_panel(
             my.push(p50);
         }
         series.push(Series::new(mx.clone(), my.clone(), c));
-        series.push(Series::points(
-            mx,
-            my,
-            c,
-            Marker::ALL[k % Marker::ALL.len()],
-        ));
+        series.push(Series::points(mx, my, c, variant_marker(v)));
     }
     // the end of the range: a search that reached it is not bracketed (a bound)
     let end = of.iter().map(|s| s.end).fold(f64::NAN, f64::max);
@@ -222,12 +217,7 @@ fn diff_panel(
             mx.push(xk);
             my.push(m);
         }
-        series.push(Series::points(
-            mx,
-            my,
-            c,
-            Marker::ALL[k % Marker::ALL.len()],
-        ));
+        series.push(Series::points(mx, my, c, variant_marker(v)));
     }
     if drawn {
         // the zero line over the top row's x extent (the panels line up)

@@ -5,10 +5,10 @@
 //! contact force of a rigid impact is not converged in the substeps (docs/envelope.md): the
 //! caption says so.
 
-use super::canvas::{Built, Figure, Marker, Panel, Series, HEIGHT};
+use super::canvas::{Built, Figure, Panel, Series, HEIGHT};
 use super::catalog::FigureKind;
 use super::data::{axis_columns, axis_label, axis_short, distinct, fmt_value, Frame, Inputs};
-use super::palette::{variant_color, variant_markers};
+use super::palette::{variant_color, variant_marker, variant_markers};
 use super::select::order_variants;
 use crate::math::stats::quantile;
 
@@ -94,12 +94,7 @@ fn peak_panel(
             my.push(p50);
         }
         series.push(Series::new(mx.clone(), my.clone(), c));
-        series.push(Series::points(
-            mx,
-            my,
-            c,
-            Marker::ALL[k % Marker::ALL.len()],
-        ));
+        series.push(Series::points(mx, my, c, variant_marker(v)));
     }
     Ok(Panel::lines("", &axis_label(SPEED), label, series))
 }
