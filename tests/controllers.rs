@@ -8,7 +8,7 @@ use refspread::control::strategies::blend_at_impact::{
     blended_post, BlendAtImpact, BLEND_INTERVAL,
 };
 use refspread::control::{
-    ControllerEntry, ControllerStrategy, Feedback, SwitchPolicy, Variant, CONTROLLERS,
+    AnteFamily, ControllerEntry, ControllerStrategy, Feedback, SwitchPolicy, Variant, CONTROLLERS,
 };
 use refspread::outcome::Outcome;
 use refspread::scenario::Scenario;
@@ -48,6 +48,7 @@ static PD_INTERIM: ControllerEntry = ControllerEntry {
     doc: "docs/controllers/README.md",
     colour: (0, 0, 128),
     switch: SwitchPolicy::ViaIntermediate,
+    ante: AnteFamily::Thesis,
     default_set: false,
     build: || Box::new(PdInterim),
 };

@@ -87,7 +87,7 @@ pub fn main(args: &RunArgs) -> Result<()> {
         let mut scene = scenario.scene()?;
         scene.box_offset = nalgebra::Vector3::new(0.0, args.box_offset_y, 0.0);
         scene.box_yaw = args.box_yaw_deg.to_radians();
-        calibrate(&scenario, &scene, &args.out)?
+        calibrate(&scenario, &scene, variant.ante_family(), &args.out)?
     };
     let r = run_with(&scenario, &setup, &opts)?;
     write_outputs(&args.out, &r)?;
@@ -120,8 +120,13 @@ pub fn main(args: &RunArgs) -> Result<()> {
 
 /// The calibrated setup; writes `<dir>/calibration.parquet` and `<dir>/calibration.json` (also
 /// when the calibration fails: then its error).
-fn calibrate(scenario: &Scenario, scene: &crate::scene::SceneConfig, dir: &Path) -> Result<Setup> {
-    let (trace, res) = Setup::calibrated_traced(scenario, scene);
+fn calibrate(
+    scenario: &Scenario,
+    scene: &crate::scene::SceneConfig,
+    family: crate::control::AnteFamily,
+    dir: &Path,
+) -> Result<Setup> {
+    let (trace, res) = Setup::calibrated_traced_for(scenario, scene, family);
     std::fs::create_dir_all(dir)?;
     if trace.n_rows() > 0 {
         trace.write_parquet(&dir.join("calibration.parquet"))?;

@@ -41,7 +41,8 @@ pub mod telemetry;
 pub use modes::ante::Feedback;
 pub use modes::StepTiming;
 pub use registry::{
-    ControllerEntry, IntermediateSource, SwitchPolicy, UnknownVariant, Variant, CONTROLLERS,
+    AnteFamily, ControllerEntry, IntermediateSource, SwitchPolicy, UnknownVariant, Variant,
+    CONTROLLERS,
 };
 pub use settings::{Gains, PostSettings, Timing};
 pub use strategies::ControllerStrategy;
@@ -349,8 +350,10 @@ impl Controller {
         self.switch_modes(s);
         let (mut command, qp) = match self.mode {
             Mode::Ante => {
-                self.update_measured(s, &mut timing);
-                self.ante_step(s.t, Feedback::Pd, &mut timing)
+                let mut strategy = self.strategy.take().expect("the strategy is in place");
+                let out = strategy.ante_step(self, s, &mut timing);
+                self.strategy = Some(strategy);
+                out
             }
             Mode::Intermediate => {
                 let mut strategy = self.strategy.take().expect("the strategy is in place");

@@ -26,6 +26,28 @@ pub enum SwitchPolicy {
     ViaIntermediate,
 }
 
+/// The controller's ante-impact mode: what it commands before it leaves the ante-impact mode.
+/// Controllers of one family command the same torques from the same readings until they leave
+/// it, so they share the calibration of the post-impact reference (the nominal impact runs the
+/// family's ante-impact mode) and a run's ante-impact prefix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum AnteFamily {
+    /// The thesis's ante-impact QP (eq 3.79) on the extended ante-impact reference at the
+    /// clock's time (sec 3.4.2).
+    Thesis,
+}
+
+impl AnteFamily {
+    /// The family's first row of [`CONTROLLERS`]: the controller its calibration runs (the
+    /// ante-impact mode only).
+    pub fn entry(self) -> &'static ControllerEntry {
+        CONTROLLERS
+            .iter()
+            .find(|e| e.ante == self)
+            .expect("every ante-impact family has a row in the registry")
+    }
+}
+
 /// The joint state the intermediate mode's ante-impact QP runs on (sec 3.4.3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum IntermediateSource {
@@ -54,6 +76,8 @@ pub struct ControllerEntry {
     pub colour: (u8, u8, u8),
     /// When it leaves the ante-impact mode, and where to.
     pub switch: SwitchPolicy,
+    /// Its ante-impact mode (rows of one family share calibrations and ante-impact prefixes).
+    pub ante: AnteFamily,
     /// In a scenario's default `variants` (a file without `variants` runs these).
     pub default_set: bool,
     /// Builds its strategy (one per run).
@@ -69,6 +93,7 @@ macro_rules! controllers {
         doc: $doc:literal,
         colour: $colour:expr,
         switch: $switch:expr,
+        ante: $ante:expr,
         default_set: $ds:literal,
         build: $build:expr $(,)?
     } )*) => {
@@ -88,6 +113,7 @@ macro_rules! controllers {
                 doc: $doc,
                 colour: $colour,
                 switch: $switch,
+                ante: $ante,
                 default_set: $ds,
                 build: $build,
             }, )*
@@ -108,6 +134,7 @@ controllers! {
         doc: "docs/controllers/README.md",
         colour: (31, 119, 180),
         switch: SwitchPolicy::ViaIntermediate,
+        ante: AnteFamily::Thesis,
         default_set: true,
         build: || strategies::thesis(SwitchPolicy::ViaIntermediate, Some(IntermediateSource::OpenLoop)),
     }
@@ -118,6 +145,7 @@ controllers! {
         doc: "docs/controllers/README.md",
         colour: (0, 63, 125),
         switch: SwitchPolicy::ViaIntermediate,
+        ante: AnteFamily::Thesis,
         default_set: true,
         build: || strategies::thesis(SwitchPolicy::ViaIntermediate, Some(IntermediateSource::PartialOpenLoop)),
     }
@@ -128,6 +156,7 @@ controllers! {
         doc: "docs/controllers/README.md",
         colour: (165, 0, 75),
         switch: SwitchPolicy::AtNominalTau,
+        ante: AnteFamily::Thesis,
         default_set: true,
         build: || strategies::thesis(SwitchPolicy::AtNominalTau, None),
     }
@@ -138,6 +167,7 @@ controllers! {
         doc: "docs/controllers/README.md",
         colour: (128, 128, 0),
         switch: SwitchPolicy::AtFirstImpact,
+        ante: AnteFamily::Thesis,
         default_set: true,
         build: || strategies::thesis(SwitchPolicy::AtFirstImpact, None),
     }
@@ -148,6 +178,7 @@ controllers! {
         doc: "docs/controllers/README.md",
         colour: (0, 128, 128),
         switch: SwitchPolicy::ViaIntermediate,
+        ante: AnteFamily::Thesis,
         default_set: true,
         build: || strategies::thesis(SwitchPolicy::ViaIntermediate, Some(IntermediateSource::Feedforward)),
     }
@@ -158,6 +189,7 @@ controllers! {
         doc: "docs/controllers/qp-rs-interim.md",
         colour: (0, 0, 240),
         switch: SwitchPolicy::ViaIntermediate,
+        ante: AnteFamily::Thesis,
         default_set: false,
         build: strategies::qp_rs_interim::build,
     }
@@ -168,6 +200,7 @@ controllers! {
         doc: "docs/controllers/blend-at-impact.md",
         colour: (120, 0, 180),
         switch: SwitchPolicy::AtFirstImpact,
+        ante: AnteFamily::Thesis,
         default_set: false,
         build: strategies::blend_at_impact::build,
     }
@@ -208,6 +241,11 @@ impl Variant {
 
     pub fn has_intermediate_mode(self) -> bool {
         self.switch_policy() == SwitchPolicy::ViaIntermediate
+    }
+
+    /// Its ante-impact mode's family.
+    pub const fn ante_family(self) -> AnteFamily {
+        self.entry().ante
     }
 
     /// The variants a scenario without `variants` runs (the rows with `default_set`, in

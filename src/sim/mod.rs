@@ -178,7 +178,7 @@ pub fn run(scenario: &Scenario, placement: BoxPlacement, opts: &RunOptions) -> R
             let mut scene = scenario.scene()?;
             scene.box_offset = nalgebra::Vector3::from(offset);
             scene.box_yaw = yaw;
-            Setup::calibrated(scenario, &scene)?.0
+            Setup::calibrated_for(scenario, &scene, opts.variant.ante_family())?.0
         }
     };
     run_with(scenario, &setup, opts)

@@ -7,7 +7,7 @@ use super::faults::Faults;
 use super::metrics::{impact_complete, pad_box_motion, FEASIBILITY_WINDOW};
 use super::RunOptions;
 use crate::control::detect::ContactCriteria;
-use crate::control::{Controller, ControllerSettings};
+use crate::control::{AnteFamily, Controller, ControllerSettings};
 use crate::interface::SensorReading;
 use crate::model::{ArmDescription, Model, Pose, VecJ, LINK4};
 use crate::plant::Plant;
@@ -147,11 +147,23 @@ impl Setup {
     /// this simulator's impact (sec 3.3.1, 4.2): simulate the nominal configuration tracking
     /// the extended ante-impact reference into the impact, detect the impact's completion,
     /// read the post-impact task state there and build the post-impact reference through it.
+    /// The nominal run is the thesis's ante-impact mode ([`AnteFamily::Thesis`]).
     pub fn calibrated(
         scenario: &Scenario,
         scene: &SceneConfig,
     ) -> Result<(Setup, ImpactCalibration)> {
-        Self::calibrated_traced(scenario, scene).1
+        Self::calibrated_for(scenario, scene, AnteFamily::Thesis)
+    }
+
+    /// [`Setup::calibrated`] for the controllers of an ante-impact family: the nominal run
+    /// runs that family's ante-impact mode, so the post-impact reference passes through the
+    /// state *its* impact produces.
+    pub fn calibrated_for(
+        scenario: &Scenario,
+        scene: &SceneConfig,
+        family: AnteFamily,
+    ) -> Result<(Setup, ImpactCalibration)> {
+        Self::calibrated_traced_for(scenario, scene, family).1
     }
 
     /// [`Setup::calibrated`] with the trace of its nominal run around the impact (columns `t`,
@@ -161,14 +173,24 @@ impl Setup {
         scenario: &Scenario,
         scene: &SceneConfig,
     ) -> (Trace, Result<(Setup, ImpactCalibration)>) {
+        Self::calibrated_traced_for(scenario, scene, AnteFamily::Thesis)
+    }
+
+    /// [`Setup::calibrated_traced`] for the controllers of an ante-impact family.
+    pub fn calibrated_traced_for(
+        scenario: &Scenario,
+        scene: &SceneConfig,
+        family: AnteFamily,
+    ) -> (Trace, Result<(Setup, ImpactCalibration)>) {
         let mut trace = Trace::default();
-        let r = Self::calibrate_into(scenario, scene, &mut trace);
+        let r = Self::calibrate_into(scenario, scene, family, &mut trace);
         (trace, r)
     }
 
     fn calibrate_into(
         scenario: &Scenario,
         scene: &SceneConfig,
+        family: AnteFamily,
         trace: &mut Trace,
     ) -> Result<(Setup, ImpactCalibration)> {
         let nominal = calibration_scene(scene);
@@ -180,7 +202,7 @@ impl Setup {
             t_first_contact: t1,
             t_complete,
             state,
-        } = simulate_nominal_impact(scenario, &nominal, &model, &refs, trace)?;
+        } = simulate_nominal_impact(scenario, &nominal, &model, &refs, family, trace)?;
         let s = state.reading;
         let dirs = link4_directions(&model, &refs, &s);
         let spec = post_spec_through(post_spec, &s, dirs);
@@ -370,6 +392,7 @@ fn simulate_nominal_impact(
     nominal: &SceneConfig,
     model: &Model,
     refs: &References,
+    family: AnteFamily,
     trace: &mut Trace,
 ) -> Result<NominalImpact> {
     let desc = nominal.arm_description()?;
@@ -391,7 +414,7 @@ fn simulate_nominal_impact(
         trace_from: scenario.timing.tau - 0.05,
         trace: Trace::with_capacity(200),
     };
-    let mut ctrl = Controller::new(model.clone(), refs.clone(), settings);
+    let mut ctrl = Controller::with_entry(model.clone(), refs.clone(), settings, family.entry());
     let n = (scenario.timing.ante_tf / scenario.timing.control_period).round() as usize;
     // the nominal run that calibrates the post-impact reference: a perfect boundary
     drive(

@@ -3,7 +3,7 @@
 //! [`crate::sim::RunRecord`].
 
 use super::{RunOutput, RunSpec, Runner};
-use crate::control::{Gains, Timing};
+use crate::control::{AnteFamily, Gains, Timing};
 use crate::outcome::Outcome;
 use crate::scenario::{Ante, Post, Scenario};
 use crate::scene::SceneConfig;
@@ -14,10 +14,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// What a calibrated setup depends on: the scene at the nominal box pose, the timing, gains
-/// and reference conditions (the box pose perturbation and the variant excluded). Compared by
-/// value.
+/// and reference conditions, and the controller's ante-impact family (the box pose
+/// perturbation excluded, and the variant beyond its family). Compared by value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SetupKey {
+    family: AnteFamily,
     nominal: SceneConfig,
     timing: Timing,
     gains: Gains,
@@ -26,8 +27,9 @@ pub struct SetupKey {
 }
 
 impl SetupKey {
-    pub fn new(sc: &Scenario, scene: &SceneConfig) -> Self {
+    pub fn new(sc: &Scenario, scene: &SceneConfig, family: AnteFamily) -> Self {
         SetupKey {
+            family,
             nominal: crate::sim::setup::nominal_scene(scene),
             timing: sc.timing,
             gains: sc.gains.clone(),
@@ -103,7 +105,12 @@ impl ClosedLoopRunner {
         self.calibrations.load(Ordering::Relaxed)
     }
 
-    fn setup(&self, sc: &Scenario, scene: &SceneConfig) -> Result<Setup, CalibrationFailure> {
+    fn setup(
+        &self,
+        sc: &Scenario,
+        scene: &SceneConfig,
+        family: AnteFamily,
+    ) -> Result<Setup, CalibrationFailure> {
         let failed = |e: anyhow::Error| match e.downcast::<InfeasiblePostState>() {
             Ok(inf) => CalibrationFailure::Infeasible(inf),
             Err(e) => match e.downcast::<NoNominalImpact>() {
@@ -116,7 +123,7 @@ impl ClosedLoopRunner {
             s.scene = scene.clone();
             return Ok(s);
         }
-        let key = SetupKey::new(sc, scene);
+        let key = SetupKey::new(sc, scene, family);
         let nominal = key.nominal.clone();
         let slot = self
             .slot(key)
@@ -124,7 +131,7 @@ impl ClosedLoopRunner {
         let base = slot
             .get_or_init(|| {
                 self.calibrations.fetch_add(1, Ordering::Relaxed);
-                Setup::calibrated(sc, &nominal)
+                Setup::calibrated_for(sc, &nominal, family)
                     .map(|(s, _)| Arc::new(s))
                     .map_err(failed)
             })
@@ -138,7 +145,7 @@ impl ClosedLoopRunner {
 impl Runner for ClosedLoopRunner {
     fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput> {
         let sc = &*spec.resolved;
-        let setup = match self.setup(sc, &spec.scene) {
+        let setup = match self.setup(sc, &spec.scene, spec.variant.ante_family()) {
             Ok(s) => s,
             // no feasible post-impact state: an outcome of the setup's physics, not a software
             // failure; the row's message says what the calibration measured
@@ -187,7 +194,7 @@ mod tests {
         let key = |m: usize| {
             let mut s = scene.clone();
             s.box_mass = 1.0 + m as f64 * 0.125;
-            SetupKey::new(&sc, &s)
+            SetupKey::new(&sc, &s, AnteFamily::Thesis)
         };
         let r = ClosedLoopRunner::default();
         let first = r.slot(key(0)).unwrap();

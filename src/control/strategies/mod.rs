@@ -1,4 +1,4 @@
-//! The controllers' plug-in: what a controller decides from the first impact on, behind one
+//! The controllers' plug-in: what a controller decides beyond the thesis's shell, behind one
 //! trait ([`ControllerStrategy`]), one module per controller, one row per controller in the
 //! registry ([`crate::control::registry`]).
 //!
@@ -6,7 +6,10 @@
 //! measured state, the references, the settings, the ante-impact, intermediate and
 //! post-impact mode states, the mode switching of the row's [`SwitchPolicy`] on the bench's
 //! detections, the events, the telemetry and the post-entry torque blend. The strategy adds
-//! the command of the intermediate (interim) mode and the references of the post-impact mode.
+//! the command of the ante-impact mode (a row's [`AnteFamily`]: the thesis's by default), the
+//! command of the intermediate (interim) mode and the references of the post-impact mode.
+//!
+//! [`AnteFamily`]: crate::control::AnteFamily
 //!
 //! [`SwitchPolicy`]: crate::control::SwitchPolicy
 
@@ -25,6 +28,21 @@ use crate::trajectory::reference::PostSample;
 /// What a controller decides beyond the shell ([`Controller`]). Built once per run by its
 /// registry row's `build`.
 pub trait ControllerStrategy: Send {
+    /// The command of a step in the ante-impact mode, until the shell's switch policy leaves
+    /// it. Default: the thesis's ante-impact QP (eq 3.79) on the measured state and the
+    /// extended ante-impact reference at the clock's time, with its PD feedback. A strategy that
+    /// overrides it belongs to its own [`AnteFamily`] (its registry row says which).
+    ///
+    /// [`AnteFamily`]: crate::control::AnteFamily
+    fn ante_step(
+        &mut self,
+        ctl: &mut Controller,
+        s: &SensorReading,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        ctl.ante_on_measured(s, Feedback::Pd, timing)
+    }
+
     /// The command of a step in the intermediate (interim) mode, from the first detected
     /// impact until the shell's exit (full surface contact on both pads held
     /// `full_contact_steps`, or the timeout); called only for a row with
