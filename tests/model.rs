@@ -323,3 +323,42 @@ fn impact_map_projection_and_free_step() {
     }
     assert!((next[16] - (nu[16] - 9.81 * dt)).abs() < 1e-9);
 }
+
+/// The jump operators of the impact map (jump-aware-qp): for random ν at a random state,
+/// P ν = ν − G ν against `project`, H = M G, and the system built from a controller
+/// workspace equals the one `at` builds.
+#[test]
+fn impact_jump_operators_match_the_projection() {
+    use refspread::model::impact::{generalized_velocity, ImpactSystem};
+    let m = model();
+    let mut rng = Rng(11);
+    let q0 = [
+        VecJ::from_column_slice(&[0.1166, -0.9095, 0.0021, -1.3013, -0.0019, -0.9313, 0.6383]),
+        VecJ::from_column_slice(&[-0.1166, 0.9095, -0.0021, 1.3013, 0.0019, 0.9313, -0.6383]),
+    ];
+    for _ in 0..5 {
+        let q = [q0[0] + rng.vec(0.1), q0[1] + rng.vec(0.1)];
+        let dq = [rng.vec(0.5), rng.vec(0.5)];
+        let box_pose = Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 0.8));
+        let (v, w) = (Vector3::new(0.1, -0.05, 0.2), Vector3::new(0.2, 0.1, -0.3));
+        let sys = ImpactSystem::at(&m, &q, &dq, &box_pose, &w);
+        let mut data = m.data();
+        m.update(&mut data, &q, &dq);
+        let from = ImpactSystem::from_data(&m, &data, &box_pose, &w);
+        assert!((from.m - sys.m).norm() <= 1e-12 * sys.m.norm());
+        assert!((from.j - sys.j).norm() <= 1e-12 * sys.j.norm());
+        assert!((from.h - sys.h).norm() <= 1e-12 * sys.h.norm());
+        let nu = generalized_velocity(&dq, &v, &w);
+        for contact in [[true, true], [true, false], [false, true], [false, false]] {
+            let (g, h) = sys.jump_operators(contact).unwrap();
+            let p = sys.project(&nu, contact).unwrap();
+            let err = (nu - g * nu - p).norm();
+            assert!(err <= 1e-12 * (1.0 + nu.norm()), "{contact:?}: P ν {err:e}");
+            let mg = sys.m * g;
+            assert!(
+                (h - mg).norm() <= 1e-12 * (1.0 + h.norm()),
+                "{contact:?}: H = M G"
+            );
+        }
+    }
+}

@@ -5,12 +5,15 @@
 
 use super::arm::{ArmData, Jac, VecJ, PAD_LINK};
 use super::spatial::Pose;
+use super::Data;
 use super::Model;
 use nalgebra::{SMatrix, SVector, Vector3};
 
 /// Generalised velocity dimension: 7 + 7 + 6.
 pub const NV: usize = 20;
 pub type VecV = SVector<f64, NV>;
+/// A 20 × 20 matrix on ν (the jump operators).
+pub type MatV = SMatrix<f64, NV, NV>;
 
 /// The torque-compensated map of a step (van Steen et al., IEEE T-RO 2024; the discrete
 /// constrained dynamics): ν_{k+1} = P_{k+1}(ν_k + M_k⁻¹(τ_k − h_k)Δt) is
@@ -61,6 +64,66 @@ impl ImpactSystem {
         s.h.fixed_rows_mut::<6>(14)
             .copy_from(&model.box_body.bias(box_pose, box_angvel));
         s
+    }
+
+    /// The system from a controller workspace already updated at the arms' joint state
+    /// ([`Model::update`]: M and h are read from it, not recomputed) and the box pose and
+    /// angular velocity; the same matrices as [`ImpactSystem::at`] without the second FK and
+    /// CRBA.
+    pub fn from_data(
+        model: &Model,
+        data: &Data,
+        box_pose: &Pose,
+        box_angvel: &Vector3<f64>,
+    ) -> ImpactSystem {
+        let mut s = ImpactSystem {
+            m: SMatrix::zeros(),
+            h: VecV::zeros(),
+            j: SMatrix::zeros(),
+        };
+        let mut jp = Jac::zeros();
+        for a in 0..2 {
+            let arm = &model.arms[a];
+            let d = &data.arms[a];
+            s.m.fixed_view_mut::<7, 7>(7 * a, 7 * a)
+                .copy_from(&d.mass_matrix);
+            s.h.fixed_rows_mut::<7>(7 * a).copy_from(&d.nle);
+            let pad = arm.pad_pose(d);
+            arm.point_jacobian(d, PAD_LINK, &pad.p, &mut jp);
+            s.j.fixed_view_mut::<6, 7>(6 * a, 7 * a).copy_from(&jp);
+            let jb = model.box_body.point_jacobian(box_pose, &pad.p);
+            s.j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
+        }
+        s.m.fixed_view_mut::<6, 6>(14, 14)
+            .copy_from(&model.box_body.mass_matrix(box_pose));
+        s.h.fixed_rows_mut::<6>(14)
+            .copy_from(&model.box_body.bias(box_pose, box_angvel));
+        s
+    }
+
+    /// The jump operators of an inelastic impact of the pads in `contact`:
+    /// G = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹J and H = Jᵀ(J M⁻¹ Jᵀ)⁻¹J = M G (J: the rows of those pads), so that
+    /// the impact maps ν⁻ to ν⁺ = ν⁻ − G ν⁻ ([`ImpactSystem::project`]) and its generalised
+    /// impulse is Jᵀ Λ = −H ν⁻. Zero for no contact; `None` if M or J M⁻¹ Jᵀ is singular.
+    pub fn jump_operators(&self, contact: [bool; 2]) -> Option<(MatV, MatV)> {
+        match contact {
+            [false, false] => Some((MatV::zeros(), MatV::zeros())),
+            [true, true] => self.jump_rows(&self.j),
+            [a0, _] => {
+                let a = if a0 { 0 } else { 1 };
+                self.jump_rows(&self.j.fixed_rows::<6>(6 * a).into_owned())
+            }
+        }
+    }
+
+    /// G and H for the constraint rows `j` (the factorisations of [`Self::project_rows`]).
+    fn jump_rows<const R: usize>(&self, j: &SMatrix<f64, R, NV>) -> Option<(MatV, MatV)> {
+        let minv = self.m.cholesky()?.inverse();
+        let minv_jt = minv * j.transpose();
+        let jmj = j * minv_jt;
+        // X = (J M⁻¹ Jᵀ)⁻¹ J
+        let x = jmj.cholesky()?.solve(j);
+        Some((minv_jt * x, j.transpose() * x))
     }
 
     /// The unconstrained velocity one step later, ν + M⁻¹(τ − h) Δt (`tau`: the arms' joint
