@@ -422,15 +422,19 @@ impl Controller {
         self.ante.set_references(&self.refs, t, feedback);
         let use_dir = self.settings.use_direction_task;
         let out = self.ante.solve(&self.model, &self.data, use_dir, timing);
+        self.ante_feedback_telemetry();
+        out
+    }
+
+    /// The telemetry of an ante-impact QP step on the measured state, and what its pad tasks
+    /// fed back (the measured errors; none without gains, eq 3.80).
+    fn ante_feedback_telemetry(&mut self) {
         self.ante_telemetry();
-        // the QP ran on the measured state: its pad tasks fed back the measured errors (none
-        // without gains, eq 3.80)
         for a in 0..2 {
             let tm = &self.telemetry.arms[a];
             let g = self.ante.position_gains(a);
             self.telemetry.feedback.pads[a] = TaskFeedback::pd(&tm.ref_pos, &tm.pos, &tm.vel, &g);
         }
-        out
     }
 
     /// The post-impact multi-robot QP (eq 2.54 with the cost of eq 3.82).

@@ -35,6 +35,8 @@ pub enum AnteFamily {
     /// The thesis's ante-impact QP (eq 3.79) on the extended ante-impact reference at the
     /// clock's time (sec 3.4.2).
     Thesis,
+    /// The ante-impact QP with the jump bounds of `jump-aware-qp` (Wang & Kheddar, IJRR 2023).
+    JumpAware,
 }
 
 impl AnteFamily {
@@ -203,6 +205,17 @@ controllers! {
         ante: AnteFamily::Thesis,
         default_set: false,
         build: strategies::blend_at_impact::build,
+    }
+    JumpAwareQp {
+        name: "jump-aware-qp",
+        summary: "Impact-aware QP: the ante-impact QP bounds the joint-velocity and impulsive-torque jumps of an impact predicted at the next step (rigid two-pad map); post-impact QP at the first detected impact.",
+        source: "Wang, Dehio, Tanguy, Kheddar, IJRR 2023 (arXiv 2006.01987); mc_impact_constraints",
+        doc: "docs/controllers/jump-aware-qp.md",
+        colour: (0, 90, 240),
+        switch: SwitchPolicy::AtFirstImpact,
+        ante: AnteFamily::JumpAware,
+        default_set: false,
+        build: strategies::jump_aware::build,
     }
 }
 

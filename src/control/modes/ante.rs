@@ -14,6 +14,9 @@ use crate::interface::TorqueCommand;
 use crate::model::{Data, Model, VecJ, NJ};
 use crate::trajectory::reference::References;
 
+/// Constraint blocks a strategy may add to the ante-impact QP ([`AnteMode::solve_with`]).
+pub const MAX_EXTRA: usize = 4;
+
 /// Whether the tasks keep their PD feedback terms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Feedback {
@@ -70,19 +73,43 @@ impl AnteMode {
             arm: a,
             scale: torque_scale,
         });
-        let dims = {
-            let ([p0, p1], [o0, o1], [d0, d1], [t0, t1]) = (&pos, &ori, &dir, &torque);
-            QpDims::of(&[p0, o0, d0, p1, o1, d1], &[t0, t1])
-        };
-        AnteMode {
+        let mut mode = AnteMode {
             gains: gains.clone(),
             pos,
             ori,
             dir,
             torque,
-            qp: Qp::new(VarLayout::joints_only(), dims, qp.clone()),
+            qp: Qp::new(VarLayout::joints_only(), QpDims::default(), qp.clone()),
             ddq: [VecJ::zeros(); 2],
-        }
+        };
+        mode.qp = mode.qp_with(&[], qp);
+        mode
+    }
+
+    /// A QP of this mode's tasks and torque limits plus the constraint rows `extra` (their
+    /// columns may couple the arms), for [`AnteMode::solve_with`].
+    pub fn qp_with(&self, extra: &[&dyn Constraint], config: &QpConfig) -> Qp {
+        let ([p0, p1], [o0, o1], [d0, d1], [t0, t1]) =
+            (&self.pos, &self.ori, &self.dir, &self.torque);
+        let cons = Self::constraints(t0, t1, extra);
+        let dims = QpDims::of(&[p0, o0, d0, p1, o1, d1], &cons[..2 + extra.len()]);
+        Qp::new(VarLayout::joints_only(), dims, config.clone())
+    }
+
+    /// The torque limits of both arms followed by `extra` (at most [`MAX_EXTRA`]).
+    fn constraints<'a>(
+        t0: &'a TorqueLimits,
+        t1: &'a TorqueLimits,
+        extra: &[&'a dyn Constraint],
+    ) -> [&'a dyn Constraint; 2 + MAX_EXTRA] {
+        assert!(
+            extra.len() <= MAX_EXTRA,
+            "at most {MAX_EXTRA} extra constraints"
+        );
+        let mut cons: [&dyn Constraint; 2 + MAX_EXTRA] = [t0; 2 + MAX_EXTRA];
+        cons[1] = t1;
+        cons[2..2 + extra.len()].copy_from_slice(extra);
+        cons
     }
 
     /// The tasks' references at t and their gains.
@@ -118,7 +145,26 @@ impl AnteMode {
         use_direction_task: bool,
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
-        let layout = *self.qp.layout();
+        self.solve_with(None, model, data, use_direction_task, &[], timing)
+    }
+
+    /// [`AnteMode::solve`] with the constraint rows `extra` after the torque limits, on `qp`
+    /// (built by [`AnteMode::qp_with`] the same `extra`; `None`: the mode's own QP, for no
+    /// extra rows).
+    pub fn solve_with(
+        &mut self,
+        qp: Option<&mut Qp>,
+        model: &Model,
+        data: &Data,
+        use_direction_task: bool,
+        extra: &[&dyn Constraint],
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        let qp = match qp {
+            Some(q) => q,
+            None => &mut self.qp,
+        };
+        let layout = *qp.layout();
         let ctx = TaskContext {
             model,
             data,
@@ -134,15 +180,15 @@ impl AnteMode {
             &[p0, o0, p1, o1]
         };
         let [t0, t1] = &self.torque;
-        let cons: [&dyn Constraint; 2] = [t0, t1];
-        self.qp.assemble(&ctx, tasks, &cons);
-        timing.assemble_us += self.qp.last_assemble_us();
-        let report = self.qp.solve();
+        let cons = Self::constraints(t0, t1, extra);
+        qp.assemble(&ctx, tasks, &cons[..2 + extra.len()]);
+        timing.assemble_us += qp.last_assemble_us();
+        let report = qp.solve();
         let mut cmd = TorqueCommand::default();
         for a in 0..2 {
             let d = &data.arms[a];
             if report.status.is_ok() {
-                let x = self.qp.solution();
+                let x = qp.solution();
                 let c0 = layout.arm_ddq[a];
                 for j in 0..NJ {
                     self.ddq[a][j] = x[c0 + j];

@@ -14,6 +14,7 @@
 //! [`SwitchPolicy`]: crate::control::SwitchPolicy
 
 pub mod blend_at_impact;
+pub mod jump_aware;
 pub mod qp_rs_interim;
 mod thesis;
 

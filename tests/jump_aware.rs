@@ -1,0 +1,154 @@
+//! `jump-aware-qp` (docs/controllers/jump-aware-qp.md): the bound rows against the prediction,
+//! the bounds' hold at every ante-impact step, and the bounds made inactive against
+//! `rs-no-intermediate`.
+
+use refspread::control::strategies::jump_aware::{JumpAware, JumpStep};
+use refspread::control::{ControllerEntry, Variant};
+use refspread::scenario::Scenario;
+use refspread::sim::{run_controller, RunOptions, RunResult, Setup};
+use std::path::Path;
+use std::sync::Mutex;
+
+fn scenario() -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis.toml")).unwrap()
+}
+
+fn opts(config: &str, variant: Variant) -> RunOptions {
+    RunOptions {
+        config: config.into(),
+        variant,
+        ..RunOptions::default()
+    }
+}
+
+static STEPS: Mutex<Vec<JumpStep>> = Mutex::new(Vec::new());
+
+fn keep(s: &JumpStep) {
+    STEPS.lock().unwrap().push(s.clone());
+}
+
+/// `jump-aware-qp` with the probe that keeps every ante-impact step's record.
+static PROBED: ControllerEntry = ControllerEntry {
+    build: || {
+        let mut j = JumpAware::new();
+        j.probe = Some(keep);
+        Box::new(j)
+    },
+    ..*Variant::JumpAwareQp.entry()
+};
+
+/// Prints what the bounds did in a run (docs/controllers/jump-aware-qp.md, measured results).
+fn summarise(what: &str, steps: &[JumpStep], r: &RunResult) {
+    use refspread::trace::ColumnData;
+    let n = steps.len();
+    let active = steps.iter().filter(|s| s.active).count();
+    let relaxed = steps.iter().filter(|s| s.relaxed).count();
+    let fa = steps.iter().find(|s| s.active);
+    let first_active = fa.map_or(f64::NAN, |s| s.t);
+    if let Some(s) = fa {
+        println!(
+            "{what}: first active at {:.3}: torque ratio {:.3}, velocity ratio {:.3}",
+            s.t, s.tau_ratio, s.velocity_ratio
+        );
+    }
+    let last = steps.last().unwrap();
+    let predicted = last.tau_jump.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let m = &r.summary.record.metrics;
+    // the pads' normal speed (box faces ⟂ y) at the last step before the first impact
+    let col = |n: &str| match r.trace.column(n).unwrap() {
+        ColumnData::F64(x) => x[steps.len() - 1],
+        _ => f64::NAN,
+    };
+    let vn = [col("kuka1_vel_y").abs(), col("kuka2_vel_y").abs()];
+    println!(
+        "{what}: {n} ante steps, a bound active in {active} (from t = {first_active:.3} s), relaxed {relaxed}; at the last ante step (t = {:.3}) predicted |Δτ| {predicted:.1} N m (ratio to its bound {:.3}), normal speed {:.3}/{:.3} m/s; outcome {}, first impact {:.3} s, spread {:.1} ms, peak tau jump {:.1} N m, final box error {:.2e} m",
+        last.t, last.tau_ratio, vn[0], vn[1], r.summary.record.outcome, m.t_first_impact,
+        m.impact_spread * 1e3, m.peak_tau_jump, m.final_box_pos_err
+    );
+}
+
+/// Test 4 of the design: over the nominal run and every appendix-C configuration, at every
+/// ante-impact step that was not relaxed the solved q̈ satisfies the bound rows to 1e-9 (in the
+/// exact solver's row scale); none is relaxed there.
+#[test]
+fn the_bounds_hold_at_every_ante_step() {
+    let sc = scenario();
+    let (setup, _) = Setup::calibrated_for(
+        &sc,
+        &sc.scene().unwrap(),
+        Variant::JumpAwareQp.ante_family(),
+    )
+    .unwrap();
+    for config in sc.config_names() {
+        STEPS.lock().unwrap().clear();
+        let o = opts(&config, Variant::JumpAwareQp);
+        let r = run_controller(&sc, &setup, &o, &PROBED).unwrap();
+        let steps = STEPS.lock().unwrap().clone();
+        summarise(&config, &steps, &r);
+        assert!(!steps.is_empty());
+        for s in &steps {
+            if !s.relaxed {
+                assert!(
+                    s.violation <= 1e-9,
+                    "{config} t = {}: {:e}",
+                    s.t,
+                    s.violation
+                );
+            }
+        }
+        assert_eq!(steps.iter().filter(|s| s.relaxed).count(), 0, "{config}");
+    }
+}
+
+/// Test 3 of the design: with the torque-jump bound made inactive (m = 1e6) and the
+/// velocity-jump bound off, the controller equals `rs-no-intermediate` bit for bit on one
+/// shared setup (inactive rows never enter the exact solve).
+#[test]
+fn inactive_bounds_equal_rs_no_intermediate() {
+    static INACTIVE: ControllerEntry = ControllerEntry {
+        build: || {
+            let mut j = JumpAware::new();
+            j.torque_jump_scale = 1e6;
+            j.velocity_jump_bound = false;
+            Box::new(j)
+        },
+        ..*Variant::JumpAwareQp.entry()
+    };
+    let sc = scenario();
+    let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    for config in ["nominal", "p3"] {
+        let o = opts(config, Variant::RsNoIntermediate);
+        let a = run_controller(&sc, &setup, &o, &INACTIVE).unwrap();
+        let b = run_controller(&sc, &setup, &o, Variant::RsNoIntermediate.entry()).unwrap();
+        assert_eq!(a.trace.n_rows(), b.trace.n_rows());
+        assert_eq!(trace_diff(&a, &b), None, "{config}");
+        assert_eq!(
+            format!("{:?}", a.summary.record.metrics),
+            format!("{:?}", b.summary.record.metrics),
+            "{config}"
+        );
+    }
+}
+
+/// The first column in which two traces differ (bit for bit; the QP's wall time left out).
+fn trace_diff(a: &RunResult, b: &RunResult) -> Option<String> {
+    use refspread::trace::ColumnData;
+    if a.trace.names() != b.trace.names() {
+        return Some("the column names".into());
+    }
+    for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
+        let same = match (a.trace.column(name).unwrap(), b.trace.column(name).unwrap()) {
+            (ColumnData::F64(x), ColumnData::F64(y)) => x
+                .iter()
+                .map(|v| v.to_bits())
+                .eq(y.iter().map(|v| v.to_bits())),
+            (ColumnData::U32(x), ColumnData::U32(y)) => x == y,
+            (ColumnData::Str(x), ColumnData::Str(y)) => x == y,
+            _ => false,
+        };
+        if !same {
+            return Some(name.clone());
+        }
+    }
+    None
+}
