@@ -82,9 +82,22 @@ fn the_bounds_hold_at_every_ante_step() {
     for config in sc.config_names() {
         STEPS.lock().unwrap().clear();
         let o = opts(&config, Variant::JumpAwareQp);
+        let start = std::time::Instant::now();
         let r = run_controller(&sc, &setup, &o, &PROBED).unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        // the same run with the thesis's ante-impact QP (its cost per step, against this one's)
+        let start = std::time::Instant::now();
+        let thesis = Variant::RsNoIntermediate.entry();
+        run_controller(&sc, &setup, &o, thesis).unwrap();
+        let wall_thesis = start.elapsed().as_secs_f64();
         let steps = STEPS.lock().unwrap().clone();
         summarise(&config, &steps, &r);
+        println!(
+            "{config}: wall {:.0} ms against rs-no-intermediate's {:.0} ms: {:+.1} µs per ante step",
+            wall * 1e3,
+            wall_thesis * 1e3,
+            (wall - wall_thesis) * 1e6 / steps.len() as f64
+        );
         assert!(!steps.is_empty());
         for s in &steps {
             if !s.relaxed {
@@ -100,6 +113,12 @@ fn the_bounds_hold_at_every_ante_step() {
     }
 }
 
+static INACTIVE_STEPS: Mutex<Vec<JumpStep>> = Mutex::new(Vec::new());
+
+fn keep_inactive(s: &JumpStep) {
+    INACTIVE_STEPS.lock().unwrap().push(s.clone());
+}
+
 /// Test 3 of the design: with the torque-jump bound made inactive (m = 1e6) and the
 /// velocity-jump bound off, the controller equals `rs-no-intermediate` bit for bit on one
 /// shared setup (inactive rows never enter the exact solve).
@@ -110,6 +129,7 @@ fn inactive_bounds_equal_rs_no_intermediate() {
             let mut j = JumpAware::new();
             j.torque_jump_scale = 1e6;
             j.velocity_jump_bound = false;
+            j.probe = Some(keep_inactive);
             Box::new(j)
         },
         ..*Variant::JumpAwareQp.entry()
@@ -118,7 +138,17 @@ fn inactive_bounds_equal_rs_no_intermediate() {
     let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
     for config in ["nominal", "p3"] {
         let o = opts(config, Variant::RsNoIntermediate);
+        INACTIVE_STEPS.lock().unwrap().clear();
         let a = run_controller(&sc, &setup, &o, &INACTIVE).unwrap();
+        let steps = INACTIVE_STEPS.lock().unwrap().clone();
+        let last = steps.last().unwrap();
+        let peak = steps.iter().map(|s| s.tau_ratio).fold(0.0, f64::max);
+        println!(
+            "{config}, unbounded (the thesis's approach): predicted |Δτ|/τ_max {:.3} at the last ante step (t = {:.3}), peak {:.3}",
+            last.tau_ratio * 1e6,
+            last.t,
+            peak * 1e6
+        );
         let b = run_controller(&sc, &setup, &o, Variant::RsNoIntermediate.entry()).unwrap();
         assert_eq!(a.trace.n_rows(), b.trace.n_rows());
         assert_eq!(trace_diff(&a, &b), None, "{config}");
