@@ -53,6 +53,16 @@ fn summarise(what: &str, steps: &[JumpStep], r: &RunResult) {
     }
     let last = steps.last().unwrap();
     let predicted = last.tau_jump.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let joint = last
+        .tau_jump
+        .iter()
+        .position(|v| v.abs() == predicted)
+        .unwrap();
+    println!(
+        "{what}: the largest predicted |Δτ| on arm {} joint A{}",
+        joint / 7 + 1,
+        joint % 7 + 1
+    );
     let m = &r.summary.record.metrics;
     // the pads' normal speed (box faces ⟂ y) at the last step before the first impact
     let col = |n: &str| match r.trace.column(n).unwrap() {
