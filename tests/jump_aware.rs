@@ -131,7 +131,7 @@ fn keep_inactive(s: &JumpStep) {
 
 /// Test 3 of the design: with the torque-jump bound made inactive (m = 1e6) and the
 /// velocity-jump bound off, the controller equals `rs-no-intermediate` bit for bit on one
-/// shared setup (inactive rows never enter the exact solve).
+/// shared setup (inactive rows never enter the exact solve); so does the ablation m = 3.5.
 #[test]
 fn inactive_bounds_equal_rs_no_intermediate() {
     static INACTIVE: ControllerEntry = ControllerEntry {
@@ -167,8 +167,22 @@ fn inactive_bounds_equal_rs_no_intermediate() {
             format!("{:?}", b.summary.record.metrics),
             "{config}"
         );
+        // the source's multiplier, m = 3.5, with the velocity bound on: on the thesis's speed
+        // neither bound binds (the prediction peaks at 1.6 τ_max), so the run is the same
+        let c = run_controller(&sc, &setup, &o, &SOURCE_SCALE).unwrap();
+        assert_eq!(trace_diff(&c, &b), None, "{config}, m = 3.5");
     }
 }
+
+/// The ablation with the source's torque-jump multiplier ([code-u]: 3.5 × the torque limits).
+static SOURCE_SCALE: ControllerEntry = ControllerEntry {
+    build: || {
+        let mut j = JumpAware::new();
+        j.torque_jump_scale = 3.5;
+        Box::new(j)
+    },
+    ..*Variant::JumpAwareQp.entry()
+};
 
 /// The first column in which two traces differ (bit for bit; the QP's wall time left out).
 fn trace_diff(a: &RunResult, b: &RunResult) -> Option<String> {
