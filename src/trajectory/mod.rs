@@ -12,11 +12,13 @@
 //! [`jets`](crate::math::jet)). Evaluation never allocates. `eval(t)` clamps `t` to
 //! `[t0, tf]`; at `t = τ` the first segment is used (both agree there to rounding error).
 
+pub mod phase;
 pub mod r3;
 pub mod reference;
 pub mod s2;
 pub mod so3;
 
+pub use phase::Phase;
 pub use r3::{R3Conditions, R3Curve, R3Sample, R3Segment};
 pub use s2::{S2Conditions, S2Curve, S2Sample, S2Segment};
 pub use so3::{So3Conditions, So3Curve, So3Sample, So3Segment};
