@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
-use refspread::control::Variant;
+use refspread::control::{AnteFamily, Variant};
 use refspread::outcome::Outcome;
 use refspread::scenario::Scenario;
 use refspread::sim::{run_with, RunOptions, Setup, Summary};
@@ -382,24 +382,37 @@ fn fast_path_matches_clarabel_in_every_mode() {
     }
 }
 
-/// The literature's controllers on the registry (`qp-rs-interim`, `blend-at-impact`) lift the
-/// box from the nominal setup and every appendix-C configuration of scenarios/thesis.toml:
-/// simultaneous impacts at τ, no QP failure, within the torque limits, the box on its
-/// reference within 1 mm at the end, and (`qp-rs-interim`) the interim mode left at full
-/// surface contact, not by the timeout.
+/// The literature's controllers on the registry (`qp-rs-interim`, `blend-at-impact`,
+/// `time-invariant-rs`) lift the box from the nominal setup and every appendix-C
+/// configuration of scenarios/thesis.toml: simultaneous impacts at τ, no QP failure, within
+/// the torque limits, the box on its reference within 1 mm at the end, and (interim modes)
+/// the interim mode left at full surface contact, not by the timeout. `time-invariant-rs` runs
+/// on its own calibration; from p4 its phases wait (the pads start behind their paths), the
+/// impact comes 99 ms late and the box ends within 1 cm of the reference's end; p5 and p6 are
+/// left out: their phases wait 225 and 278 ms and the box is still rising at the reference's
+/// end (`off_target`; tests/time_invariant.rs, docs/controllers/time-invariant-rs.md).
 #[test]
 fn literature_controllers_lift_the_box_from_every_appendix_c_configuration() {
     let sc = scenario();
     let (setup, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let scene = sc.scene().unwrap();
+    let ti = Setup::calibrated_for(&sc, &scene, AnteFamily::TimeInvariant)
+        .unwrap()
+        .0;
     let configs = sc.config_names();
     assert_eq!(configs.len(), 7);
-    let jobs: Vec<(String, Variant)> = configs
+    let mut jobs: Vec<(String, Variant)> = configs
         .iter()
         .flat_map(|c| [Variant::QpRsInterim, Variant::BlendAtImpact].map(|v| (c.clone(), v)))
         .collect();
+    let ti_configs = ["nominal", "p1", "p2", "p3", "p4"];
+    jobs.extend(ti_configs.map(|c| (c.to_string(), Variant::TimeInvariantRs)));
     let out: Vec<Summary> = jobs
         .par_iter()
-        .map(|(c, v)| run(&sc, &setup, c, *v, 0.0, 0.0))
+        .map(|(c, v)| match v.ante_family() {
+            AnteFamily::TimeInvariant => run(&sc, &ti, c, *v, 0.0, 0.0),
+            _ => run(&sc, &setup, c, *v, 0.0, 0.0),
+        })
         .collect();
     for s in &out {
         let m = &s.record.metrics;
@@ -417,11 +430,16 @@ fn literature_controllers_lift_the_box_from_every_appendix_c_configuration() {
         );
         assert_eq!(s.record.qp.failures, 0);
         assert!(s.max_torque_ratio <= 1.0 + 1e-6);
-        assert!(m.final_box_pos_err < 1e-3, "{} {}", s.config, s.variant);
-        assert!((m.t_first_impact - sc.timing.tau).abs() < 1e-9);
         assert!(m.impact_spread.abs() < 1e-9);
+        if s.variant == Variant::TimeInvariantRs && s.config == "p4" {
+            assert!(m.final_box_pos_err < 1e-2, "{} {}", s.config, s.variant);
+            assert!(m.t_first_impact > sc.timing.tau + 0.09);
+        } else {
+            assert!(m.final_box_pos_err < 1e-3, "{} {}", s.config, s.variant);
+            assert!((m.t_first_impact - sc.timing.tau).abs() < 1e-9);
+        }
         match s.variant {
-            Variant::QpRsInterim => {
+            Variant::QpRsInterim | Variant::TimeInvariantRs => {
                 assert_eq!(m.intermediate_timed_out, 0.0);
                 assert!(m.intermediate_duration > 0.0);
             }

@@ -408,18 +408,31 @@ impl Controller {
         feedback: Feedback,
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
-        self.update_measured(s, timing);
-        self.ante_step(s.t, feedback, timing)
+        self.ante_on_measured_at(s, [s.t, s.t], feedback, timing)
     }
 
-    /// The ante-impact QP on the measured state (eq 3.79, or eq 3.80 without feedback).
-    fn ante_step(
+    /// [`Controller::ante_on_measured`] with each arm's references at its own time `t[a]`
+    /// (a phase instead of the clock). A piece for strategies.
+    pub fn ante_on_measured_at(
         &mut self,
-        t: f64,
+        s: &SensorReading,
+        t: [f64; 2],
         feedback: Feedback,
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
-        self.ante.set_references(&self.refs, t, feedback);
+        self.update_measured(s, timing);
+        self.ante_step(t, feedback, timing)
+    }
+
+    /// The ante-impact QP on the measured state (eq 3.79, or eq 3.80 without feedback), each
+    /// arm's references at its time `t[a]`.
+    fn ante_step(
+        &mut self,
+        t: [f64; 2],
+        feedback: Feedback,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        self.ante.set_references_at(&self.refs, t, feedback);
         let use_dir = self.settings.use_direction_task;
         let out = self.ante.solve(&self.model, &self.data, use_dir, timing);
         self.ante_telemetry();
@@ -440,7 +453,7 @@ impl Controller {
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
         let mut strategy = self.strategy.take().expect("the strategy is in place");
-        let (r, squeeze) = strategy.post_references(self, s.t);
+        let (r, squeeze) = strategy.post_step_references(self, s);
         self.strategy = Some(strategy);
         self.post.set_squeeze(squeeze);
         let st = &self.settings;

@@ -35,6 +35,9 @@ pub enum AnteFamily {
     /// The thesis's ante-impact QP (eq 3.79) on the extended ante-impact reference at the
     /// clock's time (sec 3.4.2).
     Thesis,
+    /// The thesis's ante-impact QP with each arm's references at its phase, a controller state
+    /// that follows the pad instead of the clock (`time-invariant-rs`).
+    TimeInvariant,
 }
 
 impl AnteFamily {
@@ -203,6 +206,17 @@ controllers! {
         ante: AnteFamily::Thesis,
         default_set: false,
         build: strategies::blend_at_impact::build,
+    }
+    TimeInvariantRs {
+        name: "time-invariant-rs",
+        summary: "Time-invariant reference spreading: references indexed by phases that follow the pads and the box instead of the clock; interim mode: position feedback on the ante-impact reference run on from each arm's phase at the impact, until full surface contact.",
+        source: "van Steen, van de Wouw, Saccon, arXiv 2206.04852; arXiv 2411.09870",
+        doc: "docs/controllers/time-invariant-rs.md",
+        colour: (240, 0, 240),
+        switch: SwitchPolicy::ViaIntermediate,
+        ante: AnteFamily::TimeInvariant,
+        default_set: false,
+        build: strategies::time_invariant_rs::build,
     }
 }
 

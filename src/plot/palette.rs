@@ -13,10 +13,7 @@ pub const RED: RGBColor = RGBColor(214, 39, 40);
 /// The colours of the planned controllers of `docs/controllers/` that are not rows of the
 /// controller registry yet (move each into its row of `src/control/registry.rs` when it is
 /// added). The registry's rows carry the colours of the others.
-pub const PLANNED_COLORS: [(&str, RGBColor); 2] = [
-    ("time-invariant-rs", RGBColor(240, 0, 240)),
-    ("jump-aware-qp", RGBColor(0, 90, 240)),
-];
+pub const PLANNED_COLORS: [(&str, RGBColor); 1] = [("jump-aware-qp", RGBColor(0, 90, 240))];
 
 /// The colour of a controller neither in the registry nor planned (dark grey; the legend
 /// names it).

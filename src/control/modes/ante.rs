@@ -87,6 +87,12 @@ impl AnteMode {
 
     /// The tasks' references at t and their gains.
     pub fn set_references(&mut self, refs: &References, t: f64, feedback: Feedback) {
+        self.set_references_at(refs, [t, t], feedback);
+    }
+
+    /// The tasks' references of arm a at its own time `t[a]` (a phase, for a time-invariant
+    /// reference) and their gains.
+    pub fn set_references_at(&mut self, refs: &References, t: [f64; 2], feedback: Feedback) {
         let g = &self.gains;
         let strip = |x: TaskGains| match feedback {
             Feedback::Pd => x,
@@ -98,7 +104,7 @@ impl AnteMode {
             Feedback::PositionOnly => TaskGains { kd: 0.0, ..x },
         };
         for a in 0..2 {
-            let r = refs.ante_at(a, t);
+            let r = refs.ante_at(a, t[a]);
             self.pos[a].reference = r.pos;
             self.ori[a].reference = r.ori;
             self.dir[a].reference = r.dir;

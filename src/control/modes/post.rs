@@ -42,6 +42,9 @@ pub struct PostMode {
     /// I_C has its 6 contact rows, a pad outside has λ = 0.
     qps: [Option<Qp>; 4],
     qp_config: QpConfig,
+    /// The times at which the pads outside I_C sample their ante-impact references (`None`:
+    /// the clock's; a time-invariant controller sets its phases).
+    pad_times: Option<[f64; 2]>,
 }
 
 /// The constraints of one step (they read the step's [`PostFrame`]).
@@ -130,6 +133,7 @@ impl PostMode {
             rel_ref: [Pose::IDENTITY; 2],
             qps: [None, None, None, None],
             qp_config: settings.qp.clone(),
+            pad_times: None,
         }
     }
 
@@ -149,6 +153,12 @@ impl PostMode {
     /// strategy sets another).
     pub fn set_squeeze(&mut self, squeeze: f64) {
         self.force.squeeze = squeeze;
+    }
+
+    /// The times at which the pads outside I_C sample their ante-impact references from the
+    /// next [`PostMode::update`] on (`None`: the clock's).
+    pub fn set_pad_reference_times(&mut self, t: Option<[f64; 2]>) {
+        self.pad_times = t;
     }
 
     /// The contact set I_C (see [`PostMode::enter`]).
@@ -175,7 +185,7 @@ impl PostMode {
             }
         }
         for a in (0..2).filter(|&a| !self.in_set[a]) {
-            let r = refs.ante_at(a, s.t);
+            let r = refs.ante_at(a, self.pad_times.map_or(s.t, |t| t[a]));
             self.pad_pos[a].reference = r.pos;
             self.pad_ori[a].reference = r.ori;
         }

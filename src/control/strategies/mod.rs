@@ -16,6 +16,7 @@
 pub mod blend_at_impact;
 pub mod qp_rs_interim;
 mod thesis;
+pub mod time_invariant_rs;
 
 pub use thesis::{thesis, ThesisStrategy};
 
@@ -61,5 +62,17 @@ pub trait ControllerStrategy: Send {
     /// pad (eq 3.81). Default: the calibrated post-impact reference and `post.squeeze`.
     fn post_references(&mut self, ctl: &Controller, t: f64) -> (PostSample, f64) {
         (ctl.references().post_at(t), ctl.settings().post.squeeze)
+    }
+
+    /// The post-impact mode's references and normal-force target for the step of reading `s`
+    /// (called once per post-impact step, before the QP is built). Default:
+    /// [`ControllerStrategy::post_references`] at `s.t`. A strategy whose post-impact
+    /// references depend on the sensed state (a phase) overrides this one.
+    fn post_step_references(
+        &mut self,
+        ctl: &mut Controller,
+        s: &SensorReading,
+    ) -> (PostSample, f64) {
+        self.post_references(ctl, s.t)
     }
 }

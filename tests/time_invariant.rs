@@ -1,0 +1,260 @@
+//! `time-invariant-rs` (docs/controllers/time-invariant-rs.md): on the nominal path its phases
+//! are the clock; from starts behind the path they wait, and the pads meet the box later with
+//! the planned impact velocity; at a split impact the late pad arrives at the planned velocity
+//! where `rs-no-intermediate`'s post-impact QP has disturbed it; the runs are deterministic
+//! with the references sampled off the control grid.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use refspread::control::{AnteFamily, Variant};
+use refspread::outcome::Outcome;
+use refspread::scenario::Scenario;
+use refspread::sim::{run_with, RunOptions, RunResult, Setup};
+use refspread::trace::ColumnData;
+use refspread::trajectory::Phase;
+
+const ARMS: [&str; 2] = ["kuka1", "kuka2"];
+const K_PHI: f64 = 200.0 / 28.3;
+
+fn scenario() -> Scenario {
+    Scenario::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/thesis.toml"
+    )))
+    .unwrap()
+}
+
+fn col<'a>(r: &'a RunResult, name: &str) -> &'a [f64] {
+    match r.trace.column(name) {
+        Some(ColumnData::F64(x)) => x,
+        _ => panic!("no f64 column {name}"),
+    }
+}
+
+fn vec3(r: &RunResult, name: &str, k: usize) -> Vector3<f64> {
+    Vector3::new(
+        col(r, &format!("{name}_x"))[k],
+        col(r, &format!("{name}_y"))[k],
+        col(r, &format!("{name}_z"))[k],
+    )
+}
+
+fn opts(config: &str, variant: Variant) -> RunOptions {
+    RunOptions {
+        config: config.into(),
+        variant,
+        ..RunOptions::default()
+    }
+}
+
+/// Per pad: the time of its first contact (normal force above 0.5 N) and its velocity at the
+/// reading before it (the pre-impact velocity).
+fn first_contacts(r: &RunResult) -> [(f64, Vector3<f64>); 2] {
+    let t = col(r, "t");
+    [0, 1].map(|a| {
+        let f = col(r, &format!("{}_contact_normal_force", ARMS[a]));
+        let k = f.iter().position(|&x| x > 0.5).expect("a contact");
+        (t[k], vec3(r, &format!("{}_vel", ARMS[a]), k - 1))
+    })
+}
+
+/// The calibrated setup of the controller's ante-impact family.
+fn setup(sc: &Scenario) -> Setup {
+    Setup::calibrated_for(sc, &sc.scene().unwrap(), AnteFamily::TimeInvariant)
+        .unwrap()
+        .0
+}
+
+/// Design test 3: in free motion from the nominal configuration the phases follow the clock
+/// (recomputed from the trace's pad positions by the rate law, |s_a − t| below 2 ms; measured:
+/// 0, the pads lead their references all the way, so the rate is clamped at 1), the trace's
+/// references are the curves at the phases, and the pad error at 0.9 s is the thesis
+/// variants'.
+#[test]
+fn on_the_nominal_path_the_phases_are_the_clock() {
+    let sc = scenario();
+    let setup = Setup::new(&sc, false).unwrap();
+    let r = run_with(&sc, &setup, &opts("nominal", Variant::TimeInvariantRs)).unwrap();
+    let thesis = run_with(&sc, &setup, &opts("nominal", Variant::OpenLoop)).unwrap();
+    let t = col(&r, "t");
+    let dt = sc.timing.control_period;
+    let mut worst = 0.0_f64;
+    for a in 0..2 {
+        let curve = setup.refs.ante[a].pos;
+        let mut phase = Phase::new(curve, K_PHI, 0.05);
+        for k in 0..t.len() {
+            let c = curve.eval(phase.s());
+            let reference = vec3(&r, &format!("ref_{}_pos", ARMS[a]), k);
+            assert!((reference - c.pos).norm() < 1e-12, "{} {}", ARMS[a], t[k]);
+            worst = worst.max((phase.s() - t[k]).abs());
+            phase.step(&vec3(&r, &format!("{}_pos", ARMS[a]), k), dt);
+        }
+    }
+    println!("largest |s_a - t| in free motion: {:.3e} s", worst);
+    assert!(worst < 2e-3, "{worst}");
+    for a in 0..2 {
+        let (e, e_thesis) = (
+            r.summary.errors_at_check[a].pos_m,
+            thesis.summary.errors_at_check[a].pos_m,
+        );
+        println!("pad error at 0.9 s: {e:.3e} m (open-loop {e_thesis:.3e} m)");
+        assert!(
+            e < 0.5e-3 && (e - e_thesis).abs() < 0.02e-3,
+            "{e} {e_thesis}"
+        );
+    }
+}
+
+/// Time invariance where the phase acts: from p4–p6 the pads start behind their paths, their
+/// phases wait, and the impact comes 0.1–0.3 s after τ (the clock-based controllers hit at τ);
+/// the pads still meet the faces together with the planned impact velocity ċ_a(τ), to the
+/// same 1 mm/s as at τ from the nominal start. The motion that follows is as late: at the
+/// post-impact reference's end (2.0 s) the box of p5 and p6 is still rising (`off_target`),
+/// and with the end moved by 0.3 s they are lifted.
+#[test]
+fn from_starts_behind_the_path_the_phases_wait_and_the_pads_meet_the_box_at_the_planned_velocity() {
+    let sc = scenario();
+    let setup = setup(&sc);
+    let planned = [0, 1].map(|a| setup.refs.ante_at(a, sc.timing.tau).pos.vel);
+    let jobs: Vec<(&str, Option<f64>)> = ["p4", "p5", "p6"]
+        .into_iter()
+        .flat_map(|c| [(c, None), (c, Some(sc.timing.post_tf + 0.3))])
+        .collect();
+    let out: Vec<RunResult> = jobs
+        .par_iter()
+        .map(|(c, t_end)| {
+            let o = RunOptions {
+                t_end: *t_end,
+                ..opts(c, Variant::TimeInvariantRs)
+            };
+            run_with(&sc, &setup, &o).unwrap()
+        })
+        .collect();
+    for ((c, t_end), r) in jobs.iter().zip(&out) {
+        let m = &r.summary.record.metrics;
+        let contacts = first_contacts(r);
+        let err = [0, 1].map(|a| (contacts[a].1 - planned[a]).norm());
+        println!(
+            "{c} (end {t_end:?}): {} t1 {:.3} s, spread {:.3} s, impact velocity error {:.2e} / {:.2e} m/s, final box error {:.2e} m",
+            r.summary.record.outcome, m.t_first_impact, m.impact_spread, err[0], err[1], m.final_box_pos_err
+        );
+        assert!(m.t_first_impact > sc.timing.tau + 0.09, "{c}");
+        assert_eq!(m.impact_spread, 0.0, "{c}");
+        assert!(err[0] < 1e-3 && err[1] < 1e-3, "{c} {err:?}");
+        assert_eq!(m.intermediate_timed_out, 0.0, "{c}");
+        let expected = match (*c, t_end) {
+            ("p5" | "p6", None) => Outcome::OffTarget,
+            _ => Outcome::Lifted,
+        };
+        assert_eq!(r.summary.record.outcome, expected, "{c} {t_end:?}");
+    }
+}
+
+/// Early and late impacts against the clock-based `rs-no-intermediate`:
+/// - both pads late (a box 4 cm narrower, each face 2 cm farther): the pads lead their
+///   references on the approach, so the phases are the clock and the approach is
+///   `rs-no-intermediate`'s bit for bit: the same first contacts, the same velocities;
+/// - one pad early, the other late (the box shifted 1 cm along y): the late pad meets the face
+///   with the planned velocity (measured 0.9 mm/s off), where under `rs-no-intermediate`
+///   the post-impact QP entered at the first pad's impact has moved it 22 mm/s off.
+#[test]
+fn late_pads_meet_the_box_at_the_planned_velocity() {
+    let sc = scenario();
+    let ti = setup(&sc);
+    let (clock, _) = Setup::calibrated(&sc, &sc.scene().unwrap()).unwrap();
+    let planned = [0, 1].map(|a| ti.refs.ante_at(a, sc.timing.tau).pos.vel);
+    let cases = [
+        ("narrower", -0.04, 0.0),
+        ("+1 cm y", 0.0, 0.01),
+        ("-1 cm y", 0.0, -0.01),
+    ];
+    let jobs: Vec<(usize, Variant)> = (0..cases.len())
+        .flat_map(|i| [Variant::TimeInvariantRs, Variant::RsNoIntermediate].map(|v| (i, v)))
+        .collect();
+    let out: Vec<RunResult> = jobs
+        .par_iter()
+        .map(|&(i, v)| {
+            let mut s = if v == Variant::TimeInvariantRs {
+                ti.clone()
+            } else {
+                clock.clone()
+            };
+            s.scene.box_width_error = cases[i].1;
+            s.scene.box_offset = Vector3::new(0.0, cases[i].2, 0.0);
+            run_with(&sc, &s, &opts("nominal", v)).unwrap()
+        })
+        .collect();
+    for (i, (name, _, _)) in cases.iter().enumerate() {
+        let (a, b) = (&out[2 * i], &out[2 * i + 1]);
+        let (ca, cb) = (first_contacts(a), first_contacts(b));
+        let err = |c: &[(f64, Vector3<f64>); 2], p: usize| (c[p].1 - planned[p]).norm();
+        for p in 0..2 {
+            println!(
+                "{name}, {}: first contact {:.3} s / {:.3} s, velocity error {:.2e} m/s (time-invariant-rs) / {:.2e} m/s (rs-no-intermediate); {} / {}",
+                ARMS[p], ca[p].0, cb[p].0, err(&ca, p), err(&cb, p),
+                a.summary.record.outcome, b.summary.record.outcome
+            );
+        }
+        assert_eq!(a.summary.record.outcome, Outcome::Lifted, "{name}");
+        if i == 0 {
+            for p in 0..2 {
+                assert!(ca[p].0 > sc.timing.tau + 0.03, "{name}: late");
+                assert_eq!(ca[p].0, cb[p].0, "{name}");
+                assert_eq!(ca[p].1, cb[p].1, "{name}");
+            }
+        } else {
+            // the pad that touches second
+            let late = if ca[0].0 > ca[1].0 { 0 } else { 1 };
+            assert!(ca[late].0 > ca[1 - late].0 + 0.02, "{name}");
+            assert!(err(&ca, late) < 3e-3, "{name}: {}", err(&ca, late));
+            assert!(err(&cb, late) > 3.0 * err(&ca, late) + 0.01, "{name}");
+        }
+    }
+}
+
+/// The phases sample the references off the control grid, where `References` evaluate the
+/// curves instead of the sample table: on the grid the table is the curves bit for bit, off it
+/// the two paths agree bit for bit (the same evaluation), and a run whose phases leave the
+/// grid (p4: the phases wait) is deterministic.
+#[test]
+fn off_grid_references_agree_with_the_curves_and_runs_are_deterministic() {
+    let sc = scenario();
+    let setup = setup(&sc);
+    let bare = setup.refs.clone().without_sample_table();
+    assert!(setup.refs.has_sample_table());
+    // on the grid: the plant's clock, t_{k+1} = t_k + Δt (the table's times)
+    let mut on_grid = 0.0;
+    for _ in 0..1330 {
+        on_grid += sc.timing.control_period;
+        for t in [on_grid, on_grid + 0.37e-3] {
+            for a in 0..2 {
+                let (x, y) = (setup.refs.ante_at(a, t), bare.ante_at(a, t));
+                assert_eq!(format!("{x:?}"), format!("{y:?}"), "{t}");
+            }
+            let (x, y) = (setup.refs.post_at(t), bare.post_at(t));
+            assert_eq!(format!("{x:?}"), format!("{y:?}"), "{t}");
+        }
+    }
+    let runs: Vec<RunResult> = (0..2)
+        .into_par_iter()
+        .map(|_| run_with(&sc, &setup, &opts("p4", Variant::TimeInvariantRs)).unwrap())
+        .collect();
+    let (a, b) = (&runs[0], &runs[1]);
+    assert_eq!(a.trace.n_rows(), b.trace.n_rows());
+    for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
+        if let (Some(ColumnData::F64(x)), Some(ColumnData::F64(y))) =
+            (a.trace.column(name), b.trace.column(name))
+        {
+            assert!(
+                x.iter()
+                    .map(|v| v.to_bits())
+                    .eq(y.iter().map(|v| v.to_bits())),
+                "{name}"
+            );
+        }
+    }
+    assert_eq!(
+        format!("{:?}", a.summary.record.metrics),
+        format!("{:?}", b.summary.record.metrics)
+    );
+}
