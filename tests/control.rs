@@ -756,6 +756,7 @@ fn variant_names_and_axes() {
         (Variant::Feedforward, Sw::ViaIntermediate),
         (Variant::QpRsInterim, Sw::ViaIntermediate),
         (Variant::BlendAtImpact, Sw::AtFirstImpact),
+        (Variant::TimeInvariantRs, Sw::ViaIntermediate),
     ];
     assert_eq!(axes.len(), Variant::ALL.len());
     for (v, sw) in axes {

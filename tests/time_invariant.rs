@@ -79,15 +79,15 @@ fn on_the_nominal_path_the_phases_are_the_clock() {
     let t = col(&r, "t");
     let dt = sc.timing.control_period;
     let mut worst = 0.0_f64;
-    for a in 0..2 {
+    for (a, arm) in ARMS.iter().enumerate() {
         let curve = setup.refs.ante[a].pos;
         let mut phase = Phase::new(curve, K_PHI, 0.05);
-        for k in 0..t.len() {
+        for (k, &tk) in t.iter().enumerate() {
             let c = curve.eval(phase.s());
-            let reference = vec3(&r, &format!("ref_{}_pos", ARMS[a]), k);
-            assert!((reference - c.pos).norm() < 1e-12, "{} {}", ARMS[a], t[k]);
-            worst = worst.max((phase.s() - t[k]).abs());
-            phase.step(&vec3(&r, &format!("{}_pos", ARMS[a]), k), dt);
+            let reference = vec3(&r, &format!("ref_{arm}_pos"), k);
+            assert!((reference - c.pos).norm() < 1e-12, "{arm} {tk}");
+            worst = worst.max((phase.s() - tk).abs());
+            phase.step(&vec3(&r, &format!("{arm}_pos"), k), dt);
         }
     }
     println!("largest |s_a - t| in free motion: {:.3e} s", worst);
@@ -257,4 +257,43 @@ fn off_grid_references_agree_with_the_curves_and_runs_are_deterministic() {
         format!("{:?}", a.summary.record.metrics),
         format!("{:?}", b.summary.record.metrics)
     );
+}
+
+/// What the phases cost a control step (printed for the controller's page): the two arms'
+/// rate laws and the ante-impact references at the phases off the control grid (the curves
+/// evaluated instead of the sample table), against the table's lookup on the grid.
+#[test]
+fn cost_of_the_phases_per_step() {
+    let sc = scenario();
+    let setup = Setup::new(&sc, false).unwrap();
+    let refs = &setup.refs;
+    let mut phases = [0, 1].map(|a| Phase::new(refs.ante[a].pos, K_PHI, 0.05));
+    let n = 100_000;
+    let x = [0, 1].map(|a| refs.ante_at(a, 0.5).pos.pos + Vector3::new(0.0, 0.0, 1e-3));
+    let mut sink = 0.0;
+    let start = std::time::Instant::now();
+    for k in 0..n {
+        for a in 0..2 {
+            phases[a].set(0.2 + 1e-5 * (k % 1000) as f64 + 0.37e-6);
+            sink += refs.ante_at(a, phases[a].s()).pos.pos.norm();
+            phases[a].step(&x[a], 1e-3);
+        }
+    }
+    let off_grid = start.elapsed().as_secs_f64() * 1e6 / n as f64;
+    let start = std::time::Instant::now();
+    let mut t = 0.0;
+    for k in 0..n {
+        if k % 1000 == 0 {
+            t = 0.0;
+        }
+        for a in 0..2 {
+            sink += refs.ante_at(a, t).pos.pos.norm();
+        }
+        t += sc.timing.control_period;
+    }
+    let on_grid = start.elapsed().as_secs_f64() * 1e6 / n as f64;
+    println!(
+        "per step: phases and references off the grid {off_grid:.2} us, table lookups {on_grid:.2} us ({sink:.1})"
+    );
+    assert!(off_grid.is_finite() && sink.is_finite());
 }

@@ -100,7 +100,7 @@ impl Phase {
             let e = c.pos - x;
             let g = e.dot(&c.vel);
             let dg = c.vel.norm_squared() + e.dot(&c.acc);
-            if !(dg > 0.0) {
+            if dg.is_nan() || dg <= 0.0 {
                 break;
             }
             let next = (s - g / dg).clamp(lo, hi);

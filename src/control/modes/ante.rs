@@ -103,8 +103,8 @@ impl AnteMode {
             },
             Feedback::PositionOnly => TaskGains { kd: 0.0, ..x },
         };
-        for a in 0..2 {
-            let r = refs.ante_at(a, t[a]);
+        for (a, &ta) in t.iter().enumerate() {
+            let r = refs.ante_at(a, ta);
             self.pos[a].reference = r.pos;
             self.ori[a].reference = r.ori;
             self.dir[a].reference = r.dir;
