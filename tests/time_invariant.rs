@@ -6,11 +6,18 @@
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
-use refspread::control::{AnteFamily, Variant};
+use refspread::control::modes::StepTiming;
+use refspread::control::qp::QpReport;
+use refspread::control::strategies::time_invariant_rs::TimeInvariantRs;
+use refspread::control::{
+    AnteFamily, Controller, ControllerEntry, ControllerStrategy, SwitchPolicy, Variant,
+};
+use refspread::interface::{SensorReading, TorqueCommand};
 use refspread::outcome::Outcome;
 use refspread::scenario::Scenario;
-use refspread::sim::{run_with, RunOptions, RunResult, Setup};
+use refspread::sim::{run_controller, run_with, RunOptions, RunResult, Setup};
 use refspread::trace::ColumnData;
+use refspread::trajectory::reference::PostSample;
 use refspread::trajectory::Phase;
 
 const ARMS: [&str; 2] = ["kuka1", "kuka2"];
@@ -353,5 +360,87 @@ fn the_box_phase_starts_at_the_calibrated_state_whatever_the_impact_timing() {
             assert!((s_b - cal.t_state).abs() < 3.5e-3, "{name}: {s_b}");
         }
         assert_eq!(r.summary.record.outcome, Outcome::Lifted, "{name}");
+    }
+}
+
+/// The controller's strategy reading a clock 50 ms behind the plant's (the shell, its
+/// switching and its telemetry keep the plant's clock).
+struct ClockOffset(TimeInvariantRs);
+
+fn offset(s: &SensorReading) -> SensorReading {
+    SensorReading {
+        t: s.t - 0.05,
+        ..*s
+    }
+}
+
+impl ControllerStrategy for ClockOffset {
+    fn ante_step(
+        &mut self,
+        ctl: &mut Controller,
+        s: &SensorReading,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        self.0.ante_step(ctl, &offset(s), timing)
+    }
+
+    fn intermediate_step(
+        &mut self,
+        ctl: &mut Controller,
+        s: &SensorReading,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        self.0.intermediate_step(ctl, &offset(s), timing)
+    }
+
+    fn post_step_references(
+        &mut self,
+        ctl: &mut Controller,
+        s: &SensorReading,
+    ) -> (PostSample, f64) {
+        self.0.post_step_references(ctl, &offset(s))
+    }
+}
+
+static CLOCK_OFFSET: ControllerEntry = ControllerEntry {
+    name: "time-invariant-rs-clock-offset",
+    summary: "time-invariant-rs reading a clock 50 ms behind the plant's.",
+    source: "tests/time_invariant.rs",
+    doc: "docs/controllers/time-invariant-rs.md",
+    colour: (240, 0, 240),
+    switch: SwitchPolicy::ViaIntermediate,
+    ante: AnteFamily::TimeInvariant,
+    default_set: false,
+    build: || Box::new(ClockOffset(TimeInvariantRs::default())),
+};
+
+/// Design test 2, time invariance: with the strategy's clock 50 ms behind, a run's commands
+/// and trace are unchanged bit for bit, from the nominal start (phases on the clock) and from
+/// p4 (phases 99 ms behind it): the ante-impact mode reads only the phases and the measured
+/// state, the interim mode only t − t₁, the post-impact mode only the box phase.
+#[test]
+fn the_strategy_reads_no_clock() {
+    let sc = scenario();
+    let setup = setup(&sc);
+    for c in ["nominal", "p4"] {
+        let o = opts(c, Variant::TimeInvariantRs);
+        let (a, b) = rayon::join(
+            || run_with(&sc, &setup, &o).unwrap(),
+            || run_controller(&sc, &setup, &o, &CLOCK_OFFSET).unwrap(),
+        );
+        assert_eq!(a.summary.record.outcome, Outcome::Lifted, "{c}");
+        assert_eq!(a.trace.n_rows(), b.trace.n_rows(), "{c}");
+        for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
+            let same = match (a.trace.column(name), b.trace.column(name)) {
+                (Some(ColumnData::F64(x)), Some(ColumnData::F64(y))) => x
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .eq(y.iter().map(|v| v.to_bits())),
+                (Some(ColumnData::U32(x)), Some(ColumnData::U32(y))) => x == y,
+                (Some(ColumnData::Str(x)), Some(ColumnData::Str(y))) => x == y,
+                _ => false,
+            };
+            assert!(same, "{c}: {name}");
+        }
     }
 }
