@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use refspread::control::modes::StepTiming;
 use refspread::control::qp::QpReport;
-use refspread::control::strategies::time_invariant_rs::TimeInvariantRs;
+use refspread::control::strategies::time_invariant_rs::{PhaseLaw, TimeInvariantRs};
 use refspread::control::{
     AnteFamily, Controller, ControllerEntry, ControllerStrategy, SwitchPolicy, Variant,
 };
@@ -441,6 +441,63 @@ fn the_strategy_reads_no_clock() {
                 _ => false,
             };
             assert!(same, "{c}: {name}");
+        }
+    }
+}
+
+/// The ablation of the design's choice 1: the phase as the closest point of the pad on its
+/// path (purely state-dependent), through a test-built `ControllerEntry`.
+static CLOSEST_POINT: ControllerEntry = ControllerEntry {
+    name: "time-invariant-rs-closest-point",
+    summary: "time-invariant-rs with the phase at the pad's closest point on its path.",
+    source: "tests/time_invariant.rs",
+    doc: "docs/controllers/time-invariant-rs.md",
+    colour: (240, 0, 240),
+    switch: SwitchPolicy::ViaIntermediate,
+    ante: AnteFamily::TimeInvariant,
+    default_set: false,
+    build: || Box::new(TimeInvariantRs::with_phase_law(PhaseLaw::ClosestPoint)),
+};
+
+/// What the purely state-dependent phase does from the nominal start and appendix C
+/// (measured): it runs ahead wherever the pad leads its reference or starts ahead along its
+/// path — from the nominal start the impact comes 24 ms early, from p1–p3, whose pads start
+/// far along their paths, 268–535 ms early with the pads up to 31 cm off their references
+/// (p1 at the torque limits), lifted; from p4–p6, whose pads start behind, it waits longer
+/// than the virtual time (impact 184–345 ms late) and the box is not at its end pose by 2.0 s
+/// (`off_target`). The design's virtual time keeps nominal and p1–p3 on the thesis's timing.
+#[test]
+fn closest_point_phase_ablation() {
+    let sc = scenario();
+    let setup = setup(&sc);
+    let configs = sc.config_names();
+    let out: Vec<RunResult> = configs
+        .par_iter()
+        .map(|c| {
+            run_controller(
+                &sc,
+                &setup,
+                &opts(c, Variant::TimeInvariantRs),
+                &CLOSEST_POINT,
+            )
+            .unwrap()
+        })
+        .collect();
+    for (c, r) in configs.iter().zip(&out) {
+        let m = &r.summary.record.metrics;
+        println!(
+            "closest-point {c}: {} t1 {:.3} s, spread {:.3} s, peak pad error before the impact {:.1} mm, peak |tau|/max {:.3}, final box error {:.2e} m",
+            r.summary.record.outcome, m.t_first_impact, m.impact_spread, m.peak_pos_err_ante * 1e3, m.peak_tau_ratio, m.final_box_pos_err
+        );
+        let (tau, outcome) = (sc.timing.tau, r.summary.record.outcome);
+        assert_eq!(r.summary.record.qp.failures, 0, "{c}");
+        match c.as_str() {
+            "nominal" => assert!(m.t_first_impact < tau - 0.01 && outcome == Outcome::Lifted),
+            "p1" | "p2" | "p3" => {
+                assert!(m.t_first_impact < tau - 0.2 && outcome == Outcome::Lifted, "{c}");
+                assert!(m.peak_pos_err_ante > 0.05, "{c}");
+            }
+            _ => assert!(m.t_first_impact > tau + 0.15 && outcome == Outcome::OffTarget, "{c}"),
         }
     }
 }

@@ -27,6 +27,18 @@ pub const PHASE_RATE_GAIN: f64 = 200.0 / 28.3;
 /// The rate law's velocity floor v_min (m/s).
 pub const V_MIN: f64 = 0.05;
 
+/// How the arms' phases evolve in the ante-impact mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PhaseLaw {
+    /// The rate law of [`Phase::step`]: a virtual time that waits for a pad that lags (the
+    /// controller's).
+    #[default]
+    VirtualTime,
+    /// The closest point of the pad's measured position on its path ([`Phase::closest`]), a
+    /// purely state-dependent phase (an ablation).
+    ClosestPoint,
+}
+
 /// The controller's state: the arms' phases, the impact time and phases the interim signal
 /// runs from, and the box phase.
 #[derive(Clone, Debug)]
@@ -35,6 +47,8 @@ pub struct TimeInvariantRs {
     pub phase_rate_gain: f64,
     /// v_min (m/s).
     pub v_min: f64,
+    /// How the arms' phases evolve in the ante-impact mode.
+    pub phase_law: PhaseLaw,
     /// The arms' phases on their ante-impact pad-position curves (built at the first step).
     arms: Option<[Phase; 2]>,
     /// The first detected impact t₁ and the arms' phases then, s_a(t₁⁻).
@@ -48,6 +62,7 @@ impl Default for TimeInvariantRs {
         TimeInvariantRs {
             phase_rate_gain: PHASE_RATE_GAIN,
             v_min: V_MIN,
+            phase_law: PhaseLaw::VirtualTime,
             arms: None,
             impact: None,
             box_phase: None,
@@ -61,6 +76,15 @@ pub fn build() -> Box<dyn ControllerStrategy> {
 }
 
 impl TimeInvariantRs {
+    /// The controller with the ante-impact phases evolving by `law` (the rest at its
+    /// defaults).
+    pub fn with_phase_law(law: PhaseLaw) -> TimeInvariantRs {
+        TimeInvariantRs {
+            phase_law: law,
+            ..TimeInvariantRs::default()
+        }
+    }
+
     /// The arms' phases (s_a of the ante-impact mode; σ_a from the first impact on).
     pub fn phases(&self) -> Option<[f64; 2]> {
         self.arms.map(|p| p.map(|x| x.s()))
@@ -111,9 +135,18 @@ impl ControllerStrategy for TimeInvariantRs {
         let out = ctl.ante_on_measured_at(s, times, Feedback::Pd, timing);
         let dt = ctl.settings().timing.control_period;
         let pads = [0, 1].map(|a| ctl.telemetry()[a].pos);
+        let law = self.phase_law;
         let arms = self.arms(ctl);
-        for a in 0..2 {
-            arms[a].step(&pads[a], dt);
+        for (phase, pad) in arms.iter_mut().zip(&pads) {
+            match law {
+                PhaseLaw::VirtualTime => {
+                    phase.step(pad, dt);
+                }
+                PhaseLaw::ClosestPoint => {
+                    let s = phase.closest(pad, dt);
+                    phase.set(s);
+                }
+            }
         }
         out
     }
