@@ -494,10 +494,16 @@ fn closest_point_phase_ablation() {
         match c.as_str() {
             "nominal" => assert!(m.t_first_impact < tau - 0.01 && outcome == Outcome::Lifted),
             "p1" | "p2" | "p3" => {
-                assert!(m.t_first_impact < tau - 0.2 && outcome == Outcome::Lifted, "{c}");
+                assert!(
+                    m.t_first_impact < tau - 0.2 && outcome == Outcome::Lifted,
+                    "{c}"
+                );
                 assert!(m.peak_pos_err_ante > 0.05, "{c}");
             }
-            _ => assert!(m.t_first_impact > tau + 0.15 && outcome == Outcome::OffTarget, "{c}"),
+            _ => assert!(
+                m.t_first_impact > tau + 0.15 && outcome == Outcome::OffTarget,
+                "{c}"
+            ),
         }
     }
 }
