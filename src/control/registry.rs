@@ -37,6 +37,9 @@ pub enum AnteFamily {
     Thesis,
     /// The ante-impact QP with the jump bounds of `jump-aware-qp` (Wang & Kheddar, IJRR 2023).
     JumpAware,
+    /// The thesis's ante-impact QP with each arm's references at its phase, a controller state
+    /// that follows the pad instead of the clock (`time-invariant-rs`).
+    TimeInvariant,
 }
 
 impl AnteFamily {
@@ -216,6 +219,17 @@ controllers! {
         ante: AnteFamily::JumpAware,
         default_set: false,
         build: strategies::jump_aware::build,
+    }
+    TimeInvariantRs {
+        name: "time-invariant-rs",
+        summary: "Time-invariant reference spreading: references indexed by phases that follow the pads and the box instead of the clock; interim mode: position feedback on the ante-impact reference run on from each arm's phase at the impact, until full surface contact.",
+        source: "van Steen, van de Wouw, Saccon, arXiv 2206.04852; arXiv 2411.09870",
+        doc: "docs/controllers/time-invariant-rs.md",
+        colour: (240, 0, 240),
+        switch: SwitchPolicy::ViaIntermediate,
+        ante: AnteFamily::TimeInvariant,
+        default_set: false,
+        build: strategies::time_invariant_rs::build,
     }
 }
 

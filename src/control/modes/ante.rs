@@ -114,6 +114,12 @@ impl AnteMode {
 
     /// The tasks' references at t and their gains.
     pub fn set_references(&mut self, refs: &References, t: f64, feedback: Feedback) {
+        self.set_references_at(refs, [t, t], feedback);
+    }
+
+    /// The tasks' references of arm a at its own time `t[a]` (a phase, for a time-invariant
+    /// reference) and their gains.
+    pub fn set_references_at(&mut self, refs: &References, t: [f64; 2], feedback: Feedback) {
         let g = &self.gains;
         let strip = |x: TaskGains| match feedback {
             Feedback::Pd => x,
@@ -124,8 +130,8 @@ impl AnteMode {
             },
             Feedback::PositionOnly => TaskGains { kd: 0.0, ..x },
         };
-        for a in 0..2 {
-            let r = refs.ante_at(a, t);
+        for (a, &ta) in t.iter().enumerate() {
+            let r = refs.ante_at(a, ta);
             self.pos[a].reference = r.pos;
             self.ori[a].reference = r.ori;
             self.dir[a].reference = r.dir;
