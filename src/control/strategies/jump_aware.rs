@@ -338,7 +338,7 @@ impl ControllerStrategy for JumpAware {
         timing.model_us += start.elapsed().as_secs_f64() * 1e6;
         let Some(pred) = pred else {
             // a singular map (not met on the bench): the thesis's step, counted as relaxed
-            let out = ctl.ante_step(s.t, Feedback::Pd, timing);
+            let out = ctl.ante_step([s.t, s.t], Feedback::Pd, timing);
             self.record(s.t, None, true, QpStatus::SetupFailed, &ctl.ante.ddq);
             return out;
         };
@@ -364,7 +364,7 @@ impl ControllerStrategy for JumpAware {
             return (cmd, report);
         }
         // infeasible with the bounds: the thesis's ante-impact QP, counted (no silent slack)
-        let (cmd, mut relaxed) = ctl.ante_step(s.t, Feedback::Pd, timing);
+        let (cmd, mut relaxed) = ctl.ante_step([s.t, s.t], Feedback::Pd, timing);
         relaxed.solve_us += report.solve_us;
         relaxed.iterations += report.iterations;
         self.record(s.t, Some(&pred), true, report.status, &ctl.ante.ddq);
