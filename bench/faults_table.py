@@ -2,7 +2,10 @@
 """The fault study's table of docs/results.md from a sweep of studies/faults/.
 
     refspread sweep studies/faults/ --out results/faults
-    python3 bench/faults_table.py results/faults
+    python3 bench/faults_table.py results/faults [more sweep folders ...]
+
+Several folders (e.g. the same files swept for further controllers) are read as one table: a
+run's seeds come from its file and seed index, so runs of the same file pair across folders.
 
 One row per fault file: its swept field, and at each non-zero level the lifted runs of 16 per
 variant (in the order of the files' `variants`), then partial-open-loop's median peak
@@ -12,11 +15,14 @@ import sys
 
 import polars as pl
 
-runs = pl.read_parquet(f"{sys.argv[1]}/runs.parquet")
+runs = pl.concat(
+    [pl.read_parquet(f"{d}/runs.parquet") for d in sys.argv[1:]], how="diagonal_relaxed"
+)
 variants = list(dict.fromkeys(runs["variant"].to_list()))
 short = {
     "open-loop": "OL", "partial-open-loop": "POL", "no-rs": "no-rs", "rs-no-intermediate": "RSNI",
     "feedforward": "FF", "qp-rs-interim": "QPRSI", "blend-at-impact": "BAI",
+    "jump-aware-qp": "JAQ", "time-invariant-rs": "TIRS",
 }
 names = " / ".join(short.get(v, v) for v in variants)
 print(f"| fault (`studies/faults/`) | level: lifted of 16, {names} | partial-open-loop median peak \\|τ\\|/τ_max at those levels |")

@@ -54,9 +54,9 @@ fn shipped_scenarios_validate() {
         ]
     );
     let map = ScenarioFile::load(&root().join("studies/robustness-map.toml")).unwrap();
-    assert_eq!((map.points.len(), map.run_count()), (420, 15120));
+    assert_eq!((map.points.len(), map.run_count()), (420, 20160));
     // the controllers' comparison: two shipped studies with every controller of the registry
-    for (f, points, runs) in [("perturbations", 1, 800), ("impact-timing", 45, 360)] {
+    for (f, points, runs) in [("perturbations", 1, 900), ("impact-timing", 45, 405)] {
         let sf = ScenarioFile::load(&root().join(format!("studies/controllers/{f}.toml")))
             .unwrap_or_else(|e| panic!("{e:#}"));
         assert_eq!((sf.points.len(), sf.run_count()), (points, runs), "{f}");
@@ -77,7 +77,7 @@ fn shipped_scenarios_validate() {
         let sf = ScenarioFile::load(&f).unwrap_or_else(|e| panic!("{e:#}"));
         assert_eq!(
             (sf.points.len(), sf.run_count()),
-            (4, 384),
+            (4, 512),
             "{}",
             f.display()
         );
