@@ -47,8 +47,8 @@ pub fn variant_color(variant: &str) -> RGBColor {
 }
 
 /// Every controller's marker shape by name, the same in every figure like its colour: the
-/// registry's row order over [`Marker::ALL`] (seven shapes for seven rows), then the planned
-/// controllers', then a circle.
+/// registry's row order over [`Marker::ALL`] (nine shapes for the nine rows; a test keeps one
+/// shape per row), then the planned controllers', then a circle.
 pub fn variant_marker(variant: &str) -> Marker {
     let i = variant_colors()
         .iter()
@@ -116,7 +116,10 @@ pub fn outcome_legend(present: &[Option<Outcome>]) -> Vec<LegendEntry> {
 
 #[cfg(test)]
 mod tests {
-    use super::{outcome_color, variant_color, variant_colors, PLANNED_COLORS, UNKNOWN_VARIANT};
+    use super::{
+        outcome_color, variant_color, variant_colors, variant_marker, PLANNED_COLORS,
+        UNKNOWN_VARIANT,
+    };
     use crate::control::Variant;
     use crate::outcome::{Outcome, OutcomeClass};
     use plotters::style::RGBColor;
@@ -170,6 +173,18 @@ mod tests {
             }
         }
         assert_eq!(variant_color("not-a-controller"), UNKNOWN_VARIANT);
+    }
+
+    /// Every controller of the registry has a marker shape of its own (so two controllers of
+    /// similar hue still differ in every scatter).
+    #[test]
+    fn every_controller_has_its_own_marker() {
+        let names: Vec<&str> = Variant::ALL.iter().map(|v| v.as_str()).collect();
+        for (i, a) in names.iter().enumerate() {
+            for b in &names[i + 1..] {
+                assert_ne!(variant_marker(a), variant_marker(b), "{a} and {b}");
+            }
+        }
     }
 
     /// Success: green is the largest channel; software failure: grey (r = g = b); task

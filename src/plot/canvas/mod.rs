@@ -192,11 +192,13 @@ pub enum Marker {
     Cross,
     TriangleDown,
     Plus,
+    Star,
+    TriangleRight,
 }
 
 impl Marker {
     /// One shape per index (variants).
-    pub const ALL: [Marker; 7] = [
+    pub const ALL: [Marker; 9] = [
         Marker::Circle,
         Marker::Square,
         Marker::Triangle,
@@ -204,6 +206,8 @@ impl Marker {
         Marker::Cross,
         Marker::TriangleDown,
         Marker::Plus,
+        Marker::Star,
+        Marker::TriangleRight,
     ];
 }
 

@@ -220,10 +220,16 @@ where
             area.draw(&(e() + Rectangle::new(rect, fill))).map_err(pe)?;
             area.draw(&(e() + Rectangle::new(rect, edge))).map_err(pe)?;
         }
-        Marker::Triangle | Marker::Diamond | Marker::TriangleDown => {
+        Marker::Triangle
+        | Marker::Diamond
+        | Marker::TriangleDown
+        | Marker::TriangleRight
+        | Marker::Star => {
             let pts = match m {
                 Marker::Triangle => vec![(0, -r - 1), (r, r - 2), (-r, r - 2)],
                 Marker::TriangleDown => vec![(0, r + 1), (r, -r + 2), (-r, -r + 2)],
+                Marker::TriangleRight => vec![(r + 1, 0), (-r + 2, -r), (-r + 2, r)],
+                Marker::Star => star_points(r + 2),
                 _ => vec![(0, -r - 1), (r, 0), (0, r + 1), (-r, 0)],
             };
             area.draw(&(e() + Polygon::new(pts.clone(), fill)))
@@ -249,6 +255,24 @@ where
         }
     }
     Ok(())
+}
+
+/// A five-pointed star's corners (outer radius `r`, inner 0.45 r), first point up, in pixels.
+fn star_points(r: i32) -> Vec<(i32, i32)> {
+    (0..10)
+        .map(|k| {
+            let rad = if k % 2 == 0 {
+                r as f64
+            } else {
+                0.45 * r as f64
+            };
+            let a = std::f64::consts::PI * (k as f64 / 5.0 - 0.5);
+            (
+                (rad * a.cos()).round() as i32,
+                (rad * a.sin()).round() as i32,
+            )
+        })
+        .collect()
 }
 
 /// A dashed horizontal line across the plot, its label at the right end.
