@@ -55,7 +55,7 @@ use detect::ContactCriteria;
 use modes::ante::AnteMode;
 use modes::intermediate::IntermediateMode;
 use modes::post::PostMode;
-use modes::timed_update;
+use modes::{timed_kinematics, timed_update};
 use qp::{QpConfig, QpReport};
 
 /// A controller's options: its variant (the registry row) and the settings of [`settings`].
@@ -230,6 +230,9 @@ pub struct Controller {
     /// What it does from the first impact on (taken out while it runs a step: `None` only
     /// then).
     strategy: Option<Box<dyn ControllerStrategy>>,
+    /// Whether the last step measured the arms ([`Controller::measure_arms`]) at the reading
+    /// it acted on (`prev`).
+    measured: bool,
 }
 
 impl Controller {
@@ -270,6 +273,7 @@ impl Controller {
             blend: None,
             policy: entry.switch,
             strategy: Some((entry.build)()),
+            measured: false,
         }
     }
 
@@ -335,7 +339,7 @@ impl Controller {
         self.blend = Some((s.t, self.last));
         self.mode = Mode::Post;
         self.events.t_enter_post = Some(s.t);
-        self.post.enter(&self.model, s, &self.settings);
+        self.post.enter(s, &self.settings);
     }
 
     /// The model workspace at the measured joint state (timed).
@@ -343,9 +347,18 @@ impl Controller {
         timed_update(&self.model, &mut self.data, &s.q, &s.dq, timing);
     }
 
+    /// The kinematics (FK, velocities) of the workspace at the measured joint state (timed):
+    /// for the telemetry of a step whose QP ran on another state. M, h and G keep older values
+    /// until the next [`Controller::update_measured`], which every mode runs before it reads
+    /// them.
+    fn measure_kinematics(&mut self, s: &SensorReading, timing: &mut StepTiming) {
+        timed_kinematics(&self.model, &mut self.data, &s.q, &s.dq, timing);
+    }
+
     /// One control step: sensor reading in, joint torques (and what the step did) out.
     pub fn step(&mut self, s: &SensorReading) -> StepOutput {
         let mut timing = StepTiming::default();
+        self.measured = false;
         self.switch_modes(s);
         let (mut command, qp) = match self.mode {
             Mode::Ante => {
@@ -482,6 +495,7 @@ impl Controller {
             let arm = &self.model.arms[a];
             self.telemetry.arms[a].measure(arm, &self.data.arms[a], &self.refs.u_body[a]);
         }
+        self.measured = true;
     }
 
     /// Telemetry of an ante-impact QP step: measured arms against the ante references.
@@ -540,6 +554,21 @@ impl Controller {
 
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The last step's measured task quantities of both arms, if that step measured them at
+    /// the joint state (`q`, `dq`) bit for bit (the reading it acted on was that state: not so
+    /// behind a noisy or delayed sensor).
+    pub fn telemetry_at(&self, q: &[VecJ; 2], dq: &[VecJ; 2]) -> Option<&[ArmTelemetry; 2]> {
+        let same = |x: &[VecJ; 2], y: &[VecJ; 2]| {
+            x.iter().zip(y).all(|(u, v)| {
+                u.iter()
+                    .zip(v.iter())
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            })
+        };
+        (self.measured && same(&self.prev.0, q) && same(&self.prev.1, dq))
+            .then_some(&self.telemetry.arms)
     }
 
     pub fn references(&self) -> &References {

@@ -64,4 +64,13 @@ impl Model {
             self.arms[a].update(&mut d.arms[a], &q[a], &dq[a]);
         }
     }
+
+    /// FK and velocities of both arms only (the first part of [`Model::update`], to the same
+    /// bits): enough for poses, velocities and J̇q̇; M, h and G are left as they were.
+    pub fn update_kinematics(&self, d: &mut Data, q: &[VecJ; 2], dq: &[VecJ; 2]) {
+        for a in 0..2 {
+            self.arms[a].forward_kinematics(&mut d.arms[a], &q[a]);
+            self.arms[a].forward_velocity(&mut d.arms[a], &dq[a]);
+        }
+    }
 }

@@ -212,24 +212,42 @@ pub struct PadBoxMotion {
 
 /// [`PadBoxMotion`] at a reading.
 pub fn pad_box_motion(model: &crate::model::Model, s: &SensorReading) -> PadBoxMotion {
-    let mut out = PadBoxMotion {
-        pad_angvel: [Vector3::zeros(); 2],
-        angvel: 0.0,
-        vel: 0.0,
-    };
-    for a in 0..2 {
+    let pads = [0, 1].map(|a| {
         let arm = &model.arms[a];
         let mut d = crate::model::ArmData::default();
         arm.forward_kinematics(&mut d, &s.q[a]);
         arm.forward_velocity(&mut d, &s.dq[a]);
         let pad = arm.pad_pose(&d);
         let v = arm.point_velocity(&d, crate::model::PAD_LINK, &pad.p);
-        let w_pad = Vector3::new(v[3], v[4], v[5]);
-        let v_pad = Vector3::new(v[0], v[1], v[2]);
-        let v_box = s.box_linvel + s.box_angvel.cross(&(pad.p - s.box_pose.p));
-        out.pad_angvel[a] = w_pad;
-        out.angvel = out.angvel.max((w_pad - s.box_angvel).norm());
-        out.vel = out.vel.max((v_pad - v_box).norm());
+        PadMotion {
+            pos: pad.p,
+            vel: Vector3::new(v[0], v[1], v[2]),
+            angvel: Vector3::new(v[3], v[4], v[5]),
+        }
+    });
+    pad_box_motion_of(&pads, s)
+}
+
+/// A pad centre's position, velocity and the pad's angular velocity (world).
+#[derive(Clone, Copy, Debug)]
+pub struct PadMotion {
+    pub pos: Vector3<f64>,
+    pub vel: Vector3<f64>,
+    pub angvel: Vector3<f64>,
+}
+
+/// [`PadBoxMotion`] of the pads' motion `pads` against the box of the reading `s`.
+pub fn pad_box_motion_of(pads: &[PadMotion; 2], s: &SensorReading) -> PadBoxMotion {
+    let mut out = PadBoxMotion {
+        pad_angvel: [Vector3::zeros(); 2],
+        angvel: 0.0,
+        vel: 0.0,
+    };
+    for (a, p) in pads.iter().enumerate() {
+        let v_box = s.box_linvel + s.box_angvel.cross(&(p.pos - s.box_pose.p));
+        out.pad_angvel[a] = p.angvel;
+        out.angvel = out.angvel.max((p.angvel - s.box_angvel).norm());
+        out.vel = out.vel.max((p.vel - v_box).norm());
     }
     out
 }

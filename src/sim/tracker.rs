@@ -5,8 +5,9 @@
 
 use super::drive::{Flow, Observer};
 use super::metrics::{
-    fmax, impact_complete, pad_box_motion, LiftMetrics, PadBoxMotion, FEASIBILITY_WINDOW,
-    LATE_WINDOW, PEAKING_LEAD, PEAKING_TAIL, POST_ENTRY_WINDOW, SATURATION, SUSTAIN_WINDOW,
+    fmax, impact_complete, pad_box_motion, pad_box_motion_of, LiftMetrics, PadBoxMotion, PadMotion,
+    FEASIBILITY_WINDOW, LATE_WINDOW, PEAKING_LEAD, PEAKING_TAIL, POST_ENTRY_WINDOW, SATURATION,
+    SUSTAIN_WINDOW,
 };
 use crate::control::detect::ContactCriteria;
 use crate::control::{Controller, StepOutput, Timing};
@@ -366,7 +367,18 @@ impl LiftTracker {
             angvel: ang,
             vel: lin,
             ..
-        } = pad_box_motion(ctrl.model(), s);
+        } = match ctrl.telemetry_at(&s.q, &s.dq) {
+            // the controller evaluated the pads at this very state this step (the same FK)
+            Some(tm) => pad_box_motion_of(
+                &tm.map(|t| PadMotion {
+                    pos: t.pos,
+                    vel: t.vel,
+                    angvel: t.angvel,
+                }),
+                s,
+            ),
+            None => pad_box_motion(ctrl.model(), s),
+        };
         if since <= FEASIBILITY_WINDOW + half {
             m.post_impact_relative_angvel = m.post_impact_relative_angvel.max(ang);
             m.post_impact_relative_vel = m.post_impact_relative_vel.max(lin);

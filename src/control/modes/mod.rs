@@ -9,7 +9,8 @@ pub mod post;
 use crate::model::{Data, Model, VecJ};
 
 /// Wall time of parts of one controller step (µs): the model updates (M, h, G, Jacobians,
-/// J̇q̇; two in the open-loop intermediate mode) and the QP assembly.
+/// J̇q̇; in the open-loop and partial-open-loop intermediate modes the update at the QP's state
+/// and the kinematics at the measured one) and the QP assembly.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepTiming {
     pub model_us: f64,
@@ -26,5 +27,19 @@ pub(crate) fn timed_update(
 ) {
     let start = std::time::Instant::now();
     model.update(data, q, dq);
+    timing.model_us += start.elapsed().as_secs_f64() * 1e6;
+}
+
+/// `model.update_kinematics` (FK and velocities only) with its wall time added to
+/// `timing.model_us`.
+pub(crate) fn timed_kinematics(
+    model: &Model,
+    data: &mut Data,
+    q: &[VecJ; 2],
+    dq: &[VecJ; 2],
+    timing: &mut StepTiming,
+) {
+    let start = std::time::Instant::now();
+    model.update_kinematics(data, q, dq);
     timing.model_us += start.elapsed().as_secs_f64() * 1e6;
 }

@@ -15,7 +15,7 @@ use crate::control::tasks::{
 use crate::control::telemetry::BoxTelemetry;
 use crate::control::ControllerSettings;
 use crate::interface::{SensorReading, TorqueCommand};
-use crate::model::{ArmData, Data, Model, Pose, VecJ, NJ};
+use crate::model::{Data, Model, Pose, VecJ, NJ};
 use crate::trajectory::reference::{PostSample, References};
 use crate::trajectory::{R3Sample, So3Sample};
 use nalgebra::{Matrix3, Vector3};
@@ -38,6 +38,9 @@ pub struct PostMode {
     /// Pad poses in the box frame held by the contact constraints (captured when the pad
     /// joined I_C).
     rel_ref: [Pose; 2],
+    /// Set by [`PostMode::enter`]: the next [`PostMode::update`] (the entry step's) captures
+    /// `rel_ref` of both pads.
+    capture_pending: bool,
     /// One QP per contact set (index `in_set[0] + 2 in_set[1]`; built on first use): a pad in
     /// I_C has its 6 contact rows, a pad outside has λ = 0.
     qps: [Option<Qp>; 4],
@@ -128,21 +131,21 @@ impl PostMode {
             frame: PostFrame::default(),
             in_set: [false; 2],
             rel_ref: [Pose::IDENTITY; 2],
+            capture_pending: false,
             qps: [None, None, None, None],
             qp_config: settings.qp.clone(),
         }
     }
 
-    /// Starts the contact set I_C with the pads in sensed contact and captures the pad poses
-    /// in the box frame that the contact constraints hold.
-    pub fn enter(&mut self, model: &Model, s: &SensorReading, settings: &ControllerSettings) {
-        let inv = s.box_pose.inverse();
+    /// Starts the contact set I_C with the pads in sensed contact; the pad poses in the box
+    /// frame that the contact constraints hold are captured by the entry step's
+    /// [`PostMode::update`], from the workspace at the same measured state (no kinematics of
+    /// its own).
+    pub fn enter(&mut self, s: &SensorReading, settings: &ControllerSettings) {
         for a in 0..2 {
-            let mut d = ArmData::default();
-            model.arms[a].forward_kinematics(&mut d, &s.q[a]);
-            self.rel_ref[a] = inv.compose(&model.arms[a].pad_pose(&d));
             self.in_set[a] = settings.contact.in_contact(&s.pads[a]);
         }
+        self.capture_pending = true;
     }
 
     /// The force task's normal-force target per pad (eq 3.81; `post.squeeze` unless a
@@ -167,6 +170,12 @@ impl PostMode {
         refs: &References,
         settings: &ControllerSettings,
     ) {
+        if std::mem::take(&mut self.capture_pending) {
+            let inv = s.box_pose.inverse();
+            for a in 0..2 {
+                self.rel_ref[a] = inv.compose(&model.arms[a].pad_pose(&data.arms[a]));
+            }
+        }
         for a in 0..2 {
             if !self.in_set[a] && settings.contact.in_contact(&s.pads[a]) {
                 self.in_set[a] = true;

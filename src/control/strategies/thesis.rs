@@ -51,8 +51,9 @@ impl ControllerStrategy for ThesisStrategy {
         let fed_back = intermediate_feedback(&ctl.model, &ctl.ante, &im.data_ref, source);
         ctl.telemetry.feedback.pads = fed_back;
         im.integrate(&ctl.ante.ddq, ctl.settings.timing.control_period);
-        // telemetry shows the measured arm
-        ctl.update_measured(s, timing);
+        // telemetry shows the measured arm: its pad poses and velocities need the kinematics
+        // only (the measured workspace's M, h and G are not read before the next full update)
+        ctl.measure_kinematics(s, timing);
         ctl.ante_telemetry();
         out
     }
