@@ -287,6 +287,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         progress: true,
         stop_after_chunks: None,
         command_line: std::env::args().collect(),
+        share_prefix: crate::sim::shared_prefix_enabled(),
     };
     let s = match sweep::run_sweep(&plan, runner.as_ref(), &opts) {
         Ok(s) => s,

@@ -228,6 +228,8 @@ pub struct Controller {
     blend: Option<(f64, TorqueCommand)>,
     /// When the controller leaves the ante-impact mode (its registry row's).
     policy: SwitchPolicy,
+    /// Its row's ante-impact family.
+    family: AnteFamily,
     /// What it does from the first impact on (taken out while it runs a step: `None` only
     /// then).
     strategy: Option<Box<dyn ControllerStrategy>>,
@@ -273,8 +275,66 @@ impl Controller {
             last: TorqueCommand::default(),
             blend: None,
             policy: entry.switch,
+            family: entry.ante,
             strategy: Some((entry.build)()),
             measured: false,
+        }
+    }
+
+    /// This controller, still in the ante-impact mode, as the controller of another registry
+    /// row of its ante-impact family would be at the same point (labelled `variant`): the same
+    /// state, that row's switch policy and a new strategy of that row. Exact because up to the
+    /// first switch the rows of one family command the same from the same readings, and a
+    /// strategy that is [`ControllerStrategy::ante_stateless`] has no state of its own by then.
+    /// `None` when that does not hold (another family, a strategy with ante-impact state, the
+    /// ante-impact mode already left) or when a QP holds a Clarabel solver (its state is not
+    /// copied).
+    pub fn fork(&self, entry: &ControllerEntry, variant: Variant) -> Option<Controller> {
+        let strategy = (entry.build)();
+        let stateless = |s: &dyn ControllerStrategy| s.ante_stateless();
+        if self.mode != Mode::Ante
+            || self.events.t_leave_ante.is_some()
+            || entry.ante != self.family
+            || !self.strategy.as_deref().is_some_and(stateless)
+            || !strategy.ante_stateless()
+        {
+            return None;
+        }
+        let mut settings = self.settings.clone();
+        settings.variant = variant;
+        Some(Controller {
+            model: self.model.clone(),
+            data: self.data.clone(),
+            refs: self.refs.clone(),
+            settings,
+            mode: self.mode,
+            ante: self.ante.try_clone()?,
+            intermediate: self.intermediate.clone(),
+            post: self.post.try_clone()?,
+            prev: self.prev,
+            events: self.events,
+            telemetry: self.telemetry,
+            last: self.last,
+            blend: self.blend,
+            policy: entry.switch,
+            family: entry.ante,
+            strategy: Some(strategy),
+            measured: self.measured,
+        })
+    }
+
+    /// Whether the controller would leave the ante-impact mode at the reading `s` under the
+    /// switch policy `policy` (the first test of [`Controller::step`] in that mode).
+    pub fn leaves_ante(&self, policy: SwitchPolicy, s: &SensorReading) -> bool {
+        let st = &self.settings;
+        if st.ante_only {
+            return false;
+        }
+        match policy {
+            SwitchPolicy::AtNominalTau => s.t >= st.timing.tau - 0.5 * st.timing.control_period,
+            SwitchPolicy::AtFirstImpact | SwitchPolicy::ViaIntermediate => {
+                st.contact.in_contact(&s.pads[0]) || st.contact.in_contact(&s.pads[1])
+            }
         }
     }
 
@@ -289,16 +349,8 @@ impl Controller {
         let t = &st.timing;
         match self.mode {
             Mode::Ante => {
-                if st.ante_only {
-                    return;
-                }
                 let policy = self.policy;
-                let leave = match policy {
-                    SwitchPolicy::AtNominalTau => s.t >= t.tau - 0.5 * t.control_period,
-                    SwitchPolicy::AtFirstImpact | SwitchPolicy::ViaIntermediate => {
-                        st.contact.in_contact(&s.pads[0]) || st.contact.in_contact(&s.pads[1])
-                    }
-                };
+                let leave = self.leaves_ante(policy, s);
                 if leave {
                     self.events.t_leave_ante = Some(s.t);
                     match policy {

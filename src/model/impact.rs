@@ -19,6 +19,7 @@ pub type VecV = SVector<f64, NV>;
 /// The combined system at a state: mass matrix M, bias h (arms: C q̇ + g; box:
 /// [−m g; ω × ᵂI ω]) and the 12 × 20 pad–box relative-twist Jacobian J (rows 6a..6a+6: pad
 /// `a`), all from the controller model.
+#[derive(Clone)]
 pub struct ImpactSystem {
     pub m: SMatrix<f64, NV, NV>,
     pub h: VecV,

@@ -152,6 +152,29 @@ impl std::fmt::Debug for Plant {
 }
 
 impl Plant {
+    /// A copy of the plant at this instant that steps on exactly as this one would
+    /// ([`World::fork`]): for runs that share a prefix.
+    pub fn fork(&self) -> Plant {
+        Plant {
+            desc: self.desc.clone(),
+            scene: self.scene.clone(),
+            bases: self.bases,
+            world: self.world.fork(),
+            stepped: self.stepped,
+            time: self.time,
+            axes: self.axes,
+            pad_from_collider: self.pad_from_collider,
+            torque_ws: self.torque_ws,
+            q_now: self.q_now,
+            dq_now: self.dq_now,
+            last_acc: self.last_acc,
+            steps_contact: self.steps_contact,
+            steps_hold: self.steps_hold,
+            steps_free: self.steps_free,
+            held_steps: self.held_steps,
+        }
+    }
+
     /// Builds the scene (see the module documentation). The arms start at q = 0, at rest:
     /// call [`Plant::set_state`] to place them.
     pub fn new(

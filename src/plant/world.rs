@@ -8,10 +8,12 @@ use crate::model::Pose;
 use crate::scene::{SceneConfig, SkinLayer};
 use nalgebra::Vector3;
 use rapier3d_f64::math::Pose as RPose;
+use rapier3d_f64::pipeline::CollisionPipeline;
 use rapier3d_f64::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel, GenericJoint,
     GenericJointBuilder, IntegrationParameters, JointAxesMask, JointAxis, MotorModel,
-    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
+    MultibodyJointHandle, PhysicsPipeline, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    SpringCoefficients,
 };
 
 /// Handles of one arm.
@@ -46,6 +48,39 @@ pub(super) struct World {
     /// Platform collider (read by the plant's unit tests: the support force on the box).
     #[cfg_attr(not(test), allow(dead_code))]
     pub(super) platform: Option<ColliderHandle>,
+}
+
+impl World {
+    /// A copy that steps on exactly as the original: every part of rapier's state (bodies,
+    /// colliders, joints, multibodies with their cached kinematics, islands, broad phase,
+    /// narrow phase with its contact manifolds, warm-start impulses and solver contact graph,
+    /// CCD) is cloned; the two pipelines, which rapier keeps as workspace only (rebuilt or
+    /// re-validated every step: a new pipeline invalidates its memos on its first step), are
+    /// new. `tests/shared_prefix.rs` checks that the fork's steps equal the original's to the
+    /// bit.
+    pub(super) fn fork(&self) -> World {
+        let w = &self.w;
+        World {
+            w: PhysicsWorld {
+                gravity: w.gravity,
+                integration_parameters: w.integration_parameters,
+                physics_pipeline: PhysicsPipeline::new(),
+                collision_pipeline: CollisionPipeline::new(),
+                islands: w.islands.clone(),
+                broad_phase: w.broad_phase.clone(),
+                narrow_phase: w.narrow_phase.clone(),
+                bodies: w.bodies.clone(),
+                colliders: w.colliders.clone(),
+                impulse_joints: w.impulse_joints.clone(),
+                multibody_joints: w.multibody_joints.clone(),
+                soft_bodies: w.soft_bodies.clone(),
+                ccd_solver: w.ccd_solver.clone(),
+            },
+            arms: self.arms.clone(),
+            box_body: self.box_body,
+            platform: self.platform,
+        }
+    }
 }
 
 /// Each physical precondition of the scene with whether it holds.

@@ -42,17 +42,67 @@ pub fn drive(
     faults: &mut Faults,
     observers: &mut [&mut dyn Observer],
 ) {
-    for _ in 0..n_steps {
-        let s = plant.sense();
-        if any_stop(observers.iter_mut().map(|o| o.before(&s))) {
-            return;
-        }
-        let out = ctrl.step(&faults.sense(&s));
+    let mut at = LoopState::default();
+    drive_from(
+        plant,
+        ctrl,
+        n_steps,
+        faults,
+        observers,
+        &mut at,
+        &mut |_, _| false,
+    );
+}
+
+/// Where a closed loop stands: the index of the step it is in and, if [`drive_from`] paused
+/// there, that step's true and delivered readings (sensed, seen by every observer's `before`,
+/// passed through the faults) that the controller has not seen yet; or that it ended.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoopState {
+    pub step: usize,
+    pub pending: Option<(SensorReading, SensorReading)>,
+    /// An observer stopped the run.
+    pub stopped: bool,
+}
+
+/// [`drive`] from `at`, pausing before the controller step of the first reading for which
+/// `pause(ctrl, delivered reading)` holds (true: paused, `at.pending` holds the readings; false:
+/// the run ended). Paused and resumed, it runs the same steps as [`drive`] in one go.
+pub fn drive_from(
+    plant: &mut Plant,
+    ctrl: &mut Controller,
+    n_steps: usize,
+    faults: &mut Faults,
+    observers: &mut [&mut dyn Observer],
+    at: &mut LoopState,
+    pause: &mut dyn FnMut(&Controller, &SensorReading) -> bool,
+) -> bool {
+    while !at.stopped && at.step < n_steps {
+        let (s, delivered) = match at.pending.take() {
+            Some(p) => p,
+            None => {
+                let s = plant.sense();
+                if any_stop(observers.iter_mut().map(|o| o.before(&s))) {
+                    at.stopped = true;
+                    return false;
+                }
+                let delivered = faults.sense(&s).into_owned();
+                if pause(ctrl, &delivered) {
+                    at.pending = Some((s, delivered));
+                    return true;
+                }
+                (s, delivered)
+            }
+        };
+        let out = ctrl.step(&delivered);
         if any_stop(observers.iter_mut().map(|o| o.after(&s, &out, ctrl))) {
-            return;
+            at.stopped = true;
+            return false;
         }
         plant.step(&faults.actuate(&out.command));
+        at.step += 1;
     }
+    false
 }
 
 /// Runs every flow of the iterator (no short circuit); whether any said stop.
@@ -62,6 +112,7 @@ fn any_stop(flows: impl Iterator<Item = Flow>) -> bool {
 
 /// Stops the run on a non-finite state or a joint beyond its limit (+0.01 rad): outcome
 /// `diverged`.
+#[derive(Clone)]
 pub struct DivergenceGuard {
     limits: [([f64; NJ], [f64; NJ]); 2],
     pub diverged: bool,
@@ -98,7 +149,7 @@ impl Observer for DivergenceGuard {
 }
 
 /// QP statistics of a run: failed solves (total and longest streak), iterations, solve times.
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct QpStats {
     pub failures: usize,
     consecutive: usize,
@@ -185,7 +236,7 @@ impl Observer for QpStats {
 }
 
 /// The last sensor reading the controller acted on.
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct LastReading(pub Option<SensorReading>);
 
 impl Observer for LastReading {

@@ -43,6 +43,7 @@ fn stream(seed: u64, s: Stream) -> Rng {
 
 /// The per-step noise streams, one per fault (the torque bias is drawn once, in
 /// [`Faults::new`]).
+#[derive(Clone)]
 struct Streams {
     joint_position: Rng,
     joint_velocity: Rng,
@@ -69,6 +70,7 @@ impl Streams {
 
 /// The fault channel of one run: the state of both paths (delay lines, streams, bias, the last
 /// applied torque).
+#[derive(Clone)]
 pub struct Faults {
     sensors: Sensors,
     actuators: Actuators,

@@ -35,7 +35,7 @@ use crate::plant::Plant;
 use crate::scenario::Scenario;
 use crate::trace::Trace;
 use anyhow::Result;
-use drive::{drive, DivergenceGuard, Flow, LastReading, Observer, QpStats, StopWhenGaveUp};
+use drive::{DivergenceGuard, Flow, LastReading, Observer, QpStats, StopWhenGaveUp};
 use faults::Faults;
 use record::TraceRecorder;
 use serde::Serialize;
@@ -185,6 +185,7 @@ pub fn run(scenario: &Scenario, placement: BoxPlacement, opts: &RunOptions) -> R
 }
 
 /// The pad errors and joint angles at the step nearest `t_check`.
+#[derive(Clone)]
 struct CheckSampler {
     t_check: f64,
     best: Option<(f64, [ArmErrors; 2], [[f64; NJ]; 2])>,
@@ -208,6 +209,7 @@ impl Observer for CheckSampler {
 }
 
 /// The observers of one run.
+#[derive(Clone)]
 struct RunObservers {
     guard: DivergenceGuard,
     qp: QpStats,
@@ -232,42 +234,157 @@ pub fn run_controller(
     opts: &RunOptions,
     entry: &crate::control::ControllerEntry,
 ) -> Result<RunResult> {
-    let q0 = match opts.q0 {
-        Some(q) => q,
-        None => scenario.initial_q(&opts.config)?,
-    };
-    let dt = scenario.timing.control_period;
-    let box_run = setup.scene.box_present;
-    let default_end = if box_run {
-        scenario.timing.post_tf
-    } else {
-        scenario.timing.ante_tf
-    };
-    let t_end = opts.t_end.unwrap_or(default_end);
-    let n_steps = (t_end / dt).round().max(0.0) as usize;
-    let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases)?;
-    plant.set_state(&q0, &[VecJ::zeros(); 2]);
-    let settings = controller_settings(scenario, &setup.scene, opts, ModeScope::AllModes);
-    let max_tau = [0, 1].map(|a| setup.model.arms[a].max_torque);
-    let mut o = RunObservers {
-        guard: DivergenceGuard::new(&setup.model),
-        qp: QpStats::with_capacity(n_steps),
-        check: CheckSampler {
-            t_check: opts.t_check,
-            best: None,
-        },
-        lift: LiftTracker::new(TrackerSettings {
-            crit: settings.contact,
-            pad_side: setup.scene.pad_side,
-            max_tau,
-            timing: settings.timing,
-        }),
-        recorder: TraceRecorder::with_capacity(n_steps),
-        last: LastReading::default(),
-    };
-    let mut ctrl = Controller::with_entry(setup.model.clone(), setup.refs.clone(), settings, entry);
+    let mut run = RunState::new(scenario, setup, opts, entry)?;
     let start = Instant::now();
-    {
+    run.drive(&mut |_, _| false);
+    let wall = start.elapsed().as_secs_f64();
+    Ok(run.finish(scenario, setup, opts, wall))
+}
+
+/// Whether the runs of several variants may share their prefix ([`run_variants`]): the
+/// variants of one (scenario point, configuration, seed) do, unless this is off. On by
+/// default; `REFSPREAD_SHARED_PREFIX=0` in the environment turns it off (the unshared path,
+/// for A/B measurements and tests).
+pub fn shared_prefix_enabled() -> bool {
+    std::env::var("REFSPREAD_SHARED_PREFIX").map_or(true, |v| v != "0")
+}
+
+/// The runs of several controller variants that differ in nothing else (the same scenario,
+/// setup, initial state and fault seed: `opts` equal but for `variant`), to the same bits as
+/// [`run_controller`] for each, with their common prefix simulated once: every variant runs
+/// the same ante-impact mode on the same readings until the first reading at which one of
+/// their switch policies leaves it (the first detected impact, or τ for `AtNominalTau`). The
+/// loop pauses there, before that step's controller step; plant, controller, faults and
+/// observers are forked ([`Plant::fork`], [`Controller::fork`]) and each variant goes on from
+/// its copy. The rows must be of one ante-impact family (the caller groups them so). A
+/// variant whose controller cannot be forked (a QP that needed Clarabel in the prefix) runs
+/// on its own from the start. Each result's `wall_time_s` is its own part plus an equal share
+/// of the prefix.
+pub fn run_variants(
+    scenario: &Scenario,
+    setup: &Setup,
+    opts: &[RunOptions],
+    entries: &[&crate::control::ControllerEntry],
+) -> Result<Vec<RunResult>> {
+    assert_eq!(opts.len(), entries.len(), "one registry row per variant");
+    let Some((first, rest)) = opts.split_first() else {
+        return Ok(Vec::new());
+    };
+    for o in rest {
+        let same = RunOptions {
+            variant: first.variant,
+            ..o.clone()
+        };
+        anyhow::ensure!(
+            same == *first,
+            "the runs of a shared prefix differ beyond their variant"
+        );
+    }
+    let mut lead = RunState::new(scenario, setup, first, entries[0])?;
+    let policies: Vec<crate::control::SwitchPolicy> = entries.iter().map(|e| e.switch).collect();
+    let start = Instant::now();
+    lead.drive(&mut |ctrl, s| policies.iter().any(|&p| ctrl.leaves_ante(p, s)));
+    let forks: Vec<Option<RunState>> = entries[1..]
+        .iter()
+        .zip(rest)
+        .map(|(e, o)| lead.fork(e, o.variant))
+        .collect();
+    let prefix = start.elapsed().as_secs_f64() / opts.len() as f64;
+    let mut out = Vec::with_capacity(opts.len());
+    let start = Instant::now();
+    lead.drive(&mut |_, _| false);
+    let wall = prefix + start.elapsed().as_secs_f64();
+    out.push(lead.finish(scenario, setup, first, wall));
+    for ((fork, o), e) in forks.into_iter().zip(rest).zip(&entries[1..]) {
+        match fork {
+            Some(mut run) => {
+                let start = Instant::now();
+                run.drive(&mut |_, _| false);
+                let wall = prefix + start.elapsed().as_secs_f64();
+                out.push(run.finish(scenario, setup, o, wall));
+            }
+            None => out.push(run_controller(scenario, setup, o, e)?),
+        }
+    }
+    Ok(out)
+}
+
+/// Everything of one run in progress: plant, controller, fault channel, observers and where
+/// the loop stands.
+struct RunState {
+    plant: Plant,
+    ctrl: Controller,
+    faults: Faults,
+    o: RunObservers,
+    at: drive::LoopState,
+    n_steps: usize,
+    t_end: f64,
+    q0: [VecJ; 2],
+}
+
+impl RunState {
+    /// The run of `opts` with the controller of `entry`, at its first step.
+    fn new(
+        scenario: &Scenario,
+        setup: &Setup,
+        opts: &RunOptions,
+        entry: &crate::control::ControllerEntry,
+    ) -> Result<RunState> {
+        let q0 = match opts.q0 {
+            Some(q) => q,
+            None => scenario.initial_q(&opts.config)?,
+        };
+        let dt = scenario.timing.control_period;
+        let default_end = if setup.scene.box_present {
+            scenario.timing.post_tf
+        } else {
+            scenario.timing.ante_tf
+        };
+        let t_end = opts.t_end.unwrap_or(default_end);
+        let n_steps = (t_end / dt).round().max(0.0) as usize;
+        let mut plant = Plant::new(&setup.desc, &setup.scene, setup.bases)?;
+        plant.set_state(&q0, &[VecJ::zeros(); 2]);
+        let settings = controller_settings(scenario, &setup.scene, opts, ModeScope::AllModes);
+        let max_tau = [0, 1].map(|a| setup.model.arms[a].max_torque);
+        let o = RunObservers {
+            guard: DivergenceGuard::new(&setup.model),
+            qp: QpStats::with_capacity(n_steps),
+            check: CheckSampler {
+                t_check: opts.t_check,
+                best: None,
+            },
+            lift: LiftTracker::new(TrackerSettings {
+                crit: settings.contact,
+                pad_side: setup.scene.pad_side,
+                max_tau,
+                timing: settings.timing,
+            }),
+            recorder: TraceRecorder::with_capacity(n_steps),
+            last: LastReading::default(),
+        };
+        let ctrl = Controller::with_entry(setup.model.clone(), setup.refs.clone(), settings, entry);
+        let faults = Faults::new(
+            &scenario.sensors,
+            &scenario.actuators,
+            max_tau,
+            dt,
+            opts.fault_seed,
+        );
+        Ok(RunState {
+            plant,
+            ctrl,
+            faults,
+            o,
+            at: drive::LoopState::default(),
+            n_steps,
+            t_end,
+            q0,
+        })
+    }
+
+    /// Drives the loop on, pausing where `pause` says ([`drive::drive_from`]).
+    fn drive(&mut self, pause: &mut dyn FnMut(&Controller, &SensorReading) -> bool) -> bool {
+        let o = &mut self.o;
         let mut give_up = StopWhenGaveUp;
         let mut list: [&mut dyn Observer; 7] = [
             &mut o.guard,
@@ -278,26 +395,46 @@ pub fn run_controller(
             &mut o.lift,
             &mut give_up,
         ];
-        let mut faults = Faults::new(
-            &scenario.sensors,
-            &scenario.actuators,
-            max_tau,
-            dt,
-            opts.fault_seed,
-        );
-        drive(&mut plant, &mut ctrl, n_steps, &mut faults, &mut list);
+        drive::drive_from(
+            &mut self.plant,
+            &mut self.ctrl,
+            self.n_steps,
+            &mut self.faults,
+            &mut list,
+            &mut self.at,
+            pause,
+        )
     }
-    let wall = start.elapsed().as_secs_f64();
-    let perturbation = box_run.then(|| perturbation(scenario, setup, opts, &q0));
-    Ok(summarize(
-        scenario,
-        opts,
-        &ctrl,
-        o,
-        t_end,
-        wall,
-        perturbation,
-    ))
+
+    /// This run as the run of the registry row `entry` (labelled `variant`) would be at the
+    /// same point, if its controller can be forked ([`Controller::fork`]).
+    fn fork(&self, entry: &crate::control::ControllerEntry, variant: Variant) -> Option<RunState> {
+        Some(RunState {
+            ctrl: self.ctrl.fork(entry, variant)?,
+            plant: self.plant.fork(),
+            faults: self.faults.clone(),
+            o: self.o.clone(),
+            at: self.at,
+            n_steps: self.n_steps,
+            t_end: self.t_end,
+            q0: self.q0,
+        })
+    }
+
+    /// The finished run's result (`wall`: its closed loop's wall time, s).
+    fn finish(self, scenario: &Scenario, setup: &Setup, opts: &RunOptions, wall: f64) -> RunResult {
+        let box_run = setup.scene.box_present;
+        let perturbation = box_run.then(|| perturbation(scenario, setup, opts, &self.q0));
+        summarize(
+            scenario,
+            opts,
+            &self.ctrl,
+            self.o,
+            self.t_end,
+            wall,
+            perturbation,
+        )
+    }
 }
 
 /// The perturbation a box run got: the box pose offset from the nominal pose and the largest

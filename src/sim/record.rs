@@ -10,6 +10,7 @@ use crate::trace::{ColumnData, Trace};
 use nalgebra::{Matrix3, Vector3};
 
 /// Records every step into a [`Trace`].
+#[derive(Clone)]
 pub struct TraceRecorder {
     pub trace: Trace,
 }

@@ -104,7 +104,7 @@ fn feedback_sample(ctrl: &Controller) -> [f64; 5] {
 
 /// The torque-compensated impact map in progress: of the current (last) impact event,
 /// propagated to the previous reading, with the model evaluated there.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct ImpactMaps {
     last: Option<VecV>,
     /// The system at the previous reading (each reading's is computed once).
@@ -133,6 +133,7 @@ pub struct ImpactMapEvent {
 
 /// Running computation of the lift metrics from the sensor readings and the controller's
 /// telemetry (the simulator's internals are not needed).
+#[derive(Clone)]
 pub struct LiftTracker {
     pub m: LiftMetrics,
     set: TrackerSettings,

@@ -2,16 +2,17 @@
 //! controller) until the scenario's `timing.post_tf`; its record is the simulation's
 //! [`crate::sim::RunRecord`].
 
-use super::{RunOutput, RunSpec, Runner};
-use crate::control::{AnteFamily, Gains, Timing};
+use super::{GroupRun, RunOutput, RunSpec, Runner};
+use crate::control::{AnteFamily, ControllerEntry, Gains, Timing};
 use crate::outcome::Outcome;
 use crate::scenario::{Ante, Post, Scenario};
 use crate::scene::SceneConfig;
 use crate::sim::setup::{InfeasiblePostState, NoNominalImpact};
-use crate::sim::{run_with, RunOptions, RunRecord, Setup};
+use crate::sim::{run_variants, run_with, RunOptions, RunRecord, RunResult, Setup};
 use anyhow::{anyhow, Result};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Instant;
 
 /// What a calibrated setup depends on: the scene at the nominal box pose, the timing, gains
 /// and reference conditions, and the controller's ante-impact family (the box pose
@@ -142,41 +143,112 @@ impl ClosedLoopRunner {
     }
 }
 
-impl Runner for ClosedLoopRunner {
-    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput> {
+impl ClosedLoopRunner {
+    /// The setup of a spec, or the record of a run whose setup has no calibration.
+    fn setup_of(&self, spec: &RunSpec) -> Result<Result<Setup, RunRecord>> {
         let sc = &*spec.resolved;
-        let setup = match self.setup(sc, &spec.scene, spec.variant.ante_family()) {
-            Ok(s) => s,
+        match self.setup(sc, &spec.scene, spec.variant.ante_family()) {
+            Ok(s) => Ok(Ok(s)),
             // no feasible post-impact state: an outcome of the setup's physics, not a software
             // failure; the row's message says what the calibration measured
-            Err(CalibrationFailure::Infeasible(inf)) => {
-                let rec = RunRecord::noted(Outcome::InfeasiblePostState, inf.to_string());
-                return Ok(rec.into());
-            }
-            Err(CalibrationFailure::NoImpact(no)) => {
-                let rec = RunRecord::noted(Outcome::NoFullContact, no.to_string());
-                return Ok(rec.into());
-            }
-            Err(CalibrationFailure::Failed(e)) => return Err(anyhow!(e)),
+            Err(CalibrationFailure::Infeasible(inf)) => Ok(Err(RunRecord::noted(
+                Outcome::InfeasiblePostState,
+                inf.to_string(),
+            ))),
+            Err(CalibrationFailure::NoImpact(no)) => Ok(Err(RunRecord::noted(
+                Outcome::NoFullContact,
+                no.to_string(),
+            ))),
+            Err(CalibrationFailure::Failed(e)) => Err(anyhow!(e)),
+        }
+    }
+}
+
+/// The run options of a spec.
+fn options(spec: &RunSpec) -> RunOptions {
+    RunOptions {
+        config: spec.config.clone(),
+        q0: Some(spec.q0),
+        variant: spec.variant,
+        t_end: Some(spec.resolved.timing.post_tf),
+        fault_seed: spec.seed,
+        ..RunOptions::default()
+    }
+}
+
+/// A finished run as the sweep keeps it.
+fn output(r: RunResult, want_trace: bool) -> Result<RunOutput> {
+    Ok(RunOutput {
+        trace: if want_trace {
+            Some(r.trace.to_frame()?)
+        } else {
+            None
+        },
+        record: r.summary.record,
+        frontier: None,
+    })
+}
+
+impl Runner for ClosedLoopRunner {
+    fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput> {
+        let setup = match self.setup_of(spec)? {
+            Ok(s) => s,
+            Err(rec) => return Ok(rec.into()),
         };
-        let opts = RunOptions {
-            config: spec.config.clone(),
-            q0: Some(spec.q0),
-            variant: spec.variant,
-            t_end: Some(sc.timing.post_tf),
-            fault_seed: spec.seed,
-            ..RunOptions::default()
+        output(
+            run_with(&spec.resolved, &setup, &options(spec))?,
+            want_trace,
+        )
+    }
+
+    /// The variants' common prefix simulated once ([`run_variants`]) when the specs differ in
+    /// their variant only (else, or when their setup has no calibration, one run after the
+    /// other). Each result is [`Runner::run`]'s to the bit.
+    fn run_group(&self, specs: &[RunSpec], want_trace: bool) -> Vec<GroupRun> {
+        let one_by_one = || {
+            specs
+                .iter()
+                .map(|s| {
+                    let start = Instant::now();
+                    let out = self.run(s, want_trace);
+                    let wall_s = start.elapsed().as_secs_f64();
+                    GroupRun { out, wall_s }
+                })
+                .collect()
         };
-        let r = run_with(sc, &setup, &opts)?;
-        Ok(RunOutput {
-            trace: if want_trace {
-                Some(r.trace.to_frame()?)
-            } else {
-                None
-            },
-            record: r.summary.record,
-            frontier: None,
-        })
+        let Some(first) = specs.first() else {
+            return Vec::new();
+        };
+        let same_start = |s: &RunSpec| {
+            Arc::ptr_eq(&s.resolved, &first.resolved)
+                && s.config == first.config
+                && s.seed == first.seed
+                && s.q0 == first.q0
+                && s.scene == first.scene
+                && s.variant.ante_family() == first.variant.ante_family()
+        };
+        if specs.len() < 2 || !specs.iter().all(same_start) {
+            return one_by_one();
+        }
+        let setup = match self.setup_of(first) {
+            Ok(Ok(s)) => s,
+            _ => return one_by_one(),
+        };
+        let opts: Vec<RunOptions> = specs.iter().map(options).collect();
+        let entries: Vec<&ControllerEntry> = specs.iter().map(|s| s.variant.entry()).collect();
+        match run_variants(&first.resolved, &setup, &opts, &entries) {
+            Ok(results) => results
+                .into_iter()
+                .map(|r| {
+                    let wall_s = r.summary.wall_time_s;
+                    GroupRun {
+                        out: output(r, want_trace),
+                        wall_s,
+                    }
+                })
+                .collect(),
+            Err(_) => one_by_one(),
+        }
     }
 }
 

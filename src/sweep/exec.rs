@@ -50,6 +50,10 @@ pub struct SweepOptions {
     pub stop_after_chunks: Option<usize>,
     /// The command line, for the manifest.
     pub command_line: Vec<String>,
+    /// Let the runs of one [`Plan::prefix_key`] that meet in a worker's job share their
+    /// simulated prefix ([`Runner::run_group`]; the same rows and traces either way). Default:
+    /// [`crate::sim::shared_prefix_enabled`] (on unless `REFSPREAD_SHARED_PREFIX=0`).
+    pub share_prefix: bool,
 }
 
 impl SweepOptions {
@@ -63,6 +67,7 @@ impl SweepOptions {
             progress: false,
             stop_after_chunks: None,
             command_line: Vec::new(),
+            share_prefix: crate::sim::shared_prefix_enabled(),
         }
     }
 }
@@ -182,23 +187,91 @@ fn execute(
         wall_ms,
         frontier: out.frontier,
     };
-    let mut failed = None;
-    if let (Some(dir), Some(mut t)) = (traces, out.trace) {
-        let p = trace_path(dir, i);
-        if let Err(e) = write_frame_unsynced(&mut t, &p) {
-            failed = Some(WriteFailure {
-                path: p,
-                error: format!("{:#}", e.root_cause()),
-            });
-        }
-    }
+    let failed = write_trace(traces, i, out.trace);
     (row, failed)
+}
+
+/// Writes run `i`'s trace into the sweep folder `traces` (if both are there); the failure.
+fn write_trace(
+    traces: Option<&Path>,
+    i: usize,
+    trace: Option<crate::polars::prelude::DataFrame>,
+) -> Option<WriteFailure> {
+    let (Some(dir), Some(mut t)) = (traces, trace) else {
+        return None;
+    };
+    let p = trace_path(dir, i);
+    write_frame_unsynced(&mut t, &p)
+        .err()
+        .map(|e| WriteFailure {
+            path: p,
+            error: format!("{:#}", e.root_cause()),
+        })
+}
+
+/// Runs the specs of `runs` (one [`Plan::prefix_key`]) as a group ([`Runner::run_group`]),
+/// catching errors and panics; the group's wall time is split over its rows in proportion to
+/// the runs' own. If the group fails as a whole (a spec cannot be resolved, a panic), its runs
+/// are executed one by one instead, each as [`execute`] would alone.
+fn execute_group(
+    plan: &Plan,
+    runner: &dyn Runner,
+    runs: &[usize],
+    traces: Option<&Path>,
+) -> Vec<(Row, Option<WriteFailure>)> {
+    let alone = || {
+        runs.iter()
+            .map(|&i| execute(plan, runner, i, traces))
+            .collect()
+    };
+    if runs.len() < 2 {
+        return alone();
+    }
+    let start = Instant::now();
+    IN_RUN.with(|c| c.set(true));
+    let res = catch_unwind(AssertUnwindSafe(|| -> Result<Vec<super::GroupRun>> {
+        let specs = runs
+            .iter()
+            .map(|&i| plan.spec(i))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(runner.run_group(&specs, traces.is_some()))
+    }));
+    IN_RUN.with(|c| c.set(false));
+    let wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    let outs = match res {
+        Ok(Ok(outs)) if outs.len() == runs.len() => outs,
+        _ => return alone(),
+    };
+    let total: f64 = outs.iter().map(|g| g.wall_s).sum();
+    let n = outs.len() as f64;
+    runs.iter()
+        .zip(outs)
+        .map(|(&i, g)| {
+            let share = if total > 0.0 {
+                g.wall_s / total
+            } else {
+                1.0 / n
+            };
+            let out = match g.out {
+                Ok(out) => out,
+                Err(e) => RunRecord::noted(Outcome::Error, format!("{e:#}")).into(),
+            };
+            let row = Row {
+                run_index: i,
+                record: out.record,
+                wall_ms: wall_ms * share,
+                frontier: out.frontier,
+            };
+            (row, write_trace(traces, i, out.trace))
+        })
+        .collect()
 }
 
 /// One job of a worker.
 enum Job {
-    /// Runs of part `todo[t]`.
-    Cell { t: usize, runs: Range<usize> },
+    /// Consecutive cells, each of part `todo[t]` (one cell, or several whose runs meet in a
+    /// [`Plan::prefix_key`] group).
+    Cells(Vec<(usize, Range<usize>)>),
     /// A finished run, again for its trace.
     Trace(usize),
 }
@@ -213,6 +286,8 @@ struct Ctx<'a> {
     traces: bool,
     lock: Option<&'a FolderLock>,
     progress: &'a Progress,
+    /// Runs of one prefix key in a job run as a group.
+    share_prefix: bool,
 }
 
 /// What the workers share.
@@ -254,7 +329,7 @@ impl Workers<'_> {
             match self.jobs.get(j) {
                 None => return,
                 Some(Job::Trace(i)) => self.retrace(*i),
-                Some(Job::Cell { t, runs }) => self.cell(*t, runs.clone()),
+                Some(Job::Cells(cells)) => self.cells(cells),
             }
         }
     }
@@ -274,14 +349,61 @@ impl Workers<'_> {
         }
     }
 
-    /// Runs a cell of part `todo[t]`, flushing its rows as pieces; the last piece of the part
-    /// consolidates it.
-    fn cell(&self, t: usize, runs: Range<usize>) {
+    /// Runs a job's cells in order, the runs of one [`Plan::prefix_key`] in the job as one group
+    /// ([`execute_group`]; without `share_prefix`, every run alone).
+    fn cells(&self, cells: &[(usize, Range<usize>)]) {
+        let plan = self.ctx.plan;
+        let runs: Vec<usize> = cells.iter().flat_map(|(_, r)| r.clone()).collect();
+        let keys: Vec<Option<super::PrefixKey>> = runs
+            .iter()
+            .map(|&i| self.ctx.share_prefix.then(|| plan.prefix_key(i)).flatten())
+            .collect();
+        let mut ready: std::collections::BTreeMap<usize, (Row, Option<WriteFailure>)> =
+            Default::default();
+        let mut next = |i: usize| -> (Row, Option<WriteFailure>) {
+            if let Some(r) = ready.remove(&i) {
+                return r;
+            }
+            let at = runs.iter().position(|&j| j == i).expect("a run of the job");
+            let group: Vec<usize> = match keys[at] {
+                None => vec![i],
+                Some(k) => runs[at..]
+                    .iter()
+                    .zip(&keys[at..])
+                    .filter(|(_, kj)| **kj == Some(k))
+                    .map(|(&j, _)| j)
+                    .collect(),
+            };
+            let mut rows = execute_group(plan, self.ctx.runner, &group, self.trace_dir());
+            let first = rows.remove(0);
+            for (j, r) in group[1..].iter().zip(rows) {
+                ready.insert(*j, r);
+            }
+            first
+        };
+        for (n, (t, r)) in cells.iter().enumerate() {
+            if n > 0 && self.stopped() {
+                return;
+            }
+            if !self.cell(*t, r.clone(), &mut next) {
+                return;
+            }
+        }
+    }
+
+    /// Runs a cell of part `todo[t]` (each run's row from `run`), flushing its rows as pieces;
+    /// the last piece of the part consolidates it. False: the sweep stopped in it.
+    fn cell(
+        &self,
+        t: usize,
+        runs: Range<usize>,
+        run: &mut dyn FnMut(usize) -> (Row, Option<WriteFailure>),
+    ) -> bool {
         let target = &self.todo[t].target;
         let mut rows: Vec<Row> = Vec::with_capacity(runs.len());
         let mut began = Instant::now();
         for i in runs.clone() {
-            let (row, failed) = execute(self.ctx.plan, self.ctx.runner, i, self.trace_dir());
+            let (row, failed) = run(i);
             self.ctx.progress.tick(row.record.outcome);
             rows.push(row);
             if let Some(f) = failed {
@@ -295,18 +417,19 @@ impl Workers<'_> {
                     runs: first..i + 1,
                 };
                 if !self.flush(t, &piece, &rows) {
-                    return;
+                    return false;
                 }
                 rows.clear();
                 began = Instant::now();
                 if self.stopped() && !last {
-                    return;
+                    return false;
                 }
             }
         }
         if self.left[t].fetch_sub(1, Ordering::AcqRel) == 1 {
             self.consolidate(t);
         }
+        true
     }
 
     /// Writes a piece (timing first: the runs part marks it done); false when it failed.
@@ -359,12 +482,32 @@ impl Workers<'_> {
 }
 
 /// The jobs of `work`: the trace re-runs, then every cell in run order; with `stop_after`, only
-/// the cells of the first that many parts.
-fn jobs(work: &Work, stop_after: Option<usize>) -> (Vec<Job>, bool) {
+/// the cells of the first that many parts. With `share` (the prefix sharing), a cell whose
+/// first run starts where the previous cell ended, with a run of the same initial state
+/// ([`super::PrefixKey::same_start`]), joins that cell's job, so that the variants of one
+/// point, configuration and seed meet in one job (cells, parts and shards are unchanged: a
+/// shard's or an invocation's work never holds another's runs).
+fn jobs(plan: &Plan, work: &Work, stop_after: Option<usize>, share: bool) -> (Vec<Job>, bool) {
     let mut jobs: Vec<Job> = work.retrace.iter().map(|&i| Job::Trace(i)).collect();
     let n = stop_after.unwrap_or(usize::MAX).min(work.todo.len());
     for (t, todo) in work.todo.iter().enumerate().take(n) {
-        jobs.extend(todo.cells.iter().map(|c| Job::Cell { t, runs: c.clone() }));
+        for c in &todo.cells {
+            if let Some(Job::Cells(cells)) = jobs.last_mut() {
+                let end = cells.last().map_or(usize::MAX, |(_, r)| r.end);
+                let joins = share
+                    && end == c.start
+                    && c.start > 0
+                    && match (plan.prefix_key(c.start - 1), plan.prefix_key(c.start)) {
+                        (Some(a), Some(b)) => a.same_start(&b),
+                        _ => false,
+                    };
+                if joins {
+                    cells.push((t, c.clone()));
+                    continue;
+                }
+            }
+            jobs.push(Job::Cells(vec![(t, c.clone())]));
+        }
     }
     (jobs, n < work.todo.len())
 }
@@ -386,8 +529,10 @@ fn execute_work(ctx: Ctx, work: &Work, jobs: Vec<Job>, threads: usize) -> Result
         .context("cannot start the worker threads")?;
     let mut left: Vec<AtomicUsize> = work.todo.iter().map(|_| AtomicUsize::new(0)).collect();
     for j in &jobs {
-        if let Job::Cell { t, .. } = j {
-            *left[*t].get_mut() += 1;
+        if let Job::Cells(cells) = j {
+            for (t, _) in cells {
+                *left[*t].get_mut() += 1;
+            }
         }
     }
     let w = Workers {
@@ -493,7 +638,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         total,
         work.skipped - work.retrace.len(),
     );
-    let (jobs, cut) = jobs(&work, opts.stop_after_chunks);
+    let (jobs, cut) = jobs(plan, &work, opts.stop_after_chunks, opts.share_prefix);
     let ctx = Ctx {
         plan,
         runner,
@@ -501,6 +646,7 @@ pub fn run_sweep(plan: &Plan, runner: &dyn Runner, opts: &SweepOptions) -> Resul
         traces,
         lock: Some(&lock),
         progress: &progress,
+        share_prefix: opts.share_prefix,
     };
     let done = execute_work(ctx, &work, jobs, threads)?;
     progress.finish();

@@ -101,6 +101,51 @@ impl From<RunRecord> for RunOutput {
 /// single-threaded; the sweep runs many at once. Panics are caught.
 pub trait Runner: Sync {
     fn run(&self, spec: &RunSpec, want_trace: bool) -> Result<RunOutput>;
+
+    /// The runs of `specs`, which share a [`Plan::prefix_key`] (the variants of one point,
+    /// configuration and seed index, of one ante-impact family), in order: each result must
+    /// be what [`Runner::run`] gives for its spec. A runner may simulate their common prefix
+    /// once. Default: one [`Runner::run`] after the other.
+    fn run_group(&self, specs: &[RunSpec], want_trace: bool) -> Vec<GroupRun> {
+        specs
+            .iter()
+            .map(|s| {
+                let start = std::time::Instant::now();
+                let out = self.run(s, want_trace);
+                GroupRun {
+                    out,
+                    wall_s: start.elapsed().as_secs_f64(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// One result of [`Runner::run_group`] and the run's own wall time (s; its share of a
+/// shared prefix included): the sweep splits the group's wall time in these proportions.
+#[derive(Debug)]
+pub struct GroupRun {
+    pub out: Result<RunOutput>,
+    pub wall_s: f64,
+}
+
+/// Runs whose keys are equal may share a simulated prefix ([`Plan::prefix_key`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PrefixKey {
+    pub file: usize,
+    pub point: usize,
+    pub config: usize,
+    pub seed_index: u64,
+    /// The controller's ante-impact family.
+    pub family: crate::control::AnteFamily,
+}
+
+impl PrefixKey {
+    /// The same initial state and inputs (all but the controller: any family).
+    pub fn same_start(&self, other: &PrefixKey) -> bool {
+        (self.file, self.point, self.config, self.seed_index)
+            == (other.file, other.point, other.config, other.seed_index)
+    }
 }
 
 /// The runner `refspread sweep` uses: the closed loop of `src/sim/`
@@ -242,6 +287,25 @@ impl Plan {
             &self.configs[k.file][k.config],
             s.variants[k.variant],
         )
+    }
+
+    /// Which runs may share a simulated prefix: the variants of one axis point, configuration
+    /// and seed index (the same scenario, initial state, box pose and fault seed) whose
+    /// controllers are of one ante-impact family ([`crate::control::AnteFamily`]); `None` for
+    /// the items of a `[frontier]` file (searches). The one place the grouping is decided.
+    pub fn prefix_key(&self, i: usize) -> Option<PrefixKey> {
+        let k = self.key(i);
+        if self.files[k.file].raw.frontier.is_some() {
+            return None;
+        }
+        let variant = self.scenarios[k.file][k.point].variants[k.variant];
+        Some(PrefixKey {
+            file: k.file,
+            point: k.point,
+            config: k.config,
+            seed_index: k.seed_index,
+            family: variant.ante_family(),
+        })
     }
 
     /// Whether a file of the plan has a `[frontier]` search (its items are searches; the tables

@@ -85,6 +85,19 @@ impl AnteMode {
         }
     }
 
+    /// An exact copy, if its QP can be copied ([`Qp::try_clone`]).
+    pub fn try_clone(&self) -> Option<AnteMode> {
+        Some(AnteMode {
+            gains: self.gains.clone(),
+            pos: self.pos.clone(),
+            ori: self.ori.clone(),
+            dir: self.dir.clone(),
+            torque: self.torque.clone(),
+            qp: self.qp.try_clone()?,
+            ddq: self.ddq,
+        })
+    }
+
     /// The tasks' references at t and their gains.
     pub fn set_references(&mut self, refs: &References, t: f64, feedback: Feedback) {
         let g = &self.gains;

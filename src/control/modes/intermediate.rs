@@ -7,6 +7,7 @@ use crate::control::registry::IntermediateSource;
 use crate::model::{Data, Model, VecJ};
 
 /// The intermediate mode's own state.
+#[derive(Clone)]
 pub struct IntermediateMode {
     /// Workspace at the reference joint state.
     pub data_ref: Data,

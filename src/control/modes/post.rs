@@ -137,6 +137,30 @@ impl PostMode {
         }
     }
 
+    /// An exact copy, if its QPs can be copied ([`Qp::try_clone`]).
+    pub fn try_clone(&self) -> Option<PostMode> {
+        let mut qps: [Option<Qp>; 4] = [None, None, None, None];
+        for (to, from) in qps.iter_mut().zip(&self.qps) {
+            if let Some(q) = from {
+                *to = Some(q.try_clone()?);
+            }
+        }
+        Some(PostMode {
+            dir: self.dir.clone(),
+            box_pos: self.box_pos.clone(),
+            box_ori: self.box_ori.clone(),
+            force: self.force.clone(),
+            pad_pos: self.pad_pos.clone(),
+            pad_ori: self.pad_ori.clone(),
+            frame: self.frame,
+            in_set: self.in_set,
+            rel_ref: self.rel_ref,
+            capture_pending: self.capture_pending,
+            qps,
+            qp_config: self.qp_config.clone(),
+        })
+    }
+
     /// Starts the contact set I_C with the pads in sensed contact; the pad poses in the box
     /// frame that the contact constraints hold are captured by the entry step's
     /// [`PostMode::update`], from the workspace at the same measured state (no kinematics of

@@ -80,6 +80,24 @@ impl ClarabelSolver {
         }
     }
 
+    /// A copy of the data buffers, if no Clarabel solver was built yet (`None` otherwise: a
+    /// built solver carries Clarabel's own state, which is not copied).
+    pub fn try_clone(&self) -> Option<ClarabelSolver> {
+        if self.solver.is_some() {
+            return None;
+        }
+        Some(ClarabelSolver {
+            settings: self.settings.clone(),
+            cones: self.cones.clone(),
+            p_nz: self.p_nz.clone(),
+            a_nz: self.a_nz.clone(),
+            c_vec: self.c_vec.clone(),
+            b_vec: self.b_vec.clone(),
+            solver: None,
+            csc_current: self.csc_current,
+        })
+    }
+
     /// A new step's data was assembled; `structure_changed`: its non-zero pattern differs
     /// (the solver is rebuilt at the next solve).
     pub fn new_data(&mut self, structure_changed: bool) {

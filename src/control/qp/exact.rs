@@ -36,6 +36,7 @@ enum BlockFactor {
 }
 
 /// The factors of P's diagonal blocks.
+#[derive(Clone)]
 struct Factors {
     /// How each block is factored.
     kind: Vec<BlockFactor>,
@@ -48,6 +49,7 @@ struct Factors {
 }
 
 /// The active-set workspace.
+#[derive(Clone)]
 struct ActiveSet {
     /// Y = P⁻¹ A_Wᵀ (one column per working row), the Schur complement S = A_W Y, its pivots'
     /// inverses and the multipliers ν.
@@ -68,6 +70,7 @@ struct ActiveSet {
 }
 
 /// The exact solver's workspace.
+#[derive(Clone)]
 pub(super) struct Exact {
     factors: Factors,
     set: ActiveSet,

@@ -201,6 +201,19 @@ impl Qp {
         &self.problem.layout
     }
 
+    /// An exact copy (problem data, the exact solver's workspace, the last solution), if
+    /// Clarabel was never needed so far (`None` otherwise: its solver state is not copied).
+    pub fn try_clone(&self) -> Option<Qp> {
+        Some(Qp {
+            config: self.config.clone(),
+            problem: self.problem.clone(),
+            exact: self.exact.clone(),
+            clarabel: self.clarabel.try_clone()?,
+            x: self.x.clone(),
+            assemble_us: self.assemble_us,
+        })
+    }
+
     /// Builds P, c, A, b from the tasks and constraints (no allocation). Each task's
     /// `Hᵀ H` product runs over its declared columns only.
     pub fn assemble(

@@ -36,6 +36,7 @@ enum Declared {
 /// Where each constraint's rows go in A and b: equalities from row 0, inequalities from `n_eq`,
 /// each constraint's rows after the last one's of its kind. Shared by the assembly and the
 /// clearing of its writes, so that both see the same rows.
+#[derive(Clone)]
 struct ConstraintRows {
     next_eq: usize,
     next_in: usize,
@@ -76,6 +77,7 @@ impl ConstraintRows {
 }
 
 /// The declared structure and what is derived from it.
+#[derive(Clone)]
 struct Structure {
     /// The declared structure the masks and blocks were built from (rebuilt only when it
     /// changes), and the current step's.
@@ -95,6 +97,7 @@ struct Structure {
 }
 
 /// The assembled QP `min ½ χᵀ P χ + cᵀ χ  s.t.  A χ (= | ≤) b` (equality rows first).
+#[derive(Clone)]
 pub(super) struct Problem {
     pub layout: VarLayout,
     pub n_eq: usize,

@@ -29,6 +29,11 @@ pub fn build() -> Box<dyn ControllerStrategy> {
 }
 
 impl ControllerStrategy for BlendAtImpact {
+    /// The default `ante_step`: no state before the switch.
+    fn ante_stateless(&self) -> bool {
+        true
+    }
+
     fn post_references(&mut self, ctl: &Controller, t: f64) -> (PostSample, f64) {
         let refs = ctl.references();
         let squeeze = ctl.settings().post.squeeze;

@@ -43,6 +43,18 @@ pub trait ControllerStrategy: Send {
         ctl.ante_on_measured(s, Feedback::Pd, timing)
     }
 
+    /// Whether the strategy keeps no state of its own while the controller is in the
+    /// ante-impact mode (its `ante_step` changes nothing in it, as the default's), so that a
+    /// new strategy equals one that ran the ante-impact steps: then the runs of the rows of one
+    /// [`AnteFamily`] may share their ante-impact prefix and continue each with a new strategy
+    /// of its row (`crate::sim::run_variants`). Default: false (no sharing); the strategies
+    /// with the default `ante_step` say true.
+    ///
+    /// [`AnteFamily`]: crate::control::AnteFamily
+    fn ante_stateless(&self) -> bool {
+        false
+    }
+
     /// The command of a step in the intermediate (interim) mode, from the first detected
     /// impact until the shell's exit (full surface contact on both pads held
     /// `full_contact_steps`, or the timeout); called only for a row with

@@ -22,6 +22,11 @@ pub fn build() -> Box<dyn ControllerStrategy> {
 }
 
 impl ControllerStrategy for QpRsInterim {
+    /// The default `ante_step`: no state before the switch.
+    fn ante_stateless(&self) -> bool {
+        true
+    }
+
     fn intermediate_step(
         &mut self,
         ctl: &mut Controller,

@@ -29,6 +29,11 @@ pub fn thesis(
 }
 
 impl ControllerStrategy for ThesisStrategy {
+    /// The default `ante_step`: no state before the switch.
+    fn ante_stateless(&self) -> bool {
+        true
+    }
+
     /// The intermediate mode (sec 3.4.3): the ante-impact QP on the state its
     /// [`IntermediateSource`] names.
     fn intermediate_step(
