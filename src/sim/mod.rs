@@ -284,28 +284,25 @@ pub fn run_variants(
     let policies: Vec<crate::control::SwitchPolicy> = entries.iter().map(|e| e.switch).collect();
     let start = Instant::now();
     lead.drive(&mut |ctrl, s| policies.iter().any(|&p| ctrl.leaves_ante(p, s)));
-    let forks: Vec<Option<RunState>> = entries[1..]
-        .iter()
-        .zip(rest)
-        .map(|(e, o)| lead.fork(e, o.variant))
-        .collect();
     let prefix = start.elapsed().as_secs_f64() / opts.len() as f64;
+    // one fork at a time from the paused lead (a fork holds a plant, a controller with its
+    // references and a trace: one alive at a time keeps memory flat in the variant count)
     let mut out = Vec::with_capacity(opts.len());
-    let start = Instant::now();
-    lead.drive(&mut |_, _| false);
-    let wall = prefix + start.elapsed().as_secs_f64();
-    out.push(lead.finish(scenario, setup, first, wall));
-    for ((fork, o), e) in forks.into_iter().zip(rest).zip(&entries[1..]) {
-        match fork {
+    for (o, e) in rest.iter().zip(&entries[1..]) {
+        out.push(match lead.fork(e, o.variant) {
             Some(mut run) => {
                 let start = Instant::now();
                 run.drive(&mut |_, _| false);
                 let wall = prefix + start.elapsed().as_secs_f64();
-                out.push(run.finish(scenario, setup, o, wall));
+                run.finish(scenario, setup, o, wall)
             }
-            None => out.push(run_controller(scenario, setup, o, e)?),
-        }
+            None => run_controller(scenario, setup, o, e)?,
+        });
     }
+    let start = Instant::now();
+    lead.drive(&mut |_, _| false);
+    let wall = prefix + start.elapsed().as_secs_f64();
+    out.insert(0, lead.finish(scenario, setup, first, wall));
     Ok(out)
 }
 
