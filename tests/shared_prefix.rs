@@ -61,7 +61,7 @@ fn case(offset_y: f64, faults: impl Fn(&mut Scenario), what: &str) {
             ..RunOptions::default()
         })
         .collect();
-    let shared = run_variants(&sc, &setup, &opts, &entries).unwrap();
+    let shared = run_variants(&sc, &setup, &opts, &entries, |r| r).unwrap();
     assert_eq!(shared.len(), entries.len());
     let mut leave = Vec::new();
     for ((o, e), s) in opts.iter().zip(&entries).zip(&shared) {

@@ -259,13 +259,15 @@ pub fn shared_prefix_enabled() -> bool {
 /// its copy. The rows must be of one ante-impact family (the caller groups them so). A
 /// variant whose controller cannot be forked (a QP that needed Clarabel in the prefix) runs
 /// on its own from the start. Each result's `wall_time_s` is its own part plus an equal share
-/// of the prefix.
-pub fn run_variants(
+/// of the prefix. `keep` turns each result into what the caller keeps as soon as it is done
+/// (e.g. without its trace), so that the group's traces are not all held at once.
+pub fn run_variants<T>(
     scenario: &Scenario,
     setup: &Setup,
     opts: &[RunOptions],
     entries: &[&crate::control::ControllerEntry],
-) -> Result<Vec<RunResult>> {
+    mut keep: impl FnMut(RunResult) -> T,
+) -> Result<Vec<T>> {
     assert_eq!(opts.len(), entries.len(), "one registry row per variant");
     let Some((first, rest)) = opts.split_first() else {
         return Ok(Vec::new());
@@ -294,15 +296,15 @@ pub fn run_variants(
                 let start = Instant::now();
                 run.drive(&mut |_, _| false);
                 let wall = prefix + start.elapsed().as_secs_f64();
-                run.finish(scenario, setup, o, wall)
+                keep(run.finish(scenario, setup, o, wall))
             }
-            None => run_controller(scenario, setup, o, e)?,
+            None => keep(run_controller(scenario, setup, o, e)?),
         });
     }
     let start = Instant::now();
     lead.drive(&mut |_, _| false);
     let wall = prefix + start.elapsed().as_secs_f64();
-    out.insert(0, lead.finish(scenario, setup, first, wall));
+    out.insert(0, keep(lead.finish(scenario, setup, first, wall)));
     Ok(out)
 }
 

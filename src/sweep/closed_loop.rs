@@ -236,17 +236,15 @@ impl Runner for ClosedLoopRunner {
         };
         let opts: Vec<RunOptions> = specs.iter().map(options).collect();
         let entries: Vec<&ControllerEntry> = specs.iter().map(|s| s.variant.entry()).collect();
-        match run_variants(&first.resolved, &setup, &opts, &entries) {
-            Ok(results) => results
-                .into_iter()
-                .map(|r| {
-                    let wall_s = r.summary.wall_time_s;
-                    GroupRun {
-                        out: output(r, want_trace),
-                        wall_s,
-                    }
-                })
-                .collect(),
+        let keep = |r: RunResult| {
+            let wall_s = r.summary.wall_time_s;
+            GroupRun {
+                out: output(r, want_trace),
+                wall_s,
+            }
+        };
+        match run_variants(&first.resolved, &setup, &opts, &entries, keep) {
+            Ok(results) => results,
             Err(_) => one_by_one(),
         }
     }
