@@ -756,6 +756,8 @@ fn variant_names_and_axes() {
         (Variant::Feedforward, Sw::ViaIntermediate),
         (Variant::QpRsInterim, Sw::ViaIntermediate),
         (Variant::BlendAtImpact, Sw::AtFirstImpact),
+        (Variant::JumpAwareQp, Sw::AtFirstImpact),
+        (Variant::TimeInvariantRs, Sw::ViaIntermediate),
     ];
     assert_eq!(axes.len(), Variant::ALL.len());
     for (v, sw) in axes {

@@ -473,29 +473,46 @@ impl Controller {
         feedback: Feedback,
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
-        self.update_measured(s, timing);
-        self.ante_step(s.t, feedback, timing)
+        self.ante_on_measured_at(s, [s.t, s.t], feedback, timing)
     }
 
-    /// The ante-impact QP on the measured state (eq 3.79, or eq 3.80 without feedback).
-    fn ante_step(
+    /// [`Controller::ante_on_measured`] with each arm's references at its own time `t[a]`
+    /// (a phase instead of the clock). A piece for strategies.
+    pub fn ante_on_measured_at(
         &mut self,
-        t: f64,
+        s: &SensorReading,
+        t: [f64; 2],
         feedback: Feedback,
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
-        self.ante.set_references(&self.refs, t, feedback);
+        self.update_measured(s, timing);
+        self.ante_step(t, feedback, timing)
+    }
+
+    /// The ante-impact QP on the measured state (eq 3.79, or eq 3.80 without feedback), each
+    /// arm's references at its time `t[a]`.
+    fn ante_step(
+        &mut self,
+        t: [f64; 2],
+        feedback: Feedback,
+        timing: &mut StepTiming,
+    ) -> (TorqueCommand, QpReport) {
+        self.ante.set_references_at(&self.refs, t, feedback);
         let use_dir = self.settings.use_direction_task;
         let out = self.ante.solve(&self.model, &self.data, use_dir, timing);
+        self.ante_feedback_telemetry();
+        out
+    }
+
+    /// The telemetry of an ante-impact QP step on the measured state, and what its pad tasks
+    /// fed back (the measured errors; none without gains, eq 3.80).
+    fn ante_feedback_telemetry(&mut self) {
         self.ante_telemetry();
-        // the QP ran on the measured state: its pad tasks fed back the measured errors (none
-        // without gains, eq 3.80)
         for a in 0..2 {
             let tm = &self.telemetry.arms[a];
             let g = self.ante.position_gains(a);
             self.telemetry.feedback.pads[a] = TaskFeedback::pd(&tm.ref_pos, &tm.pos, &tm.vel, &g);
         }
-        out
     }
 
     /// The post-impact multi-robot QP (eq 2.54 with the cost of eq 3.82).
@@ -505,7 +522,7 @@ impl Controller {
         timing: &mut StepTiming,
     ) -> (TorqueCommand, QpReport) {
         let mut strategy = self.strategy.take().expect("the strategy is in place");
-        let (r, squeeze) = strategy.post_references(self, s.t);
+        let (r, squeeze) = strategy.post_step_references(self, s);
         self.strategy = Some(strategy);
         self.post.set_squeeze(squeeze);
         let st = &self.settings;
