@@ -56,7 +56,7 @@ use detect::ContactCriteria;
 use modes::ante::AnteMode;
 use modes::intermediate::IntermediateMode;
 use modes::post::PostMode;
-use modes::timed_update;
+use modes::{timed_kinematics, timed_update};
 use qp::{QpConfig, QpReport};
 
 /// A controller's options: its variant (the registry row) and the settings of [`settings`].
@@ -228,9 +228,14 @@ pub struct Controller {
     blend: Option<(f64, TorqueCommand)>,
     /// When the controller leaves the ante-impact mode (its registry row's).
     policy: SwitchPolicy,
+    /// Its row's ante-impact family.
+    family: AnteFamily,
     /// What it does from the first impact on (taken out while it runs a step: `None` only
     /// then).
     strategy: Option<Box<dyn ControllerStrategy>>,
+    /// Whether the last step measured the arms ([`Controller::measure_arms`]) at the reading
+    /// it acted on (`prev`).
+    measured: bool,
 }
 
 impl Controller {
@@ -270,7 +275,66 @@ impl Controller {
             last: TorqueCommand::default(),
             blend: None,
             policy: entry.switch,
+            family: entry.ante,
             strategy: Some((entry.build)()),
+            measured: false,
+        }
+    }
+
+    /// This controller, still in the ante-impact mode, as the controller of another registry
+    /// row of its ante-impact family would be at the same point (labelled `variant`): the same
+    /// state, that row's switch policy and a new strategy of that row. Exact because up to the
+    /// first switch the rows of one family command the same from the same readings, and a
+    /// strategy that is [`ControllerStrategy::ante_stateless`] has no state of its own by then.
+    /// `None` when that does not hold (another family, a strategy with ante-impact state, the
+    /// ante-impact mode already left) or when a QP holds a Clarabel solver (its state is not
+    /// copied).
+    pub fn fork(&self, entry: &ControllerEntry, variant: Variant) -> Option<Controller> {
+        let strategy = (entry.build)();
+        let stateless = |s: &dyn ControllerStrategy| s.ante_stateless();
+        if self.mode != Mode::Ante
+            || self.events.t_leave_ante.is_some()
+            || entry.ante != self.family
+            || !self.strategy.as_deref().is_some_and(stateless)
+            || !strategy.ante_stateless()
+        {
+            return None;
+        }
+        let mut settings = self.settings.clone();
+        settings.variant = variant;
+        Some(Controller {
+            model: self.model.clone(),
+            data: self.data.clone(),
+            refs: self.refs.clone(),
+            settings,
+            mode: self.mode,
+            ante: self.ante.try_clone()?,
+            intermediate: self.intermediate.clone(),
+            post: self.post.try_clone()?,
+            prev: self.prev,
+            events: self.events,
+            telemetry: self.telemetry,
+            last: self.last,
+            blend: self.blend,
+            policy: entry.switch,
+            family: entry.ante,
+            strategy: Some(strategy),
+            measured: self.measured,
+        })
+    }
+
+    /// Whether the controller would leave the ante-impact mode at the reading `s` under the
+    /// switch policy `policy` (the first test of [`Controller::step`] in that mode).
+    pub fn leaves_ante(&self, policy: SwitchPolicy, s: &SensorReading) -> bool {
+        let st = &self.settings;
+        if st.ante_only {
+            return false;
+        }
+        match policy {
+            SwitchPolicy::AtNominalTau => s.t >= st.timing.tau - 0.5 * st.timing.control_period,
+            SwitchPolicy::AtFirstImpact | SwitchPolicy::ViaIntermediate => {
+                st.contact.in_contact(&s.pads[0]) || st.contact.in_contact(&s.pads[1])
+            }
         }
     }
 
@@ -285,16 +349,8 @@ impl Controller {
         let t = &st.timing;
         match self.mode {
             Mode::Ante => {
-                if st.ante_only {
-                    return;
-                }
                 let policy = self.policy;
-                let leave = match policy {
-                    SwitchPolicy::AtNominalTau => s.t >= t.tau - 0.5 * t.control_period,
-                    SwitchPolicy::AtFirstImpact | SwitchPolicy::ViaIntermediate => {
-                        st.contact.in_contact(&s.pads[0]) || st.contact.in_contact(&s.pads[1])
-                    }
-                };
+                let leave = self.leaves_ante(policy, s);
                 if leave {
                     self.events.t_leave_ante = Some(s.t);
                     match policy {
@@ -336,7 +392,7 @@ impl Controller {
         self.blend = Some((s.t, self.last));
         self.mode = Mode::Post;
         self.events.t_enter_post = Some(s.t);
-        self.post.enter(&self.model, s, &self.settings);
+        self.post.enter(s, &self.settings);
     }
 
     /// The model workspace at the measured joint state (timed).
@@ -344,9 +400,18 @@ impl Controller {
         timed_update(&self.model, &mut self.data, &s.q, &s.dq, timing);
     }
 
+    /// The kinematics (FK, velocities) of the workspace at the measured joint state (timed):
+    /// for the telemetry of a step whose QP ran on another state. M, h and G keep older values
+    /// until the next [`Controller::update_measured`], which every mode runs before it reads
+    /// them.
+    fn measure_kinematics(&mut self, s: &SensorReading, timing: &mut StepTiming) {
+        timed_kinematics(&self.model, &mut self.data, &s.q, &s.dq, timing);
+    }
+
     /// One control step: sensor reading in, joint torques (and what the step did) out.
     pub fn step(&mut self, s: &SensorReading) -> StepOutput {
         let mut timing = StepTiming::default();
+        self.measured = false;
         self.switch_modes(s);
         let (mut command, qp) = match self.mode {
             Mode::Ante => {
@@ -502,6 +567,7 @@ impl Controller {
             let arm = &self.model.arms[a];
             self.telemetry.arms[a].measure(arm, &self.data.arms[a], &self.refs.u_body[a]);
         }
+        self.measured = true;
     }
 
     /// Telemetry of an ante-impact QP step: measured arms against the ante references.
@@ -560,6 +626,21 @@ impl Controller {
 
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The last step's measured task quantities of both arms, if that step measured them at
+    /// the joint state (`q`, `dq`) bit for bit (the reading it acted on was that state: not so
+    /// behind a noisy or delayed sensor).
+    pub fn telemetry_at(&self, q: &[VecJ; 2], dq: &[VecJ; 2]) -> Option<&[ArmTelemetry; 2]> {
+        let same = |x: &[VecJ; 2], y: &[VecJ; 2]| {
+            x.iter().zip(y).all(|(u, v)| {
+                u.iter()
+                    .zip(v.iter())
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            })
+        };
+        (self.measured && same(&self.prev.0, q) && same(&self.prev.1, dq))
+            .then_some(&self.telemetry.arms)
     }
 
     pub fn references(&self) -> &References {
