@@ -200,12 +200,13 @@ fn arm_columns(layout: &VarLayout) -> Range<usize> {
     c0.start.min(c1.start)..c0.end.max(c1.end)
 }
 
-/// The velocity-jump bound ([`JumpPrediction::velocity`]): 28 inequality rows.
-pub struct VelocityJumpBound<'a> {
-    pub frame: &'a JumpPrediction,
+/// One of the two jump bounds as 28 inequality rows of the QP: the velocity-jump bound
+/// ([`JumpPrediction::velocity`]) or the torque-jump bound ([`JumpPrediction::torque`]).
+pub struct JumpBound<'a> {
+    pub rows: &'a BoundRows,
 }
 
-impl Constraint for VelocityJumpBound<'_> {
+impl Constraint for JumpBound<'_> {
     fn kind(&self) -> ConstraintKind {
         ConstraintKind::Inequality
     }
@@ -221,32 +222,7 @@ impl Constraint for VelocityJumpBound<'_> {
         a: &mut DMatrixViewMut<'_, f64>,
         b: &mut DVectorViewMut<'_, f64>,
     ) {
-        fill_rows(&self.frame.velocity, ctx, a, b);
-    }
-}
-
-/// The torque-jump bound ([`JumpPrediction::torque`]): 28 inequality rows.
-pub struct TorqueJumpBound<'a> {
-    pub frame: &'a JumpPrediction,
-}
-
-impl Constraint for TorqueJumpBound<'_> {
-    fn kind(&self) -> ConstraintKind {
-        ConstraintKind::Inequality
-    }
-    fn dim(&self) -> usize {
-        BOUND_ROWS
-    }
-    fn columns(&self, layout: &VarLayout) -> Range<usize> {
-        arm_columns(layout)
-    }
-    fn fill(
-        &self,
-        ctx: &TaskContext,
-        a: &mut DMatrixViewMut<'_, f64>,
-        b: &mut DVectorViewMut<'_, f64>,
-    ) {
-        fill_rows(&self.frame.torque, ctx, a, b);
+        fill_rows(self.rows, ctx, a, b);
     }
 }
 
@@ -343,8 +319,10 @@ impl ControllerStrategy for JumpAware {
             return out;
         };
         ctl.ante.set_references(&ctl.refs, s.t, Feedback::Pd);
-        let vel = VelocityJumpBound { frame: &pred };
-        let tau = TorqueJumpBound { frame: &pred };
+        let vel = JumpBound {
+            rows: &pred.velocity,
+        };
+        let tau = JumpBound { rows: &pred.torque };
         let both: [&dyn Constraint; 2] = [&vel, &tau];
         let extra: &[&dyn Constraint] = if self.velocity_jump_bound {
             &both
