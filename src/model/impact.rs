@@ -54,17 +54,30 @@ impl ImpactSystem {
             s.m.fixed_view_mut::<7, 7>(7 * a, 7 * a).copy_from(&m);
             s.h.fixed_rows_mut::<7>(7 * a)
                 .copy_from(&arm.rnea(&d, &dq[a], &VecJ::zeros(), true));
-            let pad = arm.pad_pose(&d);
-            arm.point_jacobian(&d, PAD_LINK, &pad.p, &mut jp);
-            s.j.fixed_view_mut::<6, 7>(6 * a, 7 * a).copy_from(&jp);
-            let jb = model.box_body.point_jacobian(box_pose, &pad.p);
-            s.j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
+            s.pad_rows(model, a, &d, box_pose, &mut jp);
         }
-        s.m.fixed_view_mut::<6, 6>(14, 14)
-            .copy_from(&model.box_body.mass_matrix(box_pose));
-        s.h.fixed_rows_mut::<6>(14)
-            .copy_from(&model.box_body.bias(box_pose, box_angvel));
+        s.box_block(model, box_pose, box_angvel);
         s
+    }
+
+    /// Arm a's 6 rows of J: the pad frame's twist minus the box's at the same point.
+    fn pad_rows(&mut self, model: &Model, a: usize, d: &ArmData, box_pose: &Pose, jp: &mut Jac) {
+        let arm = &model.arms[a];
+        let pad = arm.pad_pose(d);
+        arm.point_jacobian(d, PAD_LINK, &pad.p, jp);
+        self.j.fixed_view_mut::<6, 7>(6 * a, 7 * a).copy_from(jp);
+        let jb = model.box_body.point_jacobian(box_pose, &pad.p);
+        self.j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
+    }
+
+    /// The box's blocks of M and h (a free rigid body).
+    fn box_block(&mut self, model: &Model, box_pose: &Pose, box_angvel: &Vector3<f64>) {
+        self.m
+            .fixed_view_mut::<6, 6>(14, 14)
+            .copy_from(&model.box_body.mass_matrix(box_pose));
+        self.h
+            .fixed_rows_mut::<6>(14)
+            .copy_from(&model.box_body.bias(box_pose, box_angvel));
     }
 
     /// The system from a controller workspace already updated at the arms' joint state
@@ -84,21 +97,13 @@ impl ImpactSystem {
         };
         let mut jp = Jac::zeros();
         for a in 0..2 {
-            let arm = &model.arms[a];
             let d = &data.arms[a];
             s.m.fixed_view_mut::<7, 7>(7 * a, 7 * a)
                 .copy_from(&d.mass_matrix);
             s.h.fixed_rows_mut::<7>(7 * a).copy_from(&d.nle);
-            let pad = arm.pad_pose(d);
-            arm.point_jacobian(d, PAD_LINK, &pad.p, &mut jp);
-            s.j.fixed_view_mut::<6, 7>(6 * a, 7 * a).copy_from(&jp);
-            let jb = model.box_body.point_jacobian(box_pose, &pad.p);
-            s.j.fixed_view_mut::<6, 6>(6 * a, 14).copy_from(&(-jb));
+            s.pad_rows(model, a, d, box_pose, &mut jp);
         }
-        s.m.fixed_view_mut::<6, 6>(14, 14)
-            .copy_from(&model.box_body.mass_matrix(box_pose));
-        s.h.fixed_rows_mut::<6>(14)
-            .copy_from(&model.box_body.bias(box_pose, box_angvel));
+        s.box_block(model, box_pose, box_angvel);
         s
     }
 

@@ -12,7 +12,6 @@ use crate::sim::{run_variants, run_with, RunOptions, RunRecord, RunResult, Setup
 use anyhow::{anyhow, Result};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use std::time::Instant;
 
 /// What a calibrated setup depends on: the scene at the nominal box pose, the timing, gains
 /// and reference conditions, and the controller's ante-impact family (the box pose
@@ -205,17 +204,7 @@ impl Runner for ClosedLoopRunner {
     /// their variant only (else, or when their setup has no calibration, one run after the
     /// other). Each result is [`Runner::run`]'s to the bit.
     fn run_group(&self, specs: &[RunSpec], want_trace: bool) -> Vec<GroupRun> {
-        let one_by_one = || {
-            specs
-                .iter()
-                .map(|s| {
-                    let start = Instant::now();
-                    let out = self.run(s, want_trace);
-                    let wall_s = start.elapsed().as_secs_f64();
-                    GroupRun { out, wall_s }
-                })
-                .collect()
-        };
+        let one_by_one = || super::run_each(self, specs, want_trace);
         let Some(first) = specs.first() else {
             return Vec::new();
         };

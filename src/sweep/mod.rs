@@ -107,18 +107,28 @@ pub trait Runner: Sync {
     /// be what [`Runner::run`] gives for its spec. A runner may simulate their common prefix
     /// once. Default: one [`Runner::run`] after the other.
     fn run_group(&self, specs: &[RunSpec], want_trace: bool) -> Vec<GroupRun> {
-        specs
-            .iter()
-            .map(|s| {
-                let start = std::time::Instant::now();
-                let out = self.run(s, want_trace);
-                GroupRun {
-                    out,
-                    wall_s: start.elapsed().as_secs_f64(),
-                }
-            })
-            .collect()
+        run_each(self, specs, want_trace)
     }
+}
+
+/// The specs one [`Runner::run`] after the other, each with its own wall time (the default
+/// [`Runner::run_group`], and a runner's fallback when it cannot share a prefix).
+pub fn run_each<R: Runner + ?Sized>(
+    runner: &R,
+    specs: &[RunSpec],
+    want_trace: bool,
+) -> Vec<GroupRun> {
+    specs
+        .iter()
+        .map(|s| {
+            let start = std::time::Instant::now();
+            let out = runner.run(s, want_trace);
+            GroupRun {
+                out,
+                wall_s: start.elapsed().as_secs_f64(),
+            }
+        })
+        .collect()
 }
 
 /// One result of [`Runner::run_group`] and the run's own wall time (s; its share of a
