@@ -507,3 +507,65 @@ fn closest_point_phase_ablation() {
         }
     }
 }
+
+/// time-invariant-rs with k_φ set to 200/28.3 (table 4.3's k_p/k_d) whatever the run's gains.
+static FIXED_GAIN: ControllerEntry = ControllerEntry {
+    name: "time-invariant-rs-fixed-gain",
+    summary: "time-invariant-rs with k_φ = 200/28.3 whatever the gains.",
+    source: "tests/time_invariant.rs",
+    doc: "docs/controllers/time-invariant-rs.md",
+    colour: (240, 0, 240),
+    switch: SwitchPolicy::ViaIntermediate,
+    ante: AnteFamily::TimeInvariant,
+    default_set: false,
+    build: || {
+        let mut s = TimeInvariantRs::default();
+        s.phase_rate_gain = Some(K_PHI);
+        Box::new(s)
+    },
+};
+
+/// k_φ = k_p/k_d of the run's position task: with table 4.3's gains the default strategy and
+/// one with k_φ set to 200/28.3 run bit for bit alike from p4 (phases behind the clock); with
+/// the position task's k_d 1.25 times larger they part (k_φ 1.25 times smaller: the phases
+/// wait less, the first impact comes 16 ms earlier).
+#[test]
+fn the_phase_rate_gain_follows_the_position_task_gains() {
+    use refspread::control::strategies::time_invariant_rs::phase_rate_gain;
+    let sc = scenario();
+    assert_eq!(phase_rate_gain(&sc.gains.position), K_PHI);
+    let mut damped = sc.clone();
+    damped.gains.position.kd *= 1.25;
+    assert!((phase_rate_gain(&damped.gains.position) - K_PHI / 1.25).abs() < 1e-12);
+    let o = opts("p4", Variant::TimeInvariantRs);
+    let runs: Vec<(RunResult, RunResult)> = [&sc, &damped]
+        .par_iter()
+        .map(|s| {
+            let setup = setup(s);
+            (
+                run_with(s, &setup, &o).unwrap(),
+                run_controller(s, &setup, &o, &FIXED_GAIN).unwrap(),
+            )
+        })
+        .collect();
+    let pad_y = |r: &RunResult| {
+        col(r, "kuka1_pos_y")
+            .iter()
+            .map(|v| v.to_bits())
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = &runs[0];
+    assert_eq!(a.summary.record.outcome, Outcome::Lifted);
+    assert_eq!(
+        pad_y(a),
+        pad_y(b),
+        "table 4.3's gains: k_φ = 200/28.3 either way"
+    );
+    let (c, d) = &runs[1];
+    let (tc, td) = (
+        c.summary.record.metrics.t_first_impact,
+        d.summary.record.metrics.t_first_impact,
+    );
+    println!("k_d × 1.25, p4: first impact {tc:.4} s (k_φ = k_p/k_d) / {td:.4} s (k_φ = 200/28.3)");
+    assert_ne!(pad_y(c), pad_y(d), "k_d × 1.25: k_φ / 1.25");
+}

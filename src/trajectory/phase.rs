@@ -59,9 +59,12 @@ impl Phase {
         c.vel.dot(&(x - c.pos)) / (c.vel.norm_squared() + self.v_min * self.v_min)
     }
 
-    /// The rate φ(x, s) ∈ [0, 1].
+    /// The rate φ(x, s) ∈ [0, 1]; with an infinite gain (k_d = 0) 1 where the body leads or is
+    /// on its phase, 0 where it lags.
     pub fn rate(&self, x: &Vector3<f64>) -> f64 {
-        (1.0 + self.gain * self.lead(x)).clamp(0.0, 1.0)
+        let lead = self.lead(x);
+        let push = if lead == 0.0 { 0.0 } else { self.gain * lead };
+        (1.0 + push).clamp(0.0, 1.0)
     }
 
     /// Advances the phase by Δt φ(x, s) (to at most σ₁); returns the new phase.
@@ -215,6 +218,29 @@ mod tests {
                 assert!((0.0..=1.0).contains(&r), "{r}");
             }
         }
+    }
+
+    #[test]
+    fn an_infinite_gain_runs_on_the_reference_and_stops_at_any_lag() {
+        let curve = pad_curve();
+        let mut p = Phase::new(curve, f64::INFINITY, 0.05);
+        p.set(0.5);
+        // on the reference the lead is zero to round-off; exactly on it the rate is 1, not NaN
+        let on = curve.eval(0.5).pos;
+        let lead = p.lead(&on);
+        assert!(lead.abs() < 1e-12, "{lead}");
+        let r = p.rate(&on);
+        assert!(r == 1.0 || (lead < 0.0 && r == 0.0), "{r}");
+        assert_eq!(p.rate(&curve.eval(0.4).pos), 0.0);
+        assert_eq!(p.rate(&curve.eval(0.6).pos), 1.0);
+        // a lead of exactly zero: the body off the curve, square to its velocity
+        let c = curve.eval(0.5);
+        let n = c.vel.cross(&Vector3::z());
+        let side = c.pos + n * (0.01 / n.norm());
+        if p.lead(&side) == 0.0 {
+            assert_eq!(p.rate(&side), 1.0);
+        }
+        assert!(!p.rate(&side).is_nan());
     }
 
     #[test]

@@ -22,8 +22,16 @@ use crate::interface::{SensorReading, TorqueCommand};
 use crate::trajectory::reference::PostSample;
 use crate::trajectory::Phase;
 
-/// The phase rate gain k_φ = k_p/k_d of table 4.3 (s⁻¹).
-pub const PHASE_RATE_GAIN: f64 = 200.0 / 28.3;
+/// The phase rate gain k_φ = k_p/k_d (s⁻¹) of the run's pad-position task (table 4.3's gains
+/// give 200/28.3 = 7.07 s⁻¹): a phase lags its reference by the position error over the
+/// task's velocity response. Infinite for k_d = 0 (the phase then waits for any lag).
+pub fn phase_rate_gain(gains: &crate::control::tasks::TaskGains) -> f64 {
+    if gains.kd > 0.0 {
+        gains.kp / gains.kd
+    } else {
+        f64::INFINITY
+    }
+}
 /// The rate law's velocity floor v_min (m/s).
 pub const V_MIN: f64 = 0.05;
 
@@ -43,8 +51,8 @@ pub enum PhaseLaw {
 /// runs from, and the box phase.
 #[derive(Clone, Debug)]
 pub struct TimeInvariantRs {
-    /// k_φ (s⁻¹).
-    pub phase_rate_gain: f64,
+    /// k_φ (s⁻¹); `None`: [`phase_rate_gain`] of the run's position-task gains.
+    pub phase_rate_gain: Option<f64>,
     /// v_min (m/s).
     pub v_min: f64,
     /// How the arms' phases evolve in the ante-impact mode.
@@ -60,7 +68,7 @@ pub struct TimeInvariantRs {
 impl Default for TimeInvariantRs {
     fn default() -> Self {
         TimeInvariantRs {
-            phase_rate_gain: PHASE_RATE_GAIN,
+            phase_rate_gain: None,
             v_min: V_MIN,
             phase_law: PhaseLaw::VirtualTime,
             arms: None,
@@ -95,8 +103,15 @@ impl TimeInvariantRs {
         self.box_phase.map(|p| p.s())
     }
 
+    /// k_φ: the set one, else k_p/k_d of the run's position task (the arms' pad positions and,
+    /// after the impact, the box position).
+    fn rate_gain(&self, ctl: &Controller) -> f64 {
+        self.phase_rate_gain
+            .unwrap_or_else(|| phase_rate_gain(&ctl.settings().gains.position))
+    }
+
     fn arms(&mut self, ctl: &Controller) -> &mut [Phase; 2] {
-        let (k, v) = (self.phase_rate_gain, self.v_min);
+        let (k, v) = (self.rate_gain(ctl), self.v_min);
         let refs = ctl.references();
         self.arms
             .get_or_insert_with(|| [0, 1].map(|a| Phase::new(refs.ante[a].pos, k, v)))
@@ -172,7 +187,7 @@ impl ControllerStrategy for TimeInvariantRs {
         let times = self.interim_times(ctl, s.t);
         ctl.post.set_pad_reference_times(Some(times));
         let dt = ctl.settings().timing.control_period;
-        let (k, v) = (self.phase_rate_gain, self.v_min);
+        let (k, v) = (self.rate_gain(ctl), self.v_min);
         let refs = ctl.references();
         let phase = self.box_phase.get_or_insert_with(|| {
             let mut p = Phase::new(refs.post_box_pos, k, v);
