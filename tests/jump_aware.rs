@@ -2,6 +2,8 @@
 //! the bounds' hold at every ante-impact step, and the bounds made inactive against
 //! `rs-no-intermediate`.
 
+mod common;
+
 use refspread::control::strategies::jump_aware::{JumpAware, JumpStep};
 use refspread::control::{ControllerEntry, Variant};
 use refspread::scenario::Scenario;
@@ -161,7 +163,7 @@ fn inactive_bounds_equal_rs_no_intermediate() {
         );
         let b = run_controller(&sc, &setup, &o, Variant::RsNoIntermediate.entry()).unwrap();
         assert_eq!(a.trace.n_rows(), b.trace.n_rows());
-        assert_eq!(trace_diff(&a, &b), None, "{config}");
+        assert_eq!(common::trace_diff(&a, &b), None, "{config}");
         assert_eq!(
             format!("{:?}", a.summary.record.metrics),
             format!("{:?}", b.summary.record.metrics),
@@ -170,7 +172,7 @@ fn inactive_bounds_equal_rs_no_intermediate() {
         // the source's multiplier, m = 3.5, with the velocity bound on: on the thesis's speed
         // neither bound binds (the prediction peaks at 1.6 τ_max), so the run is the same
         let c = run_controller(&sc, &setup, &o, &SOURCE_SCALE).unwrap();
-        assert_eq!(trace_diff(&c, &b), None, "{config}, m = 3.5");
+        assert_eq!(common::trace_diff(&c, &b), None, "{config}, m = 3.5");
     }
 }
 
@@ -183,26 +185,3 @@ static SOURCE_SCALE: ControllerEntry = ControllerEntry {
     },
     ..*Variant::JumpAwareQp.entry()
 };
-
-/// The first column in which two traces differ (bit for bit; the QP's wall time left out).
-fn trace_diff(a: &RunResult, b: &RunResult) -> Option<String> {
-    use refspread::trace::ColumnData;
-    if a.trace.names() != b.trace.names() {
-        return Some("the column names".into());
-    }
-    for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
-        let same = match (a.trace.column(name).unwrap(), b.trace.column(name).unwrap()) {
-            (ColumnData::F64(x), ColumnData::F64(y)) => x
-                .iter()
-                .map(|v| v.to_bits())
-                .eq(y.iter().map(|v| v.to_bits())),
-            (ColumnData::U32(x), ColumnData::U32(y)) => x == y,
-            (ColumnData::Str(x), ColumnData::Str(y)) => x == y,
-            _ => false,
-        };
-        if !same {
-            return Some(name.clone());
-        }
-    }
-    None
-}

@@ -11,33 +11,9 @@ use common::{bytes, root, tmpdir};
 use refspread::control::{AnteFamily, ControllerEntry, Variant, CONTROLLERS};
 use refspread::polars::prelude::*;
 use refspread::scenario::{Scenario, ScenarioFile};
-use refspread::sim::{run_controller, run_variants, RunOptions, RunResult, Setup};
+use refspread::sim::{run_controller, run_variants, RunOptions, Setup};
 use refspread::sweep::{self, Plan, SweepOptions};
-use refspread::trace::ColumnData;
 use std::path::Path;
-
-/// The first column in which two traces differ (bit for bit; the QP's wall time left out).
-fn trace_diff(a: &RunResult, b: &RunResult) -> Option<String> {
-    if a.trace.names() != b.trace.names() || a.trace.n_rows() != b.trace.n_rows() {
-        return Some("the column names or the row count".into());
-    }
-    for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
-        let (x, y) = (a.trace.column(name).unwrap(), b.trace.column(name).unwrap());
-        let same = match (x, y) {
-            (ColumnData::F64(x), ColumnData::F64(y)) => x
-                .iter()
-                .map(|v| v.to_bits())
-                .eq(y.iter().map(|v| v.to_bits())),
-            (ColumnData::U32(x), ColumnData::U32(y)) => x == y,
-            (ColumnData::Str(x), ColumnData::Str(y)) => x == y,
-            _ => false,
-        };
-        if !same {
-            return Some(name.clone());
-        }
-    }
-    None
-}
 
 /// One lift case: the thesis setup calibrated at the nominal box pose, this run's box pose
 /// offset (m, along y) and sensor faults, every registry row of the thesis's family.
@@ -67,7 +43,7 @@ fn case(offset_y: f64, faults: impl Fn(&mut Scenario), what: &str) {
     for ((o, e), s) in opts.iter().zip(&entries).zip(&shared) {
         let alone = run_controller(&sc, &setup, o, e).unwrap();
         let who = format!("{what}, {}", o.variant);
-        assert_eq!(trace_diff(&alone, s), None, "{who}: trace");
+        assert_eq!(common::trace_diff(&alone, s), None, "{who}: trace");
         let (a, b) = (&alone.summary.record, &s.summary.record);
         assert_eq!(a.outcome, b.outcome, "{who}");
         assert_eq!(a.note, b.note, "{who}");

@@ -4,14 +4,14 @@
 //! where `rs-no-intermediate`'s post-impact QP has disturbed it; the runs are deterministic
 //! with the references sampled off the control grid.
 
+mod common;
+
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use refspread::control::modes::StepTiming;
 use refspread::control::qp::QpReport;
 use refspread::control::strategies::time_invariant_rs::{PhaseLaw, TimeInvariantRs};
-use refspread::control::{
-    AnteFamily, Controller, ControllerEntry, ControllerStrategy, SwitchPolicy, Variant,
-};
+use refspread::control::{AnteFamily, Controller, ControllerEntry, ControllerStrategy, Variant};
 use refspread::interface::{SensorReading, TorqueCommand};
 use refspread::outcome::Outcome;
 use refspread::scenario::Scenario;
@@ -405,13 +405,8 @@ impl ControllerStrategy for ClockOffset {
 static CLOCK_OFFSET: ControllerEntry = ControllerEntry {
     name: "time-invariant-rs-clock-offset",
     summary: "time-invariant-rs reading a clock 50 ms behind the plant's.",
-    source: "tests/time_invariant.rs",
-    doc: "docs/controllers/time-invariant-rs.md",
-    colour: (240, 0, 240),
-    switch: SwitchPolicy::ViaIntermediate,
-    ante: AnteFamily::TimeInvariant,
-    default_set: false,
     build: || Box::new(ClockOffset(TimeInvariantRs::default())),
+    ..*Variant::TimeInvariantRs.entry()
 };
 
 /// Design test 2, time invariance: with the strategy's clock 50 ms behind, a run's commands
@@ -429,19 +424,7 @@ fn the_strategy_reads_no_clock() {
             || run_controller(&sc, &setup, &o, &CLOCK_OFFSET).unwrap(),
         );
         assert_eq!(a.summary.record.outcome, Outcome::Lifted, "{c}");
-        assert_eq!(a.trace.n_rows(), b.trace.n_rows(), "{c}");
-        for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
-            let same = match (a.trace.column(name), b.trace.column(name)) {
-                (Some(ColumnData::F64(x)), Some(ColumnData::F64(y))) => x
-                    .iter()
-                    .map(|v| v.to_bits())
-                    .eq(y.iter().map(|v| v.to_bits())),
-                (Some(ColumnData::U32(x)), Some(ColumnData::U32(y))) => x == y,
-                (Some(ColumnData::Str(x)), Some(ColumnData::Str(y))) => x == y,
-                _ => false,
-            };
-            assert!(same, "{c}: {name}");
-        }
+        assert_eq!(common::trace_diff(&a, &b), None, "{c}");
     }
 }
 
@@ -450,13 +433,8 @@ fn the_strategy_reads_no_clock() {
 static CLOSEST_POINT: ControllerEntry = ControllerEntry {
     name: "time-invariant-rs-closest-point",
     summary: "time-invariant-rs with the phase at the pad's closest point on its path.",
-    source: "tests/time_invariant.rs",
-    doc: "docs/controllers/time-invariant-rs.md",
-    colour: (240, 0, 240),
-    switch: SwitchPolicy::ViaIntermediate,
-    ante: AnteFamily::TimeInvariant,
-    default_set: false,
     build: || Box::new(TimeInvariantRs::with_phase_law(PhaseLaw::ClosestPoint)),
+    ..*Variant::TimeInvariantRs.entry()
 };
 
 /// What the purely state-dependent phase does from the nominal start and appendix C
@@ -512,17 +490,12 @@ fn closest_point_phase_ablation() {
 static FIXED_GAIN: ControllerEntry = ControllerEntry {
     name: "time-invariant-rs-fixed-gain",
     summary: "time-invariant-rs with k_φ = 200/28.3 whatever the gains.",
-    source: "tests/time_invariant.rs",
-    doc: "docs/controllers/time-invariant-rs.md",
-    colour: (240, 0, 240),
-    switch: SwitchPolicy::ViaIntermediate,
-    ante: AnteFamily::TimeInvariant,
-    default_set: false,
     build: || {
         let mut s = TimeInvariantRs::default();
         s.phase_rate_gain = Some(K_PHI);
         Box::new(s)
     },
+    ..*Variant::TimeInvariantRs.entry()
 };
 
 /// k_φ = k_p/k_d of the run's position task: with table 4.3's gains the default strategy and

@@ -1,5 +1,6 @@
-//! Helpers of the sweep tests (`tests/sweep.rs`, `tests/reliability.rs`): a scratch folder, the
-//! 210-run scenario on the thesis setup, sweep options, file bytes and manifests.
+//! Helpers of the integration tests: a scratch folder, the 210-run scenario on the thesis setup,
+//! sweep options, file bytes and manifests (`tests/sweep.rs`, `tests/reliability.rs`), and the
+//! bit-for-bit comparison of two runs' traces.
 #![allow(dead_code)]
 
 use refspread::scenario::ScenarioFile;
@@ -51,4 +52,28 @@ pub fn bytes(p: &Path) -> Vec<u8> {
 
 pub fn manifest(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
+}
+
+/// The first column in which two runs' traces differ, bit for bit (the QP's wall time left
+/// out); `None` when they are the same.
+pub fn trace_diff(a: &refspread::sim::RunResult, b: &refspread::sim::RunResult) -> Option<String> {
+    use refspread::trace::ColumnData;
+    if a.trace.names() != b.trace.names() || a.trace.n_rows() != b.trace.n_rows() {
+        return Some("the column names or the row count".into());
+    }
+    for name in a.trace.names().iter().filter(|n| *n != "qp_solve_us") {
+        let same = match (a.trace.column(name).unwrap(), b.trace.column(name).unwrap()) {
+            (ColumnData::F64(x), ColumnData::F64(y)) => x
+                .iter()
+                .map(|v| v.to_bits())
+                .eq(y.iter().map(|v| v.to_bits())),
+            (ColumnData::U32(x), ColumnData::U32(y)) => x == y,
+            (ColumnData::Str(x), ColumnData::Str(y)) => x == y,
+            _ => false,
+        };
+        if !same {
+            return Some(name.clone());
+        }
+    }
+    None
 }
