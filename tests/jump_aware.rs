@@ -1,6 +1,6 @@
 //! `jump-aware-qp` (docs/controllers/jump-aware-qp.md): the bound rows against the prediction,
-//! the bounds' hold at every ante-impact step, and the bounds made inactive against
-//! `rs-no-intermediate`.
+//! the bounds' hold at every ante-impact step, the bounds made inactive against
+//! `rs-no-intermediate`, and how joint-velocity noise comes back through an active bound.
 
 mod common;
 
@@ -185,3 +185,112 @@ static SOURCE_SCALE: ControllerEntry = ControllerEntry {
     },
     ..*Variant::JumpAwareQp.entry()
 };
+
+/// Per run: ante-impact steps, steps with a bound row active, steps relaxed (the bounded QP
+/// failed). Each run executes on one thread, so a thread-local tally is the run's.
+mod tally {
+    use super::JumpStep;
+    use std::cell::Cell;
+    thread_local! { static T: Cell<[usize; 3]> = const { Cell::new([0; 3]) }; }
+    pub fn probe(s: &JumpStep) {
+        let mut t = T.get();
+        t[0] += 1;
+        t[1] += s.active as usize;
+        t[2] += s.relaxed as usize;
+        T.set(t);
+    }
+    pub fn take() -> [usize; 3] {
+        T.replace([0; 3])
+    }
+}
+
+static TALLIED: ControllerEntry = ControllerEntry {
+    build: || {
+        let mut j = JumpAware::new();
+        j.probe = Some(tally::probe);
+        Box::new(j)
+    },
+    ..*Variant::JumpAwareQp.entry()
+};
+
+static TALLIED_SOURCE_SCALE: ControllerEntry = ControllerEntry {
+    build: || {
+        let mut j = JumpAware::new();
+        j.torque_jump_scale = 3.5;
+        j.probe = Some(tally::probe);
+        Box::new(j)
+    },
+    ..*Variant::JumpAwareQp.entry()
+};
+
+/// Why joint-velocity noise undoes `jump-aware-qp` (the fault study, 0.2 rad/s): an active bound
+/// row holds H_a(ν + Δt q̈) at its limit, so the noise in the measured ν comes back in q̈ with
+/// gain 1/Δt (0.2 rad/s → 200 rad/s²) and the torques saturate long before the impact; and
+/// the bounded QP turns infeasible at a quarter of the steps, so that the command alternates
+/// between the bounded and the unbounded QP. The same runs with m = 3.5 (no bound ever active)
+/// lift and never saturate, as `rs-no-intermediate` does. Measured on the study's first 8
+/// seeds: m = 1.3 lifts 1 of 8 with 515 saturated steps, 2684 of 8062 ante-impact steps with a
+/// bound active, 1868 relaxed; m = 3.5 lifts 7 of 8 (the eighth slips, as with
+/// `rs-no-intermediate`), none saturated, no bound active.
+#[test]
+fn velocity_noise_comes_back_through_an_active_bound() {
+    use rayon::prelude::*;
+    use refspread::outcome::Outcome;
+    use refspread::scenario::ScenarioFile;
+    use refspread::sweep::Plan;
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/faults/velocity-noise.toml");
+    let plan = Plan::new(None, vec![ScenarioFile::load(&file).unwrap()]).unwrap();
+    let specs: Vec<_> = (0..plan.len())
+        .map(|i| plan.spec(i).unwrap())
+        .filter(|s| {
+            s.variant == Variant::JumpAwareQp
+                && s.seed_index < 8
+                && s.axes == [("sensors.joint_velocity_noise".to_string(), 0.2)]
+        })
+        .collect();
+    assert_eq!(specs.len(), 8);
+    let jobs: Vec<_> = specs
+        .iter()
+        .flat_map(|s| [(s, &TALLIED), (s, &TALLIED_SOURCE_SCALE)])
+        .collect();
+    let out: Vec<(bool, f64, [usize; 3])> = jobs
+        .par_iter()
+        .map(|&(s, e)| {
+            let (setup, _) = Setup::calibrated_for(&s.resolved, &s.scene, e.ante).unwrap();
+            let o = RunOptions {
+                config: s.config.clone(),
+                q0: Some(s.q0),
+                variant: s.variant,
+                t_end: Some(s.resolved.timing.post_tf),
+                fault_seed: s.seed,
+                ..RunOptions::default()
+            };
+            tally::take();
+            let r = run_controller(&s.resolved, &setup, &o, e).unwrap();
+            let rec = &r.summary.record;
+            (
+                rec.outcome == Outcome::Lifted,
+                rec.metrics.saturated_steps,
+                tally::take(),
+            )
+        })
+        .collect();
+    let sum = |m: usize| {
+        let rows = out.iter().skip(m).step_by(2);
+        let lifted = rows.clone().filter(|r| r.0).count();
+        let sat: f64 = rows.clone().map(|r| r.1).sum();
+        let t = rows.fold([0; 3], |a, r| [a[0] + r.2[0], a[1] + r.2[1], a[2] + r.2[2]]);
+        (lifted, sat, t)
+    };
+    let (l13, s13, t13) = sum(0);
+    let (l35, s35, t35) = sum(1);
+    println!(
+        "0.2 rad/s, 8 seeds: m = 1.3 lifts {l13}/8, {s13} saturated steps, {} of {} ante steps with a bound active, {} relaxed; m = 3.5 lifts {l35}/8, {s35} saturated, {} active, {} relaxed",
+        t13[1], t13[0], t13[2], t35[1], t35[2]
+    );
+    assert!(s13 > 100.0 && t13[2] > t13[0] / 10 && l13 <= 2, "m = 1.3");
+    assert!(
+        s35 == 0.0 && t35[1] == 0 && t35[2] == 0 && l35 >= 7,
+        "m = 3.5"
+    );
+}
