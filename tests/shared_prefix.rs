@@ -190,3 +190,33 @@ fn sweep_tables_and_traces_do_not_depend_on_sharing() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `refspread sweep --no-shared-prefix`: the flag is accepted and gives the default's
+/// `runs.parquet`, byte for byte (3 variants of one seed, which share their prefix by default).
+#[test]
+fn the_cli_flag_turns_sharing_off_with_the_same_rows() {
+    let d = tmpdir("cli-flag");
+    let p = d.join("c.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "base = {:?}\nname = \"c\"\nseeds = 1\nconfigs = [\"nominal\"]\n\
+             variants = [\"open-loop\", \"no-rs\", \"rs-no-intermediate\"]\n",
+            root().join("scenarios/thesis.toml").display().to_string()
+        ),
+    )
+    .unwrap();
+    let run = |out: &str, flag: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_refspread"));
+        c.arg("sweep").arg(&p).arg("--out").arg(d.join(out));
+        if flag {
+            c.arg("--no-shared-prefix");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        bytes(&d.join(out).join("runs.parquet"))
+    };
+    let (shared, alone) = (run("shared", false), run("alone", true));
+    assert!(!shared.is_empty());
+    assert_eq!(shared, alone);
+}

@@ -49,6 +49,10 @@ pub struct SweepArgs {
     /// Print the run count and write nothing.
     #[arg(long)]
     pub dry_run: bool,
+    /// Run every run from its start instead of simulating the variants' common ante-impact
+    /// prefix once (the same rows and traces, slower; for A/B measurements).
+    #[arg(long)]
+    pub no_shared_prefix: bool,
     /// Which runner executes each run.
     #[arg(long, value_enum, default_value = "default", hide = true)]
     pub runner: RunnerKind,
@@ -287,7 +291,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         progress: true,
         stop_after_chunks: None,
         command_line: std::env::args().collect(),
-        share_prefix: crate::sim::shared_prefix_enabled(),
+        share_prefix: !args.no_shared_prefix,
     };
     let s = match sweep::run_sweep(&plan, runner.as_ref(), &opts) {
         Ok(s) => s,

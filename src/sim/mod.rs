@@ -241,14 +241,6 @@ pub fn run_controller(
     Ok(run.finish(scenario, setup, opts, wall))
 }
 
-/// Whether the runs of several variants may share their prefix ([`run_variants`]): the
-/// variants of one (scenario point, configuration, seed) do, unless this is off. On by
-/// default; `REFSPREAD_SHARED_PREFIX=0` in the environment turns it off (the unshared path,
-/// for A/B measurements and tests).
-pub fn shared_prefix_enabled() -> bool {
-    std::env::var("REFSPREAD_SHARED_PREFIX").map_or(true, |v| v != "0")
-}
-
 /// The runs of several controller variants that differ in nothing else (the same scenario,
 /// setup, initial state and fault seed: `opts` equal but for `variant`), to the same bits as
 /// [`run_controller`] for each, with their common prefix simulated once: every variant runs

@@ -52,7 +52,7 @@ pub struct SweepOptions {
     pub command_line: Vec<String>,
     /// Let the runs of one [`Plan::prefix_key`] that meet in a worker's job share their
     /// simulated prefix ([`Runner::run_group`]; the same rows and traces either way). Default:
-    /// [`crate::sim::shared_prefix_enabled`] (on unless `REFSPREAD_SHARED_PREFIX=0`).
+    /// on (`refspread sweep --no-shared-prefix` turns it off).
     pub share_prefix: bool,
 }
 
@@ -67,7 +67,7 @@ impl SweepOptions {
             progress: false,
             stop_after_chunks: None,
             command_line: Vec::new(),
-            share_prefix: crate::sim::shared_prefix_enabled(),
+            share_prefix: true,
         }
     }
 }
