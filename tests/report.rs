@@ -5,11 +5,13 @@
 //! tables, and with a screenshot that decodes and is not blank (skipped, saying why, without
 //! one). The bad inputs name the folder and write nothing.
 
+mod common;
+
+use common::chromium;
 use refspread::plot::data::Frame;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_refspread")
@@ -398,86 +400,17 @@ fn bad_inputs_name_the_folder_and_write_nothing() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// Runs `cmd` with stdout to `stdout_file`, killed after `limit`. `Err` (a reason to skip)
-/// when it cannot start or does not finish in time.
-fn run_with_timeout(
-    cmd: &mut Command,
-    stdout_file: &Path,
-    limit: Duration,
-) -> Result<bool, String> {
-    let f = std::fs::File::create(stdout_file).map_err(|e| e.to_string())?;
-    let mut child = cmd
-        .stdout(Stdio::from(f))
-        .stderr(Stdio::null())
-        .spawn()
-        .map_err(|e| format!("cannot start chromium: {e}"))?;
-    let start = Instant::now();
-    loop {
-        match child.try_wait() {
-            Ok(Some(st)) => return Ok(st.success()),
-            Ok(None) if start.elapsed() > limit => {
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(format!(
-                    "chromium did not finish within {} s",
-                    limit.as_secs()
-                ));
-            }
-            Ok(None) => std::thread::sleep(Duration::from_millis(100)),
-            Err(e) => return Err(format!("waiting for chromium: {e}")),
-        }
-    }
-}
-
-fn chromium_on_path() -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|d| d.join("chromium"))
-        .find(|p| p.is_file())
-}
-
-fn chromium(exe: &Path, profile: &Path, extra: &[String], url: &str) -> Command {
-    let mut c = Command::new(exe);
-    c.args([
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--window-size=1280,2000",
-    ])
-    .arg(format!("--user-data-dir={}", profile.display()))
-    .args(extra)
-    .arg(url);
-    c
-}
-
 /// The page in headless Chromium: a screenshot that decodes and is not blank, and a DOM with
 /// the page's ready marker, its tables and figures, and no error marker.
 fn browser_check(page: &Path, dir: &Path) {
-    let Some(exe) = chromium_on_path() else {
-        println!("SKIPPED the browser check: no `chromium` binary on PATH");
-        return;
-    };
-    let url = format!("file://{}", page.canonicalize().unwrap().display());
-    let shot = dir.join("shot.png");
-    let limit = Duration::from_secs(90);
-    let profile = dir.join("chromium-profile");
-    let log = dir.join("chromium-stdout.txt");
-    let shoot = [format!("--screenshot={}", shot.display())];
-    match run_with_timeout(&mut chromium(&exe, &profile, &shoot, &url), &log, limit) {
+    let shown = match chromium::open(&chromium::file_url(page, ""), (1280, 2000), dir) {
+        Ok(s) => s,
         Err(why) => {
             println!("SKIPPED the browser check: {why}");
             return;
         }
-        Ok(_) if !shot.is_file() => {
-            println!("SKIPPED the browser check: chromium ran but wrote no screenshot (it cannot start here)");
-            return;
-        }
-        Ok(_) => {}
-    }
-    let img = image::open(&shot)
-        .expect("the screenshot PNG decodes")
-        .to_rgb8();
-    assert_eq!((img.width(), img.height()), (1280, 2000));
+    };
+    let img = &shown.shot;
     let mut colours = std::collections::HashSet::new();
     let mut ink = 0usize;
     for p in img.pixels() {
@@ -488,27 +421,19 @@ fn browser_check(page: &Path, dir: &Path) {
         }
     }
     println!(
-        "screenshot {}: {} colour bins, {ink} dark pixels",
-        shot.display(),
+        "screenshot: {} colour bins, {ink} dark pixels",
         colours.len()
     );
     assert!(colours.len() > 20, "the screenshot looks blank");
     assert!(ink > 5000, "the screenshot shows no text");
 
-    let dom = dir.join("dom.html");
-    if let Err(why) = run_with_timeout(
-        &mut chromium(&exe, &profile, &["--dump-dom".to_string()], &url),
-        &dom,
-        limit,
-    ) {
-        println!("SKIPPED the DOM check: {why}");
-        return;
-    }
-    let text = std::fs::read_to_string(&dom).unwrap_or_default();
-    if text.trim().is_empty() {
-        println!("SKIPPED the DOM check: chromium dumped no DOM");
-        return;
-    }
+    let text = match shown.dom {
+        Ok(t) => t,
+        Err(why) => {
+            println!("SKIPPED the DOM check: {why}");
+            return;
+        }
+    };
     assert!(
         !text.contains("REPORT-ERROR"),
         "the page logged a script error: {}",

@@ -1,7 +1,9 @@
 //! Helpers of the integration tests: a scratch folder, the 210-run scenario on the thesis setup,
 //! sweep options, file bytes and manifests (`tests/sweep.rs`, `tests/reliability.rs`), and the
-//! bit-for-bit comparison of two runs' traces.
+//! bit-for-bit comparison of two runs' traces; pages in headless Chromium ([`chromium`]).
 #![allow(dead_code)]
+
+pub mod chromium;
 
 use refspread::scenario::ScenarioFile;
 use refspread::sweep::{Plan, SweepOptions};
