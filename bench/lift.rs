@@ -1,4 +1,4 @@
-//! Whole-run benchmark of the full closed-loop lift (issue 8): for the nominal thesis setup
+//! Whole-run benchmark of the full closed-loop lift: for the nominal thesis setup
 //! and each reference-spreading variant, the wall time of one 2.0 s run and its split into
 //! plant (step + sense), controller (model update, references, QP assembly, telemetry) and QP
 //! solve, with the QP solve time median / p99 per mode. Medians over repeated runs.

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Reproduces the performance figures of bench/README.md and README.md (issue 8) in one go:
+# Reproduces the performance figures of bench/README.md and README.md in one go:
 #   bench/reproduce.sh            benches, sweep speed-up, 1000-run memory   (~6 min on 2 cores)
 #   bench/reproduce.sh --physics  also the three convergence studies        (~+4 min)
 #   bench/reproduce.sh --peer     only the side-by-side comparison with the Python peer
-#                                 (bench/peer/: MuJoCo + Pinocchio + ProxQP; ~1.5 min, issue 16)
+#                                 (bench/peer/: MuJoCo + Pinocchio + ProxQP; ~1.5 min)
 #   bench/reproduce.sh --two-cores  only the 64-run sweep on 1 and 2 threads, PAIRS (7) interleaved
-#                                 pairs, tables compared (~2.5 min, issue 16)
+#                                 pairs, tables compared (~2.5 min)
+#   bench/reproduce.sh --against REV  only the performance targets against the build of git
+#                                 revision REV, interleaved in one call (~6 min + two builds)
 # Output: the bench reports, wall times and peak RSS of the sweeps, and (with python3 + polars)
 # the convergence tables. Scratch results go to results/bench/ (ignored by git).
 set -euo pipefail
@@ -21,8 +23,22 @@ machine() { echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cor
 # Median and minimum of the numbers given as arguments.
 median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 minimum() { printf '%s\n' "$@" | sort -g | head -1; }
+# The lift bench's executable of the tree in $1, built in the target folder $2.
+lift_bench() {
+  (cd "$1" && CARGO_TARGET_DIR="$2" cargo bench --bench lift --no-run 2>&1) \
+    | sed -n 's/.*Executable bench\/lift.rs (\(.*\))/\1/p'
+}
+# The peer's packages (installed when missing) and a scratch copy of it in $out/peer (it writes
+# its generated URDF/XML next to itself).
+peer_ready() {
+  if ! python3 -c 'import mujoco, pinocchio, proxsuite, numpy' 2>/dev/null; then
+    echo "== pip install -r bench/peer/requirements.txt (the peer's packages)"
+    python3 -m pip install --quiet -r bench/peer/requirements.txt
+  fi
+  rm -rf "$out/peer" && cp -r bench/peer "$out/peer"
+}
 
-# The side-by-side comparison (issue 16): refspread's one 2.0 s `open-loop` lift of the nominal
+# The side-by-side comparison: refspread's one 2.0 s `open-loop` lift of the nominal
 # thesis setup on 1 thread (`refspread run`: the run's own wall time, the setup's calibration and
 # the output files excluded) against the peer's 2.0 s closed-loop run (its `median_wall_s`: set-up
 # excluded), interleaved (refspread, peer, refspread, ...) so that both see the same load;
@@ -34,11 +50,7 @@ minimum() { printf '%s\n' "$@" | sort -g | head -1; }
 # packages are installed when missing.
 if [ "${1:-}" = "--peer" ]; then
   nr=${REFSPREAD_RUNS:-21}; np=${PEER_RUNS:-15}; ns=${PEER_SUBSTEPS:-1}
-  if ! python3 -c 'import mujoco, pinocchio, proxsuite, numpy' 2>/dev/null; then
-    echo "== pip install -r bench/peer/requirements.txt (the peer's packages)"
-    python3 -m pip install --quiet -r bench/peer/requirements.txt
-  fi
-  rm -rf "$out/peer" && cp -r bench/peer "$out/peer"
+  peer_ready
   echo "== side by side: refspread open-loop nominal lift ($nr runs) and the peer ($np runs, $ns MuJoCo substep(s) per control step), interleaved"
   machine
   python3 -c 'import platform, mujoco, pinocchio, proxsuite, numpy; print("peer: python", platform.python_version(), "mujoco", mujoco.__version__, "pinocchio", pinocchio.__version__, "proxsuite", proxsuite.__version__, "numpy", numpy.__version__)'
@@ -60,7 +72,64 @@ if [ "${1:-}" = "--peer" ]; then
   exit 0
 fi
 
-# The two-core speed-up (issue 16): `sweep bench/perturbed-64.toml` (16 seeds x 4 variants, one
+# The performance targets against an older build, in one call (A B A B ...): the lift bench as
+# a whole process (5 pairs; of it the open-loop lift's plant, per control step) with the peer's
+# MuJoCo step in the same rounds (`peer_mujoco.py 3`, its per_step_us.physics), the 500-run
+# `perturbations.toml` sweep on 2 threads (3 pairs), and this build's 64-run sweep on 1 and 2
+# threads (5 pairs, runs.parquet compared). REV is checked out in a scratch worktree and built
+# in REV_TARGET_DIR (default: a folder of its own next to CARGO_TARGET_DIR). Medians and minima
+# of the pairs; ratios old / new.
+if [ "${1:-}" = "--against" ]; then
+  rev=${2:?usage: bench/reproduce.sh --against REV}
+  sha=$(git rev-parse --verify "$rev^{commit}")
+  old_target="${REV_TARGET_DIR:-$CARGO_TARGET_DIR-${sha:0:7}}"
+  tree="$out/tree-${sha:0:7}"
+  git worktree add --detach "$tree" "$sha" >/dev/null
+  trap 'git worktree remove --force "$tree"' EXIT
+  echo "== building ${sha:0:7} in $old_target"
+  (cd "$tree" && CARGO_TARGET_DIR="$old_target" cargo build --release --quiet)
+  old_bin="$old_target/release/refspread"
+  old_lift=$(lift_bench "$tree" "$old_target"); new_lift=$(lift_bench . "$CARGO_TARGET_DIR")
+  [ -x "$old_lift" ] && [ -x "$new_lift" ] || { echo "no lift bench executable" >&2; exit 1; }
+  peer_ready
+  echo "== the performance targets: ${sha:0:7} (old) against this tree (new), interleaved"
+  machine
+  wall() { local s e; s=$(date +%s.%N); "$@" >"$out/last.log" 2>&1 || { echo "FAILED: $*" >&2; tail -20 "$out/last.log" >&2; exit 1; }; e=$(date +%s.%N); awk -v a="$s" -v b="$e" 'BEGIN {printf "%.3f", b - a}'; }
+  plant_ms() { sed -n -E 's/^open-loop .*plant +([0-9.]+) ms.*/\1/p' "$out/last.log" | head -1; }
+  lo=(); ln=(); po=(); pn=(); mj=()
+  for i in 1 2 3 4 5; do
+    lo+=("$(wall "$old_lift")"); po+=("$(plant_ms)")
+    ln+=("$(wall "$new_lift")"); pn+=("$(plant_ms)")
+    mj+=("$(cd "$out/peer" && python3 peer_mujoco.py 3 | tail -1 | python3 -c 'import json, sys; print(json.load(sys.stdin)["per_step_us"]["physics"])')")
+    echo "pair $i: lift bench old ${lo[-1]} s (plant ${po[-1]} ms), new ${ln[-1]} s (plant ${pn[-1]} ms); MuJoCo ${mj[-1]} us per step"
+  done
+  ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.3f", a / b}'; }
+  m=$(median "${mj[@]}")
+  us() { awk -v x="$1" 'BEGIN {printf "%.1f", x / 2}'; } # ms per 2000 steps -> us per step
+  echo "lift bench, whole process: old median $(median "${lo[@]}") s, new $(median "${ln[@]}") s: $(ratio "$(median "${lo[@]}")" "$(median "${ln[@]}")")x (minima $(ratio "$(minimum "${lo[@]}")" "$(minimum "${ln[@]}")")x; target 1.4x)"
+  echo "plant per control step: old $(us "$(median "${po[@]}")") us, new $(us "$(median "${pn[@]}")") us; MuJoCo's step $m us: old $(ratio "$(us "$(median "${po[@]}")")" "$m")x, new $(ratio "$(us "$(median "${pn[@]}")")" "$m")x MuJoCo's (target <= 1.5x)"
+  so=(); sn=()
+  for i in 1 2 3; do
+    rm -rf "$out/sweep-old" "$out/sweep-new"
+    so+=("$(wall "$old_bin" sweep scenarios/perturbations.toml --threads 2 --out "$out/sweep-old")")
+    sn+=("$(wall "$bin" sweep scenarios/perturbations.toml --threads 2 --out "$out/sweep-new")")
+    echo "pair $i: sweep perturbations.toml --threads 2: old ${so[-1]} s, new ${sn[-1]} s"
+  done
+  echo "500-run sweep: old median $(median "${so[@]}") s, new $(median "${sn[@]}") s: $(ratio "$(median "${so[@]}")" "$(median "${sn[@]}")")x (minima $(ratio "$(minimum "${so[@]}")" "$(minimum "${sn[@]}")")x; target 1.6x)"
+  r=()
+  for i in 1 2 3 4 5; do
+    rm -rf "$out/t1" "$out/t2"
+    a=$(wall "$bin" sweep bench/perturbed-64.toml --threads 1 --out "$out/t1")
+    b=$(wall "$bin" sweep bench/perturbed-64.toml --threads 2 --out "$out/t2")
+    cmp -s "$out/t1/runs.parquet" "$out/t2/runs.parquet" || { echo "pair $i: runs.parquet DIFFERS between 1 and 2 threads" >&2; exit 1; }
+    r+=("$(ratio "$a" "$b")")
+    echo "pair $i: 64-run sweep, 1 thread $a s, 2 threads $b s: ${r[-1]}x; runs.parquet identical"
+  done
+  echo "two threads: median of the pairs $(median "${r[@]}")x (target 1.9x) (load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+  exit 0
+fi
+
+# The two-core speed-up: `sweep bench/perturbed-64.toml` (16 seeds x 4 variants, one
 # setup) on --threads 1 and --threads 2, PAIRS (7) pairs interleaved, each pair's runs.parquet
 # compared with cmp. Per pair: both walls and their ratio; then the ratios of the medians and of
 # the minima (see --peer). With python3 + polars it also splits the loss: the runs' own walls

@@ -1,4 +1,4 @@
-//! The full reference-spreading box lift (issue "full lift"): impacts, intermediate-mode
+//! The full reference-spreading box lift: impacts, intermediate-mode
 //! variants, post-impact multi-robot QP, baselines.
 
 use nalgebra::Vector3;

@@ -261,7 +261,7 @@ fn zero_and_negative_period() {
     }
 }
 
-/// The transition fields (issue "Reference spreading without input peaks"): a flag that is
+/// The transition fields: a flag that is
 /// not a boolean (nor an axis of them: a flag is not sweepable), a negative blend window, a zero
 /// timeout; each names the file, line and field.
 #[test]

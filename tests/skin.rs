@@ -1,4 +1,4 @@
-//! The skin layer (issue "A skin-thickness equivalent that behaves like the thesis's skin"):
+//! The skin layer:
 //! with a compliant skin the pads keep turning against the box after the impact (thesis Fig
 //! 4.9), without it they move with the box (Fig 4.10); the calibration refuses to build a
 //! post-impact reference on the infeasible state, and a sweep records that as an outcome.

@@ -687,7 +687,7 @@ fn closed_loop_runner_is_thread_count_independent() {
     assert_ne!(e.get(0), e.get(1));
 }
 
-/// Each setup calibrates once however many threads share its runs (issue 16): two box masses
+/// Each setup calibrates once however many threads share its runs: two box masses
 /// x 3 seeds on 2 threads run 2 calibrations, not one per run or per thread, and the table
 /// equals the 1-thread one.
 #[test]

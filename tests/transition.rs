@@ -1,4 +1,4 @@
-//! The transition into the post-impact mode (issue "Reference spreading without input peaks"):
+//! The transition into the post-impact mode:
 //! the intermediate mode's timeout that enters the post-impact mode instead of giving up
 //! (`timing.post_after_timeout`), and the torque blend of the post-impact mode
 //! (`timing.post_blend`), each against the thesis's formulation on the runs that show them.
