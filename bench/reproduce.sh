@@ -84,6 +84,7 @@ if [ "${1:-}" = "--against" ]; then
   sha=$(git rev-parse --verify "$rev^{commit}")
   old_target="${REV_TARGET_DIR:-$CARGO_TARGET_DIR-${sha:0:7}}"
   tree="$out/tree-${sha:0:7}"
+  git worktree prune # a scratch tree left by an interrupted call
   git worktree add --detach "$tree" "$sha" >/dev/null
   trap 'git worktree remove --force "$tree"' EXIT
   echo "== building ${sha:0:7} in $old_target"

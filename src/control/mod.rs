@@ -56,7 +56,7 @@ use detect::ContactCriteria;
 use modes::ante::AnteMode;
 use modes::intermediate::IntermediateMode;
 use modes::post::PostMode;
-use modes::{timed_kinematics, timed_update};
+use modes::timed_model;
 use qp::{QpConfig, QpReport};
 
 /// A controller's options: its variant (the registry row) and the settings of [`settings`].
@@ -397,7 +397,7 @@ impl Controller {
 
     /// The model workspace at the measured joint state (timed).
     fn update_measured(&mut self, s: &SensorReading, timing: &mut StepTiming) {
-        timed_update(&self.model, &mut self.data, &s.q, &s.dq, timing);
+        timed_model(timing, || self.model.update(&mut self.data, &s.q, &s.dq));
     }
 
     /// The kinematics (FK, velocities) of the workspace at the measured joint state (timed):
@@ -405,7 +405,9 @@ impl Controller {
     /// until the next [`Controller::update_measured`], which every mode runs before it reads
     /// them.
     fn measure_kinematics(&mut self, s: &SensorReading, timing: &mut StepTiming) {
-        timed_kinematics(&self.model, &mut self.data, &s.q, &s.dq, timing);
+        timed_model(timing, || {
+            self.model.update_kinematics(&mut self.data, &s.q, &s.dq)
+        });
     }
 
     /// One control step: sensor reading in, joint torques (and what the step did) out.

@@ -39,11 +39,7 @@ impl ImpactSystem {
         box_pose: &Pose,
         box_angvel: &Vector3<f64>,
     ) -> ImpactSystem {
-        let mut s = ImpactSystem {
-            m: SMatrix::zeros(),
-            h: VecV::zeros(),
-            j: SMatrix::zeros(),
-        };
+        let mut s = ImpactSystem::zeros();
         let mut d = ArmData::default();
         let mut jp = Jac::zeros();
         for a in 0..2 {
@@ -58,6 +54,15 @@ impl ImpactSystem {
         }
         s.box_block(model, box_pose, box_angvel);
         s
+    }
+
+    /// All blocks zero (filled by [`ImpactSystem::at`] and [`ImpactSystem::from_data`]).
+    fn zeros() -> ImpactSystem {
+        ImpactSystem {
+            m: SMatrix::zeros(),
+            h: VecV::zeros(),
+            j: SMatrix::zeros(),
+        }
     }
 
     /// Arm a's 6 rows of J: the pad frame's twist minus the box's at the same point.
@@ -90,11 +95,7 @@ impl ImpactSystem {
         box_pose: &Pose,
         box_angvel: &Vector3<f64>,
     ) -> ImpactSystem {
-        let mut s = ImpactSystem {
-            m: SMatrix::zeros(),
-            h: VecV::zeros(),
-            j: SMatrix::zeros(),
-        };
+        let mut s = ImpactSystem::zeros();
         let mut jp = Jac::zeros();
         for a in 0..2 {
             let d = &data.arms[a];

@@ -6,8 +6,6 @@ pub mod ante;
 pub mod intermediate;
 pub mod post;
 
-use crate::model::{Data, Model, VecJ};
-
 /// Wall time of parts of one controller step (µs): the model updates (M, h, G, Jacobians,
 /// J̇q̇; in the open-loop and partial-open-loop intermediate modes the update at the QP's state
 /// and the kinematics at the measured one) and the QP assembly.
@@ -17,29 +15,10 @@ pub struct StepTiming {
     pub assemble_us: f64,
 }
 
-/// `model.update` with its wall time added to `timing.model_us`.
-pub(crate) fn timed_update(
-    model: &Model,
-    data: &mut Data,
-    q: &[VecJ; 2],
-    dq: &[VecJ; 2],
-    timing: &mut StepTiming,
-) {
+/// Runs `update` (a model update: `Model::update` or `Model::update_kinematics`) with its wall
+/// time added to `timing.model_us`.
+pub(crate) fn timed_model(timing: &mut StepTiming, update: impl FnOnce()) {
     let start = std::time::Instant::now();
-    model.update(data, q, dq);
-    timing.model_us += start.elapsed().as_secs_f64() * 1e6;
-}
-
-/// `model.update_kinematics` (FK and velocities only) with its wall time added to
-/// `timing.model_us`.
-pub(crate) fn timed_kinematics(
-    model: &Model,
-    data: &mut Data,
-    q: &[VecJ; 2],
-    dq: &[VecJ; 2],
-    timing: &mut StepTiming,
-) {
-    let start = std::time::Instant::now();
-    model.update_kinematics(data, q, dq);
+    update();
     timing.model_us += start.elapsed().as_secs_f64() * 1e6;
 }

@@ -5,7 +5,7 @@
 
 use super::ControllerStrategy;
 use crate::control::modes::ante::AnteMode;
-use crate::control::modes::{timed_update, StepTiming};
+use crate::control::modes::{timed_model, StepTiming};
 use crate::control::qp::QpReport;
 use crate::control::{Controller, Feedback, IntermediateSource, SwitchPolicy, TaskFeedback};
 use crate::interface::{SensorReading, TorqueCommand};
@@ -49,7 +49,7 @@ impl ControllerStrategy for ThesisStrategy {
             return ctl.ante_on_measured(s, Feedback::FeedforwardOnly, timing);
         };
         let im = &mut ctl.intermediate;
-        timed_update(&ctl.model, &mut im.data_ref, &q, &dq, timing);
+        timed_model(timing, || ctl.model.update(&mut im.data_ref, &q, &dq));
         ctl.ante.set_references(&ctl.refs, s.t, Feedback::Pd);
         let use_dir = ctl.settings.use_direction_task;
         let out = ctl.ante.solve(&ctl.model, &im.data_ref, use_dir, timing);
