@@ -81,7 +81,7 @@ fi
 # of the pairs; ratios old / new.
 if [ "${1:-}" = "--against" ]; then
   rev=${2:?usage: bench/reproduce.sh --against REV}
-  sha=$(git rev-parse --verify "$rev^{commit}")
+  sha=$(git rev-parse --verify --quiet "$rev^{commit}") || { echo "bench/reproduce.sh --against: '$rev' is not a commit of this repository" >&2; exit 2; }
   old_target="${REV_TARGET_DIR:-$CARGO_TARGET_DIR-${sha:0:7}}"
   tree="$out/tree-${sha:0:7}"
   git worktree prune # a scratch tree left by an interrupted call
